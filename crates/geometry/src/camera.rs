@@ -1,0 +1,369 @@
+//! The paper's pinhole camera: exact projection of points and edge
+//! directions under a [`Pose`], and sound interval projection over a
+//! [`PoseCell`].
+//!
+//! Frames (see `docs/conventions.md`): the object frame has x along the
+//! car's length (front = +x), y to its left and z up, origin at the car's
+//! centre. The camera sits at `C = (d·sin a, −d·cos a, b)` and looks at the
+//! origin; its frame has x right, y down, z forward. With `ρ = √(d² + b²)`
+//! and `s = pₓ·sin a − p_y·cos a`, a point `p` has camera coordinates
+//! `X = pₓ·cos a + p_y·sin a`, `Y = (b·s − d·p_z)/ρ`, `Z = (ρ² − d·s − b·p_z)/ρ`;
+//! the tilt `c` then turns `(X, Y)` by `c`. The image point is
+//! `x = cₓ + f·X/Z + f·tan u`, `y = c_y + f·Y/Z + f·tan v`, with
+//! `f = (W/2)/tan(hfov/2)` and the principal point at the image centre
+//! `(W/2, H/2)` in continuous pixel coordinates (pixel `(i, j)` covers
+//! `[i, i+1) × [j, j+1)`, centre `(i + ½, j + ½)`).
+
+use glam::{DMat3, DVec2, DVec3};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::interval::Interval;
+use crate::pose::{Dim, Pose, PoseCell};
+
+/// An image-plane rectangle `x × y` in continuous pixel coordinates.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PixelRect {
+    /// Horizontal extent.
+    pub x: Interval,
+    /// Vertical extent.
+    pub y: Interval,
+}
+
+impl PixelRect {
+    /// Whether the point lies in the closed rectangle.
+    pub fn contains(&self, p: DVec2) -> bool {
+        self.x.contains(p.x) && self.y.contains(p.y)
+    }
+
+    /// The smallest rectangle holding both.
+    pub fn hull(&self, o: &PixelRect) -> PixelRect {
+        PixelRect { x: self.x.hull(o.x), y: self.y.hull(o.y) }
+    }
+
+    /// The pixels `[x0, x1) × [y0, y1)` of a `width × height` image that the
+    /// closed rectangle touches, or `None` if it misses the image.
+    pub fn pixel_range(&self, width: u32, height: u32) -> Option<[u32; 4]> {
+        let clip = |iv: Interval, n: u32| -> Option<(u32, u32)> {
+            let lo = iv.lo().floor().max(0.0);
+            let hi = (iv.hi().floor() + 1.0).min(n as f64);
+            (lo < hi).then_some((lo as u32, hi as u32))
+        };
+        let (x0, x1) = clip(self.x, width)?;
+        let (y0, y1) = clip(self.y, height)?;
+        Some([x0, x1, y0, y1])
+    }
+}
+
+/// The pinhole camera of the paper: an image size and a horizontal field of
+/// view (55° by default, so that `u, v ∈ [−27.5°, 27.5°]` span the image).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Camera {
+    width: u32,
+    height: u32,
+    hfov: f64,
+    focal: f64,
+}
+
+/// Camera-frame quantities of a point, scaled by ρ so no division is needed:
+/// `(X, Y·ρ, Z·ρ)`.
+#[inline]
+fn cam_scaled(p: DVec3, pose: &Pose) -> (f64, f64, f64, f64) {
+    let (sa, ca) = pose.azimuth.sin_cos();
+    let (b, d) = (pose.elevation, pose.depth);
+    let rho2 = d * d + b * b;
+    let s = p.x * sa - p.y * ca;
+    let x = p.x * ca + p.y * sa;
+    let y_rho = b * s - d * p.z;
+    let z_rho = rho2 - d * s - b * p.z;
+    (x, y_rho, z_rho, rho2.sqrt())
+}
+
+impl Camera {
+    /// The paper's horizontal field of view, degrees.
+    pub const DEFAULT_HFOV_DEG: f64 = 55.0;
+
+    /// A camera with the paper's 55° horizontal field of view.
+    ///
+    /// # Errors
+    /// [`Error::ZeroSizeCamera`] if a side is 0.
+    pub fn new(width: u32, height: u32) -> Result<Camera> {
+        Camera::with_hfov(width, height, Self::DEFAULT_HFOV_DEG.to_radians())
+    }
+
+    /// A camera with a given horizontal field of view (radians).
+    ///
+    /// # Errors
+    /// [`Error::ZeroSizeCamera`] if a side is 0, [`Error::InvalidParameter`]
+    /// if the field of view is not in `(0, π)`.
+    pub fn with_hfov(width: u32, height: u32, hfov: f64) -> Result<Camera> {
+        if width == 0 || height == 0 {
+            return Err(Error::ZeroSizeCamera { width, height });
+        }
+        if !(hfov > 0.0 && hfov < std::f64::consts::PI) {
+            return Err(Error::InvalidParameter {
+                what: "horizontal field of view".into(),
+                message: format!("must be in (0°, 180°), got {}°", hfov.to_degrees()),
+            });
+        }
+        let focal = (width as f64 / 2.0) / (hfov / 2.0).tan();
+        Ok(Camera { width, height, hfov, focal })
+    }
+
+    /// Image width in pixels.
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    /// Image height in pixels.
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    /// Horizontal field of view, radians.
+    pub fn hfov(&self) -> f64 {
+        self.hfov
+    }
+
+    /// Focal length in pixels, `(W/2)/tan(hfov/2)`.
+    pub fn focal(&self) -> f64 {
+        self.focal
+    }
+
+    /// The principal point `(W/2, H/2)` in continuous pixel coordinates.
+    pub fn principal_point(&self) -> DVec2 {
+        DVec2::new(self.width as f64 / 2.0, self.height as f64 / 2.0)
+    }
+
+    /// The camera centre in the object frame, `(d·sin a, −d·cos a, b)`.
+    pub fn centre(pose: &Pose) -> DVec3 {
+        let (sa, ca) = pose.azimuth.sin_cos();
+        DVec3::new(pose.depth * sa, -pose.depth * ca, pose.elevation)
+    }
+
+    /// The rotation from object to camera frame: its rows are the camera's
+    /// x (right), y (down) and z (forward) axes in object coordinates.
+    pub fn rotation(pose: &Pose) -> DMat3 {
+        let (sa, ca) = pose.azimuth.sin_cos();
+        let rho = pose.depth.hypot(pose.elevation);
+        let (sb, cb) = (pose.elevation / rho, pose.depth / rho);
+        let xc = DVec3::new(ca, sa, 0.0);
+        let yc = DVec3::new(sb * sa, -sb * ca, -cb);
+        let zc = DVec3::new(-cb * sa, cb * ca, -sb);
+        let (st, ct) = pose.tilt.sin_cos();
+        let xr = ct * xc + st * yc;
+        let yr = -st * xc + ct * yc;
+        DMat3::from_cols(xr, yr, zc).transpose()
+    }
+
+    /// Camera-frame coordinates `(X, Y, Z)` of an object point.
+    pub fn to_camera(p: DVec3, pose: &Pose) -> DVec3 {
+        let (x, y_rho, z_rho, rho) = cam_scaled(p, pose);
+        let (y, z) = (y_rho / rho, z_rho / rho);
+        let (st, ct) = pose.tilt.sin_cos();
+        DVec3::new(ct * x + st * y, -st * x + ct * y, z)
+    }
+
+    /// The image point of an object point, or `None` if it is not in front
+    /// of the camera (`Z ≤ 0`).
+    pub fn project(&self, p: DVec3, pose: &Pose) -> Option<DVec2> {
+        let c = Self::to_camera(p, pose);
+        if c.z <= 0.0 {
+            return None;
+        }
+        let pp = self.principal_point();
+        Some(DVec2::new(
+            pp.x + self.focal * (c.x / c.z + pose.u.tan()),
+            pp.y + self.focal * (c.y / c.z + pose.v.tan()),
+        ))
+    }
+
+    /// The image tangent of a 3-D edge direction `e` at the point `p`
+    /// (not normalised; it is a positive multiple of the derivative of the
+    /// projection of `p + t·e` at `t = 0`), or `None` if `p` is not in front
+    /// of the camera or the edge points along the viewing ray.
+    pub fn project_direction(&self, p: DVec3, e: DVec3, pose: &Pose) -> Option<DVec2> {
+        let c = Self::to_camera(p, pose);
+        if c.z <= 0.0 {
+            return None;
+        }
+        let r = Self::rotation(pose);
+        let ce = r * e;
+        let t = DVec2::new(ce.x * c.z - c.x * ce.z, ce.y * c.z - c.y * ce.z);
+        (t.length_squared() > 0.0).then_some(t)
+    }
+
+    /// `n · (C − p)`: positive iff a surface with normal `n` at `p` faces the
+    /// camera (the visibility test of specs/01 §4).
+    pub fn facing(n: DVec3, p: DVec3, pose: &Pose) -> f64 {
+        n.dot(Self::centre(pose) - p)
+    }
+
+    /// A sound interval of `n · (C − p)` over every pose of the cell, from
+    /// the closed form `d·r·sin(a − φ) + n_z·b − n·p` with `r = |n_xy|`,
+    /// `φ = atan2(n_y, n_x)` (the sine range over the azimuth interval is
+    /// exact).
+    pub fn facing_interval(n: DVec3, p: DVec3, cell: &PoseCell) -> Interval {
+        let r = n.x.hypot(n.y);
+        let phi = n.y.atan2(n.x);
+        let sin = cell.get(Dim::Azimuth).sub(Interval::point(phi)).sin();
+        let horiz = cell.get(Dim::Depth).mul(sin.scale(r));
+        horiz.add(cell.get(Dim::Elevation).scale(n.z)).add_scalar(-n.dot(p))
+    }
+
+    /// Interval camera quantities of a point over a cell:
+    /// `(X, Y·ρ, Z·ρ, ρ)` (scaled by ρ to avoid a division), with `Z·ρ`
+    /// taken as the intersection of two equivalent sound forms.
+    fn cam_interval(p: DVec3, cell: &PoseCell) -> (Interval, Interval, Interval, Interval) {
+        let a = cell.get(Dim::Azimuth);
+        let b = cell.get(Dim::Elevation);
+        let d = cell.get(Dim::Depth);
+        let r = p.x.hypot(p.y);
+        let phi = p.y.atan2(p.x);
+        // X = r·cos(a − φ), s = r·sin(a − φ): exact ranges over the interval.
+        let t = a.sub(Interval::point(phi));
+        let x = t.cos().scale(r);
+        let s = t.sin().scale(r);
+        let rho2 = d.sqr().add(b.sqr());
+        let y_rho = b.mul(s).sub(d.scale(p.z));
+        // Z·ρ = ρ² − d·s − b·p_z = d·(d − s) + b·(b − p_z): both are sound,
+        // so is their intersection (which is never empty).
+        let z1 = rho2.sub(d.mul(s)).sub(b.scale(p.z));
+        let z2 = d.mul(d.sub(s)).add(b.mul(b.add_scalar(-p.z)));
+        let z_rho = z1.intersect(z2).unwrap_or(z1);
+        (x, y_rho, z_rho, rho2.sqrt())
+    }
+
+    /// Applies the tilt rotation to an interval vector.
+    fn tilt_interval(c: Interval, x: Interval, y: Interval) -> (Interval, Interval) {
+        if c.lo() == 0.0 && c.hi() == 0.0 {
+            return (x, y);
+        }
+        let (ct, st) = (c.cos(), c.sin());
+        (ct.mul(x).add(st.mul(y)), st.neg().mul(x).add(ct.mul(y)))
+    }
+
+    /// A pixel rectangle that contains the projection of `p` for **every**
+    /// pose of the cell (interval arithmetic with outward rounding, not
+    /// corner sampling). `None` if the point may lie on or behind the camera
+    /// plane somewhere in the cell, where no finite rectangle exists.
+    pub fn project_interval(&self, p: DVec3, cell: &PoseCell) -> Option<PixelRect> {
+        let (x, y_rho, z_rho, rho) = Self::cam_interval(p, cell);
+        if z_rho.lo() <= 0.0 {
+            return None;
+        }
+        // X/Z = X·ρ/(Z·ρ) and Y/Z = (Y·ρ)/(Z·ρ).
+        let xn = x.mul(rho).div(z_rho)?;
+        let yn = y_rho.div(z_rho)?;
+        let (xn, yn) = Self::tilt_interval(cell.get(Dim::Tilt), xn, yn);
+        let tu = cell.get(Dim::U).tan()?;
+        let tv = cell.get(Dim::V).tan()?;
+        let pp = self.principal_point();
+        Some(PixelRect {
+            x: xn.add(tu).scale(self.focal).add_scalar(pp.x),
+            y: yn.add(tv).scale(self.focal).add_scalar(pp.y),
+        })
+    }
+
+    /// Sound intervals of the image tangent of edge direction `e` at `p`
+    /// over every pose of the cell, up to a positive factor that may vary
+    /// with the pose (so the *direction* is bounded: every pose's tangent is
+    /// a positive multiple of a vector inside the returned box). `None` if
+    /// the point may be on or behind the camera plane.
+    pub fn direction_interval(&self, p: DVec3, e: DVec3, cell: &PoseCell) -> Option<[Interval; 2]> {
+        let (x, y_rho, z_rho, rho) = Self::cam_interval(p, cell);
+        if z_rho.lo() <= 0.0 {
+            return None;
+        }
+        let a = cell.get(Dim::Azimuth);
+        let b = cell.get(Dim::Elevation);
+        let d = cell.get(Dim::Depth);
+        let r = e.x.hypot(e.y);
+        let phi = e.y.atan2(e.x);
+        let t = a.sub(Interval::point(phi));
+        let xe = t.cos().scale(r);
+        let se = t.sin().scale(r);
+        let ye_rho = b.mul(se).sub(d.scale(e.z));
+        let ze_rho = d.mul(se).add(b.scale(e.z)).neg();
+        // t ∝ (ρ·(Xe·Zρ − X·Zeρ), Yeρ·Zρ − Yρ·Zeρ) with the positive factor ρ².
+        let tx = rho.mul(xe.mul(z_rho).sub(x.mul(ze_rho)));
+        let ty = ye_rho.mul(z_rho).sub(y_rho.mul(ze_rho));
+        let (tx, ty) = Self::tilt_interval(cell.get(Dim::Tilt), tx, ty);
+        Some([tx, ty])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pose(a_deg: f64, b: f64, d: f64) -> Pose {
+        Pose { azimuth: a_deg.to_radians(), elevation: b, tilt: 0.0, depth: d, u: 0.0, v: 0.0 }
+    }
+
+    #[test]
+    fn closed_form_matches_rotation() {
+        for (k, &a) in [-170.0, -90.0, -33.0, 0.0, 45.0, 90.0, 179.0].iter().enumerate() {
+            let mut ps = pose(a, 0.3 * k as f64, 5.0 + k as f64);
+            ps.tilt = 0.05 * k as f64 - 0.1;
+            let r = Camera::rotation(&ps);
+            // Proper rotation.
+            assert!((r * r.transpose() - DMat3::IDENTITY).abs_diff_eq(DMat3::ZERO, 1e-12));
+            assert!((r.determinant() - 1.0).abs() < 1e-12);
+            let p = DVec3::new(1.2, -0.7, 0.4);
+            let c1 = r * (p - Camera::centre(&ps));
+            let c2 = Camera::to_camera(p, &ps);
+            assert!((c1 - c2).length() < 1e-12, "{c1} vs {c2}");
+            // The origin projects to the principal point.
+            let cam = Camera::new(500, 375).unwrap();
+            let o = cam.project(DVec3::ZERO, &ps).unwrap();
+            assert!((o - cam.principal_point()).length() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn side_view_front_goes_right_and_up_is_up() {
+        // a = 0: camera on the car's right (−y), looking along +y. The car's
+        // front (+x) appears on the right of the image, its roof (+z) above.
+        let cam = Camera::new(500, 375).unwrap();
+        let ps = pose(0.0, 0.0, 10.0);
+        let front = cam.project(DVec3::new(2.0, 0.0, 0.0), &ps).unwrap();
+        let roof = cam.project(DVec3::new(0.0, 0.0, 1.0), &ps).unwrap();
+        assert!(front.x > 250.0);
+        assert!(roof.y < 187.5);
+    }
+
+    #[test]
+    fn translation_shifts_by_f_tan() {
+        let cam = Camera::new(640, 480).unwrap();
+        let mut ps = pose(30.0, 1.0, 8.0);
+        let p = DVec3::new(0.5, 0.2, 0.1);
+        let a = cam.project(p, &ps).unwrap();
+        ps.u = 0.2;
+        ps.v = -0.1;
+        let b = cam.project(p, &ps).unwrap();
+        let f = cam.focal();
+        assert!((b.x - a.x - f * 0.2f64.tan()).abs() < 1e-9);
+        assert!((b.y - a.y - f * (-0.1f64).tan()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn direction_matches_finite_difference() {
+        let cam = Camera::new(500, 375).unwrap();
+        let mut ps = pose(37.0, 1.5, 7.0);
+        ps.tilt = 0.1;
+        let p = DVec3::new(1.0, 0.5, -0.3);
+        let e = DVec3::new(0.3, -0.8, 0.5).normalize();
+        let t = cam.project_direction(p, e, &ps).unwrap().normalize();
+        let h = 1e-6;
+        let fd = (cam.project(p + h * e, &ps).unwrap() - cam.project(p - h * e, &ps).unwrap())
+            .normalize();
+        assert!((t - fd).length() < 1e-6, "{t} vs {fd}");
+    }
+
+    #[test]
+    fn zero_size_is_an_error() {
+        assert!(matches!(Camera::new(0, 10), Err(Error::ZeroSizeCamera { .. })));
+        assert!(Camera::with_hfov(10, 10, 0.0).is_err());
+    }
+}

@@ -1,0 +1,4 @@
+//! Integration tests of the geometry crate.
+#![allow(clippy::unwrap_used)]
+mod meshes;
+mod projection;
