@@ -1,0 +1,92 @@
+//! Max-flow of a DIMACS file, timed like the PyMaxflow peer
+//! (`../shared/peers/peer_maxflow.py`): the graph is rebuilt before every
+//! run (untimed) and only `maxflow()` is timed; the median of the timed runs
+//! is printed.
+//!
+//! ```text
+//! cargo run --release -p maxflow --example dimacs -- FILE.max [--runs 5] [--warmup 1]
+//! ```
+//! Last line: `flow=<value> seconds=<median max-flow time>`.
+#![allow(clippy::print_stdout)]
+
+use std::fs::File;
+use std::io::BufReader;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use maxflow::{Dimacs, Segment};
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run() -> Result<(), String> {
+    let mut args = std::env::args().skip(1);
+    let mut path = None;
+    let mut runs = 5usize;
+    let mut warmup = 1usize;
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--runs" | "--warmup" => {
+                let v = args.next().ok_or(format!("{a} needs a value"))?;
+                let n: usize = v.parse().map_err(|_| format!("{a}: `{v}` is not a count"))?;
+                if a == "--runs" {
+                    runs = n.max(1);
+                } else {
+                    warmup = n;
+                }
+            }
+            "-h" | "--help" => {
+                println!("usage: dimacs FILE.max [--runs N] [--warmup N]");
+                return Ok(());
+            }
+            _ if path.is_none() => path = Some(a),
+            _ => return Err(format!("unexpected argument `{a}`")),
+        }
+    }
+    let path = path.ok_or("usage: dimacs FILE.max [--runs N] [--warmup N]")?;
+    let file = File::open(&path).map_err(|e| format!("{path}: {e}"))?;
+    let problem = Dimacs::read(BufReader::new(file)).map_err(|e| format!("{path}: {e}"))?;
+
+    let mut times = Vec::with_capacity(runs);
+    let mut flows = Vec::with_capacity(runs);
+    let mut last = None;
+    for k in 0..warmup + runs {
+        let mut g = problem.to_graph().map_err(|e| format!("{path}: {e}"))?;
+        let t0 = Instant::now();
+        let f = g.maxflow();
+        let dt = t0.elapsed().as_secs_f64();
+        if k >= warmup {
+            times.push(dt);
+            flows.push(f);
+        }
+        last = Some(g);
+    }
+    if flows.windows(2).any(|w| w[0] != w[1]) {
+        return Err(format!("runs disagree on the flow: {flows:?}"));
+    }
+    let g = last.ok_or("no run")?;
+    let sink_side = (0..g.graph.node_count()).filter(|&i| g.graph.what_segment(i) == Segment::Sink).count();
+    let info = g.graph.info();
+    times.sort_by(f64::total_cmp);
+    let median = times[times.len() / 2];
+    println!(
+        "info: nodes={} edges={} source_side_nodes={} growths={} augmentations={} orphans={} min={:.6} max={:.6}",
+        g.graph.node_count() + 2,
+        g.graph.edge_count(),
+        g.graph.node_count() - sink_side,
+        info.growths,
+        info.augmentations,
+        info.orphans,
+        times[0],
+        times[times.len() - 1]
+    );
+    println!("flow={} seconds={median:.6}", flows[0]);
+    Ok(())
+}
