@@ -72,7 +72,8 @@ fn run() -> Result<(), String> {
         return Err(format!("runs disagree on the flow: {flows:?}"));
     }
     let g = last.ok_or("no run")?;
-    let sink_side = (0..g.graph.node_count()).filter(|&i| g.graph.what_segment(i) == Segment::Sink).count();
+    let sink_side =
+        (0..g.graph.node_count()).filter(|&i| g.graph.what_segment(i) == Segment::Sink).count();
     let info = g.graph.info();
     times.sort_by(f64::total_cmp);
     let median = times[times.len() / 2];

@@ -107,7 +107,8 @@ impl Dimacs {
                     arcs.reserve(m.min(1 << 26));
                 }
                 "n" => {
-                    let (nodes, _) = header.ok_or_else(|| err(line, "node line before the problem line"))?;
+                    let (nodes, _) =
+                        header.ok_or_else(|| err(line, "node line before the problem line"))?;
                     let id: usize = parse_num(line, toks.next(), "node id")?;
                     if id == 0 || id > nodes {
                         return Err(err(line, format!("node id {id} out of range 1..={nodes}")));
@@ -116,7 +117,10 @@ impl Dimacs {
                         Some("s") => &mut source,
                         Some("t") => &mut sink,
                         other => {
-                            return Err(err(line, format!("node designator {other:?} is not s or t")))
+                            return Err(err(
+                                line,
+                                format!("node designator {other:?} is not s or t"),
+                            ))
                         }
                     };
                     if slot.is_some() {
@@ -125,13 +129,17 @@ impl Dimacs {
                     *slot = Some((id - 1) as u32);
                 }
                 "a" => {
-                    let (nodes, _) = header.ok_or_else(|| err(line, "arc line before the problem line"))?;
+                    let (nodes, _) =
+                        header.ok_or_else(|| err(line, "arc line before the problem line"))?;
                     let u: usize = parse_num(line, toks.next(), "arc tail")?;
                     let v: usize = parse_num(line, toks.next(), "arc head")?;
                     let cap: i64 = parse_num(line, toks.next(), "arc capacity")?;
                     for id in [u, v] {
                         if id == 0 || id > nodes {
-                            return Err(err(line, format!("node id {id} out of range 1..={nodes}")));
+                            return Err(err(
+                                line,
+                                format!("node id {id} out of range 1..={nodes}"),
+                            ));
                         }
                     }
                     if cap < 0 {
@@ -152,7 +160,10 @@ impl Dimacs {
             return Err(err(0, format!("source and sink are the same node {}", source + 1)));
         }
         if arcs.len() != m {
-            return Err(err(0, format!("problem line announces {m} arcs, file has {}", arcs.len())));
+            return Err(err(
+                0,
+                format!("problem line announces {m} arcs, file has {}", arcs.len()),
+            ));
         }
         Ok(Dimacs { nodes, source, sink, arcs })
     }

@@ -176,7 +176,15 @@ impl<T: Capacity> Graph<T> {
         }
         self.nodes.resize(
             first + n,
-            Node { first: NONE, parent: NONE, next: NONE, ts: 0, dist: 0, tr_cap: T::ZERO, is_sink: false },
+            Node {
+                first: NONE,
+                parent: NONE,
+                next: NONE,
+                ts: 0,
+                dist: 0,
+                tr_cap: T::ZERO,
+                is_sink: false,
+            },
         );
         Ok(first)
     }
@@ -203,7 +211,10 @@ impl<T: Capacity> Graph<T> {
         for c in [cap, rev_cap] {
             // `!(c >= 0)` also catches NaN.
             if !c.is_finite() || c < T::ZERO || c.partial_cmp(&T::ZERO).is_none() {
-                return Err(Error::BadCapacity { what: format!("edge {i} -> {j}"), value: c.to_string() });
+                return Err(Error::BadCapacity {
+                    what: format!("edge {i} -> {j}"),
+                    value: c.to_string(),
+                });
             }
         }
         if self.arcs.len() + 2 > MAX_INDEX {
