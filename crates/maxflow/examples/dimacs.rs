@@ -14,7 +14,7 @@ use std::io::BufReader;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use maxflow::{Dimacs, Segment};
+use maxflow::{Capacity, Dimacs, Segment};
 
 fn main() -> ExitCode {
     match run() {
@@ -54,11 +54,26 @@ fn run() -> Result<(), String> {
     let file = File::open(&path).map_err(|e| format!("{path}: {e}"))?;
     let problem = Dimacs::read(BufReader::new(file)).map_err(|e| format!("{path}: {e}"))?;
 
+    // 32-bit capacities are exact when the total capacity fits (no flow or
+    // residual can exceed it) and make arcs 12 bytes instead of 16.
+    if i32::try_from(problem.total_capacity()).is_ok() {
+        measure::<i32>(&path, &problem, runs, warmup)
+    } else {
+        measure::<i64>(&path, &problem, runs, warmup)
+    }
+}
+
+fn measure<T: Capacity>(
+    path: &str,
+    problem: &Dimacs,
+    runs: usize,
+    warmup: usize,
+) -> Result<(), String> {
     let mut times = Vec::with_capacity(runs);
     let mut flows = Vec::with_capacity(runs);
     let mut last = None;
     for k in 0..warmup + runs {
-        let mut g = problem.to_graph().map_err(|e| format!("{path}: {e}"))?;
+        let mut g = problem.to_graph_as::<T>().map_err(|e| format!("{path}: {e}"))?;
         let t0 = Instant::now();
         let f = g.maxflow();
         let dt = t0.elapsed().as_secs_f64();
@@ -78,7 +93,8 @@ fn run() -> Result<(), String> {
     times.sort_by(f64::total_cmp);
     let median = times[times.len() / 2];
     println!(
-        "info: nodes={} edges={} source_side_nodes={} growths={} augmentations={} orphans={} min={:.6} max={:.6}",
+        "info: capacity={} nodes={} edges={} source_side_nodes={} growths={} augmentations={} orphans={} min={:.6} max={:.6}",
+        std::any::type_name::<T>(),
         g.graph.node_count() + 2,
         g.graph.edge_count(),
         g.graph.node_count() - sink_side,

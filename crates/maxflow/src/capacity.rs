@@ -30,6 +30,8 @@ pub trait Capacity:
     fn is_finite(self) -> bool;
     /// The value as `f64`.
     fn to_f64(self) -> f64;
+    /// The integer `v` in this type, if it is represented exactly.
+    fn from_i64_exact(v: i64) -> Option<Self>;
 }
 
 macro_rules! int_capacity {
@@ -40,20 +42,27 @@ macro_rules! int_capacity {
             fn is_finite(self) -> bool { true }
             #[inline]
             fn to_f64(self) -> f64 { self as f64 }
+            #[inline]
+            fn from_i64_exact(v: i64) -> Option<Self> { <$t>::try_from(v).ok() }
         }
     )*};
 }
 int_capacity!(i32, i64);
 
 macro_rules! float_capacity {
-    ($($t:ty),*) => {$(
+    ($($t:ty, $mant:expr);*) => {$(
         impl Capacity for $t {
             const ZERO: Self = 0.0;
             #[inline]
             fn is_finite(self) -> bool { <$t>::is_finite(self) }
             #[inline]
             fn to_f64(self) -> f64 { self as f64 }
+            #[inline]
+            fn from_i64_exact(v: i64) -> Option<Self> {
+                // Integers up to 2^mantissa bits are exact in binary floats.
+                (v.unsigned_abs() <= 1u64 << $mant).then_some(v as $t)
+            }
         }
     )*};
 }
-float_capacity!(f32, f64);
+float_capacity!(f32, 24; f64, 53);

@@ -7,6 +7,7 @@
 
 use std::io::{BufRead, Write};
 
+use crate::capacity::Capacity;
 use crate::error::{Error, Result};
 use crate::graph::Graph;
 
@@ -37,18 +38,18 @@ pub struct Dimacs {
 /// A [`Graph`] built from a [`Dimacs`] problem, with the mapping of DIMACS
 /// nodes to graph nodes.
 #[derive(Clone, Debug)]
-pub struct DimacsGraph {
+pub struct DimacsGraph<T: Capacity = i64> {
     /// The graph (source and sink are its terminals, not nodes).
-    pub graph: Graph<i64>,
+    pub graph: Graph<T>,
     /// For each DIMACS node, its graph node (`None` for source and sink).
     pub node_of: Vec<Option<u32>>,
     /// Capacity of arcs straight from source to sink (always saturated).
-    pub direct_flow: i64,
+    pub direct_flow: T,
 }
 
-impl DimacsGraph {
+impl<T: Capacity> DimacsGraph<T> {
     /// Runs the max-flow and returns the DIMACS problem's flow value.
-    pub fn maxflow(&mut self) -> i64 {
+    pub fn maxflow(&mut self) -> T {
         self.graph.maxflow() + self.direct_flow
     }
 }
@@ -192,7 +193,35 @@ impl Dimacs {
     ///
     /// # Errors
     /// [`Error::TooLarge`] if the graph does not fit in 32-bit indices.
-    pub fn to_graph(&self) -> Result<DimacsGraph> {
+    pub fn to_graph(&self) -> Result<DimacsGraph<i64>> {
+        self.to_graph_as::<i64>()
+    }
+
+    /// The sum of all arc capacities: an upper bound on every flow, residual
+    /// and terminal capacity of the graph. When it fits a narrower type,
+    /// that type computes the flow exactly (see [`Dimacs::to_graph_as`]).
+    pub fn total_capacity(&self) -> i128 {
+        self.arcs.iter().map(|a| a.cap as i128).sum()
+    }
+
+    /// [`Dimacs::to_graph`] with capacities of type `T` (say `i32`, whose
+    /// arcs take 12 bytes instead of 16).
+    ///
+    /// # Errors
+    /// [`Error::TooLarge`] if the graph does not fit in 32-bit indices or a
+    /// capacity, or the total capacity, is not exact in `T`.
+    pub fn to_graph_as<T: Capacity>(&self) -> Result<DimacsGraph<T>> {
+        let total = i64::try_from(self.total_capacity()).ok();
+        if total.and_then(T::from_i64_exact).is_none() {
+            return Err(Error::TooLarge {
+                what: format!(
+                    "total capacity {} for the capacity type {}",
+                    self.total_capacity(),
+                    std::any::type_name::<T>()
+                ),
+            });
+        }
+        let cap = |c: i64| T::from_i64_exact(c).expect("each capacity is at most the total");
         let (s, t) = (self.source, self.sink);
         let mut node_of = vec![None; self.nodes];
         let mut k = 0u32;
@@ -203,7 +232,7 @@ impl Dimacs {
             }
         }
         let idx = |id: u32| node_of[id as usize].expect("not a terminal");
-        let mut graph = Graph::<i64>::with_capacity(k as usize, 0);
+        let mut graph = Graph::<T>::with_capacity(k as usize, 0);
         graph.try_add_nodes(k as usize)?;
         let mut direct_flow = 0i64;
         // (lo, hi, cap lo→hi, cap hi→lo), merged after sorting.
@@ -240,19 +269,19 @@ impl Dimacs {
                 }
                 _ => {
                     if let Some(m) = merged.replace(p) {
-                        graph.add_edge(m.0 as usize, m.1 as usize, m.2, m.3)?;
+                        graph.add_edge(m.0 as usize, m.1 as usize, cap(m.2), cap(m.3))?;
                     }
                 }
             }
         }
         if let Some(m) = merged {
-            graph.add_edge(m.0 as usize, m.1 as usize, m.2, m.3)?;
+            graph.add_edge(m.0 as usize, m.1 as usize, cap(m.2), cap(m.3))?;
         }
         for i in 0..k as usize {
             if src[i] != 0 || snk[i] != 0 {
-                graph.push_tweights(i, src[i], snk[i]);
+                graph.push_tweights(i, cap(src[i]), cap(snk[i]));
             }
         }
-        Ok(DimacsGraph { graph, node_of, direct_flow })
+        Ok(DimacsGraph { graph, node_of, direct_flow: cap(direct_flow) })
     }
 }

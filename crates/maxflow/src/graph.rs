@@ -46,6 +46,9 @@ struct Node<T> {
     first: u32,
     /// Arc to the parent, or `NONE` (free), `TERMINAL`, `ORPHAN`.
     parent: u32,
+    /// The parent node (the head of `parent`) when `parent` is an arc. Kept
+    /// beside the arc so that walks up a tree chase one link per step.
+    parent_node: u32,
     /// Next node in the active queue; `NONE` = not active, a self-link
     /// marks the tail.
     next: u32,
@@ -179,6 +182,7 @@ impl<T: Capacity> Graph<T> {
             Node {
                 first: NONE,
                 parent: NONE,
+                parent_node: NONE,
                 next: NONE,
                 ts: 0,
                 dist: 0,
@@ -300,19 +304,62 @@ impl<T: Capacity> Graph<T> {
         (self.arcs[2 * k].r_cap, self.arcs[2 * k + 1].r_cap)
     }
 
+    // ------------------------------------------------------------- access
+
+    // The hot loops below index nodes and arcs by the `u32` links stored in
+    // the graph. Every stored link is a valid index or one of the sentinels,
+    // which the loops test for before following a link: `push_edge` writes
+    // heads and list links only after bounds-checked indexing of both end
+    // nodes, and the algorithm only ever stores indices read from those
+    // links. The accessors therefore skip the bounds check in release
+    // builds and keep it (debug_assert) in debug builds and tests.
+
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    fn node(&self, i: u32) -> &Node<T> {
+        debug_assert!((i as usize) < self.nodes.len());
+        // SAFETY: `i` is a stored link, valid by the invariant above.
+        unsafe { self.nodes.get_unchecked(i as usize) }
+    }
+
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    fn node_mut(&mut self, i: u32) -> &mut Node<T> {
+        debug_assert!((i as usize) < self.nodes.len());
+        // SAFETY: as in `node`.
+        unsafe { self.nodes.get_unchecked_mut(i as usize) }
+    }
+
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    fn arc(&self, a: u32) -> &Arc<T> {
+        debug_assert!((a as usize) < self.arcs.len());
+        // SAFETY: `a` is a stored link (or its sister `a ^ 1`, which exists
+        // because arcs are pushed in pairs), valid by the invariant above.
+        unsafe { self.arcs.get_unchecked(a as usize) }
+    }
+
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    fn arc_mut(&mut self, a: u32) -> &mut Arc<T> {
+        debug_assert!((a as usize) < self.arcs.len());
+        // SAFETY: as in `arc`.
+        unsafe { self.arcs.get_unchecked_mut(a as usize) }
+    }
+
     // ----------------------------------------------------------------- queue
 
     #[inline]
     fn set_active(&mut self, i: u32) {
-        if self.nodes[i as usize].next == NONE {
+        if self.node(i).next == NONE {
             let last = self.queue_last[1];
             if last != NONE {
-                self.nodes[last as usize].next = i;
+                self.node_mut(last).next = i;
             } else {
                 self.queue_first[1] = i;
             }
             self.queue_last[1] = i;
-            self.nodes[i as usize].next = i;
+            self.node_mut(i).next = i;
         }
     }
 
@@ -331,15 +378,15 @@ impl<T: Capacity> Graph<T> {
                     return NONE;
                 }
             }
-            let nx = self.nodes[i as usize].next;
+            let nx = self.node(i).next;
             if nx == i {
                 self.queue_first[0] = NONE;
                 self.queue_last[0] = NONE;
             } else {
                 self.queue_first[0] = nx;
             }
-            self.nodes[i as usize].next = NONE;
-            if self.nodes[i as usize].parent != NONE {
+            self.node_mut(i).next = NONE;
+            if self.node(i).parent != NONE {
                 return i;
             }
         }
@@ -395,8 +442,8 @@ impl<T: Capacity> Graph<T> {
         loop {
             let mut i = current;
             if i != NONE {
-                self.nodes[i as usize].next = NONE;
-                if self.nodes[i as usize].parent == NONE {
+                self.node_mut(i).next = NONE;
+                if self.node(i).parent == NONE {
                     i = NONE;
                 }
             }
@@ -411,7 +458,7 @@ impl<T: Capacity> Graph<T> {
             self.tick();
             if middle != NONE {
                 // Keep `i` marked active while it is processed again.
-                self.nodes[i as usize].next = i;
+                self.node_mut(i).next = i;
                 current = i;
                 self.augment(middle);
                 self.adopt();
@@ -426,16 +473,17 @@ impl<T: Capacity> Graph<T> {
     /// the source tree to the sink tree) of an augmenting path, or `NONE`.
     #[inline]
     fn grow(&mut self, i: u32) -> u32 {
-        let ni = self.nodes[i as usize];
+        let ni = *self.node(i);
         let mut a = ni.first;
         if !ni.is_sink {
             while a != NONE {
-                let arc = self.arcs[a as usize];
+                let arc = *self.arc(a);
                 if arc.r_cap != T::ZERO {
-                    let nj = &mut self.nodes[arc.head as usize];
+                    let nj = self.node_mut(arc.head);
                     if nj.parent == NONE {
                         nj.is_sink = false;
                         nj.parent = a ^ 1;
+                        nj.parent_node = i;
                         nj.ts = ni.ts;
                         nj.dist = ni.dist + 1;
                         self.set_active(arc.head);
@@ -443,6 +491,7 @@ impl<T: Capacity> Graph<T> {
                         return a;
                     } else if nj.ts <= ni.ts && nj.dist > ni.dist {
                         nj.parent = a ^ 1;
+                        nj.parent_node = i;
                         nj.ts = ni.ts;
                         nj.dist = ni.dist + 1;
                     }
@@ -451,12 +500,13 @@ impl<T: Capacity> Graph<T> {
             }
         } else {
             while a != NONE {
-                let arc = self.arcs[a as usize];
-                if self.arcs[(a ^ 1) as usize].r_cap != T::ZERO {
-                    let nj = &mut self.nodes[arc.head as usize];
+                let arc = *self.arc(a);
+                if self.arc(a ^ 1).r_cap != T::ZERO {
+                    let nj = self.node_mut(arc.head);
                     if nj.parent == NONE {
                         nj.is_sink = true;
                         nj.parent = a ^ 1;
+                        nj.parent_node = i;
                         nj.ts = ni.ts;
                         nj.dist = ni.dist + 1;
                         self.set_active(arc.head);
@@ -464,6 +514,7 @@ impl<T: Capacity> Graph<T> {
                         return a ^ 1;
                     } else if nj.ts <= ni.ts && nj.dist > ni.dist {
                         nj.parent = a ^ 1;
+                        nj.parent_node = i;
                         nj.ts = ni.ts;
                         nj.dist = ni.dist + 1;
                     }
@@ -476,13 +527,13 @@ impl<T: Capacity> Graph<T> {
 
     #[inline]
     fn set_orphan_front(&mut self, i: u32) {
-        self.nodes[i as usize].parent = ORPHAN;
+        self.node_mut(i).parent = ORPHAN;
         self.orphan_stack.push(i);
     }
 
     #[inline]
     fn set_orphan_rear(&mut self, i: u32) {
-        self.nodes[i as usize].parent = ORPHAN;
+        self.node_mut(i).parent = ORPHAN;
         self.orphan_queue.push_back(i);
     }
 
@@ -490,78 +541,82 @@ impl<T: Capacity> Graph<T> {
     /// root and makes orphans of the nodes whose tree arc saturates.
     fn augment(&mut self, middle: u32) {
         self.info.augmentations += 1;
-        let mut bottleneck = self.arcs[middle as usize].r_cap;
+        let mut bottleneck = self.arc(middle).r_cap;
         // Source side: from the tail of `middle` up to the source root.
-        let mut i = self.arcs[(middle ^ 1) as usize].head;
+        let mut i = self.arc(middle ^ 1).head;
         loop {
-            let a = self.nodes[i as usize].parent;
+            let n = self.node(i);
+            let (a, up) = (n.parent, n.parent_node);
             if a == TERMINAL {
                 break;
             }
-            let c = self.arcs[(a ^ 1) as usize].r_cap;
+            let c = self.arc(a ^ 1).r_cap;
             if bottleneck > c {
                 bottleneck = c;
             }
-            i = self.arcs[a as usize].head;
+            i = up;
         }
-        let c = self.nodes[i as usize].tr_cap;
+        let c = self.node(i).tr_cap;
         if bottleneck > c {
             bottleneck = c;
         }
         // Sink side: from the head of `middle` down to the sink root.
-        let mut i = self.arcs[middle as usize].head;
+        let mut i = self.arc(middle).head;
         loop {
-            let a = self.nodes[i as usize].parent;
+            let n = self.node(i);
+            let (a, up) = (n.parent, n.parent_node);
             if a == TERMINAL {
                 break;
             }
-            let c = self.arcs[a as usize].r_cap;
+            let c = self.arc(a).r_cap;
             if bottleneck > c {
                 bottleneck = c;
             }
-            i = self.arcs[a as usize].head;
+            i = up;
         }
-        let c = -self.nodes[i as usize].tr_cap;
+        let c = -self.node(i).tr_cap;
         if bottleneck > c {
             bottleneck = c;
         }
 
-        self.arcs[(middle ^ 1) as usize].r_cap += bottleneck;
-        self.arcs[middle as usize].r_cap -= bottleneck;
-        let mut i = self.arcs[(middle ^ 1) as usize].head;
+        self.arc_mut(middle ^ 1).r_cap += bottleneck;
+        self.arc_mut(middle).r_cap -= bottleneck;
+        let mut i = self.arc(middle ^ 1).head;
         loop {
-            let a = self.nodes[i as usize].parent;
+            let n = self.node(i);
+            let (a, up) = (n.parent, n.parent_node);
             if a == TERMINAL {
                 break;
             }
-            self.arcs[a as usize].r_cap += bottleneck;
-            let s = &mut self.arcs[(a ^ 1) as usize].r_cap;
+            self.arc_mut(a).r_cap += bottleneck;
+            let s = &mut self.arc_mut(a ^ 1).r_cap;
             *s -= bottleneck;
             if *s == T::ZERO {
                 self.set_orphan_front(i);
             }
-            i = self.arcs[a as usize].head;
+            i = up;
         }
-        let t = &mut self.nodes[i as usize].tr_cap;
+        let t = &mut self.node_mut(i).tr_cap;
         *t -= bottleneck;
         if *t == T::ZERO {
             self.set_orphan_front(i);
         }
-        let mut i = self.arcs[middle as usize].head;
+        let mut i = self.arc(middle).head;
         loop {
-            let a = self.nodes[i as usize].parent;
+            let n = self.node(i);
+            let (a, up) = (n.parent, n.parent_node);
             if a == TERMINAL {
                 break;
             }
-            self.arcs[(a ^ 1) as usize].r_cap += bottleneck;
-            let s = &mut self.arcs[a as usize].r_cap;
+            self.arc_mut(a ^ 1).r_cap += bottleneck;
+            let s = &mut self.arc_mut(a).r_cap;
             *s -= bottleneck;
             if *s == T::ZERO {
                 self.set_orphan_front(i);
             }
-            i = self.arcs[a as usize].head;
+            i = up;
         }
-        let t = &mut self.nodes[i as usize].tr_cap;
+        let t = &mut self.node_mut(i).tr_cap;
         *t += bottleneck;
         if *t == T::ZERO {
             self.set_orphan_front(i);
@@ -585,31 +640,31 @@ impl<T: Capacity> Graph<T> {
     /// orphans of its children.
     fn process_orphan(&mut self, i: u32) {
         self.info.orphans += 1;
-        let sink = self.nodes[i as usize].is_sink;
+        let sink = self.node(i).is_sink;
         let time = self.time;
         let mut a0_min = NONE;
         let mut d_min = INFINITE_D;
-        let mut a0 = self.nodes[i as usize].first;
+        let mut a0 = self.node(i).first;
         while a0 != NONE {
             // Residual capacity toward `i` along the candidate arc: for the
             // source tree j → i (the sister), for the sink tree i → j.
             let toward = if sink { a0 } else { a0 ^ 1 };
-            let arc = self.arcs[a0 as usize];
-            if self.arcs[toward as usize].r_cap != T::ZERO {
+            let arc = *self.arc(a0);
+            if self.arc(toward).r_cap != T::ZERO {
                 let mut j = arc.head;
-                let nj = self.nodes[j as usize];
+                let nj = *self.node(j);
                 if nj.is_sink == sink && nj.parent != NONE {
                     // Does j still reach its terminal? Count the depth.
                     let mut d: u32 = 0;
                     loop {
-                        let n = self.nodes[j as usize];
+                        let n = *self.node(j);
                         if n.ts == time {
                             d = d.saturating_add(n.dist);
                             break;
                         }
                         d += 1;
                         if n.parent == TERMINAL {
-                            let n = &mut self.nodes[j as usize];
+                            let n = self.node_mut(j);
                             n.ts = time;
                             n.dist = 1;
                             break;
@@ -618,7 +673,7 @@ impl<T: Capacity> Graph<T> {
                             d = INFINITE_D;
                             break;
                         }
-                        j = self.arcs[n.parent as usize].head;
+                        j = n.parent_node;
                     }
                     if d < INFINITE_D {
                         if d < d_min {
@@ -627,12 +682,12 @@ impl<T: Capacity> Graph<T> {
                         }
                         // Stamp the path just walked with its distances.
                         let mut j = arc.head;
-                        while self.nodes[j as usize].ts != time {
-                            let n = &mut self.nodes[j as usize];
+                        while self.node(j).ts != time {
+                            let n = self.node_mut(j);
                             n.ts = time;
                             n.dist = d;
                             d = d.wrapping_sub(1);
-                            j = self.arcs[n.parent as usize].head;
+                            j = n.parent_node;
                         }
                     }
                 }
@@ -641,28 +696,27 @@ impl<T: Capacity> Graph<T> {
         }
 
         if a0_min != NONE {
-            let n = &mut self.nodes[i as usize];
+            let up = self.arc(a0_min).head;
+            let n = self.node_mut(i);
             n.parent = a0_min;
+            n.parent_node = up;
             n.ts = time;
             n.dist = d_min + 1;
             return;
         }
         // No parent: `i` becomes free.
-        self.nodes[i as usize].parent = NONE;
-        let mut a0 = self.nodes[i as usize].first;
+        self.node_mut(i).parent = NONE;
+        let mut a0 = self.node(i).first;
         while a0 != NONE {
-            let arc = self.arcs[a0 as usize];
+            let arc = *self.arc(a0);
             let j = arc.head;
-            let nj = self.nodes[j as usize];
+            let nj = *self.node(j);
             if nj.is_sink == sink && nj.parent != NONE {
                 let toward = if sink { a0 } else { a0 ^ 1 };
-                if self.arcs[toward as usize].r_cap != T::ZERO {
+                if self.arc(toward).r_cap != T::ZERO {
                     self.set_active(j);
                 }
-                if nj.parent != TERMINAL
-                    && nj.parent != ORPHAN
-                    && self.arcs[nj.parent as usize].head == i
-                {
+                if nj.parent != TERMINAL && nj.parent != ORPHAN && nj.parent_node == i {
                     self.set_orphan_rear(j);
                 }
             }
