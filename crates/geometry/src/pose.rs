@@ -364,21 +364,24 @@ impl PoseSpace {
         self.leaf_counts().iter().fold(1u64, |a, &b| a.saturating_mul(b))
     }
 
-    /// The leaf cell with grid index `idx` (per parameter, `< leaf_counts`).
-    /// Leaves are the cells that repeated bisection of the root reaches, so
-    /// an exhaustive search over them sees exactly the cells branch and bound
-    /// can return.
+    /// The leaf cell with grid index `idx` (per parameter, `< leaf_counts`;
+    /// larger indices are clamped). Each interval is found by the same
+    /// midpoint bisections branch and bound performs (the bits of the index
+    /// choose the halves, most significant first), so the cell is bitwise
+    /// identical to the one the search reaches.
     pub fn leaf(&self, idx: [u64; 6]) -> PoseCell {
-        let counts = self.leaf_counts();
+        let depths = self.leaf_depths();
         let mut cell = self.root;
         for d in Dim::ALL {
             let k = d as usize;
-            let iv = self.root.get(d);
-            let n = counts[k] as f64;
-            let i = idx[k].min(counts[k] - 1) as f64;
-            let lo = if i == 0.0 { iv.lo() } else { iv.lo() + iv.width() * (i / n) };
-            let hi = if i + 1.0 == n { iv.hi() } else { iv.lo() + iv.width() * ((i + 1.0) / n) };
-            cell.dims[k] = Interval::hull_of(lo, hi);
+            let depth = depths[k];
+            let i = idx[k].min((1u64 << depth) - 1);
+            let mut iv = self.root.get(d);
+            for bit in (0..depth).rev() {
+                let (lo, hi) = iv.bisect();
+                iv = if (i >> bit) & 1 == 0 { lo } else { hi };
+            }
+            cell.dims[k] = iv;
         }
         cell
     }
@@ -418,6 +421,13 @@ mod tests {
         }
         assert_eq!(n, 6 + 2 + 5 + 4 + 4);
         assert_eq!(cell, s.leaf([0; 6]));
+        // The last leaf too, through the upper halves.
+        let mut cell = s.root();
+        while let Some((_, _, b)) = s.bisect(&cell) {
+            cell = b;
+        }
+        assert_eq!(cell, s.leaf([63, 3, 0, 31, 15, 15]));
+        assert_eq!(cell, s.leaf_at(s.leaf_count() - 1));
     }
 
     #[test]

@@ -1,0 +1,133 @@
+//! The exhaustive oracle: every leaf cell of the space, bounded and scored.
+
+use std::cmp::Ordering;
+
+use geometry::{Pose, PoseCell, PoseSpace};
+
+use crate::code::CellCode;
+use crate::error::{Error, Result};
+use crate::objective::Objective;
+use crate::search::violates;
+
+/// The result of [`exhaustive`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExhaustiveResult {
+    /// The leaf of largest bound (ties: the canonically smallest leaf, the
+    /// same rule as [`search`](crate::search)).
+    pub cell: PoseCell,
+    /// Its bound.
+    pub bound: f64,
+    /// The leaf centre of highest score.
+    pub pose: Pose,
+    /// Its score.
+    pub score: f64,
+    /// Number of leaves visited.
+    pub leaves: u64,
+    /// Leaves whose centre score exceeds their bound.
+    pub bound_violations: u64,
+}
+
+/// Per-leaf values folded by the reduction.
+#[derive(Clone, Copy)]
+struct Best {
+    bound: f64,
+    bound_code: CellCode,
+    score: f64,
+    score_code: CellCode,
+    violations: u64,
+}
+
+impl Best {
+    fn merge(self, o: Best) -> Best {
+        // Larger value wins; ties go to the canonically smaller code, so the
+        // merge is associative and commutative and the parallel reduction
+        // is deterministic.
+        let pick = |a: f64, ac: CellCode, b: f64, bc: CellCode| match a.total_cmp(&b) {
+            Ordering::Greater => (a, ac),
+            Ordering::Less => (b, bc),
+            Ordering::Equal => {
+                if ac.canonical_cmp(&bc) != Ordering::Greater {
+                    (a, ac)
+                } else {
+                    (b, bc)
+                }
+            }
+        };
+        let (bound, bound_code) = pick(self.bound, self.bound_code, o.bound, o.bound_code);
+        let (score, score_code) = pick(self.score, self.score_code, o.score, o.score_code);
+        Best { bound, bound_code, score, score_code, violations: self.violations + o.violations }
+    }
+}
+
+/// Evaluates [`Objective::bound`] and the centre [`Objective::score`] on
+/// every leaf of `space` (in parallel with the `parallel` feature) and
+/// returns the leaf of largest bound and the best centre. This is the
+/// oracle branch and bound is tested against; it is practical for spaces of
+/// up to a few million leaves with a cheap objective.
+///
+/// # Errors
+/// [`Error::TooManyLeaves`] if the space has more than `max_leaves` leaves,
+/// [`Error::NotANumber`] for a NaN score or bound.
+pub fn exhaustive<O: Objective + ?Sized>(
+    objective: &O,
+    space: &PoseSpace,
+    max_leaves: u64,
+) -> Result<ExhaustiveResult> {
+    let leaves = space.leaf_count();
+    if leaves > max_leaves {
+        return Err(Error::TooManyLeaves { leaves, limit: max_leaves });
+    }
+    let depths = space.leaf_depths().map(|d| d as u8);
+    let counts = space.leaf_counts();
+    let root = space.root();
+    let visit = |i: u64| -> Result<Best> {
+        let mut idx = [0u32; 6];
+        let mut r = i;
+        for k in (0..6).rev() {
+            idx[k] = (r % counts[k]) as u32;
+            r /= counts[k];
+        }
+        let code = CellCode::from_parts(depths, idx);
+        let cell = code.decode(&root);
+        let bound = objective.bound(&cell);
+        if bound.is_nan() {
+            return Err(Error::NotANumber { what: "bound", cell: Box::new(cell) });
+        }
+        let score = objective.score(&cell.centre());
+        if score.is_nan() {
+            return Err(Error::NotANumber { what: "score", cell: Box::new(cell) });
+        }
+        Ok(Best {
+            bound,
+            bound_code: code,
+            score,
+            score_code: code,
+            violations: u64::from(violates(score, bound)),
+        })
+    };
+    #[cfg(feature = "parallel")]
+    let best = {
+        use rayon::prelude::*;
+        (0..leaves)
+            .into_par_iter()
+            .map(visit)
+            .try_reduce_with(|a, b| Ok(a.merge(b)))
+            .expect("a space has at least one leaf")?
+    };
+    #[cfg(not(feature = "parallel"))]
+    let best = {
+        let mut acc = visit(0)?;
+        for i in 1..leaves {
+            acc = acc.merge(visit(i)?);
+        }
+        acc
+    };
+    Ok(ExhaustiveResult {
+        cell: best.bound_code.decode(&root),
+        bound: best.bound,
+        pose: best.score_code.decode(&root).centre(),
+        score: best.score,
+        leaves,
+        bound_violations: best.violations,
+    })
+}

@@ -1,0 +1,216 @@
+//! Branch and bound against the exhaustive oracle, and the search options.
+
+use crate::toys::{circ, space_1d, space_6d, Bumps1d, Coupled, Lipschitz, Rng, Separable, Unsound};
+use bnb_pose::{
+    exhaustive, search, AzimuthLoss, Error, Objective, SearchInfo, SearchParams, Solution,
+    StopReason, WeightedSum,
+};
+use geometry::{Dim, Interval, PoseSpace};
+use std::f64::consts::{PI, TAU};
+
+fn strict() -> SearchParams {
+    SearchParams { fail_on_unsound_bound: true, ..SearchParams::default() }
+}
+
+/// Runs the search and checks it against the exhaustive oracle.
+fn agree(
+    obj: &dyn Objective,
+    space: &PoseSpace,
+    params: &SearchParams,
+    what: &str,
+) -> (Solution, SearchInfo) {
+    let (sol, info) = search(obj, space, params).unwrap();
+    let ex = exhaustive(obj, space, 1 << 20).unwrap();
+    assert_eq!(info.stop, StopReason::Optimal, "{what}");
+    assert_eq!(sol.cell, ex.cell, "{what}: B&B leaf differs from the exhaustive leaf");
+    assert_eq!(sol.cell_bound, ex.bound, "{what}");
+    assert!(sol.score <= ex.bound, "{what}: a score above the best leaf bound");
+    assert!(info.gap >= 0.0, "{what}: negative gap {}", info.gap);
+    assert_eq!(ex.bound_violations, 0, "{what}");
+    (sol, info)
+}
+
+#[test]
+fn one_dimensional_multimodal_equals_exhaustive() {
+    let space = space_1d();
+    for seed in 1..=200u64 {
+        let obj = Bumps1d::random(&mut Rng(seed));
+        let (sol, info) = agree(&obj, &space, &strict(), &format!("1-D seed {seed}"));
+        // The bound is exact, so the leaf holds the global maximum.
+        let ex = exhaustive(&obj, &space, 1 << 20).unwrap();
+        assert!(sol.score >= ex.score - 1e-12, "seed {seed}");
+        assert!(info.expanded < space.leaf_count(), "seed {seed}: no pruning at all");
+    }
+}
+
+#[test]
+fn separable_six_d_equals_exhaustive() {
+    let space = space_6d();
+    for seed in 1..=60u64 {
+        let obj = Separable::random(&mut Rng(seed), &space);
+        agree(&obj, &space, &strict(), &format!("separable seed {seed}"));
+        let batched = SearchParams { batch: 5, ..strict() };
+        agree(&obj, &space, &batched, &format!("separable seed {seed}, batch 5"));
+    }
+}
+
+#[test]
+fn coupled_six_d_equals_exhaustive() {
+    let space = space_6d();
+    for seed in 1..=60u64 {
+        let obj = Coupled::random(&mut Rng(1000 + seed), &space);
+        agree(&obj, &space, &strict(), &format!("coupled seed {seed}"));
+        let unpruned = SearchParams { prune: false, ..strict() };
+        agree(&obj, &space, &unpruned, &format!("coupled seed {seed}, no pruning"));
+    }
+}
+
+#[test]
+fn same_result_on_one_thread_or_many() {
+    let space = space_6d();
+    for seed in 1..=10u64 {
+        let obj = Coupled::random(&mut Rng(77 + seed), &space);
+        for batch in [1, 3, 8] {
+            let params = SearchParams { batch, ..strict() };
+            let run = |threads: usize| {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                pool.install(|| search(&obj, &space, &params).unwrap())
+            };
+            let (s1, i1) = run(1);
+            for t in [2, 4] {
+                let (s, mut i) = run(t);
+                assert_eq!(s, s1, "seed {seed} batch {batch} threads {t}");
+                i.elapsed = i1.elapsed;
+                assert_eq!(i, i1, "seed {seed} batch {batch} threads {t}");
+            }
+        }
+        let e1 = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let a = e1.install(|| exhaustive(&obj, &space, 1 << 20).unwrap());
+        let e3 = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
+        let b = e3.install(|| exhaustive(&obj, &space, 1 << 20).unwrap());
+        assert_eq!(a, b, "exhaustive, seed {seed}");
+    }
+}
+
+#[test]
+fn unsound_bounds_are_detected() {
+    let space = space_6d();
+    let obj = Unsound(Separable::random(&mut Rng(5), &space));
+    match search(&obj, &space, &strict()) {
+        Err(Error::UnsoundBound { score, bound, .. }) => assert!(score > bound),
+        other => panic!("expected an unsound-bound error, got {other:?}"),
+    }
+    let lenient = SearchParams { fail_on_unsound_bound: false, ..SearchParams::default() };
+    let (_, info) = search(&obj, &space, &lenient).unwrap();
+    assert!(info.bound_violations > 0);
+    let v = info.first_violation.unwrap();
+    assert!(v.score > v.bound && v.cell.get(Dim::Azimuth).lo() >= 0.0);
+    assert!(exhaustive(&obj, &space, 1 << 20).unwrap().bound_violations > 0);
+}
+
+#[test]
+fn budgets_targets_and_restrictions() {
+    let space = PoseSpace::default();
+    let obj = Lipschitz { c: [0.3, 1.2, 0.0, 20.0, 0.1, -0.1], l: [1.0, 1.0, 1.0, 0.2, 3.0, 3.0] };
+    let p = SearchParams { max_expansions: Some(25), ..strict() };
+    let (sol, info) = search(&obj, &space, &p).unwrap();
+    assert_eq!(info.stop, StopReason::NodeBudget);
+    assert!(info.budget_hit());
+    assert_eq!(info.expanded, 25);
+    assert!(sol.cell_bound >= sol.score);
+
+    let p = SearchParams { max_expansions: Some(7), batch: 4, ..strict() };
+    let (_, info) = search(&obj, &space, &p).unwrap();
+    assert_eq!(info.expanded, 7, "the batch is cut at the budget");
+
+    // The refinement rule: stop as soon as a centre beats the target.
+    let target = -0.5;
+    let p = SearchParams { stop_above: Some(target), ..strict() };
+    let (sol, info) = search(&obj, &space, &p).unwrap();
+    assert_eq!(info.stop, StopReason::Target);
+    assert!(sol.score > target);
+    let (full, full_info) = search(&obj, &space, &strict()).unwrap();
+    assert!(info.expanded < full_info.expanded);
+    assert!(full.score >= sol.score);
+
+    // A box prior on depth and u.
+    let restrict = space
+        .root()
+        .with(Dim::Depth, Interval::new(30.0, 40.0).unwrap())
+        .with(Dim::U, Interval::new(-0.2, 0.0).unwrap());
+    let p = SearchParams { restrict: Some(restrict), ..strict() };
+    let (sol, _) = search(&obj, &space, &p).unwrap();
+    assert!(restrict.contains_cell(&sol.cell) && restrict.contains(&sol.pose));
+    assert!((sol.pose.depth - 30.0).abs() < 1.5, "nearest feasible depth to 20 m is 30 m");
+
+    let outside = space.root().with(Dim::Depth, Interval::new(60.0, 70.0).unwrap());
+    let p = SearchParams { restrict: Some(outside), ..strict() };
+    assert!(matches!(search(&obj, &space, &p), Err(Error::EmptyRestriction { .. })));
+    let p = SearchParams { batch: 0, ..strict() };
+    assert!(matches!(search(&obj, &space, &p), Err(Error::InvalidParams { .. })));
+    assert!(matches!(exhaustive(&obj, &space, 1000), Err(Error::TooManyLeaves { .. })));
+}
+
+#[test]
+fn nan_objectives_are_errors() {
+    struct Nan;
+    impl Objective for Nan {
+        fn score(&self, _: &geometry::Pose) -> f64 {
+            f64::NAN
+        }
+        fn bound(&self, _: &geometry::PoseCell) -> f64 {
+            1.0
+        }
+    }
+    let r = search(&Nan, &space_1d(), &strict());
+    assert!(matches!(r, Err(Error::NotANumber { what: "score", .. })), "{r:?}");
+    assert!(matches!(exhaustive(&Nan, &space_1d(), 1 << 20), Err(Error::NotANumber { .. })));
+}
+
+#[test]
+fn azimuth_loss_bound_is_exact() {
+    let mut rng = Rng(3);
+    for _ in 0..2000 {
+        let target = rng.range(-PI, PI);
+        let loss = AzimuthLoss { target };
+        let lo = rng.range(-PI, PI);
+        let w = rng.range(0.0, 1.5) * rng.f64();
+        let cell = space_1d().root().with(Dim::Azimuth, Interval::new(lo, lo + w).unwrap());
+        let b = loss.bound(&cell);
+        let mut max = 0.0f64;
+        for k in 0..=2000 {
+            let a = lo + w * k as f64 / 2000.0;
+            let l = loss.loss(a);
+            assert!(l <= b + 1e-12, "loss {l} above bound {b}");
+            assert!((l - circ(a, target) / TAU).abs() < 1e-12);
+            max = max.max(l);
+        }
+        assert!(b - max <= w / TAU / 2000.0 + 1e-12, "bound {b} not exact (sampled max {max})");
+    }
+    let loss = AzimuthLoss { target: 0.0 };
+    assert_eq!(loss.bound(&space_1d().root()), 0.5);
+    assert!((loss.loss(PI / 2.0) - 0.25).abs() < 1e-15);
+}
+
+#[test]
+fn loss_augmented_sum_equals_exhaustive() {
+    let space = space_6d();
+    for seed in 1..=20u64 {
+        let mut rng = Rng(500 + seed);
+        let a = Separable::random(&mut rng, &space);
+        let b = Coupled::random(&mut rng, &space);
+        let loss = AzimuthLoss { target: rng.range(-PI, PI) };
+        let sum = WeightedSum::new()
+            .with(0.7, &a)
+            .unwrap()
+            .with(0.2, &b)
+            .unwrap()
+            .with(1.0, &loss)
+            .unwrap();
+        assert_eq!(sum.len(), 3);
+        agree(&sum, &space, &strict(), &format!("weighted sum seed {seed}"));
+    }
+    let a = Separable::random(&mut Rng(1), &space);
+    assert!(matches!(WeightedSum::new().with(-1.0, &a), Err(Error::BadWeight { term: 0, .. })));
+    assert!(matches!(WeightedSum::new().with(f64::NAN, &a), Err(Error::BadWeight { .. })));
+}
