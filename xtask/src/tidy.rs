@@ -27,7 +27,7 @@ const RULES: &[Rule] = &[
     },
     Rule { name: "volume-bounds", workspace: &["geometry"], external: &["spade", "glam"] },
     Rule { name: "bnb-pose", workspace: &["geometry"], external: &["rayon"] },
-    Rule { name: "ssvm-learn", workspace: &[], external: &["faer", "serde"] },
+    Rule { name: "ssvm-learn", workspace: &[], external: &["faer", "serde", "rayon"] },
     Rule {
         name: "appearance",
         workspace: &["superpixel"],
