@@ -1,0 +1,87 @@
+//! Criterion benchmarks on a 500×375 image with a car-like wireframe of
+//! about 1000 points: `volume/alpha-shape/1000pts-500x375` (projection not
+//! included), `volume/terms/500x375` (project + hull + counts),
+//! `volume/bound-certified/500x375`, `volume/bound-paper/500x375` (cache
+//! warm: the cells repeat their extreme poses, as in branch and bound).
+#![allow(missing_docs)]
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use geometry::{Camera, Dim, Interval, Pose, PoseSpace};
+use glam::{DVec2, DVec3};
+use volume_bounds::{alpha_shape, AlphaParams, BoundKind, Mask, Segment, VolumeModel};
+
+fn car_points(step: f64) -> Vec<DVec3> {
+    let boxes = [([-2.3, -0.9, -0.7], [2.3, 0.9, 0.05]), ([-1.2, -0.8, 0.05], [1.0, 0.8, 0.7])];
+    let mut pts = Vec::new();
+    for (lo, hi) in boxes {
+        let c = |i: usize| {
+            DVec3::new(
+                if i & 1 == 0 { lo[0] } else { hi[0] },
+                if i & 2 == 0 { lo[1] } else { hi[1] },
+                if i & 4 == 0 { lo[2] } else { hi[2] },
+            )
+        };
+        for i in 0..8 {
+            for bit in [1, 2, 4] {
+                if i & bit == 0 {
+                    let (a, b) = (c(i), c(i | bit));
+                    let n = ((b - a).length() / step).ceil() as usize;
+                    for k in 0..=n {
+                        pts.push(a + (b - a) * (k as f64 / n as f64));
+                    }
+                }
+            }
+        }
+    }
+    pts
+}
+
+fn benches(c: &mut Criterion) {
+    let cam = Camera::new(500, 375).expect("camera");
+    let pts = car_points(0.034);
+    let model = VolumeModel::new(pts.clone(), cam, AlphaParams::default()).expect("model");
+    let pose = Pose { azimuth: 0.5, elevation: 1.2, tilt: 0.0, depth: 8.0, u: 0.02, v: 0.01 };
+    let projected: Vec<DVec2> = pts.iter().filter_map(|&p| cam.project(p, &pose)).collect();
+    let seg = Segment::new(model.hull(&pose).expect("hull").mask);
+    let mut g = c.benchmark_group("volume");
+    g.sample_size(30);
+    g.bench_function(format!("alpha-shape/{}pts-500x375", projected.len()), |b| {
+        b.iter(|| alpha_shape(&projected, 500, 375, &AlphaParams::default()))
+    });
+    g.bench_function("terms/500x375", |b| b.iter(|| model.terms(&seg, &pose)));
+    // Leaf-sized cells around the pose, as B&B visits them.
+    let space = PoseSpace::default();
+    let res = space.resolution();
+    let cells: Vec<_> = (0..64)
+        .map(|k| {
+            let mut cell = geometry::PoseCell::from_pose(&pose);
+            for d in [Dim::Azimuth, Dim::Elevation, Dim::Depth, Dim::U, Dim::V] {
+                let w = res[d as usize];
+                let lo = pose.get(d) - w * (0.5 + 0.25 * ((k >> (d as usize)) & 1) as f64);
+                cell = cell.with(d, Interval::new(lo, lo + w).expect("ordered"));
+            }
+            cell
+        })
+        .collect();
+    let mut i = 0;
+    g.bench_function("bound-certified/500x375", |b| {
+        b.iter(|| {
+            i = (i + 1) % cells.len();
+            model.bound(&seg, &cells[i], BoundKind::Certified)
+        })
+    });
+    for cell in &cells {
+        let _ = model.bound(&seg, cell, BoundKind::Paper);
+    }
+    g.bench_function("bound-paper/500x375", |b| {
+        b.iter(|| {
+            i = (i + 1) % cells.len();
+            model.bound(&seg, &cells[i], BoundKind::Paper)
+        })
+    });
+    let _ = Mask::new(1, 1);
+    g.finish();
+}
+
+criterion_group!(volume_benches, benches);
+criterion_main!(volume_benches);

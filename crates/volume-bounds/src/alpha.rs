@@ -1,0 +1,227 @@
+//! The alpha shape of the projected model points and its rasterisation.
+
+use glam::DVec2;
+use spade::{DelaunayTriangulation, Point2, Triangulation};
+
+use crate::error::{Error, Result};
+use crate::mask::Mask;
+
+/// How the hull is cut out of the Delaunay triangulation.
+///
+/// `Default` is the paper's (§4): alpha = the 95th percentile of the
+/// Delaunay edge lengths, triangles kept when their circumradius is at most
+/// alpha.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AlphaParams {
+    /// Percentile of the edge lengths used as alpha (MATLAB `prctile`).
+    pub percentile: f64,
+    /// A fixed alpha instead (`f64::INFINITY` = the convex hull).
+    pub alpha: Option<f64>,
+}
+
+impl Default for AlphaParams {
+    fn default() -> Self {
+        AlphaParams { percentile: 95.0, alpha: None }
+    }
+}
+
+/// The projected volume `π(T)`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Hull {
+    /// Pixels whose centre lies in a kept triangle.
+    pub mask: Mask,
+    /// Area of the union of the kept triangles, unclipped by the image.
+    pub area: f64,
+    /// The alpha used.
+    pub alpha: f64,
+    /// Triangles kept / in the triangulation.
+    pub kept: usize,
+    /// Triangles in the Delaunay triangulation.
+    pub triangles: usize,
+}
+
+/// MATLAB's `prctile` of sorted values: value `k` (1-based) sits at
+/// percentile `100·(k − ½)/n`, linear in between, clamped at the ends.
+pub fn prctile(sorted: &[f64], p: f64) -> f64 {
+    let n = sorted.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    let pos = p / 100.0 * n as f64 + 0.5; // 1-based fractional rank
+    if pos <= 1.0 {
+        return sorted[0];
+    }
+    if pos >= n as f64 {
+        return sorted[n - 1];
+    }
+    let k = pos.floor() as usize;
+    let t = pos - k as f64;
+    sorted[k - 1] + t * (sorted[k] - sorted[k - 1])
+}
+
+/// The Delaunay triangulation of the points, or `None` when it has no
+/// triangle (fewer than 3 distinct points, or all collinear).
+///
+/// # Errors
+/// [`Error::NotFinite`] for a NaN or infinite coordinate.
+pub fn delaunay(points: &[DVec2]) -> Result<Option<DelaunayTriangulation<Point2<f64>>>> {
+    let mut v = Vec::with_capacity(points.len());
+    for p in points {
+        if !p.is_finite() {
+            return Err(Error::NotFinite {
+                what: "point coordinate",
+                value: if p.x.is_finite() { p.y } else { p.x },
+            });
+        }
+        v.push(Point2::new(p.x, p.y));
+    }
+    if v.len() < 3 {
+        return Ok(None);
+    }
+    // bulk_load fails only for coordinates out of spade's range (|x| > 2^100).
+    let t = DelaunayTriangulation::<Point2<f64>>::bulk_load(v).map_err(|_| {
+        Error::InvalidParameter {
+            what: "point coordinates",
+            message: "outside the range the triangulation supports".into(),
+        }
+    })?;
+    Ok((t.num_inner_faces() > 0).then_some(t))
+}
+
+/// The alpha shape of `points` rasterised at pixel centres into a
+/// `width × height` mask (specs/06 §2–3). Degenerate inputs (fewer than 3
+/// distinct points, collinear points) give an empty mask.
+///
+/// # Errors
+/// [`Error::EmptyImage`], [`Error::NotFinite`], [`Error::InvalidParameter`]
+/// for a percentile outside `[0, 100]` or a negative/NaN alpha.
+///
+/// # Complexity
+/// O(n log n) for the triangulation, plus the pixels of the kept triangles'
+/// bounding boxes (clipped).
+pub fn alpha_shape(
+    points: &[DVec2],
+    width: u32,
+    height: u32,
+    params: &AlphaParams,
+) -> Result<Hull> {
+    let mut mask = Mask::new(width, height)?;
+    if !(0.0..=100.0).contains(&params.percentile) {
+        return Err(Error::InvalidParameter {
+            what: "percentile",
+            message: format!("{} is not in [0, 100]", params.percentile),
+        });
+    }
+    if let Some(a) = params.alpha {
+        if a.is_nan() || a < 0.0 {
+            return Err(Error::InvalidParameter {
+                what: "alpha",
+                message: format!("{a} must be ≥ 0"),
+            });
+        }
+    }
+    let Some(t) = delaunay(points)? else {
+        return Ok(Hull { mask, area: 0.0, alpha: 0.0, kept: 0, triangles: 0 });
+    };
+    let alpha = match params.alpha {
+        Some(a) => a,
+        None => {
+            let mut len: Vec<f64> = t
+                .undirected_edges()
+                .map(|e| {
+                    let [a, b] = e.positions();
+                    (a.x - b.x).hypot(a.y - b.y)
+                })
+                .collect();
+            len.sort_by(f64::total_cmp);
+            prctile(&len, params.percentile)
+        }
+    };
+    let (mut area, mut kept, mut triangles) = (0.0, 0, 0);
+    for f in t.inner_faces() {
+        triangles += 1;
+        let [a, b, c] = f.positions().map(|p| DVec2::new(p.x, p.y));
+        let ar = 0.5 * ((b - a).perp_dot(c - a)).abs();
+        let r = if ar > 1e-12 {
+            (b - a).length() * (c - b).length() * (a - c).length() / (4.0 * ar)
+        } else {
+            f64::INFINITY
+        };
+        if r <= alpha {
+            kept += 1;
+            area += ar;
+            raster_triangle(&mut mask, [a, b, c]);
+        }
+    }
+    Ok(Hull { mask, area, alpha, kept, triangles })
+}
+
+/// Sets the pixels whose centre lies in the closed triangle.
+pub(crate) fn raster_triangle(mask: &mut Mask, t: [DVec2; 3]) {
+    let (ymin, ymax) = (t[0].y.min(t[1].y).min(t[2].y), t[0].y.max(t[1].y).max(t[2].y));
+    let h = mask.height() as f64;
+    // Rows whose centre y + ½ lies in [ymin, ymax].
+    let y0 = (ymin - 0.5).ceil().max(0.0);
+    let y1 = (ymax - 0.5).floor().min(h - 1.0);
+    if y0 > y1 {
+        return;
+    }
+    for y in y0 as u32..=y1 as u32 {
+        let yc = y as f64 + 0.5;
+        let (mut xl, mut xr) = (f64::INFINITY, f64::NEG_INFINITY);
+        for k in 0..3 {
+            let (p, q) = (t[k], t[(k + 1) % 3]);
+            if (p.y <= yc && yc <= q.y) || (q.y <= yc && yc <= p.y) {
+                if p.y == q.y {
+                    xl = xl.min(p.x.min(q.x));
+                    xr = xr.max(p.x.max(q.x));
+                } else {
+                    let x = p.x + (yc - p.y) * (q.x - p.x) / (q.y - p.y);
+                    xl = xl.min(x);
+                    xr = xr.max(x);
+                }
+            }
+        }
+        span(mask, y, xl, xr);
+    }
+}
+
+/// Sets the pixels of row `y` whose centre x + ½ lies in `[xl, xr]`.
+pub(crate) fn span(mask: &mut Mask, y: u32, xl: f64, xr: f64) {
+    // Also rejects NaN ends.
+    if xl.partial_cmp(&xr).is_none_or(|o| o.is_gt()) {
+        return;
+    }
+    let w = mask.width() as f64;
+    let x0 = (xl - 0.5).ceil().max(0.0);
+    let x1 = ((xr - 0.5).floor() + 1.0).min(w);
+    if x0 < x1 {
+        mask.set_span(y, x0 as u32, x1 as u32);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn prctile_is_matlabs() {
+        let v = [1.0, 2.0, 3.0, 4.0];
+        // Value k at 100(k − ½)/n: 12.5, 37.5, 62.5, 87.5.
+        assert_eq!(prctile(&v, 12.5), 1.0);
+        assert_eq!(prctile(&v, 50.0), 2.5);
+        assert_eq!(prctile(&v, 87.5), 4.0);
+        assert_eq!(prctile(&v, 95.0), 4.0);
+        assert_eq!(prctile(&v, 5.0), 1.0);
+        assert!((prctile(&v, 75.0) - 3.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn triangle_raster_uses_pixel_centres() {
+        let mut m = Mask::new(4, 4).unwrap();
+        // Covers the centres (0.5, 0.5), (1.5, 0.5), (0.5, 1.5) exactly.
+        raster_triangle(&mut m, [DVec2::new(0.5, 0.5), DVec2::new(2.5, 0.5), DVec2::new(0.5, 2.5)]);
+        assert_eq!(m.count(), 6);
+        assert!(m.get(0, 0) && m.get(2, 0) && m.get(0, 2) && m.get(1, 1) && !m.get(2, 2));
+    }
+}

@@ -1,0 +1,294 @@
+//! Integration tests of volume-bounds: alpha shapes of known shapes, masks
+//! and integral images, typed errors, and the bounds over random cells
+//! against sampled exact values.
+#![allow(clippy::unwrap_used)]
+
+use geometry::{Camera, Dim, Interval, Pose, PoseCell, PoseSpace};
+use glam::{DVec2, DVec3};
+use volume_bounds::{
+    alpha_shape, AlphaParams, BoundKind, Error, IntegralImage, Mask, Segment, VolumeModel,
+};
+
+/// xorshift64*.
+struct Rng(u64);
+impl Rng {
+    fn f64(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// Points uniform in the L = [0,40]² minus [15,40]² (area 1600 − 625 = 975).
+fn l_points(rng: &mut Rng, n: usize) -> Vec<DVec2> {
+    let mut v = Vec::with_capacity(n);
+    while v.len() < n {
+        let p = DVec2::new(40.0 * rng.f64(), 40.0 * rng.f64());
+        if p.x < 15.0 || p.y < 15.0 {
+            v.push(p + DVec2::splat(4.0));
+        }
+    }
+    v
+}
+
+/// Area of the convex hull (monotone chain), written independently here.
+fn convex_area(pts: &[DVec2]) -> f64 {
+    let mut p: Vec<DVec2> = pts.to_vec();
+    p.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    let cross = |o: DVec2, a: DVec2, b: DVec2| (a - o).perp_dot(b - o);
+    let mut hull: Vec<DVec2> = Vec::new();
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &DVec2>> =
+            if pass == 0 { Box::new(p.iter()) } else { Box::new(p.iter().rev()) };
+        for &q in iter {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(q);
+        }
+        hull.pop();
+    }
+    let n = hull.len();
+    (0..n).map(|i| hull[i].perp_dot(hull[(i + 1) % n])).sum::<f64>().abs() / 2.0
+}
+
+#[test]
+fn alpha_shape_recovers_a_non_convex_area() {
+    let mut rng = Rng(1);
+    let pts = l_points(&mut rng, 3000);
+    let hull = alpha_shape(&pts, 50, 50, &AlphaParams::default()).unwrap();
+    assert!((hull.area - 975.0).abs() < 0.05 * 975.0, "alpha-shape area {}", hull.area);
+    let convex = convex_area(&pts);
+    assert!(convex > 1.25 * 975.0, "the convex hull would not: {convex}");
+    // Pixels roughly match the area; the notch stays empty.
+    assert!((hull.mask.count() as f64 - hull.area).abs() < 0.08 * hull.area);
+    assert!(!hull.mask.get(35, 35));
+    let inf = alpha_shape(
+        &pts,
+        50,
+        50,
+        &AlphaParams { alpha: Some(f64::INFINITY), ..Default::default() },
+    )
+    .unwrap();
+    assert!((inf.area - convex).abs() < 1e-6 * convex, "{} vs {convex}", inf.area);
+    assert_eq!(inf.kept, inf.triangles);
+}
+
+#[test]
+fn alpha_shape_is_permutation_invariant() {
+    let mut rng = Rng(2);
+    let pts = l_points(&mut rng, 800);
+    let a = alpha_shape(&pts, 50, 50, &AlphaParams::default()).unwrap();
+    let mut shuffled = pts.clone();
+    for i in (1..shuffled.len()).rev() {
+        let j = (rng.f64() * (i + 1) as f64) as usize;
+        shuffled.swap(i, j);
+    }
+    let b = alpha_shape(&shuffled, 50, 50, &AlphaParams::default()).unwrap();
+    assert_eq!(a.mask, b.mask);
+    assert_eq!(a.kept, b.kept);
+    assert!((a.area - b.area).abs() < 1e-9 * a.area);
+    assert_eq!(a.alpha, b.alpha);
+}
+
+#[test]
+fn degenerate_points_give_an_empty_mask() {
+    let p = AlphaParams::default();
+    for pts in [
+        vec![],
+        vec![DVec2::new(1.0, 1.0)],
+        vec![DVec2::new(1.0, 1.0), DVec2::new(5.0, 5.0)],
+        vec![DVec2::new(1.0, 1.0); 10],
+        (0..20).map(|i| DVec2::new(i as f64, 2.0 * i as f64)).collect(),
+    ] {
+        let h = alpha_shape(&pts, 30, 30, &p).unwrap();
+        assert_eq!(h.mask.count(), 0);
+        assert_eq!(h.area, 0.0);
+    }
+    let nan = [DVec2::new(0.0, 0.0), DVec2::new(1.0, 0.0), DVec2::new(f64::NAN, 1.0)];
+    assert!(matches!(alpha_shape(&nan, 30, 30, &p), Err(Error::NotFinite { .. })));
+    assert!(matches!(alpha_shape(&nan, 0, 30, &p), Err(Error::EmptyImage { .. })));
+    let bad = AlphaParams { percentile: 120.0, alpha: None };
+    assert!(matches!(alpha_shape(&nan[..2], 30, 30, &bad), Err(Error::InvalidParameter { .. })));
+}
+
+#[test]
+fn integral_image_counts_match_brute_force() {
+    let mut rng = Rng(3);
+    for _ in 0..20 {
+        let (w, h) = (1 + (rng.f64() * 70.0) as u32, 1 + (rng.f64() * 50.0) as u32);
+        let dens = rng.f64();
+        let bools: Vec<bool> = (0..w * h).map(|_| rng.f64() < dens).collect();
+        let m = Mask::from_bools(w, h, &bools).unwrap();
+        assert_eq!(m.to_bools(), bools);
+        let ii = IntegralImage::new(&m);
+        assert_eq!(ii.total(), bools.iter().filter(|&&b| b).count() as u64);
+        for _ in 0..200 {
+            let r = |n: u32, rng: &mut Rng| (rng.f64() * (n as f64 + 20.0)) as i64 - 10;
+            let (x0, x1, y0, y1) = (r(w, &mut rng), r(w, &mut rng), r(h, &mut rng), r(h, &mut rng));
+            let mut brute = 0;
+            for y in y0.max(0)..y1.min(h as i64) {
+                for x in x0.max(0)..x1.min(w as i64) {
+                    brute += bools[(y * w as i64 + x) as usize] as u64;
+                }
+            }
+            assert_eq!(ii.count(x0, y0, x1, y1), brute);
+        }
+    }
+    let mut m = Mask::new(130, 2).unwrap();
+    m.set_span(1, 60, 129);
+    assert_eq!(m.count(), 69);
+    assert!(m.get(60, 1) && m.get(128, 1) && !m.get(59, 1) && !m.get(129, 1));
+    assert!(matches!(Mask::from_bools(3, 3, &[true; 8]), Err(Error::BadLength { .. })));
+}
+
+/// A car-like wireframe: the edges of a body box and a cabin, sampled
+/// every 12 cm (metres, x = length).
+fn car_points() -> Vec<DVec3> {
+    let boxes = [([-2.3, -0.9, -0.7], [2.3, 0.9, 0.05]), ([-1.2, -0.8, 0.05], [1.0, 0.8, 0.7])];
+    let mut pts = Vec::new();
+    for (lo, hi) in boxes {
+        let c = |i: usize| {
+            DVec3::new(
+                if i & 1 == 0 { lo[0] } else { hi[0] },
+                if i & 2 == 0 { lo[1] } else { hi[1] },
+                if i & 4 == 0 { lo[2] } else { hi[2] },
+            )
+        };
+        for i in 0..8 {
+            for bit in [1, 2, 4] {
+                let j = i | bit;
+                if j != i {
+                    let (a, b) = (c(i), c(j));
+                    let n = ((b - a).length() / 0.12).ceil() as usize;
+                    for k in 0..=n {
+                        pts.push(a + (b - a) * (k as f64 / n as f64));
+                    }
+                }
+            }
+        }
+    }
+    pts
+}
+
+/// A random cell of the paper's space, sized like branch-and-bound cells
+/// near the leaves (1 to 16 leaf widths per dimension), in front of the
+/// camera and roughly in view.
+fn random_cell(rng: &mut Rng) -> PoseCell {
+    let space = PoseSpace::default();
+    let res = space.resolution();
+    let root = space.root();
+    let mut cell = root;
+    for d in Dim::ALL {
+        let iv = root.get(d);
+        let w = (res[d as usize] * (1 << (rng.f64() * 5.0) as u32) as f64).min(iv.width());
+        let span = match d {
+            Dim::Depth => (4.0, 14.0),
+            Dim::U | Dim::V => (-0.25, 0.25),
+            _ => (iv.lo(), iv.hi()),
+        };
+        let lo = span.0 + rng.f64() * (span.1 - span.0 - w).max(0.0);
+        cell = cell.with(d, Interval::new(lo, (lo + w).min(iv.hi())).unwrap());
+    }
+    cell
+}
+
+#[test]
+fn certified_bounds_hold_and_the_papers_recipe_is_measured() {
+    let cam = Camera::new(160, 120).unwrap();
+    let model = VolumeModel::new(car_points(), cam, AlphaParams::default()).unwrap();
+    let mut rng = Rng(4);
+    let (mut samples, mut paper_low_inside, mut paper_low_outside) = (0u32, 0u32, 0u32);
+    let (mut gap_cert, mut gap_paper) = (0.0f64, 0.0f64);
+    for round in 0..120 {
+        // Segmentations: blobs, or the car itself at a random pose.
+        let seg = if round % 2 == 0 {
+            let (cx, cy, r) = (160.0 * rng.f64(), 120.0 * rng.f64(), 10.0 + 50.0 * rng.f64());
+            Segment::new(
+                Mask::from_fn(160, 120, |x, y| (x as f64 - cx).hypot(y as f64 - cy) < r).unwrap(),
+            )
+        } else {
+            let pose = random_cell(&mut rng).centre();
+            Segment::new(model.hull(&pose).unwrap().mask)
+        };
+        let cell = random_cell(&mut rng);
+        let cert = model.bound(&seg, &cell, BoundKind::Certified).unwrap();
+        let paper = model.bound(&seg, &cell, BoundKind::Paper).unwrap();
+        let mut best = (0.0f64, 0.0f64);
+        for k in 0..10 {
+            let t = std::array::from_fn(|j| {
+                if k == 0 {
+                    0.5
+                } else if j == 0 && k == 1 {
+                    0.0
+                } else {
+                    rng.f64()
+                }
+            });
+            let pose: Pose = cell.lerp(t);
+            let exact = model.terms(&seg, &pose).unwrap();
+            assert!(
+                exact.inside <= cert.inside,
+                "round {round}: |X∩π| {} above the certified bound {}",
+                exact.inside,
+                cert.inside
+            );
+            assert!(
+                exact.outside <= cert.outside,
+                "round {round}: |Xᶜ∩πᶜ| above the certified bound"
+            );
+            samples += 1;
+            paper_low_inside += (exact.inside > paper.inside) as u32;
+            paper_low_outside += (exact.outside > paper.outside) as u32;
+            best = (best.0.max(exact.inside), best.1.max(exact.outside));
+        }
+        gap_cert += (cert.inside - best.0) + (cert.outside - best.1);
+        gap_paper += (paper.inside - best.0) + (paper.outside - best.1);
+    }
+    println!(
+        "paper's recipe below a sampled value: inside {paper_low_inside}/{samples}, outside {paper_low_outside}/{samples}; \
+         mean slack over the sampled max: certified {:.1} px, paper {:.1} px",
+        gap_cert / 120.0,
+        gap_paper / 120.0
+    );
+    assert!(gap_paper <= gap_cert, "the heuristic recipe is the tighter one");
+}
+
+#[test]
+fn mismatched_sizes_are_errors() {
+    let cam = Camera::new(64, 48).unwrap();
+    let model = VolumeModel::new(car_points(), cam, AlphaParams::default()).unwrap();
+    let seg = Segment::new(Mask::new(48, 64).unwrap());
+    let pose = Pose { azimuth: 0.3, elevation: 1.0, tilt: 0.0, depth: 8.0, u: 0.0, v: 0.0 };
+    assert!(matches!(model.terms(&seg, &pose), Err(Error::SizeMismatch { .. })));
+    let cell = PoseCell::from_pose(&pose);
+    assert!(matches!(
+        model.bound(&seg, &cell, BoundKind::Certified),
+        Err(Error::SizeMismatch { .. })
+    ));
+    assert!(matches!(
+        VolumeModel::new(vec![], cam, AlphaParams::default()),
+        Err(Error::EmptyModel)
+    ));
+    let a = Mask::new(4, 4).unwrap();
+    assert!(matches!(a.and_count(&Mask::new(4, 5).unwrap()), Err(Error::SizeMismatch { .. })));
+}
+
+#[test]
+fn exact_terms_add_up() {
+    let cam = Camera::new(120, 90).unwrap();
+    let model = VolumeModel::new(car_points(), cam, AlphaParams::default()).unwrap();
+    let pose = Pose { azimuth: 0.4, elevation: 1.2, tilt: 0.0, depth: 9.0, u: 0.02, v: -0.03 };
+    let pi = model.hull(&pose).unwrap().mask;
+    assert!(pi.count() > 200, "the car is visible");
+    let seg = Segment::new(Mask::from_fn(120, 90, |x, _| x < 60).unwrap());
+    let t = model.terms(&seg, &pose).unwrap();
+    let (xb, pb) = (seg.mask().to_bools(), pi.to_bools());
+    let inside = xb.iter().zip(&pb).filter(|(x, p)| **x && **p).count() as f64;
+    let outside = xb.iter().zip(&pb).filter(|(x, p)| !**x && !**p).count() as f64;
+    assert_eq!((t.inside, t.outside), (inside, outside));
+}
