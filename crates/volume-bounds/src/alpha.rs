@@ -130,7 +130,7 @@ pub fn alpha_shape(
                 .undirected_edges()
                 .map(|e| {
                     let [a, b] = e.positions();
-                    (a.x - b.x).hypot(a.y - b.y)
+                    ((a.x - b.x).powi(2) + (a.y - b.y).powi(2)).sqrt()
                 })
                 .collect();
             len.sort_by(f64::total_cmp);
@@ -161,8 +161,8 @@ pub(crate) fn raster_triangle(mask: &mut Mask, t: [DVec2; 3]) {
     let (ymin, ymax) = (t[0].y.min(t[1].y).min(t[2].y), t[0].y.max(t[1].y).max(t[2].y));
     let h = mask.height() as f64;
     // Rows whose centre y + ½ lies in [ymin, ymax].
-    let y0 = (ymin - 0.5).ceil().max(0.0);
-    let y1 = (ymax - 0.5).floor().min(h - 1.0);
+    let y0 = fast_ceil(ymin - 0.5).max(0.0);
+    let y1 = fast_floor(ymax - 0.5).min(h - 1.0);
     if y0 > y1 {
         return;
     }
@@ -193,11 +193,29 @@ pub(crate) fn span(mask: &mut Mask, y: u32, xl: f64, xr: f64) {
         return;
     }
     let w = mask.width() as f64;
-    let x0 = (xl - 0.5).ceil().max(0.0);
-    let x1 = ((xr - 0.5).floor() + 1.0).min(w);
+    let x0 = fast_ceil((xl - 0.5).max(-1.0)).max(0.0);
+    let x1 = (fast_floor((xr - 0.5).min(w)) + 1.0).min(w);
     if x0 < x1 {
         mask.set_span(y, x0 as u32, x1 as u32);
     }
+}
+
+/// `floor` without a libm call (plain SSE2 has no rounding instruction);
+/// for |x| < 2⁶².
+#[inline]
+fn fast_floor(x: f64) -> f64 {
+    let t = x as i64 as f64;
+    if t > x {
+        t - 1.0
+    } else {
+        t
+    }
+}
+
+/// `ceil`, as [`fast_floor`].
+#[inline]
+fn fast_ceil(x: f64) -> f64 {
+    -fast_floor(-x)
 }
 
 #[cfg(test)]
@@ -214,6 +232,16 @@ mod tests {
         assert_eq!(prctile(&v, 95.0), 4.0);
         assert_eq!(prctile(&v, 5.0), 1.0);
         assert!((prctile(&v, 75.0) - 3.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn fast_rounding_matches_std() {
+        for k in -2000..2000 {
+            let x = k as f64 * 0.37 - 0.5;
+            assert_eq!(fast_floor(x), x.floor());
+            assert_eq!(fast_ceil(x), x.ceil());
+        }
+        assert_eq!(fast_floor(-0.0), 0.0);
     }
 
     #[test]
