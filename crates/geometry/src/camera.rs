@@ -293,6 +293,134 @@ impl Camera {
     }
 }
 
+/// Many points projected over many cells: [`Camera::project_interval`]
+/// with the per-point constants precomputed and the azimuth trigonometry
+/// evaluated once per cell.
+///
+/// For a point `p`, `X = pₓ·cos a + p_y·sin a` and `s = pₓ·sin a − p_y·cos a`
+/// are sinusoids in `a` of amplitude `r = |p_xy|` and phase `φ`; over an
+/// azimuth interval their range is spanned by the two end values — computed
+/// from the cell's `cos`/`sin` of the ends, with a few ulps of slack for the
+/// rounding — and `±r` wherever the interval passes a maximum or minimum
+/// (at `a ≡ φ`, `φ + π`, `φ ± π/2`). Everything after that is the same
+/// outward-rounded interval arithmetic as [`Camera::project_interval`], so
+/// the rectangles are sound, and as tight.
+#[derive(Clone, Debug)]
+pub struct IntervalProjector {
+    camera: Camera,
+    /// `(p, r, φ)` per point.
+    points: Vec<(DVec3, f64, f64)>,
+}
+
+/// Whether some `c + k·2π` lies in `[lo, hi]` (answering yes when unsure).
+#[inline]
+fn passes(lo: f64, hi: f64, c: f64) -> bool {
+    use std::f64::consts::TAU;
+    let q = (lo - c) * (1.0 / TAU) - 1e-12;
+    // ceil without a libm call: |q| is small for angles.
+    let t = q as i64 as f64;
+    let k = if t < q { t + 1.0 } else { t };
+    c + k * TAU <= hi + 1e-12 * (1.0 + hi.abs())
+}
+
+impl IntervalProjector {
+    /// Prepares the points for projection by `camera`.
+    pub fn new(camera: Camera, points: &[DVec3]) -> IntervalProjector {
+        let points = points.iter().map(|&p| (p, p.x.hypot(p.y), p.y.atan2(p.x))).collect();
+        IntervalProjector { camera, points }
+    }
+
+    /// The camera.
+    pub fn camera(&self) -> &Camera {
+        &self.camera
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    /// Whether there are no points.
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// Writes into `out` the rectangle of every point over the cell (as
+    /// [`Camera::project_interval`]: `None` where the point may be on or
+    /// behind the camera plane).
+    pub fn project(&self, cell: &PoseCell, out: &mut Vec<Option<PixelRect>>) {
+        use std::f64::consts::{FRAC_PI_2, PI, TAU};
+        out.clear();
+        let a = cell.get(Dim::Azimuth);
+        let tilt = cell.get(Dim::Tilt);
+        let (Some(tu), Some(tv)) = (cell.get(Dim::U).tan(), cell.get(Dim::V).tan()) else {
+            out.resize(self.points.len(), None);
+            return;
+        };
+        let b = cell.get(Dim::Elevation);
+        let d = cell.get(Dim::Depth);
+        let rho2 = d.sqr().add(b.sqr());
+        let rho = rho2.sqrt();
+        let full = !a.lo().is_finite() || !a.hi().is_finite() || a.width() >= TAU;
+        let (sl, cl) = a.lo().sin_cos();
+        let (sh, ch) = a.hi().sin_cos();
+        let pp = self.camera.principal_point();
+        let f = self.camera.focal;
+        for &(p, r, phi) in &self.points {
+            let (x, s) = if full {
+                let iv = Interval::hull_of(-r, r);
+                (iv, iv)
+            } else {
+                // Rounding of the cell's sin/cos (≤ 1 ulp each) and of the
+                // two products and the sum.
+                let slack = 8.0 * f64::EPSILON * (p.x.abs() + p.y.abs()) + f64::MIN_POSITIVE;
+                let (x0, x1) = (p.x * cl + p.y * sl, p.x * ch + p.y * sh);
+                let (s0, s1) = (p.x * sl - p.y * cl, p.x * sh - p.y * ch);
+                let (mut xlo, mut xhi) = (x0.min(x1) - slack, x0.max(x1) + slack);
+                let (mut slo, mut shi) = (s0.min(s1) - slack, s0.max(s1) + slack);
+                // X = r·cos(a − φ), s = r·sin(a − φ).
+                if passes(a.lo(), a.hi(), phi) {
+                    xhi = r;
+                }
+                if passes(a.lo(), a.hi(), phi + PI) {
+                    xlo = -r;
+                }
+                if passes(a.lo(), a.hi(), phi + FRAC_PI_2) {
+                    shi = r;
+                }
+                if passes(a.lo(), a.hi(), phi - FRAC_PI_2) {
+                    slo = -r;
+                }
+                // Never beyond the amplitude (which is itself rounded up).
+                let rr = r.next_up();
+                (
+                    Interval::hull_of(xlo.max(-rr), xhi.min(rr)),
+                    Interval::hull_of(slo.max(-rr), shi.min(rr)),
+                )
+            };
+            let y_rho = b.mul(s).sub(d.scale(p.z));
+            let z1 = rho2.sub(d.mul(s)).sub(b.scale(p.z));
+            let z2 = d.mul(d.sub(s)).add(b.mul(b.add_scalar(-p.z)));
+            let z_rho = z1.intersect(z2).unwrap_or(z1);
+            if z_rho.lo() <= 0.0 {
+                out.push(None);
+                continue;
+            }
+            // One reciprocal instead of two divisions (z_rho > 0 here).
+            let Some(inv) = Interval::point(1.0).div(z_rho) else {
+                out.push(None);
+                continue;
+            };
+            let (xn, yn) = (x.mul(rho).mul(inv), y_rho.mul(inv));
+            let (xn, yn) = Camera::tilt_interval(tilt, xn, yn);
+            out.push(Some(PixelRect {
+                x: xn.add(tu).scale(f).add_scalar(pp.x),
+                y: yn.add(tv).scale(f).add_scalar(pp.y),
+            }));
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -36,9 +36,26 @@ fn car_points(step: f64) -> Vec<DVec3> {
     pts
 }
 
+/// A curved car: rounded side profiles and cross-sections, so that no
+/// three consecutive points are collinear (about 1000 points).
+fn curved_points() -> Vec<DVec3> {
+    let mut pts = Vec::new();
+    for k in 0..8 {
+        let y = -0.9 + 1.8 * k as f64 / 7.0;
+        for i in 0..120 {
+            let t = std::f64::consts::TAU * i as f64 / 120.0;
+            let (c, s) = (t.cos(), t.sin());
+            let x = 2.3 * c.signum() * c.abs().powf(0.6);
+            let z = 0.7 * s.signum() * s.abs().powf(0.8) * (1.0 - 0.2 * (y / 0.9).powi(2));
+            pts.push(DVec3::new(x, y * (1.0 - 0.1 * s.max(0.0)), z));
+        }
+    }
+    pts
+}
+
 fn benches(c: &mut Criterion) {
     let cam = Camera::new(500, 375).expect("camera");
-    let pts = car_points(0.034);
+    let pts = car_points(0.05);
     let model = VolumeModel::new(pts.clone(), cam, AlphaParams::default()).expect("model");
     let pose = Pose { azimuth: 0.5, elevation: 1.2, tilt: 0.0, depth: 8.0, u: 0.02, v: 0.01 };
     let projected: Vec<DVec2> = pts.iter().filter_map(|&p| cam.project(p, &pose)).collect();
@@ -77,6 +94,14 @@ fn benches(c: &mut Criterion) {
         b.iter(|| {
             i = (i + 1) % cells.len();
             model.bound(&seg, &cells[i], BoundKind::Paper)
+        })
+    });
+    let curved = VolumeModel::new(curved_points(), cam, AlphaParams::default()).expect("model");
+    let seg2 = Segment::new(curved.hull(&pose).expect("hull").mask);
+    g.bench_function("bound-certified-curved/500x375", |b| {
+        b.iter(|| {
+            i = (i + 1) % cells.len();
+            curved.bound(&seg2, &cells[i], BoundKind::Certified)
         })
     });
     let _ = Mask::new(1, 1);

@@ -137,6 +137,8 @@ pub fn alpha_shape(
             prctile(&len, params.percentile)
         }
     };
+    // Keep the triangles of circumradius ≤ alpha.
+    let mut keep = vec![false; t.num_all_faces()];
     let (mut area, mut kept, mut triangles) = (0.0, 0, 0);
     for f in t.inner_faces() {
         triangles += 1;
@@ -148,15 +150,66 @@ pub fn alpha_shape(
             f64::INFINITY
         };
         if r <= alpha {
+            keep[f.fix().index()] = true;
             kept += 1;
             area += ar;
-            raster_triangle(&mut mask, [a, b, c]);
         }
     }
+    // The union's boundary: edges of kept triangles whose other side is not
+    // kept. Triangles of a triangulation do not overlap, so an even-odd
+    // scanline fill between boundary crossings is exactly the union.
+    let mut boundary = Vec::new();
+    for f in t.inner_faces() {
+        if !keep[f.fix().index()] {
+            continue;
+        }
+        for e in f.adjacent_edges() {
+            let other = e.rev().face();
+            if other.is_outer() || !keep[other.fix().index()] {
+                let [p, q] = e.positions();
+                boundary.push((DVec2::new(p.x, p.y), DVec2::new(q.x, q.y)));
+            }
+        }
+    }
+    fill_union(&mut mask, &boundary);
     Ok(Hull { mask, area, alpha, kept, triangles })
 }
 
-/// Sets the pixels whose centre lies in the closed triangle.
+/// Sets the pixels whose centre lies inside the region bounded by the
+/// segments (even-odd rule along each row of pixel centres). An edge counts
+/// for the rows whose centre `y + ½` lies in `[min y, max y)`, so a vertex
+/// is crossed once and horizontal edges not at all; a centre on a
+/// non-horizontal boundary edge is inside.
+pub(crate) fn fill_union(mask: &mut Mask, edges: &[(DVec2, DVec2)]) {
+    let h = mask.height() as f64;
+    let mut cross: Vec<(u32, f64)> = Vec::with_capacity(4 * edges.len());
+    for &(p, q) in edges {
+        let (lo, hi) = if p.y <= q.y { (p, q) } else { (q, p) };
+        if lo.y == hi.y {
+            continue;
+        }
+        let y0 = fast_ceil(lo.y - 0.5).max(0.0);
+        let y1 = (fast_ceil(hi.y - 0.5) - 1.0).min(h - 1.0);
+        if y0 > y1 {
+            continue;
+        }
+        let slope = (hi.x - lo.x) / (hi.y - lo.y);
+        for y in y0 as u32..=y1 as u32 {
+            cross.push((y, lo.x + (y as f64 + 0.5 - lo.y) * slope));
+        }
+    }
+    cross.sort_unstable_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    for pair in cross.chunks_exact(2) {
+        // Crossings of one row come in pairs (the region is closed).
+        if pair[0].0 == pair[1].0 {
+            span(mask, pair[0].0, pair[0].1, pair[1].1);
+        }
+    }
+}
+
+/// Sets the pixels whose centre lies in the closed triangle (the reference
+/// the union fill is tested against).
+#[cfg(test)]
 pub(crate) fn raster_triangle(mask: &mut Mask, t: [DVec2; 3]) {
     let (ymin, ymax) = (t[0].y.min(t[1].y).min(t[2].y), t[0].y.max(t[1].y).max(t[2].y));
     let h = mask.height() as f64;
@@ -242,6 +295,25 @@ mod tests {
             assert_eq!(fast_ceil(x), x.ceil());
         }
         assert_eq!(fast_floor(-0.0), 0.0);
+    }
+
+    #[test]
+    fn union_fill_equals_triangle_raster() {
+        // Two triangles sharing an edge: the fill of the outer boundary
+        // covers what rasterising both covers (up to centres exactly on a
+        // horizontal edge).
+        let (a, b, c, d) = (
+            DVec2::new(1.2, 0.7),
+            DVec2::new(9.3, 1.1),
+            DVec2::new(8.1, 7.9),
+            DVec2::new(0.9, 6.2),
+        );
+        let mut m1 = Mask::new(12, 10).unwrap();
+        raster_triangle(&mut m1, [a, b, c]);
+        raster_triangle(&mut m1, [a, c, d]);
+        let mut m2 = Mask::new(12, 10).unwrap();
+        fill_union(&mut m2, &[(a, b), (b, c), (c, d), (d, a)]);
+        assert_eq!(m1, m2);
     }
 
     #[test]

@@ -5,7 +5,7 @@ use std::collections::HashMap;
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::sync::Mutex;
 
-use geometry::{Camera, Dim, Interval, Pose, PoseCell};
+use geometry::{Camera, Dim, Interval, IntervalProjector, Pose, PoseCell};
 use glam::{DVec2, DVec3};
 
 use crate::alpha::{alpha_shape, AlphaParams, Hull};
@@ -82,6 +82,7 @@ pub struct VolumeModel {
     points: Vec<DVec3>,
     camera: Camera,
     alpha: AlphaParams,
+    projector: IntervalProjector,
     /// Masks of the paper's recipe at a few extreme poses repeat across
     /// cells (bisection produces few distinct interval ends): the value
     /// (unclipped area, or clipped pixel count) by pose.
@@ -123,7 +124,8 @@ impl VolumeModel {
                 },
             });
         }
-        Ok(VolumeModel { points, camera, alpha, cache: Mutex::new(HashMap::new()) })
+        let projector = IntervalProjector::new(camera, &hull_candidates(&points));
+        Ok(VolumeModel { points, camera, alpha, projector, cache: Mutex::new(HashMap::new()) })
     }
 
     /// The camera.
@@ -192,14 +194,9 @@ impl VolumeModel {
     /// The interval rectangle of every point over the cell, or `None` if
     /// some point may be behind the camera.
     fn rects(&self, cell: &PoseCell) -> Option<Vec<[f64; 4]>> {
-        self.points
-            .iter()
-            .map(|&p| {
-                self.camera
-                    .project_interval(p, cell)
-                    .map(|r| [r.x.lo(), r.x.hi(), r.y.lo(), r.y.hi()])
-            })
-            .collect()
+        let mut out = Vec::with_capacity(self.points.len());
+        self.projector.project(cell, &mut out);
+        out.into_iter().map(|r| r.map(|r| [r.x.lo(), r.x.hi(), r.y.lo(), r.y.hi()])).collect()
     }
 
     /// The certified bounds:
@@ -319,6 +316,36 @@ impl VolumeModel {
         self.cache.lock().map_err(|_| poisoned())?.insert(key, v);
         Ok(v)
     }
+}
+
+/// The points that can be vertices of the model's convex hull, found by
+/// dropping every point that lies strictly between its neighbours in the
+/// input order on one straight line (wireframe primitives are sampled along
+/// edges, so straight runs keep only their ends). A dropped point is a
+/// convex combination of kept ones (by induction along the run, up to a
+/// relative 10⁻¹² that the bounds' outward slack absorbs), and a projection
+/// maps segments in front of the camera to segments, so every projected
+/// point lies in the convex hull of the projected candidates: the bounds
+/// only need those.
+fn hull_candidates(points: &[DVec3]) -> Vec<DVec3> {
+    let n = points.len();
+    let mut keep = Vec::with_capacity(n);
+    for i in 0..n {
+        if i == 0 || i + 1 == n {
+            keep.push(points[i]);
+            continue;
+        }
+        let (a, p, b) = (points[i - 1], points[i], points[i + 1]);
+        let ab = b - a;
+        let t = (p - a).dot(ab) / ab.length_squared().max(f64::MIN_POSITIVE);
+        let off = (p - a - ab * t).length();
+        let scale = a.length().max(b.length()).max(1.0);
+        let between = t > 0.0 && t < 1.0 && off <= 1e-12 * scale;
+        if !between {
+            keep.push(p);
+        }
+    }
+    keep
 }
 
 fn poisoned() -> Error {

@@ -1,7 +1,7 @@
 //! Soundness of the interval projection: for random cells and poses sampled
 //! inside them, the exact projection always lies in the interval rectangle.
 
-use geometry::{Camera, Dim, Interval, Pose, PoseCell, PoseSpace};
+use geometry::{Camera, Dim, Interval, IntervalProjector, Pose, PoseCell, PoseSpace};
 use glam::DVec3;
 use proptest::prelude::*;
 
@@ -56,6 +56,13 @@ proptest! {
         fracs.push([0.0; 6]);
         fracs.push([1.0; 6]);
         let rect = cam.project_interval(p, &cell);
+        // The batch projector: sound too, and as tight (within rounding).
+        let mut batch = Vec::new();
+        IntervalProjector::new(cam, &[p]).project(&cell, &mut batch);
+        if let (Some(r), Some(b)) = (rect, batch[0]) {
+            prop_assert!((b.x.width() - r.x.width()).abs() <= 1e-6 * (1.0 + r.x.width()), "{b:?} vs {r:?}");
+            prop_assert!((b.y.width() - r.y.width()).abs() <= 1e-6 * (1.0 + r.y.width()), "{b:?} vs {r:?}");
+        }
         let dir = cam.direction_interval(p, e, &cell);
         let face = Camera::facing_interval(n, p, &cell);
         for t in &fracs {
@@ -65,6 +72,8 @@ proptest! {
             // Depth ≥ 4 m and car-sized points: never behind the camera.
             let rect = rect.expect("a finite rectangle for car-sized points at d ≥ 4 m");
             prop_assert!(rect.contains(x), "{x:?} outside {rect:?} at {pose:?}");
+            let b = batch[0].expect("the batch agrees on finiteness");
+            prop_assert!(b.contains(x), "{x:?} outside the batch rectangle {b:?} at {pose:?}");
             if let Some(t) = cam.project_direction(p, e, &pose) {
                 let rho2 = pose.depth * pose.depth + pose.elevation * pose.elevation;
                 let [tx, ty] = dir.expect("finite direction box");

@@ -197,10 +197,33 @@ fn random_cell(rng: &mut Rng) -> PoseCell {
     cell
 }
 
+/// A curved car outline: no three consecutive points collinear.
+fn curved_points() -> Vec<DVec3> {
+    let mut pts = Vec::new();
+    for k in 0..5 {
+        let y = -0.9 + 1.8 * k as f64 / 4.0;
+        for i in 0..60 {
+            let t = std::f64::consts::TAU * i as f64 / 60.0;
+            let (c, s) = (t.cos(), t.sin());
+            pts.push(DVec3::new(
+                2.3 * c.signum() * c.abs().powf(0.6),
+                y,
+                0.7 * s.signum() * s.abs().powf(0.8),
+            ));
+        }
+    }
+    pts
+}
+
 #[test]
 fn certified_bounds_hold_and_the_papers_recipe_is_measured() {
     let cam = Camera::new(160, 120).unwrap();
-    let model = VolumeModel::new(car_points(), cam, AlphaParams::default()).unwrap();
+    for (name, pts) in [("box", car_points()), ("curved", curved_points())] {
+        check_bounds(name, VolumeModel::new(pts, cam, AlphaParams::default()).unwrap());
+    }
+}
+
+fn check_bounds(name: &str, model: VolumeModel) {
     let mut rng = Rng(4);
     let (mut samples, mut paper_low_inside, mut paper_low_outside) = (0u32, 0u32, 0u32);
     let (mut gap_cert, mut gap_paper) = (0.0f64, 0.0f64);
@@ -250,7 +273,7 @@ fn certified_bounds_hold_and_the_papers_recipe_is_measured() {
         gap_paper += (paper.inside - best.0) + (paper.outside - best.1);
     }
     println!(
-        "paper's recipe below a sampled value: inside {paper_low_inside}/{samples}, outside {paper_low_outside}/{samples}; \
+        "{name}: paper's recipe below a sampled value: inside {paper_low_inside}/{samples}, outside {paper_low_outside}/{samples}; \
          mean slack over the sampled max: certified {:.1} px, paper {:.1} px",
         gap_cert / 120.0,
         gap_paper / 120.0
