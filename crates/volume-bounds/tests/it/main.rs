@@ -223,6 +223,7 @@ fn certified_bounds_hold_and_the_papers_recipe_is_measured() {
     }
 }
 
+#[allow(clippy::print_stdout)]
 fn check_bounds(name: &str, model: VolumeModel) {
     let mut rng = Rng(4);
     let (mut samples, mut paper_low_inside, mut paper_low_outside) = (0u32, 0u32, 0u32);
