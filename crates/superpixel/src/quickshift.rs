@@ -113,6 +113,15 @@ fn features(img: &RgbImage, p: &QuickshiftParams) -> [Vec<f32>; 3] {
     [0, 1, 2].map(|c| lab.iter().map(|v| v[c]).collect())
 }
 
+/// The columns `x0..x0 + m` of a row of width `w` whose pixel shifted by
+/// `dx` is still in the row, or `None` if there are none.
+#[inline]
+fn overlap(w: usize, dx: isize) -> Option<(usize, usize)> {
+    let x0 = (-dx).max(0) as usize;
+    let x1 = (w as isize - dx.max(0)).max(0) as usize;
+    (x0 < x1).then_some((x0, x1 - x0))
+}
+
 /// Rows per band of the density computation. Fixed, so that the summation
 /// order (and so the result) does not depend on the number of threads.
 const BAND: usize = 32;
@@ -147,12 +156,7 @@ fn parzen_density(
                 }
                 let rj = yy * w;
                 for dx in if dy == 0 { 1 } else { -r }..=r {
-                    let x0 = (-dx).max(0) as usize;
-                    let x1 = (w as isize - dx.max(0)) as usize;
-                    if x0 >= x1 {
-                        continue;
-                    }
-                    let m = x1 - x0;
+                    let Some((x0, m)) = overlap(w, dx) else { continue };
                     let sp = (dx * dx + dy * dy) as f32;
                     let j0 = (rj as isize + x0 as isize + dx) as usize;
                     // Equal-length slices: no bounds checks, the loop vectorises.
@@ -287,12 +291,7 @@ pub fn quickshift_forest(img: &RgbImage, params: &QuickshiftParams) -> Result<Fo
             if yy < 0 || yy >= h as isize {
                 continue;
             }
-            let x0 = (-dx).max(0) as usize;
-            let x1 = (w as isize - dx.max(0)) as usize;
-            if x0 >= x1 {
-                continue;
-            }
-            let m = x1 - x0;
+            let Some((x0, m)) = overlap(w, dx) else { continue };
             let sp = (dx * dx + dy * dy) as f32;
             let j0 = ((yy as usize * w) as isize + x0 as isize + dx) as usize;
             // "Denser" is a strict total order: higher density, or equal
