@@ -23,7 +23,12 @@
 //! its centre in a kept triangle, hence in `P`; the bound counts, row by row
 //! with an outward slack, the pixels of `X` whose centre lies in `P`. So
 //! `|X ∩ π(T)| ≤ |X ∩ P|` for every pose of the cell. If some point may lie
-//! behind the camera in the cell, the bound is `|X|`.
+//! behind the camera in the cell, the bound is `|X|`. Only the vertices of
+//! the model's 3-D convex hull need rectangles (a projection in front of
+//! the camera maps the hull onto the hull of the image points); the hull is
+//! computed once on points moved by a 10⁻¹⁰-relative jitter, and the
+//! rectangles are widened by the image of the resulting distance (a
+//! fraction of a micro-pixel), so the argument stays exact.
 //!
 //! *Term 2.* `|Xᶜ ∩ πᶜ(T)| = |Xᶜ| − |Xᶜ ∩ π(T)|`, so an upper bound needs a
 //! lower bound on how much of `π(T)` is certainly present. For an alpha
@@ -61,6 +66,7 @@
 
 mod alpha;
 mod error;
+mod hull3d;
 mod mask;
 mod volume;
 

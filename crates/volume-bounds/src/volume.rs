@@ -9,6 +9,7 @@ use geometry::{Camera, Dim, Interval, IntervalProjector, Pose, PoseCell};
 use glam::{DVec2, DVec3};
 
 use crate::alpha::{alpha_shape, AlphaParams, Hull};
+use crate::hull3d;
 use crate::error::{Error, Result};
 use crate::mask::{IntegralImage, Mask};
 
@@ -83,6 +84,10 @@ pub struct VolumeModel {
     camera: Camera,
     alpha: AlphaParams,
     projector: IntervalProjector,
+    /// `max |p|` over the model (at least 1 mm), as in `hull3d`.
+    radius: f64,
+    /// Largest distance of a model point to the hull the bounds project.
+    chord: f64,
     /// Masks of the paper's recipe at a few extreme poses repeat across
     /// cells (bisection produces few distinct interval ends): the value
     /// (unclipped area, or clipped pixel count) by pose.
@@ -97,6 +102,10 @@ enum Quantity {
     /// The number of pixels of the hull inside the image.
     Pixels,
 }
+
+/// Chord tolerance of the simplification before the hull, relative to the
+/// model radius (5 mm on a 2.5 m half-length car; about 0.25 px at 10 m).
+const HULL_TOLERANCE: f64 = 2e-3;
 
 /// Directions of the polygon that encloses the interval rectangles.
 const DIRS: usize = 16;
@@ -124,8 +133,19 @@ impl VolumeModel {
                 },
             });
         }
-        let projector = IntervalProjector::new(camera, &hull_candidates(&points));
-        Ok(VolumeModel { points, camera, alpha, projector, cache: Mutex::new(HashMap::new()) })
+        // Only the vertices of the model's convex hull can be extreme in a
+        // projection (a projection maps the hull to the hull of the image
+        // points), so the bounds project those.
+        // Dense samples of curved edges are all hull vertices; a chord walk
+        // along the input order first drops the points within
+        // `HULL_TOLERANCE` of a chord between kept points (the measured
+        // distance is added to the rectangles' widening, so this stays exact).
+        let radius = points.iter().map(|p| p.length()).fold(0.0f64, f64::max).max(1e-3);
+        let (kept, chord) = hull3d::simplify(&points, HULL_TOLERANCE * radius);
+        let coarse: Vec<DVec3> = kept.iter().map(|&i| points[i]).collect();
+        let vertices: Vec<DVec3> = hull3d::hull_vertices(&coarse).into_iter().map(|i| coarse[i]).collect();
+        let projector = IntervalProjector::new(camera, &vertices);
+        Ok(VolumeModel { points, camera, alpha, projector, radius, chord, cache: Mutex::new(HashMap::new()) })
     }
 
     /// The camera.
@@ -194,9 +214,24 @@ impl VolumeModel {
     /// The interval rectangle of every point over the cell, or `None` if
     /// some point may be behind the camera.
     fn rects(&self, cell: &PoseCell) -> Option<Vec<[f64; 4]>> {
-        let mut out = Vec::with_capacity(self.points.len());
+        // Every model point is within δ = chord + 2·JITTER·R of the hull of
+        // the projected vertices (the chord walk, then the moved points of
+        // the hull construction). A point at
+        // camera depth Z ≥ Z_min moved by δ moves in the image by at most
+        // f·δ·(Z + |X|)/Z² ≤ f·δ·(Z_min + R)/Z_min², with Z ≥ ρ − R (Cauchy–
+        // Schwarz on the closed form of Z) and |X| ≤ R.
+        let d = cell.get(Dim::Depth);
+        let b = cell.get(Dim::Elevation);
+        let b_min = if b.contains(0.0) { 0.0 } else { b.lo().abs().min(b.hi().abs()) };
+        let z_min = (d.lo().max(0.0).hypot(b_min) - self.radius) * (1.0 - 1e-12);
+        if !(z_min > 0.0) {
+            return None;
+        }
+        let delta = self.chord + 2.0 * hull3d::JITTER * self.radius;
+        let m = self.camera.focal() * delta * (z_min + self.radius) / (z_min * z_min) * 2.0 + 1e-9;
+        let mut out = Vec::with_capacity(self.projector.len());
         self.projector.project(cell, &mut out);
-        out.into_iter().map(|r| r.map(|r| [r.x.lo(), r.x.hi(), r.y.lo(), r.y.hi()])).collect()
+        out.into_iter().map(|r| r.map(|r| [r.x.lo() - m, r.x.hi() + m, r.y.lo() - m, r.y.hi() + m])).collect()
     }
 
     /// The certified bounds:
@@ -316,36 +351,6 @@ impl VolumeModel {
         self.cache.lock().map_err(|_| poisoned())?.insert(key, v);
         Ok(v)
     }
-}
-
-/// The points that can be vertices of the model's convex hull, found by
-/// dropping every point that lies strictly between its neighbours in the
-/// input order on one straight line (wireframe primitives are sampled along
-/// edges, so straight runs keep only their ends). A dropped point is a
-/// convex combination of kept ones (by induction along the run, up to a
-/// relative 10⁻¹² that the bounds' outward slack absorbs), and a projection
-/// maps segments in front of the camera to segments, so every projected
-/// point lies in the convex hull of the projected candidates: the bounds
-/// only need those.
-fn hull_candidates(points: &[DVec3]) -> Vec<DVec3> {
-    let n = points.len();
-    let mut keep = Vec::with_capacity(n);
-    for i in 0..n {
-        if i == 0 || i + 1 == n {
-            keep.push(points[i]);
-            continue;
-        }
-        let (a, p, b) = (points[i - 1], points[i], points[i + 1]);
-        let ab = b - a;
-        let t = (p - a).dot(ab) / ab.length_squared().max(f64::MIN_POSITIVE);
-        let off = (p - a - ab * t).length();
-        let scale = a.length().max(b.length()).max(1.0);
-        let between = t > 0.0 && t < 1.0 && off <= 1e-12 * scale;
-        if !between {
-            keep.push(p);
-        }
-    }
-    keep
 }
 
 fn poisoned() -> Error {
