@@ -65,6 +65,19 @@ fn benches(c: &mut Criterion) {
     g.bench_function(format!("alpha-shape/{}pts-500x375", projected.len()), |b| {
         b.iter(|| alpha_shape(&projected, 500, 375, &AlphaParams::default()))
     });
+    // 1000 uniform random points, the size the issue states.
+    let mut st = 0x2545_f491_4f6c_dd1du64;
+    let mut rnd = move || {
+        st ^= st << 13;
+        st ^= st >> 7;
+        st ^= st << 17;
+        (st >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let random: Vec<DVec2> =
+        (0..1000).map(|_| DVec2::new(100.0 + 300.0 * rnd(), 80.0 + 200.0 * rnd())).collect();
+    g.bench_function("alpha-shape/1000random-500x375", |b| {
+        b.iter(|| alpha_shape(&random, 500, 375, &AlphaParams::default()))
+    });
     g.bench_function("terms/500x375", |b| b.iter(|| model.terms(&seg, &pose)));
     // Leaf-sized cells around the pose, as B&B visits them.
     let space = PoseSpace::default();

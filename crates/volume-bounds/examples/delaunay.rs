@@ -14,7 +14,6 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use glam::DVec2;
-use spade::Triangulation;
 use volume_bounds::{alpha_shape, delaunay, AlphaParams};
 
 fn main() -> ExitCode {
@@ -70,7 +69,7 @@ fn run() -> Result<(), String> {
         let t0 = Instant::now();
         let t = delaunay(&pts).map_err(|e| format!("{path}: {e}"))?;
         let dt = t0.elapsed().as_secs_f64();
-        tris = t.map_or(0, |t| t.num_inner_faces());
+        tris = t.map_or(0, |t| t.len());
         if k > 0 {
             times.push(dt);
         }

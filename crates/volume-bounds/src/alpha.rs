@@ -1,8 +1,8 @@
 //! The alpha shape of the projected model points and its rasterisation.
 
 use glam::DVec2;
-use spade::{DelaunayTriangulation, Point2, Triangulation};
 
+use crate::delaunay::{triangulate, Delaunay, NO_EDGE};
 use crate::error::{Error, Result};
 use crate::mask::Mask;
 
@@ -64,28 +64,14 @@ pub fn prctile(sorted: &[f64], p: f64) -> f64 {
 ///
 /// # Errors
 /// [`Error::NotFinite`] for a NaN or infinite coordinate.
-pub fn delaunay(points: &[DVec2]) -> Result<Option<DelaunayTriangulation<Point2<f64>>>> {
-    let mut v = Vec::with_capacity(points.len());
-    for p in points {
-        if !p.is_finite() {
-            return Err(Error::NotFinite {
-                what: "point coordinate",
-                value: if p.x.is_finite() { p.y } else { p.x },
-            });
-        }
-        v.push(Point2::new(p.x, p.y));
+pub fn delaunay(points: &[DVec2]) -> Result<Option<Delaunay>> {
+    if let Some(p) = points.iter().find(|p| !p.is_finite()) {
+        return Err(Error::NotFinite {
+            what: "point coordinate",
+            value: if p.x.is_finite() { p.y } else { p.x },
+        });
     }
-    if v.len() < 3 {
-        return Ok(None);
-    }
-    // bulk_load fails only for coordinates out of spade's range (|x| > 2^100).
-    let t = DelaunayTriangulation::<Point2<f64>>::bulk_load(v).map_err(|_| {
-        Error::InvalidParameter {
-            what: "point coordinates",
-            message: "outside the range the triangulation supports".into(),
-        }
-    })?;
-    Ok((t.num_inner_faces() > 0).then_some(t))
+    Ok(triangulate(points))
 }
 
 /// The alpha shape of `points` rasterised at pixel centres into a
@@ -123,26 +109,28 @@ pub fn alpha_shape(
     let Some(t) = delaunay(points)? else {
         return Ok(Hull { mask, area: 0.0, alpha: 0.0, kept: 0, triangles: 0 });
     };
+    let (tri, half) = (&t.triangles, &t.halfedges);
+    let next = |e: usize| if e % 3 == 2 { e - 2 } else { e + 1 };
+    let pos = |e: usize| points[tri[e] as usize];
     let alpha = match params.alpha {
         Some(a) => a,
         None => {
-            let mut len: Vec<f64> = t
-                .undirected_edges()
-                .map(|e| {
-                    let [a, b] = e.positions();
-                    ((a.x - b.x).powi(2) + (a.y - b.y).powi(2)).sqrt()
-                })
+            // Each undirected edge once: hull edges, and the half-edge of a
+            // pair with the smaller index.
+            let mut len: Vec<f64> = (0..tri.len())
+                .filter(|&e| half[e] == NO_EDGE || (e as u32) < half[e])
+                .map(|e| pos(e).distance(pos(next(e))))
                 .collect();
             len.sort_by(f64::total_cmp);
             prctile(&len, params.percentile)
         }
     };
     // Keep the triangles of circumradius ≤ alpha.
-    let mut keep = vec![false; t.num_all_faces()];
-    let (mut area, mut kept, mut triangles) = (0.0, 0, 0);
-    for f in t.inner_faces() {
-        triangles += 1;
-        let [a, b, c] = f.positions().map(|p| DVec2::new(p.x, p.y));
+    let triangles = t.len();
+    let mut keep = vec![false; triangles];
+    let (mut area, mut kept) = (0.0, 0);
+    for (k, slot) in keep.iter_mut().enumerate() {
+        let [a, b, c] = [pos(3 * k), pos(3 * k + 1), pos(3 * k + 2)];
         let ar = 0.5 * ((b - a).perp_dot(c - a)).abs();
         let r = if ar > 1e-12 {
             (b - a).length() * (c - b).length() * (a - c).length() / (4.0 * ar)
@@ -150,7 +138,7 @@ pub fn alpha_shape(
             f64::INFINITY
         };
         if r <= alpha {
-            keep[f.fix().index()] = true;
+            *slot = true;
             kept += 1;
             area += ar;
         }
@@ -159,16 +147,9 @@ pub fn alpha_shape(
     // kept. Triangles of a triangulation do not overlap, so an even-odd
     // scanline fill between boundary crossings is exactly the union.
     let mut boundary = Vec::new();
-    for f in t.inner_faces() {
-        if !keep[f.fix().index()] {
-            continue;
-        }
-        for e in f.adjacent_edges() {
-            let other = e.rev().face();
-            if other.is_outer() || !keep[other.fix().index()] {
-                let [p, q] = e.positions();
-                boundary.push((DVec2::new(p.x, p.y), DVec2::new(q.x, q.y)));
-            }
+    for e in 0..tri.len() {
+        if keep[e / 3] && (half[e] == NO_EDGE || !keep[half[e] as usize / 3]) {
+            boundary.push((pos(e), pos(next(e))));
         }
     }
     fill_union(&mut mask, &boundary);

@@ -53,16 +53,28 @@ pub(crate) fn hull_vertices(points: &[DVec3]) -> Vec<usize> {
         .collect();
     // Initial tetrahedron: far-apart points.
     let i0 = 0;
-    let i1 = (0..n).max_by(|&a, &b| p[a].distance_squared(p[i0]).total_cmp(&p[b].distance_squared(p[i0]))).unwrap_or(0);
+    let i1 = (0..n)
+        .max_by(|&a, &b| p[a].distance_squared(p[i0]).total_cmp(&p[b].distance_squared(p[i0])))
+        .unwrap_or(0);
     let line = p[i1] - p[i0];
     let i2 = (0..n)
-        .max_by(|&a, &b| line.cross(p[a] - p[i0]).length_squared().total_cmp(&line.cross(p[b] - p[i0]).length_squared()))
+        .max_by(|&a, &b| {
+            line.cross(p[a] - p[i0])
+                .length_squared()
+                .total_cmp(&line.cross(p[b] - p[i0]).length_squared())
+        })
         .unwrap_or(0);
     let i3 = (0..n)
-        .max_by(|&a, &b| orient(p[i0], p[i1], p[i2], p[a]).abs().total_cmp(&orient(p[i0], p[i1], p[i2], p[b]).abs()))
+        .max_by(|&a, &b| {
+            orient(p[i0], p[i1], p[i2], p[a])
+                .abs()
+                .total_cmp(&orient(p[i0], p[i1], p[i2], p[b]).abs())
+        })
         .unwrap_or(0);
     let vol = orient(p[i0], p[i1], p[i2], p[i3]);
-    if vol.abs() <= 1e-12 * radius.powi(3) || [i0, i1, i2, i3].iter().collect::<HashSet<_>>().len() < 4 {
+    if vol.abs() <= 1e-12 * radius.powi(3)
+        || [i0, i1, i2, i3].iter().collect::<HashSet<_>>().len() < 4
+    {
         return all();
     }
     // Faces oriented so that the inside is on the negative side.
@@ -76,7 +88,8 @@ pub(crate) fn hull_vertices(points: &[DVec3]) -> Vec<usize> {
         if [i0, i1, i2, i3].contains(&k) {
             continue;
         }
-        let visible: Vec<bool> = faces.iter().map(|f| orient(p[f[0]], p[f[1]], p[f[2]], *q) > 0.0).collect();
+        let visible: Vec<bool> =
+            faces.iter().map(|f| orient(p[f[0]], p[f[1]], p[f[2]], *q) > 0.0).collect();
         if !visible.iter().any(|&v| v) {
             continue;
         }
@@ -99,7 +112,8 @@ pub(crate) fn hull_vertices(points: &[DVec3]) -> Vec<usize> {
         }
         faces = next;
     }
-    let mut v: Vec<usize> = faces.iter().flatten().copied().collect::<HashSet<_>>().into_iter().collect();
+    let mut v: Vec<usize> =
+        faces.iter().flatten().copied().collect::<HashSet<_>>().into_iter().collect();
     v.sort_unstable();
     v
 }
@@ -130,7 +144,9 @@ pub(crate) fn simplify(points: &[DVec3], tol: f64) -> (Vec<usize>, f64) {
         let mut chord_worst = 0.0;
         while b + 1 < n {
             let cand = b + 1;
-            let w = (a + 1..cand).map(|i| seg_dist(points[i], points[a], points[cand])).fold(0.0, f64::max);
+            let w = (a + 1..cand)
+                .map(|i| seg_dist(points[i], points[a], points[cand]))
+                .fold(0.0, f64::max);
             if w > tol {
                 break;
             }
@@ -151,10 +167,12 @@ mod tests {
     #[test]
     fn simplify_keeps_chords_within_tolerance() {
         // A quarter circle of radius 1 sampled every ~1 cm.
-        let pts: Vec<DVec3> = (0..=157).map(|k| {
-            let t = k as f64 / 100.0;
-            DVec3::new(t.cos(), t.sin(), 0.0)
-        }).collect();
+        let pts: Vec<DVec3> = (0..=157)
+            .map(|k| {
+                let t = k as f64 / 100.0;
+                DVec3::new(t.cos(), t.sin(), 0.0)
+            })
+            .collect();
         let (keep, worst) = simplify(&pts, 5e-3);
         assert!(keep.len() < pts.len() / 4, "{}", keep.len());
         assert!(worst <= 5e-3);
@@ -194,7 +212,9 @@ mod tests {
 
     #[test]
     fn every_point_is_inside_the_hull_of_the_vertices() {
-        let pts: Vec<DVec3> = (0..500).map(|k| DVec3::new(unit(3 * k), unit(3 * k + 1), 0.5 * unit(3 * k + 2))).collect();
+        let pts: Vec<DVec3> = (0..500)
+            .map(|k| DVec3::new(unit(3 * k), unit(3 * k + 1), 0.5 * unit(3 * k + 2)))
+            .collect();
         let v = hull_vertices(&pts);
         assert!(v.len() < pts.len());
         // Brute force: a point outside conv(V) would be strictly beyond some
@@ -210,7 +230,10 @@ mod tests {
                     if all_neg || all_pos {
                         for q in &pts {
                             let s = orient(pa, pb, pc, *q);
-                            assert!(if all_neg { s <= tol } else { s >= -tol }, "a point beyond a hull plane");
+                            assert!(
+                                if all_neg { s <= tol } else { s >= -tol },
+                                "a point beyond a hull plane"
+                            );
                         }
                     }
                 }
@@ -229,7 +252,13 @@ mod count_tests {
         let boxes = [([-2.3, -0.9, -0.7], [2.3, 0.9, 0.05]), ([-1.2, -0.8, 0.05], [1.0, 0.8, 0.7])];
         let mut pts = Vec::new();
         for (lo, hi) in boxes {
-            let c = |i: usize| DVec3::new(if i & 1 == 0 { lo[0] } else { hi[0] }, if i & 2 == 0 { lo[1] } else { hi[1] }, if i & 4 == 0 { lo[2] } else { hi[2] });
+            let c = |i: usize| {
+                DVec3::new(
+                    if i & 1 == 0 { lo[0] } else { hi[0] },
+                    if i & 2 == 0 { lo[1] } else { hi[1] },
+                    if i & 4 == 0 { lo[2] } else { hi[2] },
+                )
+            };
             for i in 0..8 {
                 for bit in [1, 2, 4] {
                     if i & bit == 0 {

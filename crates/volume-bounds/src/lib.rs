@@ -2,8 +2,9 @@
 //! model, bit masks, integral images, and upper bounds of the two volume
 //! terms over pose cells.
 //!
-//! - [`alpha_shape`]: the Delaunay triangulation (spade) of the projected
-//!   points, alpha = the 95th percentile of its edge lengths (MATLAB
+//! - [`alpha_shape`]: the Delaunay triangulation ([`triangulate`], a
+//!   sweep-hull construction, about 4× faster than spade's here) of the
+//!   projected points, alpha = the 95th percentile of its edge lengths (MATLAB
 //!   `prctile`), triangles of circumradius ≤ alpha kept, their union
 //!   rasterised at pixel centres into a [`Mask`], with its unclipped area.
 //! - [`IntegralImage`]: pixel counts in any rectangle in O(1).
@@ -65,12 +66,14 @@
 //! ```
 
 mod alpha;
+mod delaunay;
 mod error;
 mod hull3d;
 mod mask;
 mod volume;
 
 pub use alpha::{alpha_shape, delaunay, prctile, AlphaParams, Hull};
+pub use delaunay::{triangulate, Delaunay, NO_EDGE};
 pub use error::{Error, Result};
 pub use mask::{IntegralImage, Mask};
 pub use volume::{BoundKind, Segment, VolumeModel, VolumeTerms};

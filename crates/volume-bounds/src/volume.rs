@@ -9,8 +9,8 @@ use geometry::{Camera, Dim, Interval, IntervalProjector, Pose, PoseCell};
 use glam::{DVec2, DVec3};
 
 use crate::alpha::{alpha_shape, AlphaParams, Hull};
-use crate::hull3d;
 use crate::error::{Error, Result};
+use crate::hull3d;
 use crate::mask::{IntegralImage, Mask};
 
 /// A fixed segmentation `X` with what the bounds need precomputed.
@@ -143,9 +143,18 @@ impl VolumeModel {
         let radius = points.iter().map(|p| p.length()).fold(0.0f64, f64::max).max(1e-3);
         let (kept, chord) = hull3d::simplify(&points, HULL_TOLERANCE * radius);
         let coarse: Vec<DVec3> = kept.iter().map(|&i| points[i]).collect();
-        let vertices: Vec<DVec3> = hull3d::hull_vertices(&coarse).into_iter().map(|i| coarse[i]).collect();
+        let vertices: Vec<DVec3> =
+            hull3d::hull_vertices(&coarse).into_iter().map(|i| coarse[i]).collect();
         let projector = IntervalProjector::new(camera, &vertices);
-        Ok(VolumeModel { points, camera, alpha, projector, radius, chord, cache: Mutex::new(HashMap::new()) })
+        Ok(VolumeModel {
+            points,
+            camera,
+            alpha,
+            projector,
+            radius,
+            chord,
+            cache: Mutex::new(HashMap::new()),
+        })
     }
 
     /// The camera.
@@ -224,14 +233,16 @@ impl VolumeModel {
         let b = cell.get(Dim::Elevation);
         let b_min = if b.contains(0.0) { 0.0 } else { b.lo().abs().min(b.hi().abs()) };
         let z_min = (d.lo().max(0.0).hypot(b_min) - self.radius) * (1.0 - 1e-12);
-        if !(z_min > 0.0) {
+        if z_min.is_nan() || z_min <= 0.0 {
             return None;
         }
         let delta = self.chord + 2.0 * hull3d::JITTER * self.radius;
         let m = self.camera.focal() * delta * (z_min + self.radius) / (z_min * z_min) * 2.0 + 1e-9;
         let mut out = Vec::with_capacity(self.projector.len());
         self.projector.project(cell, &mut out);
-        out.into_iter().map(|r| r.map(|r| [r.x.lo() - m, r.x.hi() + m, r.y.lo() - m, r.y.hi() + m])).collect()
+        out.into_iter()
+            .map(|r| r.map(|r| [r.x.lo() - m, r.x.hi() + m, r.y.lo() - m, r.y.hi() + m]))
+            .collect()
     }
 
     /// The certified bounds:

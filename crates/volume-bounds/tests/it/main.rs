@@ -316,3 +316,71 @@ fn exact_terms_add_up() {
     let outside = xb.iter().zip(&pb).filter(|(x, p)| !**x && !**p).count() as f64;
     assert_eq!((t.inside, t.outside), (inside, outside));
 }
+
+/// The sweep-hull triangulation equals spade's on points in general
+/// position (where the Delaunay triangulation is unique), and keeps the
+/// Euler count on near-degenerate wireframe projections.
+#[test]
+fn triangulation_equals_spade() {
+    use spade::{DelaunayTriangulation, Point2, Triangulation};
+    let mut rng = Rng(77);
+    for round in 0..40 {
+        let n = 3 + (rng.f64() * 2000.0) as usize;
+        let pts: Vec<DVec2> =
+            (0..n).map(|_| DVec2::new(500.0 * rng.f64(), 375.0 * rng.f64())).collect();
+        let ours = volume_bounds::triangulate(&pts).unwrap();
+        let sp = DelaunayTriangulation::<Point2<f64>>::bulk_load(
+            pts.iter().map(|p| Point2::new(p.x, p.y)).collect(),
+        )
+        .unwrap();
+        // spade renumbers vertices: compare triangles by their corners.
+        let key = |t: [DVec2; 3]| {
+            let mut k = t.map(|p| (p.x.to_bits(), p.y.to_bits()));
+            k.sort_unstable();
+            k
+        };
+        let mut a: Vec<_> = ours
+            .triangles
+            .chunks_exact(3)
+            .map(|t| key([0, 1, 2].map(|k| pts[t[k] as usize])))
+            .collect();
+        let mut b: Vec<_> =
+            sp.inner_faces().map(|f| key(f.positions().map(|p| DVec2::new(p.x, p.y)))).collect();
+        a.sort_unstable();
+        b.sort_unstable();
+        assert_eq!(a, b, "round {round}, n = {n}");
+        // Twins are consistent.
+        for (e, &h) in ours.halfedges.iter().enumerate() {
+            if h != volume_bounds::NO_EDGE {
+                assert_eq!(ours.halfedges[h as usize] as usize, e);
+            }
+        }
+    }
+    // Degenerate: points along the edges of a projected box wireframe,
+    // with exact duplicates at the corners.
+    let cam = Camera::new(500, 375).unwrap();
+    let pose = Pose { azimuth: 0.3, elevation: 1.0, tilt: 0.0, depth: 9.0, u: 0.0, v: 0.0 };
+    let pts: Vec<DVec2> = car_points().iter().filter_map(|&p| cam.project(p, &pose)).collect();
+    let ours = volume_bounds::triangulate(&pts).unwrap();
+    let sp = DelaunayTriangulation::<Point2<f64>>::bulk_load(
+        pts.iter().map(|p| Point2::new(p.x, p.y)).collect(),
+    )
+    .unwrap();
+    assert!(
+        ours.len() as f64 >= 0.97 * sp.num_inner_faces() as f64,
+        "{} vs {}",
+        ours.len(),
+        sp.num_inner_faces()
+    );
+    let hull = alpha_shape(
+        &pts,
+        500,
+        375,
+        &AlphaParams { alpha: Some(f64::INFINITY), ..Default::default() },
+    )
+    .unwrap();
+    assert!(
+        (hull.area - convex_area(&pts)).abs() < 1e-6 * hull.area,
+        "the triangles tile the convex hull"
+    );
+}
