@@ -384,3 +384,58 @@ fn triangulation_equals_spade() {
         "the triangles tile the convex hull"
     );
 }
+
+/// Degenerate inputs (grids with cocircular quadruples, collinear runs with
+/// one point off the line, many duplicates, tiny perturbations): the
+/// triangulation never panics, its triangles are counter-clockwise and its
+/// twins consistent, and with alpha = ∞ it tiles the convex hull.
+#[test]
+fn triangulation_survives_degenerate_input() {
+    let mut rng = Rng(99);
+    let mut cases: Vec<Vec<DVec2>> = Vec::new();
+    cases.push((0..400).map(|k| DVec2::new((k % 20) as f64, (k / 20) as f64)).collect());
+    let mut line: Vec<DVec2> = (0..100).map(|k| DVec2::new(k as f64, 2.0 * k as f64)).collect();
+    line.push(DVec2::new(10.0, 0.0));
+    cases.push(line);
+    cases.push((0..300).map(|k| DVec2::new((k % 7) as f64, (k % 5) as f64)).collect());
+    cases.push(
+        (0..500)
+            .map(|k| {
+                DVec2::new((k % 25) as f64 + 1e-12 * rng.f64(), (k / 25) as f64 + 1e-12 * rng.f64())
+            })
+            .collect(),
+    );
+    cases.push(
+        (0..200)
+            .map(|k| {
+                let t = k as f64 * 0.1;
+                DVec2::new(100.0 + 50.0 * t.cos(), 100.0 + 50.0 * t.sin())
+            })
+            .collect(),
+    );
+    for (c, pts) in cases.iter().enumerate() {
+        let Some(t) = volume_bounds::triangulate(pts) else { panic!("case {c}: no triangulation") };
+        for tri in t.triangles.chunks_exact(3) {
+            let [a, b, d] = [0, 1, 2].map(|k| pts[tri[k] as usize]);
+            assert!((b - a).perp_dot(d - a) >= 0.0, "case {c}: a clockwise triangle");
+        }
+        for (e, &h) in t.halfedges.iter().enumerate() {
+            if h != volume_bounds::NO_EDGE {
+                assert_eq!(t.halfedges[h as usize] as usize, e, "case {c}");
+            }
+        }
+        let hull = alpha_shape(
+            pts,
+            300,
+            300,
+            &AlphaParams { alpha: Some(f64::INFINITY), ..Default::default() },
+        )
+        .unwrap();
+        let conv = convex_area(pts);
+        assert!(
+            (hull.area - conv).abs() <= 1e-6 * conv.max(1.0),
+            "case {c}: {} vs {conv}",
+            hull.area
+        );
+    }
+}
