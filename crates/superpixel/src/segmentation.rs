@@ -67,6 +67,9 @@ impl Segmentation {
     }
 
     /// The label of pixel `(x, y)`.
+    ///
+    /// # Panics
+    /// If `(x, y)` is outside the image.
     pub fn label(&self, x: u32, y: u32) -> u32 {
         self.labels[(y * self.width + x) as usize]
     }

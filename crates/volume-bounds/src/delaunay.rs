@@ -167,8 +167,9 @@ impl Builder<'_> {
 }
 
 /// The Delaunay triangulation of `pts`, or `None` when it has no triangle
-/// (fewer than 3 distinct points, or all collinear). Coordinates must be
-/// finite.
+/// (fewer than 3 distinct points, or all collinear). Coordinates should be
+/// finite: with NaN or ∞ the result is unspecified (but the call returns);
+/// [`delaunay`](crate::delaunay) checks them and reports an error.
 pub fn triangulate(pts: &[DVec2]) -> Option<Delaunay> {
     let n = pts.len();
     if n < 3 || n >= (u32::MAX / 4) as usize {
@@ -316,6 +317,22 @@ pub fn triangulate(pts: &[DVec2]) -> Option<Delaunay> {
         bld.hull_hash[ke] = e;
     }
     Some(Delaunay { triangles: bld.triangles, halfedges: bld.halfedges })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn non_finite_input_returns() {
+        let mut pts: Vec<DVec2> =
+            (0..50).map(|k| DVec2::new((k % 7) as f64, (k / 7) as f64)).collect();
+        pts[10] = DVec2::new(f64::NAN, 1.0);
+        pts[20] = DVec2::new(f64::INFINITY, 2.0);
+        let _ = triangulate(&pts);
+        assert!(triangulate(&[DVec2::ZERO, DVec2::X]).is_none());
+        assert!(triangulate(&[DVec2::ZERO, DVec2::X, DVec2::new(2.0, 0.0)]).is_none());
+    }
 }
 
 impl Delaunay {

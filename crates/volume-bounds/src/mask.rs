@@ -69,12 +69,18 @@ impl Mask {
     }
 
     /// Pixel `(x, y)`.
+    ///
+    /// # Panics
+    /// If `(x, y)` is outside the mask.
     pub fn get(&self, x: u32, y: u32) -> bool {
         let w = self.bits[y as usize * self.words + x as usize / 64];
         (w >> (x % 64)) & 1 == 1
     }
 
     /// Sets pixel `(x, y)`.
+    ///
+    /// # Panics
+    /// If `(x, y)` is outside the mask.
     pub fn set(&mut self, x: u32, y: u32, v: bool) {
         let w = &mut self.bits[y as usize * self.words + x as usize / 64];
         if v {
