@@ -319,6 +319,18 @@ pub fn triangulate(pts: &[DVec2]) -> Option<Delaunay> {
     Some(Delaunay { triangles: bld.triangles, halfedges: bld.halfedges })
 }
 
+impl Delaunay {
+    /// Number of triangles.
+    pub fn len(&self) -> usize {
+        self.triangles.len() / 3
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.triangles.is_empty()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -332,17 +344,5 @@ mod tests {
         let _ = triangulate(&pts);
         assert!(triangulate(&[DVec2::ZERO, DVec2::X]).is_none());
         assert!(triangulate(&[DVec2::ZERO, DVec2::X, DVec2::new(2.0, 0.0)]).is_none());
-    }
-}
-
-impl Delaunay {
-    /// Number of triangles.
-    pub fn len(&self) -> usize {
-        self.triangles.len() / 3
-    }
-
-    /// Whether there are none.
-    pub fn is_empty(&self) -> bool {
-        self.triangles.is_empty()
     }
 }
