@@ -15,10 +15,12 @@ const NONE: u32 = u32::MAX;
 const TERMINAL: u32 = u32::MAX - 1;
 /// Parent sentinel of an orphan awaiting adoption.
 const ORPHAN: u32 = u32::MAX - 2;
+/// `Node::next` of an active node.
+const ACTIVE: u32 = u32::MAX - 3;
 /// Distance meaning "does not reach a terminal".
 const INFINITE_D: u32 = u32::MAX;
 /// Largest number of nodes or arcs (indices stay below the sentinels).
-const MAX_INDEX: usize = (u32::MAX - 3) as usize;
+const MAX_INDEX: usize = (u32::MAX - 4) as usize;
 
 /// Which side of the minimum cut a node lies on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -49,8 +51,8 @@ struct Node<T> {
     /// The parent node (the head of `parent`) when `parent` is an arc. Kept
     /// beside the arc so that walks up a tree chase one link per step.
     parent_node: u32,
-    /// Next node in the active queue; `NONE` = not active, a self-link
-    /// marks the tail.
+    /// `ACTIVE` when the node is in the active queue (or is the node being
+    /// grown), `NONE` otherwise.
     next: u32,
     /// Time stamp of the last distance update.
     ts: u32,
@@ -105,8 +107,12 @@ pub struct Graph<T: Capacity> {
     nodes: Vec<Node<T>>,
     arcs: Vec<Arc<T>>,
     flow: T,
-    queue_first: [u32; 2],
-    queue_last: [u32; 2],
+    /// The active nodes: `queue[0][queue_pos..]` is read, `queue[1]` is
+    /// appended to; when the first runs out the two swap (maxflow v3's two
+    /// FIFO lists, kept in vectors so that activating a node writes to a
+    /// sequential buffer rather than to the previous tail node).
+    queue: [Vec<u32>; 2],
+    queue_pos: usize,
     /// Orphans from augmentation (processed last-in first).
     orphan_stack: Vec<u32>,
     /// Orphans found during adoption (processed first-in first).
@@ -133,8 +139,8 @@ impl<T: Capacity> Graph<T> {
             nodes: Vec::with_capacity(nodes),
             arcs: Vec::with_capacity(2 * edges),
             flow: T::ZERO,
-            queue_first: [NONE; 2],
-            queue_last: [NONE; 2],
+            queue: [Vec::new(), Vec::new()],
+            queue_pos: 0,
             orphan_stack: Vec::new(),
             orphan_queue: VecDeque::new(),
             time: 0,
@@ -351,15 +357,10 @@ impl<T: Capacity> Graph<T> {
 
     #[inline]
     fn set_active(&mut self, i: u32) {
+        // `next` is only a flag now: NONE = not active.
         if self.node(i).next == NONE {
-            let last = self.queue_last[1];
-            if last != NONE {
-                self.node_mut(last).next = i;
-            } else {
-                self.queue_first[1] = i;
-            }
-            self.queue_last[1] = i;
-            self.node_mut(i).next = i;
+            self.queue[1].push(i);
+            self.node_mut(i).next = ACTIVE;
         }
     }
 
@@ -367,24 +368,16 @@ impl<T: Capacity> Graph<T> {
     #[inline]
     fn next_active(&mut self) -> u32 {
         loop {
-            let mut i = self.queue_first[0];
-            if i == NONE {
-                self.queue_first[0] = self.queue_first[1];
-                self.queue_last[0] = self.queue_last[1];
-                self.queue_first[1] = NONE;
-                self.queue_last[1] = NONE;
-                i = self.queue_first[0];
-                if i == NONE {
+            if self.queue_pos == self.queue[0].len() {
+                self.queue.swap(0, 1);
+                self.queue[1].clear();
+                self.queue_pos = 0;
+                if self.queue[0].is_empty() {
                     return NONE;
                 }
             }
-            let nx = self.node(i).next;
-            if nx == i {
-                self.queue_first[0] = NONE;
-                self.queue_last[0] = NONE;
-            } else {
-                self.queue_first[0] = nx;
-            }
+            let i = self.queue[0][self.queue_pos];
+            self.queue_pos += 1;
             self.node_mut(i).next = NONE;
             if self.node(i).parent != NONE {
                 return i;
@@ -395,8 +388,9 @@ impl<T: Capacity> Graph<T> {
     // ------------------------------------------------------------- algorithm
 
     fn init(&mut self) {
-        self.queue_first = [NONE; 2];
-        self.queue_last = [NONE; 2];
+        self.queue[0].clear();
+        self.queue[1].clear();
+        self.queue_pos = 0;
         self.orphan_stack.clear();
         self.orphan_queue.clear();
         self.time = 0;
@@ -458,7 +452,7 @@ impl<T: Capacity> Graph<T> {
             self.tick();
             if middle != NONE {
                 // Keep `i` marked active while it is processed again.
-                self.node_mut(i).next = i;
+                self.node_mut(i).next = ACTIVE;
                 current = i;
                 self.augment(middle);
                 self.adopt();
