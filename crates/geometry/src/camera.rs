@@ -398,9 +398,11 @@ impl IntervalProjector {
                     Interval::hull_of(slo.max(-rr), shi.min(rr)),
                 )
             };
-            let y_rho = b.mul(s).sub(d.scale(p.z));
-            let z1 = rho2.sub(d.mul(s)).sub(b.scale(p.z));
-            let z2 = d.mul(d.sub(s)).add(b.mul(b.add_scalar(-p.z)));
+            // d > 0, b ≥ 0 (usually), ρ > 0 and 1/(Zρ) > 0: `mul_nonneg`
+            // takes two products where it can (and falls back otherwise).
+            let y_rho = b.mul_nonneg(s).sub(d.scale(p.z));
+            let z1 = rho2.sub(d.mul_nonneg(s)).sub(b.scale(p.z));
+            let z2 = d.mul_nonneg(d.sub(s)).add(b.mul_nonneg(b.add_scalar(-p.z)));
             let z_rho = z1.intersect(z2).unwrap_or(z1);
             if z_rho.lo() <= 0.0 {
                 out.push(None);
@@ -411,7 +413,7 @@ impl IntervalProjector {
                 out.push(None);
                 continue;
             };
-            let (xn, yn) = (x.mul(rho).mul(inv), y_rho.mul(inv));
+            let (xn, yn) = (inv.mul_nonneg(rho.mul_nonneg(x)), inv.mul_nonneg(y_rho));
             let (xn, yn) = Camera::tilt_interval(tilt, xn, yn);
             out.push(Some(PixelRect {
                 x: xn.add(tu).scale(f).add_scalar(pp.x),

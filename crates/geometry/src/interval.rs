@@ -186,6 +186,22 @@ impl Interval {
         Interval { lo: dn(lo), hi: up(hi) }
     }
 
+    /// Product when `self` is known to be non-negative (`lo ≥ 0`): two
+    /// multiplications instead of four. Falls back to [`Interval::mul`]
+    /// otherwise, so it is always sound.
+    #[inline]
+    pub fn mul_nonneg(self, o: Interval) -> Interval {
+        if !(self.lo >= 0.0) {
+            return self.mul(o);
+        }
+        let lo = if o.lo >= 0.0 { self.lo * o.lo } else { self.hi * o.lo };
+        let hi = if o.hi >= 0.0 { self.hi * o.hi } else { self.lo * o.hi };
+        if lo.is_nan() || hi.is_nan() {
+            return Interval { lo: f64::NEG_INFINITY, hi: f64::INFINITY };
+        }
+        Interval { lo: dn(lo), hi: up(hi) }
+    }
+
     /// Product with a constant.
     #[inline]
     pub fn scale(self, c: f64) -> Interval {
@@ -324,6 +340,30 @@ mod tests {
                 assert!(c.contains(t.cos()), "cos {t} not in {c:?}");
             }
         }
+    }
+
+    #[test]
+    fn mul_nonneg_matches_mul() {
+        let mut seed = 7u64;
+        let mut r = move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 20.0 - 10.0
+        };
+        for _ in 0..10_000 {
+            let (a, b) = (r().abs(), r().abs());
+            let p = iv(a.min(b), a.max(b));
+            let (c, d) = (r(), r());
+            let q = iv(c.min(d), c.max(d));
+            let (m, n) = (p.mul(q), p.mul_nonneg(q));
+            assert!(
+                n.lo() <= m.lo().next_up() && n.hi() >= m.hi().next_down(),
+                "{p:?} {q:?}: {n:?} vs {m:?}"
+            );
+            assert!((n.lo() - m.lo()).abs() <= 1e-12 * (1.0 + m.lo().abs()));
+            assert!((n.hi() - m.hi()).abs() <= 1e-12 * (1.0 + m.hi().abs()));
+        }
+        // Falls back when the left factor can be negative.
+        assert_eq!(iv(-1.0, 2.0).mul_nonneg(iv(-3.0, 1.0)), iv(-1.0, 2.0).mul(iv(-3.0, 1.0)));
     }
 
     #[test]
