@@ -191,7 +191,7 @@ impl Interval {
     /// otherwise, so it is always sound.
     #[inline]
     pub fn mul_nonneg(self, o: Interval) -> Interval {
-        if !(self.lo >= 0.0) {
+        if self.lo.is_nan() || self.lo < 0.0 {
             return self.mul(o);
         }
         let lo = if o.lo >= 0.0 { self.lo * o.lo } else { self.hi * o.lo };
