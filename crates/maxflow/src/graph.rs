@@ -166,10 +166,18 @@ impl<T: Capacity> Graph<T> {
         self.arcs.len() / 2
     }
 
+    /// Adds one node with no edges and returns its index.
+    ///
+    /// # Panics
+    /// If the graph would exceed 2³² − 5 nodes.
+    pub fn add_node(&mut self) -> usize {
+        self.add_nodes(1)
+    }
+
     /// Adds `n` nodes with no edges and returns the index of the first.
     ///
     /// # Panics
-    /// If the graph would exceed 2³² − 4 nodes (see [`Graph::try_add_nodes`]).
+    /// If the graph would exceed 2³² − 5 nodes (see [`Graph::try_add_nodes`]).
     pub fn add_nodes(&mut self, n: usize) -> usize {
         self.try_add_nodes(n).expect("node count fits in 32 bits")
     }

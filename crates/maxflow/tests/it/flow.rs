@@ -83,7 +83,7 @@ fn continuing_after_more_tweights_matches_a_fresh_graph() {
 #[test]
 fn negative_tweights_only_matter_through_their_difference() {
     let mut g = Graph::<i64>::new();
-    g.add_nodes(2);
+    assert_eq!((g.add_node(), g.add_node()), (0, 1));
     g.add_tweights(0, -3, -10).unwrap(); // same as (7, 0) with constant −10
     g.add_tweights(1, 0, 5).unwrap();
     g.add_edge(0, 1, 4, 0).unwrap();
