@@ -1,0 +1,124 @@
+//! Integration tests of hog3d's HOG features on images generated here.
+#![allow(clippy::unwrap_used)]
+
+use hog3d::{hog, Error, HogParams, HOG_DIMS, INSENSITIVE};
+use image::{Rgb, RgbImage};
+
+fn ramp(w: u32, h: u32, angle_deg: f64) -> RgbImage {
+    let (c, s) = (angle_deg.to_radians().cos(), angle_deg.to_radians().sin());
+    RgbImage::from_fn(w, h, |x, y| {
+        // A sinusoidal grating: strong gradients along (c, s) (y down).
+        let t = (x as f64 * c + y as f64 * s) / 6.0;
+        let v = (128.0 + 100.0 * t.sin()) as u8;
+        Rgb([v, v, v])
+    })
+}
+
+fn textured(w: u32, h: u32) -> RgbImage {
+    RgbImage::from_fn(w, h, |x, y| {
+        let f = |a: f64| (127.0 + 120.0 * a.sin()) as u8;
+        Rgb([f(x as f64 / 3.0 + y as f64 / 7.0), f(y as f64 / 5.0), f((x * y) as f64 / 50.0)])
+    })
+}
+
+#[test]
+fn grid_size_and_value_ranges() {
+    let img = textured(101, 77);
+    let f = hog(&img, &HogParams::default()).unwrap();
+    // round(77/8) − 2 = 8, round(101/8) − 2 = 11.
+    assert_eq!((f.width(), f.height()), (11, 8));
+    assert_eq!(f.data().len(), 11 * 8 * HOG_DIMS);
+    for y in 0..f.height() {
+        for x in 0..f.width() {
+            let c = f.cell(x, y);
+            for (k, &v) in c.iter().enumerate() {
+                assert!(v.is_finite() && v >= 0.0, "channel {k} = {v}");
+                if k < 27 {
+                    assert!(v <= 0.4 + 1e-6, "channel {k} = {v} above 0.5·4·0.2");
+                }
+            }
+            assert_eq!(c[31], 0.0);
+        }
+    }
+    // round(16/8) − 2 = 0 cells; round(20/8) = round(2.5) = 3 gives one.
+    assert_eq!(hog(&textured(16, 16), &HogParams::default()).unwrap().data().len(), 0);
+    assert_eq!(hog(&textured(20, 20), &HogParams::default()).unwrap().data().len(), HOG_DIMS);
+    assert!(matches!(hog(&img, &HogParams { cell_size: 0 }), Err(Error::InvalidParameter { .. })));
+}
+
+#[test]
+fn a_flat_image_has_no_gradient() {
+    let f = hog(&RgbImage::from_pixel(64, 64, Rgb([90, 40, 200])), &HogParams::default()).unwrap();
+    assert!(f.data().iter().all(|&v| v == 0.0));
+}
+
+#[test]
+fn inverting_contrast_swaps_the_signed_bins_only() {
+    let img = textured(96, 80);
+    let inv = RgbImage::from_fn(96, 80, |x, y| {
+        let p = img.get_pixel(x, y);
+        Rgb([255 - p[0], 255 - p[1], 255 - p[2]])
+    });
+    let (a, b) =
+        (hog(&img, &HogParams::default()).unwrap(), hog(&inv, &HogParams::default()).unwrap());
+    for y in 0..a.height() {
+        for x in 0..a.width() {
+            let (ca, cb) = (a.cell(x, y), b.cell(x, y));
+            for o in 0..9 {
+                assert_eq!(ca[o], cb[o + 9]);
+                assert_eq!(ca[o + 9], cb[o]);
+            }
+            assert_eq!(&ca[INSENSITIVE..27], &cb[INSENSITIVE..27]);
+            // Texture channels sum the 18 bins in another order: equal up
+            // to rounding.
+            for k in 27..HOG_DIMS {
+                assert!((ca[k] - cb[k]).abs() <= 1e-6, "{} vs {}", ca[k], cb[k]);
+            }
+        }
+    }
+}
+
+#[test]
+fn gratings_land_in_their_orientation_bin() {
+    for k in 0..9 {
+        // Gradient direction k·20° (+3°, off the bin boundaries).
+        let angle = k as f64 * 20.0 + 3.0;
+        let f = hog(&ramp(96, 96, angle), &HogParams::default()).unwrap();
+        let c = f.cell(5, 5);
+        let best =
+            (0..9).max_by(|&i, &j| c[INSENSITIVE + i].total_cmp(&c[INSENSITIVE + j])).unwrap();
+        assert_eq!(best, k, "angle {angle}°: insensitive channels {:?}", &c[INSENSITIVE..27]);
+    }
+}
+
+#[test]
+fn shifting_the_image_by_a_cell_shifts_the_features() {
+    let big = textured(128, 96);
+    let shifted = RgbImage::from_fn(120, 96, |x, y| *big.get_pixel(x + 8, y));
+    let (a, b) =
+        (hog(&big, &HogParams::default()).unwrap(), hog(&shifted, &HogParams::default()).unwrap());
+    // Interior cells (away from the clamped last row/column) agree.
+    for y in 1..a.height() - 2 {
+        for x in 1..b.width() - 2 {
+            let (ca, cb) = (a.cell(x + 1, y), b.cell(x, y));
+            for k in 0..HOG_DIMS {
+                assert!(
+                    (ca[k] - cb[k]).abs() < 1e-6,
+                    "cell ({x},{y}) channel {k}: {} vs {}",
+                    ca[k],
+                    cb[k]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn same_features_on_one_thread_or_many() {
+    let img = textured(333, 250);
+    let run = |t: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap();
+        pool.install(|| hog(&img, &HogParams::default()).unwrap())
+    };
+    assert_eq!(run(1), run(3));
+}
