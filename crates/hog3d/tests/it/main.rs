@@ -122,3 +122,54 @@ fn same_features_on_one_thread_or_many() {
     };
     assert_eq!(run(1), run(3));
 }
+
+#[test]
+fn range_maxima_equal_brute_force() {
+    use hog3d::{MatchMap, BINS};
+    let f = hog(&textured(181, 133), &HogParams::default()).unwrap();
+    for levels in [None, Some(8)] {
+        let m = MatchMap::new(&f, levels);
+        assert_eq!((m.width(), m.height()), (f.width(), f.height()));
+        let mut s = 12345u64;
+        let mut r = move |n: i64| {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s % (n as u64 + 6)) as i64 - 3
+        };
+        for _ in 0..3000 {
+            let (a, b) = (r(m.width() as i64), r(m.width() as i64));
+            let (c, d) = (r(m.height() as i64), r(m.height() as i64));
+            let bins = (r(600).unsigned_abs() % 512) as u16;
+            let (u0, u1, v0, v1) = (a.min(b), a.max(b) + 1, c.min(d), c.max(d) + 1);
+            let mut brute = 0f32;
+            for v in v0..v1 {
+                for u in u0..u1 {
+                    for w in 0..BINS {
+                        if bins & (1 << w) != 0 {
+                            brute = brute.max(m.value(u, v, w));
+                        }
+                    }
+                }
+            }
+            assert_eq!(
+                m.max_in(u0, v0, u1, v1, bins),
+                brute,
+                "[{u0},{u1})x[{v0},{v1}) bins {bins:b}"
+            );
+        }
+        // Values are in [0, 1], and on the Q-level grid when quantised.
+        for v in 0..m.height() as i64 {
+            for u in 0..m.width() as i64 {
+                for w in 0..BINS {
+                    let x = m.value(u, v, w);
+                    assert!((0.0..=1.0).contains(&x));
+                    if let Some(q) = levels {
+                        assert_eq!((x * q as f32).round() / q as f32, x);
+                    }
+                }
+            }
+        }
+        assert_eq!(m.max_in(5, 5, 5, 9, 0x1ff), 0.0, "empty rectangle");
+    }
+}

@@ -1,0 +1,147 @@
+//! The matching map `H(u, v, w)` of the shape score and its range-maximum
+//! tables (specs/01 §5 and §8.5a).
+
+use crate::hog::{HogFeatures, INSENSITIVE};
+
+/// Contrast-insensitive orientation bins.
+pub const BINS: usize = 9;
+
+/// The largest value of a DPM HOG channel: `0.5 · 4 · 0.2`.
+const CHANNEL_MAX: f32 = 0.4;
+
+/// `H(u, v, w)`: the 9 contrast-insensitive HOG channels of every cell,
+/// rescaled to `[0, 1]`, optionally quantised to `levels` values
+/// (`⌊v·Q⌋/Q`), with a sparse table per orientation answering the maximum
+/// over any rectangle of cells in O(1).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MatchMap {
+    width: usize,
+    height: usize,
+    /// `values[(y·width + x)·9 + w]`.
+    values: Vec<f32>,
+    /// `tables[ky][kx]`: for every cell and bin, the maximum over the
+    /// `2^kx × 2^ky` box starting there (same layout as `values`).
+    tables: Vec<Vec<Vec<f32>>>,
+}
+
+fn log2_floor(n: usize) -> usize {
+    (usize::BITS - 1 - n.leading_zeros()) as usize
+}
+
+impl MatchMap {
+    /// The map of HOG features; `levels = Some(Q)` quantises the values.
+    pub fn new(hog: &HogFeatures, levels: Option<u32>) -> MatchMap {
+        let (width, height) = (hog.width(), hog.height());
+        let mut values = Vec::with_capacity(width * height * BINS);
+        for y in 0..height {
+            for x in 0..width {
+                let c = hog.cell(x, y);
+                for w in 0..BINS {
+                    let v = (c[INSENSITIVE + w] / CHANNEL_MAX).clamp(0.0, 1.0);
+                    values.push(match levels {
+                        Some(q) if q > 0 => (v * q as f32).floor() / q as f32,
+                        _ => v,
+                    });
+                }
+            }
+        }
+        let tables = build_tables(width, height, &values);
+        MatchMap { width, height, values, tables }
+    }
+
+    /// Cells per row.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Rows of cells.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// `H(u, v, w)`; 0 outside the grid.
+    pub fn value(&self, u: i64, v: i64, w: usize) -> f32 {
+        if u < 0 || v < 0 || u as usize >= self.width || v as usize >= self.height || w >= BINS {
+            return 0.0;
+        }
+        self.values[(v as usize * self.width + u as usize) * BINS + w]
+    }
+
+    /// The maximum of `H` over the cells `[u0, u1) × [v0, v1)` (clipped to
+    /// the grid) and the bins set in `bins` (bit `w`); 0 when empty.
+    ///
+    /// # Complexity
+    /// O(number of bins): four table lookups per bin.
+    pub fn max_in(&self, u0: i64, v0: i64, u1: i64, v1: i64, bins: u16) -> f32 {
+        let (w, h) = (self.width as i64, self.height as i64);
+        let (u0, u1) = (u0.clamp(0, w), u1.clamp(0, w));
+        let (v0, v1) = (v0.clamp(0, h), v1.clamp(0, h));
+        if u0 >= u1 || v0 >= v1 || bins == 0 {
+            return 0.0;
+        }
+        let (u0, u1, v0, v1) = (u0 as usize, u1 as usize, v0 as usize, v1 as usize);
+        let (kx, ky) = (log2_floor(u1 - u0), log2_floor(v1 - v0));
+        let t = &self.tables[ky][kx];
+        let (ua, ub) = (u0, u1 - (1 << kx));
+        let (va, vb) = (v0, v1 - (1 << ky));
+        let at = |x: usize, y: usize, b: usize| t[(y * self.width + x) * BINS + b];
+        let mut best = 0f32;
+        for b in 0..BINS {
+            if bins & (1 << b) != 0 {
+                best = best
+                    .max(at(ua, va, b))
+                    .max(at(ub, va, b))
+                    .max(at(ua, vb, b))
+                    .max(at(ub, vb, b));
+            }
+        }
+        best
+    }
+}
+
+/// The 2-D sparse tables: level (0, 0) is the values; each level doubles
+/// the box in x (from the level to its left) or in y (from the level above).
+fn build_tables(width: usize, height: usize, values: &[f32]) -> Vec<Vec<Vec<f32>>> {
+    if width == 0 || height == 0 {
+        return vec![vec![values.to_vec()]];
+    }
+    let (lx, ly) = (log2_floor(width) + 1, log2_floor(height) + 1);
+    let mut tables: Vec<Vec<Vec<f32>>> = Vec::with_capacity(ly);
+    for ky in 0..ly {
+        let mut row: Vec<Vec<f32>> = Vec::with_capacity(lx);
+        for kx in 0..lx {
+            let t = if kx == 0 && ky == 0 {
+                values.to_vec()
+            } else if kx > 0 {
+                let prev = &row[kx - 1];
+                let half = 1 << (kx - 1);
+                let mut t = prev.clone();
+                for y in 0..height {
+                    for x in 0..width.saturating_sub(half) {
+                        for b in 0..BINS {
+                            let i = (y * width + x) * BINS + b;
+                            t[i] = prev[i].max(prev[i + half * BINS]);
+                        }
+                    }
+                }
+                t
+            } else {
+                let prev: &Vec<f32> = &tables[ky - 1][0];
+                let half = 1 << (ky - 1);
+                let mut t = prev.clone();
+                for y in 0..height.saturating_sub(half) {
+                    for x in 0..width {
+                        for b in 0..BINS {
+                            let i = (y * width + x) * BINS + b;
+                            t[i] = prev[i].max(prev[i + half * width * BINS]);
+                        }
+                    }
+                }
+                t
+            };
+            row.push(t);
+        }
+        tables.push(row);
+    }
+    tables
+}
