@@ -23,7 +23,7 @@ const RULES: &[Rule] = &[
     Rule {
         name: "hog3d",
         workspace: &["geometry"],
-        external: &["image", "glam", "serde", "rayon"],
+        external: &["image", "glam", "serde", "serde_json", "rayon"],
     },
     Rule { name: "volume-bounds", workspace: &["geometry"], external: &["spade", "glam"] },
     Rule { name: "bnb-pose", workspace: &["geometry"], external: &["rayon"] },

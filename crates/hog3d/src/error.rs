@@ -4,6 +4,14 @@
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum Error {
+    /// A malformed JSON document.
+    #[error("json line {line}: {message}")]
+    Json {
+        /// 1-based line.
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
     /// A parameter out of range.
     #[error("invalid parameter {what}: {message}")]
     InvalidParameter {

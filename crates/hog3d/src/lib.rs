@@ -4,7 +4,9 @@
 //! Today: [`hog`], the DPM / voc-release 31-D HOG (plus the 32nd truncation
 //! channel) with 8-pixel cells, exactly as `features.cc` computes it, and
 //! the [`MatchMap`] `H(u, v, w)` (the 9 contrast-insensitive channels in
-//! `[0, 1]`, optionally quantised) with O(1) range maxima. The
+//! `[0, 1]`, optionally quantised) with O(1) range maxima, and the
+//! [`Wireframe`] of [`EdgePrimitive`]s extracted from a mesh's feature
+//! edges, with its JSON file. The
 //! wireframe model, the projection of its edge primitives, the detection and
 //! shape scores and their sound bounds over pose cells are the rest of this
 //! crate's issue.
@@ -27,7 +29,9 @@
 mod error;
 mod hog;
 mod matching;
+mod wireframe;
 
 pub use error::{Error, Result};
 pub use hog::{hog, HogFeatures, HogParams, HOG_DIMS, INSENSITIVE};
 pub use matching::{MatchMap, BINS};
+pub use wireframe::{EdgePrimitive, ExtractParams, Wireframe};

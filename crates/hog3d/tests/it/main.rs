@@ -173,3 +173,53 @@ fn range_maxima_equal_brute_force() {
         assert_eq!(m.max_in(5, 5, 5, 9, 0x1ff), 0.0, "empty rectangle");
     }
 }
+
+fn cube() -> geometry::TriMesh {
+    let obj = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n\
+               f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n";
+    geometry::TriMesh::from_obj_str(obj).unwrap()
+}
+
+#[test]
+fn cube_feature_edges_become_primitives() {
+    use hog3d::{ExtractParams, Wireframe};
+    let w = Wireframe::from_mesh(&cube(), &ExtractParams::default()).unwrap();
+    // 12 edges of length 1, 13 samples each; the face diagonals are flat.
+    assert_eq!(w.primitives.len(), 12 * 13);
+    let c = w.primitives.iter().map(|q| q.p).sum::<glam::DVec3>() / w.primitives.len() as f64;
+    assert!(c.length() < 1e-12, "centred: {c}");
+    for q in &w.primitives {
+        assert!((q.e.length() - 1.0).abs() < 1e-12);
+        assert!(q.n1.dot(q.n2).abs() < 1e-12, "cube faces meet at right angles");
+        assert!(q.e.dot(q.n1).abs() < 1e-12 && q.e.dot(q.n2).abs() < 1e-12);
+        // On an edge of the unit cube centred at the origin.
+        assert!(q.p.abs().max_element() <= 0.5 + 1e-12);
+    }
+    // A flat square: only its 4 boundary edges (normals equal).
+    let sq =
+        geometry::TriMesh::from_obj_str("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n").unwrap();
+    let w = Wireframe::from_mesh(&sq, &ExtractParams::default()).unwrap();
+    assert_eq!(w.primitives.len(), 4 * 13);
+    assert!(w.primitives.iter().all(|q| q.n1 == q.n2));
+    assert!(Wireframe::from_mesh(&sq, &ExtractParams { spacing: 0.0, ..ExtractParams::default() })
+        .is_err());
+}
+
+#[test]
+fn wireframe_json_round_trips_and_rejects_bad_files() {
+    use hog3d::{ExtractParams, Wireframe};
+    let w =
+        Wireframe::from_mesh(&cube(), &ExtractParams { spacing: 0.31, ..ExtractParams::default() })
+            .unwrap();
+    let json = w.to_json();
+    assert!(json.contains("\"units\":\"m\"") && json.contains("x front"));
+    assert_eq!(Wireframe::from_json(&json).unwrap(), w);
+    let e = Wireframe::from_json("{\"units\": \"m\",\n \"axes\": 3").unwrap_err();
+    assert!(matches!(e, Error::Json { line: 2, .. }), "{e}");
+    let e = Wireframe::from_json(&json.replace("\"units\":\"m\"", "\"units\":\"cm\"")).unwrap_err();
+    assert!(matches!(e, Error::InvalidParameter { what: "units", .. }), "{e}");
+    let mut shifted = w.clone();
+    shifted.primitives.iter_mut().for_each(|q| q.p.x += 1.0);
+    assert!(Wireframe::from_json(&shifted.to_json()).is_err(), "not centred");
+    assert!(Wireframe::new(vec![]).is_err());
+}
