@@ -29,9 +29,11 @@
 mod error;
 mod hog;
 mod matching;
+mod score;
 mod wireframe;
 
 pub use error::{Error, Result};
 pub use hog::{hog, HogFeatures, HogParams, HOG_DIMS, INSENSITIVE};
 pub use matching::{MatchMap, BINS};
+pub use score::{ProjectedPrimitive, ShapeModel};
 pub use wireframe::{EdgePrimitive, ExtractParams, Wireframe};

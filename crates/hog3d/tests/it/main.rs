@@ -223,3 +223,85 @@ fn wireframe_json_round_trips_and_rejects_bad_files() {
     assert!(Wireframe::from_json(&shifted.to_json()).is_err(), "not centred");
     assert!(Wireframe::new(vec![]).is_err());
 }
+
+/// A car-sized box wireframe.
+fn car_box() -> hog3d::Wireframe {
+    use hog3d::{ExtractParams, Wireframe};
+    let m = cube();
+    let scaled: Vec<glam::DVec3> = m
+        .vertices()
+        .iter()
+        .map(|v| (*v - glam::DVec3::splat(0.5)) * glam::DVec3::new(4.5, 1.8, 1.4))
+        .collect();
+    let mesh = geometry::TriMesh::new(scaled, m.triangles().to_vec()).unwrap();
+    Wireframe::from_mesh(&mesh, &ExtractParams { spacing: 0.1, ..ExtractParams::default() })
+        .unwrap()
+}
+
+#[test]
+fn detection_bound_is_never_below_the_score() {
+    use geometry::{Camera, Dim, Interval, PoseSpace};
+    use hog3d::{MatchMap, ShapeModel};
+    let img = textured(320, 240);
+    let map = MatchMap::new(&hog(&img, &HogParams::default()).unwrap(), None);
+    let model = ShapeModel::new(car_box(), Camera::new(320, 240).unwrap(), 8);
+    let space = PoseSpace::default();
+    let (root, res) = (space.root(), space.resolution());
+    let mut s = 99u64;
+    let mut r = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (mut slack, mut n) = (0.0, 0);
+    for round in 0..300 {
+        let mut cell = root;
+        for d in Dim::ALL {
+            let iv = root.get(d);
+            let w = (res[d as usize] * (1 << (r() * 4.0) as u32) as f64).min(iv.width());
+            let span = match d {
+                Dim::Depth => (4.0, 20.0),
+                Dim::U | Dim::V => (-0.3, 0.3),
+                _ => (iv.lo(), iv.hi()),
+            };
+            let lo = span.0 + r() * (span.1 - span.0 - w).max(0.0);
+            cell = cell.with(d, Interval::new(lo, (lo + w).min(iv.hi())).unwrap());
+        }
+        let b = model.bound_det(&map, &cell);
+        let mut best = 0.0f64;
+        for k in 0..12 {
+            let t = std::array::from_fn(|_| if k == 0 { 0.5 } else { r() });
+            let score = model.f_det(&map, &cell.lerp(t));
+            assert!(score <= b + 1e-9, "round {round}: score {score} above bound {b}");
+            best = best.max(score);
+        }
+        slack += b - best;
+        n += 1;
+    }
+    println!("mean bound − sampled max over {n} cells: {:.2}", slack / n as f64);
+}
+
+#[test]
+fn visibility_and_bins_of_a_side_view() {
+    use geometry::{Camera, Pose};
+    use hog3d::ShapeModel;
+    let model = ShapeModel::new(car_box(), Camera::new(640, 480).unwrap(), 8);
+    // Side view from the car's right: the right face (y = −0.9) is seen,
+    // the left one (y = +0.9) is not unless a top/bottom face is seen too.
+    let pose = Pose { azimuth: 0.0, elevation: 0.0, tilt: 0.0, depth: 10.0, u: 0.0, v: 0.0 };
+    let proj = model.project(&pose);
+    for (q, p) in model.wireframe().primitives.iter().zip(&proj) {
+        let p = p.unwrap();
+        let on_right = q.n1.y < -0.5 || q.n2.y < -0.5;
+        assert_eq!(p.visible, on_right, "primitive at {}", q.p);
+        // Horizontal edges (along x) have vertical gradients: bin 90° / 20 = 4.5 → 4 or 5;
+        // vertical edges (along z) horizontal gradients: bin 0.
+        if q.e.x.abs() > 0.99 {
+            assert!(p.bin == 4 || p.bin == 5, "bin {}", p.bin);
+        }
+        if q.e.z.abs() > 0.99 {
+            assert_eq!(p.bin, 0);
+        }
+    }
+}

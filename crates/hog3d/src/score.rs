@@ -1,0 +1,152 @@
+//! Projection of the wireframe's primitives, the detection score
+//! `f_det(T) = Σ_m ν_m(T)·H(u_m(T), v_m(T), w_m(T))` (specs/01 §6) and its
+//! sound upper bound over a pose cell (specs/01 §8).
+
+use geometry::{Camera, Interval, Pose, PoseCell};
+use glam::DVec2;
+
+use crate::matching::{MatchMap, BINS};
+use crate::wireframe::Wireframe;
+
+/// One primitive seen at a pose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ProjectedPrimitive {
+    /// Its image point (continuous pixel coordinates).
+    pub pixel: DVec2,
+    /// HOG cell `(u, v)` of the point (the DPM grid drops the border cells:
+    /// `u = ⌊x/8⌋ − 1`).
+    pub cell: (i64, i64),
+    /// Orientation bin of the image gradient across the edge (edge + 90°,
+    /// nearest multiple of 20°, mod 180°).
+    pub bin: usize,
+    /// Whether one of its two surfaces faces the camera.
+    pub visible: bool,
+}
+
+/// The wireframe seen by a camera whose image gave the HOG map.
+#[derive(Clone, Debug)]
+pub struct ShapeModel {
+    wireframe: Wireframe,
+    camera: Camera,
+    cell_size: f64,
+}
+
+/// Bin of a gradient angle (radians, y down).
+fn bin_of(theta_g: f64) -> usize {
+    let k = (theta_g.to_degrees() / 20.0).round() as i64;
+    k.rem_euclid(BINS as i64) as usize
+}
+
+impl ShapeModel {
+    /// A model for images of the camera's size, HOG cells of `cell_size`
+    /// pixels (8 for the DPM).
+    pub fn new(wireframe: Wireframe, camera: Camera, cell_size: usize) -> ShapeModel {
+        ShapeModel { wireframe, camera, cell_size: cell_size.max(1) as f64 }
+    }
+
+    /// The wireframe.
+    pub fn wireframe(&self) -> &Wireframe {
+        &self.wireframe
+    }
+
+    fn cell_of(&self, x: f64) -> i64 {
+        (x / self.cell_size).floor() as i64 - 1
+    }
+
+    /// Every primitive at a pose (`None` for one not in front of the camera
+    /// or whose edge points along the viewing ray).
+    pub fn project(&self, pose: &Pose) -> Vec<Option<ProjectedPrimitive>> {
+        self.wireframe
+            .primitives
+            .iter()
+            .map(|q| {
+                let px = self.camera.project(q.p, pose)?;
+                let t = self.camera.project_direction(q.p, q.e, pose)?;
+                let theta_g = t.y.atan2(t.x) + std::f64::consts::FRAC_PI_2;
+                let visible =
+                    Camera::facing(q.n1, q.p, pose) > 0.0 || Camera::facing(q.n2, q.p, pose) > 0.0;
+                Some(ProjectedPrimitive {
+                    pixel: px,
+                    cell: (self.cell_of(px.x), self.cell_of(px.y)),
+                    bin: bin_of(theta_g),
+                    visible,
+                })
+            })
+            .collect()
+    }
+
+    /// `f_det(T)`.
+    pub fn f_det(&self, map: &MatchMap, pose: &Pose) -> f64 {
+        self.project(pose)
+            .into_iter()
+            .flatten()
+            .filter(|p| p.visible)
+            .map(|p| map.value(p.cell.0, p.cell.1, p.bin) as f64)
+            .sum()
+    }
+
+    /// An upper bound of `f_det` over every pose of the cell: per
+    /// primitive, 0 if neither surface can face the camera in the cell,
+    /// else the maximum of `H` over the cells its interval rectangle
+    /// touches and the bins its interval tangent can fall in.
+    pub fn bound_det(&self, map: &MatchMap, cell: &PoseCell) -> f64 {
+        let everything = map.max_in(0, 0, map.width() as i64, map.height() as i64, 0x1ff) as f64;
+        let mut total = 0.0;
+        for q in &self.wireframe.primitives {
+            let facing = |n| Camera::facing_interval(n, q.p, cell).hi() > 0.0;
+            if !facing(q.n1) && !facing(q.n2) {
+                continue;
+            }
+            let (Some(r), Some(t)) = (
+                self.camera.project_interval(q.p, cell),
+                self.camera.direction_interval(q.p, q.e, cell),
+            ) else {
+                total += everything;
+                continue;
+            };
+            let (u0, u1) = (self.cell_of(r.x.lo()), self.cell_of(r.x.hi()));
+            let (v0, v1) = (self.cell_of(r.y.lo()), self.cell_of(r.y.hi()));
+            total += map.max_in(u0, v0, u1 + 1, v1 + 1, bins_of(t)) as f64;
+        }
+        total
+    }
+}
+
+/// The bins a gradient can fall in when the edge tangent lies (up to a
+/// positive factor) in the box `t`: all nine if the box holds the origin,
+/// else those whose ±10° sector meets the arc of the box's directions + 90°.
+fn bins_of(t: [Interval; 2]) -> u16 {
+    let [tx, ty] = t;
+    if tx.contains(0.0) && ty.contains(0.0) {
+        return 0x1ff;
+    }
+    let corners = [(tx.lo(), ty.lo()), (tx.lo(), ty.hi()), (tx.hi(), ty.lo()), (tx.hi(), ty.hi())];
+    // The box misses the origin, so its directions span less than π: take
+    // angles relative to the box centre's direction.
+    let base = ty.mid().atan2(tx.mid());
+    let rel = |(x, y): (f64, f64)| {
+        let mut a = y.atan2(x) - base;
+        while a <= -std::f64::consts::PI {
+            a += std::f64::consts::TAU;
+        }
+        while a > std::f64::consts::PI {
+            a -= std::f64::consts::TAU;
+        }
+        a
+    };
+    let lo = corners.iter().map(|&c| rel(c)).fold(f64::INFINITY, f64::min);
+    let hi = corners.iter().map(|&c| rel(c)).fold(f64::NEG_INFINITY, f64::max);
+    // Gradient angles (degrees), widened a little for rounding.
+    let (glo, ghi) =
+        ((base + lo).to_degrees() + 90.0 - 1e-6, (base + hi).to_degrees() + 90.0 + 1e-6);
+    let mut mask = 0u16;
+    for o in 0..BINS {
+        let c = 20.0 * o as f64;
+        // Some c + 180k within [glo − 10, ghi + 10]?
+        let k = ((glo - 10.0 - c) / 180.0).ceil();
+        if c + 180.0 * k <= ghi + 10.0 {
+            mask |= 1 << o;
+        }
+    }
+    mask
+}
