@@ -1,6 +1,7 @@
 //! The matching map `H(u, v, w)` of the shape score and its range-maximum
 //! tables (specs/01 §5 and §8.5a).
 
+use crate::error::{Error, Result};
 use crate::hog::{HogFeatures, INSENSITIVE};
 
 /// Contrast-insensitive orientation bins.
@@ -47,6 +48,52 @@ impl MatchMap {
         }
         let tables = build_tables(width, height, &values);
         MatchMap { width, height, values, tables }
+    }
+
+    /// `H_X(u, v, w) = H(u, v, w)·[cell (u, v) holds a car pixel of X]`
+    /// (specs/01 §8.4): since a primitive only counts in `f_seg` when its
+    /// pixel is car, this map bounds `f_seg` the way `H` bounds `f_det`.
+    /// `mask` is row-major over a `width × height` image; cell `(u, v)`
+    /// covers the pixels `[8(u+1), 8(u+2)) × [8(v+1), 8(v+2))` for cell size 8.
+    /// The values are masked in one pass and the tables rebuilt from them
+    /// (O(cells · log² cells), about a millisecond at 500×375).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] if the mask has the wrong length.
+    pub fn masked(
+        &self,
+        mask: &[bool],
+        width: usize,
+        height: usize,
+        cell_size: usize,
+    ) -> Result<MatchMap> {
+        if mask.len() != width * height || cell_size == 0 {
+            return Err(Error::InvalidParameter {
+                what: "mask",
+                message: format!("{} pixels for a {width}x{height} image", mask.len()),
+            });
+        }
+        let mut has = vec![false; self.width * self.height];
+        for y in 0..height {
+            let v = (y / cell_size) as i64 - 1;
+            if v < 0 || v as usize >= self.height {
+                continue;
+            }
+            for x in 0..width {
+                let u = (x / cell_size) as i64 - 1;
+                if u >= 0 && (u as usize) < self.width && mask[y * width + x] {
+                    has[v as usize * self.width + u as usize] = true;
+                }
+            }
+        }
+        let values: Vec<f32> = self
+            .values
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| if has[i / BINS] { v } else { 0.0 })
+            .collect();
+        let tables = build_tables(self.width, self.height, &values);
+        Ok(MatchMap { width: self.width, height: self.height, values, tables })
     }
 
     /// Cells per row.

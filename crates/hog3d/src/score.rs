@@ -5,6 +5,7 @@
 use geometry::{Camera, Interval, Pose, PoseCell};
 use glam::DVec2;
 
+use crate::error::{Error, Result};
 use crate::matching::{MatchMap, BINS};
 use crate::wireframe::Wireframe;
 
@@ -85,10 +86,65 @@ impl ShapeModel {
             .sum()
     }
 
+    /// `f_seg(X, T)`: the detection score counting only primitives whose
+    /// pixel (`⌊x⌋, ⌊y⌋`) lies in a superpixel labelled car. `labels` is the
+    /// superpixel of every pixel (row-major, the camera's size) and
+    /// `car[i]` the label of superpixel `i`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] if the label map does not match the
+    /// camera or refers to a superpixel without a label.
+    pub fn f_seg(&self, map: &MatchMap, pose: &Pose, labels: &[u32], car: &[bool]) -> Result<f64> {
+        Ok(self
+            .h2(map, pose, labels, car.len())?
+            .iter()
+            .zip(car)
+            .filter(|(_, &c)| c)
+            .map(|(h, _)| h)
+            .sum())
+    }
+
+    /// `H2(i) = Σ_{m visible, pixel ∈ S_i} H(r_m)` for every superpixel `i`
+    /// of `count` (paper Eq. 8–11): at a fixed pose the shape term becomes
+    /// the unary `−w3·H2(i)` of label car.
+    ///
+    /// # Errors
+    /// As [`ShapeModel::f_seg`].
+    pub fn h2(
+        &self,
+        map: &MatchMap,
+        pose: &Pose,
+        labels: &[u32],
+        count: usize,
+    ) -> Result<Vec<f64>> {
+        let (w, h) = (self.camera.width() as usize, self.camera.height() as usize);
+        if labels.len() != w * h {
+            return Err(Error::InvalidParameter {
+                what: "label map",
+                message: format!("{} pixels, the camera has {w}x{h}", labels.len()),
+            });
+        }
+        let mut out = vec![0.0; count];
+        for p in self.project(pose).into_iter().flatten().filter(|p| p.visible) {
+            let (x, y) = (p.pixel.x.floor(), p.pixel.y.floor());
+            if x < 0.0 || y < 0.0 || x >= w as f64 || y >= h as f64 {
+                continue;
+            }
+            let s = labels[y as usize * w + x as usize] as usize;
+            let slot = out.get_mut(s).ok_or_else(|| Error::InvalidParameter {
+                what: "label map",
+                message: format!("superpixel {s} has no label (count {count})"),
+            })?;
+            *slot += map.value(p.cell.0, p.cell.1, p.bin) as f64;
+        }
+        Ok(out)
+    }
+
     /// An upper bound of `f_det` over every pose of the cell: per
     /// primitive, 0 if neither surface can face the camera in the cell,
     /// else the maximum of `H` over the cells its interval rectangle
-    /// touches and the bins its interval tangent can fall in.
+    /// touches and the bins its interval tangent can fall in. With a map
+    /// masked by a segmentation ([`MatchMap::masked`]) it bounds `f_seg`.
     pub fn bound_det(&self, map: &MatchMap, cell: &PoseCell) -> f64 {
         let everything = map.max_in(0, 0, map.width() as i64, map.height() as i64, 0x1ff) as f64;
         let mut total = 0.0;

@@ -305,3 +305,103 @@ fn visibility_and_bins_of_a_side_view() {
         }
     }
 }
+
+#[test]
+fn f_seg_h2_and_the_masked_bound() {
+    use geometry::{Camera, Dim, Interval, Pose, PoseSpace};
+    use hog3d::{MatchMap, ShapeModel};
+    let (w, h) = (320usize, 240usize);
+    let img = textured(w as u32, h as u32);
+    let map = MatchMap::new(&hog(&img, &HogParams::default()).unwrap(), None);
+    let model = ShapeModel::new(car_box(), Camera::new(w as u32, h as u32).unwrap(), 8);
+    // Superpixels: a 16×12 grid of 20×20 squares.
+    let labels: Vec<u32> = (0..w * h).map(|i| ((i / w) / 20 * 16 + (i % w) / 20) as u32).collect();
+    let pose = Pose { azimuth: 0.4, elevation: 1.0, tilt: 0.0, depth: 9.0, u: 0.02, v: 0.0 };
+    let det = model.f_det(&map, &pose);
+    assert!(det > 0.0);
+    let all = vec![true; 192];
+    assert!((model.f_seg(&map, &pose, &labels, &all).unwrap() - det).abs() < 1e-9);
+    assert_eq!(model.f_seg(&map, &pose, &labels, &[false; 192]).unwrap(), 0.0);
+    let h2 = model.h2(&map, &pose, &labels, 192).unwrap();
+    assert!((h2.iter().sum::<f64>() - det).abs() < 1e-9);
+    assert!(model.h2(&map, &pose, &labels[1..], 192).is_err());
+    assert!(model.h2(&map, &pose, &labels, 10).is_err(), "labels beyond the count");
+    // The masked map bounds f_seg over cells.
+    let space = PoseSpace::default();
+    let (root, res) = (space.root(), space.resolution());
+    let mut s = 5u64;
+    let mut r = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for round in 0..100 {
+        let car: Vec<bool> = (0..192).map(|_| r() < 0.4).collect();
+        let mask: Vec<bool> = labels.iter().map(|&l| car[l as usize]).collect();
+        let masked = map.masked(&mask, w, h, 8).unwrap();
+        let mut cell = root;
+        for d in Dim::ALL {
+            let iv = root.get(d);
+            let wd = (res[d as usize] * (1 << (r() * 4.0) as u32) as f64).min(iv.width());
+            let span = match d {
+                Dim::Depth => (4.0, 20.0),
+                Dim::U | Dim::V => (-0.3, 0.3),
+                _ => (iv.lo(), iv.hi()),
+            };
+            let lo = span.0 + r() * (span.1 - span.0 - wd).max(0.0);
+            cell = cell.with(d, Interval::new(lo, (lo + wd).min(iv.hi())).unwrap());
+        }
+        let b = model.bound_det(&masked, &cell);
+        assert!(b <= model.bound_det(&map, &cell) + 1e-9, "masking only lowers the bound");
+        for k in 0..8 {
+            let t = std::array::from_fn(|_| if k == 0 { 0.5 } else { r() });
+            let f = model.f_seg(&map, &cell.lerp(t), &labels, &car).unwrap();
+            assert!(f <= b + 1e-9, "round {round}: f_seg {f} above the masked bound {b}");
+        }
+    }
+    assert!(map.masked(&[true; 10], w, h, 8).is_err());
+}
+
+#[test]
+fn mirroring_the_image_mirrors_the_bins() {
+    // x → −x maps a gradient at angle θ to 180° − θ: insensitive bin k to
+    // (9 − k) mod 9. Not exactly: a vertical gradient ties between bins 4
+    // and 5 (80° and 100°) and the first maximum (bin 4) wins either way,
+    // which moves energy between them (truncated separately) and changes
+    // the block norms a little; hence the tolerance, and bins 4 and 5 left
+    // out.
+    let img = textured(96, 80);
+    let flip = RgbImage::from_fn(96, 80, |x, y| *img.get_pixel(95 - x, y));
+    let (a, b) =
+        (hog(&img, &HogParams::default()).unwrap(), hog(&flip, &HogParams::default()).unwrap());
+    let wd = a.width();
+    // Mirror cells away from the clamped last column.
+    for y in 0..a.height() {
+        for x in 1..wd - 2 {
+            let (ca, cb) = (a.cell(x, y), b.cell(wd - 1 - x, y));
+            for k in [0, 1, 2, 3, 6, 7, 8] {
+                let (ia, ib) = (INSENSITIVE + k, INSENSITIVE + (9 - k) % 9);
+                assert!(
+                    (ca[ia] - cb[ib]).abs() < 1e-2,
+                    "cell ({x},{y}) bin {k}: {} vs {}",
+                    ca[ia],
+                    cb[ib]
+                );
+            }
+        }
+    }
+    // A constant intensity shift changes nothing (gradients are differences).
+    let dark = RgbImage::from_fn(96, 80, |x, y| {
+        let p = img.get_pixel(x, y);
+        Rgb([p[0] / 2, p[1] / 2, p[2] / 2])
+    });
+    let up = RgbImage::from_fn(96, 80, |x, y| {
+        let p = dark.get_pixel(x, y);
+        Rgb([p[0] + 60, p[1] + 60, p[2] + 60])
+    });
+    assert_eq!(
+        hog(&dark, &HogParams::default()).unwrap(),
+        hog(&up, &HogParams::default()).unwrap()
+    );
+}
