@@ -57,29 +57,46 @@ impl ShapeModel {
     /// Every primitive at a pose (`None` for one not in front of the camera
     /// or whose edge points along the viewing ray).
     pub fn project(&self, pose: &Pose) -> Vec<Option<ProjectedPrimitive>> {
-        self.wireframe
-            .primitives
-            .iter()
-            .map(|q| {
-                let px = self.camera.project(q.p, pose)?;
-                let t = self.camera.project_direction(q.p, q.e, pose)?;
-                let theta_g = t.y.atan2(t.x) + std::f64::consts::FRAC_PI_2;
-                let visible =
-                    Camera::facing(q.n1, q.p, pose) > 0.0 || Camera::facing(q.n2, q.p, pose) > 0.0;
-                Some(ProjectedPrimitive {
-                    pixel: px,
-                    cell: (self.cell_of(px.x), self.cell_of(px.y)),
-                    bin: bin_of(theta_g),
-                    visible,
-                })
+        self.projected(pose).collect()
+    }
+
+    /// [`ShapeModel::project`] as an iterator (no allocation).
+    fn projected(&self, pose: &Pose) -> impl Iterator<Item = Option<ProjectedPrimitive>> + '_ {
+        // Everything that depends on the pose alone, once: the rotation, the
+        // camera centre, the principal point and the translation.
+        let r = Camera::rotation(pose);
+        let c = Camera::centre(pose);
+        let f = self.camera.focal();
+        let pp = self.camera.principal_point();
+        let shift = DVec2::new(f * pose.u.tan(), f * pose.v.tan());
+        self.wireframe.primitives.iter().map(move |q| {
+            // Camera coordinates by the rotation (the same transform as
+            // `Camera::project`, which uses the closed form).
+            let x = r * (q.p - c);
+            if x.z <= 0.0 {
+                return None;
+            }
+            let px = pp + f * DVec2::new(x.x / x.z, x.y / x.z) + shift;
+            let ce = r * q.e;
+            let t = DVec2::new(ce.x * x.z - x.x * ce.z, ce.y * x.z - x.y * ce.z);
+            if t == DVec2::ZERO {
+                return None;
+            }
+            let theta_g = t.y.atan2(t.x) + std::f64::consts::FRAC_PI_2;
+            let to_cam = c - q.p;
+            let visible = q.n1.dot(to_cam) > 0.0 || q.n2.dot(to_cam) > 0.0;
+            Some(ProjectedPrimitive {
+                pixel: px,
+                cell: (self.cell_of(px.x), self.cell_of(px.y)),
+                bin: bin_of(theta_g),
+                visible,
             })
-            .collect()
+        })
     }
 
     /// `f_det(T)`.
     pub fn f_det(&self, map: &MatchMap, pose: &Pose) -> f64 {
-        self.project(pose)
-            .into_iter()
+        self.projected(pose)
             .flatten()
             .filter(|p| p.visible)
             .map(|p| map.value(p.cell.0, p.cell.1, p.bin) as f64)
@@ -125,7 +142,7 @@ impl ShapeModel {
             });
         }
         let mut out = vec![0.0; count];
-        for p in self.project(pose).into_iter().flatten().filter(|p| p.visible) {
+        for p in self.projected(pose).flatten().filter(|p| p.visible) {
             let (x, y) = (p.pixel.x.floor(), p.pixel.y.floor());
             if x < 0.0 || y < 0.0 || x >= w as f64 || y >= h as f64 {
                 continue;

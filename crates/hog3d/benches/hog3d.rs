@@ -1,0 +1,49 @@
+//! Criterion benchmarks on a synthetic 500×375 scene with a box wireframe
+//! of about 1000 primitives: `hog3d/hog/500x375`, `hog3d/f_det/1000`,
+//! `hog3d/bound/1000` (leaf-sized cells).
+#![allow(missing_docs)]
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use geometry::{Camera, Dim, Interval, Pose, PoseCell, PoseSpace, TriMesh};
+use glam::DVec3;
+use hog3d::{hog, ExtractParams, HogParams, MatchMap, ShapeModel, Wireframe};
+use image::{Rgb, RgbImage};
+
+fn benches(c: &mut Criterion) {
+    let img = RgbImage::from_fn(500, 375, |x, y| {
+        let f = |a: f64| (127.0 + 120.0 * a.sin()) as u8;
+        Rgb([f(x as f64 / 3.0 + y as f64 / 7.0), f(y as f64 / 5.0), f((x * y) as f64 / 50.0)])
+    });
+    let obj = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n\
+               f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n";
+    let cube = TriMesh::from_obj_str(obj).expect("cube");
+    let verts: Vec<DVec3> = cube
+        .vertices()
+        .iter()
+        .map(|v| (*v - DVec3::splat(0.5)) * DVec3::new(4.5, 1.8, 1.4))
+        .collect();
+    let mesh = TriMesh::new(verts, cube.triangles().to_vec()).expect("mesh");
+    let wf =
+        Wireframe::from_mesh(&mesh, &ExtractParams { spacing: 0.03, ..ExtractParams::default() })
+            .expect("wireframe");
+    let m = wf.primitives.len();
+    let model = ShapeModel::new(wf, Camera::new(500, 375).expect("camera"), 8);
+    let map = MatchMap::new(&hog(&img, &HogParams::default()).expect("hog"), None);
+    let pose = Pose { azimuth: 0.5, elevation: 1.2, tilt: 0.0, depth: 8.0, u: 0.02, v: 0.01 };
+    let res = PoseSpace::default().resolution();
+    let mut cell = PoseCell::from_pose(&pose);
+    for d in [Dim::Azimuth, Dim::Elevation, Dim::Depth, Dim::U, Dim::V] {
+        let w = res[d as usize];
+        cell = cell
+            .with(d, Interval::new(pose.get(d) - w / 2.0, pose.get(d) + w / 2.0).expect("ordered"));
+    }
+    let mut g = c.benchmark_group("hog3d");
+    g.sample_size(30);
+    g.bench_function("hog/500x375", |b| b.iter(|| hog(&img, &HogParams::default())));
+    g.bench_function(format!("f_det/{m}"), |b| b.iter(|| model.f_det(&map, &pose)));
+    g.bench_function(format!("bound/{m}"), |b| b.iter(|| model.bound_det(&map, &cell)));
+    g.finish();
+}
+
+criterion_group!(hog3d_benches, benches);
+criterion_main!(hog3d_benches);
