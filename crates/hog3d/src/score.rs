@@ -32,10 +32,34 @@ pub struct ShapeModel {
     cell_size: f64,
 }
 
-/// Bin of a gradient angle (radians, y down).
-fn bin_of(theta_g: f64) -> usize {
-    let k = (theta_g.to_degrees() / 20.0).round() as i64;
-    k.rem_euclid(BINS as i64) as usize
+/// The 9 bin directions `(cos 20k°, sin 20k°)`.
+const DIRS: [(f64, f64); BINS] = [
+    (1.0, 0.0),
+    (0.939_692_620_785_908_4, 0.342_020_143_325_668_7),
+    (0.766_044_443_118_978, 0.642_787_609_686_539_3),
+    (0.5, 0.866_025_403_784_438_6),
+    (0.173_648_177_666_930_4, 0.984_807_753_012_208),
+    (-0.173_648_177_666_930_4, 0.984_807_753_012_208),
+    (-0.5, 0.866_025_403_784_438_6),
+    (-0.766_044_443_118_978, 0.642_787_609_686_539_3),
+    (-0.939_692_620_785_908_4, 0.342_020_143_325_668_7),
+];
+
+/// Bin of the gradient across an edge with image tangent `t` (y down):
+/// the gradient is `t` turned by 90°, and its bin the nearest of the nine
+/// directions modulo 180° — the largest `|g·d_k|`, i.e. `round(θ/20°) mod 9`
+/// without an `atan2`.
+fn bin_of_tangent(t: DVec2) -> usize {
+    let g = DVec2::new(-t.y, t.x);
+    let (mut best, mut bin) = (-1.0, 0);
+    for (k, &(c, s)) in DIRS.iter().enumerate() {
+        let a = (g.x * c + g.y * s).abs();
+        if a > best {
+            best = a;
+            bin = k;
+        }
+    }
+    bin
 }
 
 impl ShapeModel {
@@ -51,7 +75,12 @@ impl ShapeModel {
     }
 
     fn cell_of(&self, x: f64) -> i64 {
-        (x / self.cell_size).floor() as i64 - 1
+        // floor without a libm call (plain SSE2 has no rounding
+        // instruction); exact for the image-sized values met here and
+        // saturating for huge ones.
+        let q = x / self.cell_size;
+        let t = q as i64;
+        (if (t as f64) > q { t - 1 } else { t }) - 1
     }
 
     /// Every primitive at a pose (`None` for one not in front of the camera
@@ -82,13 +111,12 @@ impl ShapeModel {
             if t == DVec2::ZERO {
                 return None;
             }
-            let theta_g = t.y.atan2(t.x) + std::f64::consts::FRAC_PI_2;
             let to_cam = c - q.p;
             let visible = q.n1.dot(to_cam) > 0.0 || q.n2.dot(to_cam) > 0.0;
             Some(ProjectedPrimitive {
                 pixel: px,
                 cell: (self.cell_of(px.x), self.cell_of(px.y)),
-                bin: bin_of(theta_g),
+                bin: bin_of_tangent(t),
                 visible,
             })
         })
@@ -222,4 +250,21 @@ fn bins_of(t: [Interval; 2]) -> u16 {
         }
     }
     mask
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tangent_bins_match_the_angle_rule() {
+        for k in 0..3600 {
+            let theta_e = (k as f64 * 0.1 + 0.05).to_radians();
+            let t = DVec2::new(theta_e.cos(), theta_e.sin());
+            let g = (k as f64 * 0.1 + 0.05 + 90.0) / 20.0;
+            let expect = (g.round() as i64).rem_euclid(9) as usize;
+            assert_eq!(bin_of_tangent(t), expect, "edge at {}°", k as f64 * 0.1 + 0.05);
+            assert_eq!(bin_of_tangent(-3.0 * t), expect, "sign and scale do not matter");
+        }
+    }
 }
