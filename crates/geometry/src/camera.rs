@@ -293,6 +293,87 @@ impl Camera {
     }
 }
 
+/// A horizontal vector `(x, y)` with its polar form, for [`AzimuthTrig`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PolarXY {
+    x: f64,
+    y: f64,
+    r: f64,
+    phi: f64,
+}
+
+impl PolarXY {
+    /// The vector `(x, y)`.
+    pub fn new(x: f64, y: f64) -> PolarXY {
+        PolarXY { x, y, r: x.hypot(y), phi: y.atan2(x) }
+    }
+}
+
+/// The trigonometry of a cell's azimuth interval, evaluated once: sound
+/// ranges of the sinusoids `x·cos a + y·sin a` and `x·sin a − y·cos a` over
+/// the interval for any vector `(x, y)` — the end values from the cell's
+/// `cos`/`sin` with a few ulps of slack, and `±r` wherever the interval
+/// passes an extremum.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AzimuthTrig {
+    a: Interval,
+    full: bool,
+    sl: f64,
+    cl: f64,
+    sh: f64,
+    ch: f64,
+}
+
+impl AzimuthTrig {
+    /// The trigonometry of the azimuth interval `a`.
+    pub fn new(a: Interval) -> AzimuthTrig {
+        let full = !a.lo().is_finite() || !a.hi().is_finite() || a.width() >= std::f64::consts::TAU;
+        let (sl, cl) = if full { (0.0, 1.0) } else { a.lo().sin_cos() };
+        let (sh, ch) = if full { (0.0, 1.0) } else { a.hi().sin_cos() };
+        AzimuthTrig { a, full, sl, cl, sh, ch }
+    }
+
+    /// `(x·cos a + y·sin a, x·sin a − y·cos a)` over the interval.
+    #[inline]
+    pub fn ranges(&self, v: &PolarXY) -> (Interval, Interval) {
+        self.ranges_of(v.x, v.y, v.r, v.phi)
+    }
+
+    /// [`AzimuthTrig::ranges`] from the parts of the polar form.
+    #[inline(always)]
+    fn ranges_of(&self, x: f64, y: f64, r: f64, phi: f64) -> (Interval, Interval) {
+        use std::f64::consts::{FRAC_PI_2, PI};
+        if self.full {
+            let iv = Interval::hull_of(-r, r);
+            return (iv, iv);
+        }
+        // Rounding of the cell's sin/cos (≤ 1 ulp each) and of the two
+        // products and the sum.
+        let slack = 8.0 * f64::EPSILON * (x.abs() + y.abs()) + f64::MIN_POSITIVE;
+        let (x0, x1) = (x * self.cl + y * self.sl, x * self.ch + y * self.sh);
+        let (s0, s1) = (x * self.sl - y * self.cl, x * self.sh - y * self.ch);
+        let (mut xlo, mut xhi) = (x0.min(x1) - slack, x0.max(x1) + slack);
+        let (mut slo, mut shi) = (s0.min(s1) - slack, s0.max(s1) + slack);
+        // The first is r·cos(a − φ), the second r·sin(a − φ).
+        let (lo, hi) = (self.a.lo(), self.a.hi());
+        if passes(lo, hi, phi) {
+            xhi = r;
+        }
+        if passes(lo, hi, phi + PI) {
+            xlo = -r;
+        }
+        if passes(lo, hi, phi + FRAC_PI_2) {
+            shi = r;
+        }
+        if passes(lo, hi, phi - FRAC_PI_2) {
+            slo = -r;
+        }
+        // Never beyond the amplitude (which is itself rounded up).
+        let rr = r.next_up();
+        (Interval::hull_of(xlo.max(-rr), xhi.min(rr)), Interval::hull_of(slo.max(-rr), shi.min(rr)))
+    }
+}
+
 /// Many points projected over many cells: [`Camera::project_interval`]
 /// with the per-point constants precomputed and the azimuth trigonometry
 /// evaluated once per cell.
@@ -308,7 +389,7 @@ impl Camera {
 #[derive(Clone, Debug)]
 pub struct IntervalProjector {
     camera: Camera,
-    /// `(p, r, φ)` per point.
+    /// `(p, r, φ)` per point: the polar form of its horizontal part.
     points: Vec<(DVec3, f64, f64)>,
 }
 
@@ -349,76 +430,117 @@ impl IntervalProjector {
     /// [`Camera::project_interval`]: `None` where the point may be on or
     /// behind the camera plane).
     pub fn project(&self, cell: &PoseCell, out: &mut Vec<Option<PixelRect>>) {
-        use std::f64::consts::{FRAC_PI_2, PI, TAU};
         out.clear();
-        let a = cell.get(Dim::Azimuth);
-        let tilt = cell.get(Dim::Tilt);
-        let (Some(tu), Some(tv)) = (cell.get(Dim::U).tan(), cell.get(Dim::V).tan()) else {
+        let Some(c) = CellConstants::new(&self.camera, cell) else {
             out.resize(self.points.len(), None);
             return;
         };
-        let b = cell.get(Dim::Elevation);
-        let d = cell.get(Dim::Depth);
-        let rho2 = d.sqr().add(b.sqr());
-        let rho = rho2.sqrt();
-        let full = !a.lo().is_finite() || !a.hi().is_finite() || a.width() >= TAU;
-        let (sl, cl) = a.lo().sin_cos();
-        let (sh, ch) = a.hi().sin_cos();
-        let pp = self.camera.principal_point();
-        let f = self.camera.focal;
         for &(p, r, phi) in &self.points {
-            let (x, s) = if full {
-                let iv = Interval::hull_of(-r, r);
-                (iv, iv)
-            } else {
-                // Rounding of the cell's sin/cos (≤ 1 ulp each) and of the
-                // two products and the sum.
-                let slack = 8.0 * f64::EPSILON * (p.x.abs() + p.y.abs()) + f64::MIN_POSITIVE;
-                let (x0, x1) = (p.x * cl + p.y * sl, p.x * ch + p.y * sh);
-                let (s0, s1) = (p.x * sl - p.y * cl, p.x * sh - p.y * ch);
-                let (mut xlo, mut xhi) = (x0.min(x1) - slack, x0.max(x1) + slack);
-                let (mut slo, mut shi) = (s0.min(s1) - slack, s0.max(s1) + slack);
-                // X = r·cos(a − φ), s = r·sin(a − φ).
-                if passes(a.lo(), a.hi(), phi) {
-                    xhi = r;
-                }
-                if passes(a.lo(), a.hi(), phi + PI) {
-                    xlo = -r;
-                }
-                if passes(a.lo(), a.hi(), phi + FRAC_PI_2) {
-                    shi = r;
-                }
-                if passes(a.lo(), a.hi(), phi - FRAC_PI_2) {
-                    slo = -r;
-                }
-                // Never beyond the amplitude (which is itself rounded up).
-                let rr = r.next_up();
-                (
-                    Interval::hull_of(xlo.max(-rr), xhi.min(rr)),
-                    Interval::hull_of(slo.max(-rr), shi.min(rr)),
-                )
-            };
-            // d > 0, b ≥ 0 (usually), ρ > 0 and 1/(Zρ) > 0: `mul_nonneg`
-            // takes two products where it can (and falls back otherwise).
-            let y_rho = b.mul_nonneg(s).sub(d.scale(p.z));
-            let z1 = rho2.sub(d.mul_nonneg(s)).sub(b.scale(p.z));
-            let z2 = d.mul_nonneg(d.sub(s)).add(b.mul_nonneg(b.add_scalar(-p.z)));
-            let z_rho = z1.intersect(z2).unwrap_or(z1);
-            if z_rho.lo() <= 0.0 {
-                out.push(None);
-                continue;
-            }
-            // One reciprocal instead of two divisions (z_rho > 0 here).
-            let Some(inv) = Interval::point(1.0).div(z_rho) else {
-                out.push(None);
-                continue;
-            };
-            let (xn, yn) = (inv.mul_nonneg(rho.mul_nonneg(x)), inv.mul_nonneg(y_rho));
-            let (xn, yn) = Camera::tilt_interval(tilt, xn, yn);
-            out.push(Some(PixelRect {
-                x: xn.add(tu).scale(f).add_scalar(pp.x),
-                y: yn.add(tv).scale(f).add_scalar(pp.y),
+            out.push(c.camera_intervals(p, r, phi).map(|ci| c.rect(&ci)));
+        }
+    }
+
+    /// As [`IntervalProjector::project`], plus the box of the image tangent
+    /// of the edge direction `dirs[i]` at point `i` (scaled as
+    /// [`Camera::direction_interval`]: every pose's tangent is a positive
+    /// multiple of a vector in the box). `dirs` holds one direction per
+    /// point, in polar form.
+    ///
+    /// # Panics
+    /// If `dirs` is shorter than the point list.
+    pub fn project_edges(
+        &self,
+        cell: &PoseCell,
+        dirs: &[(DVec3, PolarXY)],
+        out: &mut Vec<Option<(PixelRect, [Interval; 2])>>,
+    ) {
+        out.clear();
+        let Some(c) = CellConstants::new(&self.camera, cell) else {
+            out.resize(self.points.len(), None);
+            return;
+        };
+        for (&(p, r, phi), (e, epolar)) in self.points.iter().zip(dirs) {
+            out.push(c.camera_intervals(p, r, phi).map(|ci| {
+                let (xe, se) = c.trig.ranges(epolar);
+                let ye_rho = c.b.mul_nonneg(se).sub(c.d.scale(e.z));
+                let ze_rho = c.d.mul_nonneg(se).add(c.b.scale(e.z)).neg();
+                // t ∝ (ρ·(Xe·Zρ − X·Zeρ), Yeρ·Zρ − Yρ·Zeρ), factor ρ² > 0.
+                let tx = c.rho.mul_nonneg(xe.mul(ci.z_rho).sub(ci.x.mul(ze_rho)));
+                let ty = ye_rho.mul(ci.z_rho).sub(ci.y_rho.mul(ze_rho));
+                let (tx, ty) = Camera::tilt_interval(c.tilt, tx, ty);
+                (c.rect(&ci), [tx, ty])
             }));
+        }
+    }
+}
+
+/// The per-cell constants of a batch projection.
+struct CellConstants {
+    trig: AzimuthTrig,
+    b: Interval,
+    d: Interval,
+    tilt: Interval,
+    rho2: Interval,
+    rho: Interval,
+    tu: Interval,
+    tv: Interval,
+    f: f64,
+    pp: DVec2,
+}
+
+/// Interval camera quantities of one point.
+struct CamIntervals {
+    x: Interval,
+    y_rho: Interval,
+    z_rho: Interval,
+    inv: Interval,
+}
+
+impl CellConstants {
+    fn new(camera: &Camera, cell: &PoseCell) -> Option<CellConstants> {
+        let (tu, tv) = (cell.get(Dim::U).tan()?, cell.get(Dim::V).tan()?);
+        let (b, d) = (cell.get(Dim::Elevation), cell.get(Dim::Depth));
+        let rho2 = d.sqr().add(b.sqr());
+        Some(CellConstants {
+            trig: AzimuthTrig::new(cell.get(Dim::Azimuth)),
+            b,
+            d,
+            tilt: cell.get(Dim::Tilt),
+            rho2,
+            rho: rho2.sqrt(),
+            tu,
+            tv,
+            f: camera.focal,
+            pp: camera.principal_point(),
+        })
+    }
+
+    /// `X`, `Y·ρ`, `Z·ρ` and `1/(Z·ρ)` over the cell, or `None` if the
+    /// point may be on or behind the camera plane.
+    #[inline(always)]
+    fn camera_intervals(&self, p: DVec3, r: f64, phi: f64) -> Option<CamIntervals> {
+        let (x, s) = self.trig.ranges_of(p.x, p.y, r, phi);
+        // d > 0, b ≥ 0 (usually), ρ > 0 and 1/(Zρ) > 0: `mul_nonneg` takes
+        // two products where it can (and falls back otherwise).
+        let y_rho = self.b.mul_nonneg(s).sub(self.d.scale(p.z));
+        let z1 = self.rho2.sub(self.d.mul_nonneg(s)).sub(self.b.scale(p.z));
+        let z2 = self.d.mul_nonneg(self.d.sub(s)).add(self.b.mul_nonneg(self.b.add_scalar(-p.z)));
+        let z_rho = z1.intersect(z2).unwrap_or(z1);
+        if z_rho.lo() <= 0.0 {
+            return None;
+        }
+        // One reciprocal instead of two divisions.
+        let inv = Interval::point(1.0).div(z_rho)?;
+        Some(CamIntervals { x, y_rho, z_rho, inv })
+    }
+
+    #[inline(always)]
+    fn rect(&self, c: &CamIntervals) -> PixelRect {
+        let (xn, yn) = (c.inv.mul_nonneg(self.rho.mul_nonneg(c.x)), c.inv.mul_nonneg(c.y_rho));
+        let (xn, yn) = Camera::tilt_interval(self.tilt, xn, yn);
+        PixelRect {
+            x: xn.add(self.tu).scale(self.f).add_scalar(self.pp.x),
+            y: yn.add(self.tv).scale(self.f).add_scalar(self.pp.y),
         }
     }
 }

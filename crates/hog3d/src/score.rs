@@ -2,7 +2,7 @@
 //! `f_det(T) = Σ_m ν_m(T)·H(u_m(T), v_m(T), w_m(T))` (specs/01 §6) and its
 //! sound upper bound over a pose cell (specs/01 §8).
 
-use geometry::{Camera, Interval, Pose, PoseCell};
+use geometry::{AzimuthTrig, Camera, Dim, Interval, IntervalProjector, PolarXY, Pose, PoseCell};
 use glam::DVec2;
 
 use crate::error::{Error, Result};
@@ -30,6 +30,12 @@ pub struct ShapeModel {
     wireframe: Wireframe,
     camera: Camera,
     cell_size: f64,
+    /// The primitives' points, ready for batch interval projection.
+    projector: IntervalProjector,
+    /// Each edge direction with the polar form of its horizontal part.
+    dirs: Vec<(glam::DVec3, PolarXY)>,
+    /// The polar forms of the two normals' horizontal parts.
+    normals: Vec<[PolarXY; 2]>,
 }
 
 /// The 9 bin directions `(cos 20k°, sin 20k°)`.
@@ -66,7 +72,22 @@ impl ShapeModel {
     /// A model for images of the camera's size, HOG cells of `cell_size`
     /// pixels (8 for the DPM).
     pub fn new(wireframe: Wireframe, camera: Camera, cell_size: usize) -> ShapeModel {
-        ShapeModel { wireframe, camera, cell_size: cell_size.max(1) as f64 }
+        let prims = &wireframe.primitives;
+        let points: Vec<glam::DVec3> = prims.iter().map(|q| q.p).collect();
+        let projector = IntervalProjector::new(camera, &points);
+        let dirs = prims.iter().map(|q| (q.e, PolarXY::new(q.e.x, q.e.y))).collect();
+        let normals = prims
+            .iter()
+            .map(|q| [PolarXY::new(q.n1.x, q.n1.y), PolarXY::new(q.n2.x, q.n2.y)])
+            .collect();
+        ShapeModel {
+            wireframe,
+            camera,
+            cell_size: cell_size.max(1) as f64,
+            projector,
+            dirs,
+            normals,
+        }
     }
 
     /// The wireframe.
@@ -192,60 +213,105 @@ impl ShapeModel {
     /// masked by a segmentation ([`MatchMap::masked`]) it bounds `f_seg`.
     pub fn bound_det(&self, map: &MatchMap, cell: &PoseCell) -> f64 {
         let everything = map.max_in(0, 0, map.width() as i64, map.height() as i64, 0x1ff) as f64;
+        let trig = AzimuthTrig::new(cell.get(Dim::Azimuth));
+        let (d, b) = (cell.get(Dim::Depth), cell.get(Dim::Elevation));
+        let mut edges = Vec::with_capacity(self.dirs.len());
+        self.projector.project_edges(cell, &self.dirs, &mut edges);
         let mut total = 0.0;
-        for q in &self.wireframe.primitives {
-            let facing = |n| Camera::facing_interval(n, q.p, cell).hi() > 0.0;
-            if !facing(q.n1) && !facing(q.n2) {
+        for ((q, normals), edge) in self.wireframe.primitives.iter().zip(&self.normals).zip(&edges)
+        {
+            // n·(C − p) = d·(n_x sin a − n_y cos a) + n_z·b − n·p over the cell.
+            let facing = |n: glam::DVec3, polar: &PolarXY| {
+                let (_, s) = trig.ranges(polar);
+                d.mul_nonneg(s).add(b.scale(n.z)).add_scalar(-n.dot(q.p)).hi() > 0.0
+            };
+            if !facing(q.n1, &normals[0]) && !facing(q.n2, &normals[1]) {
                 continue;
             }
-            let (Some(r), Some(t)) = (
-                self.camera.project_interval(q.p, cell),
-                self.camera.direction_interval(q.p, q.e, cell),
-            ) else {
+            let Some((r, t)) = edge else {
                 total += everything;
                 continue;
             };
             let (u0, u1) = (self.cell_of(r.x.lo()), self.cell_of(r.x.hi()));
             let (v0, v1) = (self.cell_of(r.y.lo()), self.cell_of(r.y.hi()));
-            total += map.max_in(u0, v0, u1 + 1, v1 + 1, bins_of(t)) as f64;
+            total += map.max_in(u0, v0, u1 + 1, v1 + 1, bins_of(*t)) as f64;
         }
         total
     }
 }
 
+/// The "diamond angle" of a non-zero vector: in `[0, 4)`, increasing with
+/// its true angle (0 at +x, 1 at +y, 2 at −x, 3 at −y; y down as in the
+/// image), without trigonometry. A rotation by 90° adds exactly 1.
+fn diamond(x: f64, y: f64) -> f64 {
+    if y >= 0.0 {
+        if x >= 0.0 {
+            y / (x + y)
+        } else {
+            1.0 - x / (y - x)
+        }
+    } else if x < 0.0 {
+        2.0 - y / (-x - y)
+    } else {
+        3.0 + x / (x - y)
+    }
+}
+
+/// Diamond angles of the bin sectors' edges: bin `o` holds the gradients
+/// within ±10° of `20°·o` (mod 180°).
+fn sector_edges() -> &'static [(f64, f64); BINS] {
+    static EDGES: std::sync::OnceLock<[(f64, f64); BINS]> = std::sync::OnceLock::new();
+    EDGES.get_or_init(|| {
+        std::array::from_fn(|o| {
+            let at = |deg: f64| {
+                let (s, c) = deg.to_radians().sin_cos();
+                diamond(c, s)
+            };
+            let lo = at((20.0 * o as f64 - 10.0).rem_euclid(360.0));
+            let hi = at(20.0 * o as f64 + 10.0);
+            (lo, if hi < lo { hi + 4.0 } else { hi })
+        })
+    })
+}
+
 /// The bins a gradient can fall in when the edge tangent lies (up to a
 /// positive factor) in the box `t`: all nine if the box holds the origin,
-/// else those whose ±10° sector meets the arc of the box's directions + 90°.
+/// else those whose ±10° sector meets the arc of the box's directions turned
+/// by 90°. Diamond angles replace `atan2` (they order directions the same
+/// way); a small margin keeps the answer sound under rounding.
 fn bins_of(t: [Interval; 2]) -> u16 {
     let [tx, ty] = t;
     if tx.contains(0.0) && ty.contains(0.0) {
         return 0x1ff;
     }
-    let corners = [(tx.lo(), ty.lo()), (tx.lo(), ty.hi()), (tx.hi(), ty.lo()), (tx.hi(), ty.hi())];
-    // The box misses the origin, so its directions span less than π: take
-    // angles relative to the box centre's direction.
-    let base = ty.mid().atan2(tx.mid());
-    let rel = |(x, y): (f64, f64)| {
-        let mut a = y.atan2(x) - base;
-        while a <= -std::f64::consts::PI {
-            a += std::f64::consts::TAU;
-        }
-        while a > std::f64::consts::PI {
-            a -= std::f64::consts::TAU;
+    // Gradient = tangent turned by 90°: (x, y) → (−y, x).
+    let g = |x: f64, y: f64| diamond(-y, x);
+    let base = g(tx.mid(), ty.mid());
+    let rel = |x: f64, y: f64| {
+        // Relative diamond angle in (−2, 2]: the box spans less than 180°.
+        let mut a = g(x, y) - base;
+        if a <= -2.0 {
+            a += 4.0;
+        } else if a > 2.0 {
+            a -= 4.0;
         }
         a
     };
-    let lo = corners.iter().map(|&c| rel(c)).fold(f64::INFINITY, f64::min);
-    let hi = corners.iter().map(|&c| rel(c)).fold(f64::NEG_INFINITY, f64::max);
-    // Gradient angles (degrees), widened a little for rounding.
-    let (glo, ghi) =
-        ((base + lo).to_degrees() + 90.0 - 1e-6, (base + hi).to_degrees() + 90.0 + 1e-6);
+    let corners = [(tx.lo(), ty.lo()), (tx.lo(), ty.hi()), (tx.hi(), ty.lo()), (tx.hi(), ty.hi())];
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (x, y) in corners {
+        let a = rel(x, y);
+        lo = lo.min(a);
+        hi = hi.max(a);
+    }
+    const MARGIN: f64 = 1e-9;
+    let (glo, ghi) = (base + lo - MARGIN, base + hi + MARGIN);
     let mut mask = 0u16;
-    for o in 0..BINS {
-        let c = 20.0 * o as f64;
-        // Some c + 180k within [glo − 10, ghi + 10]?
-        let k = ((glo - 10.0 - c) / 180.0).ceil();
-        if c + 180.0 * k <= ghi + 10.0 {
+    for (o, &(slo, shi)) in sector_edges().iter().enumerate() {
+        // The sector repeats every 180° (2 units): does [slo + 2k, shi + 2k]
+        // meet [glo, ghi] for some k?
+        let k = ((glo - shi) / 2.0).ceil();
+        if slo + 2.0 * k <= ghi {
             mask |= 1 << o;
         }
     }
@@ -255,6 +321,41 @@ fn bins_of(t: [Interval; 2]) -> u16 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The reachable bins contain the bin of every tangent in the box.
+    #[test]
+    fn bins_of_a_box_contain_every_tangents_bin() {
+        let mut seed = 3u64;
+        let mut r = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for _ in 0..20_000 {
+            let (x0, y0) = (r() * 3.0, r() * 3.0);
+            let (w, h) = (r().abs() * r().abs(), r().abs() * r().abs());
+            let t = [Interval::new(x0, x0 + w).unwrap(), Interval::new(y0, y0 + h).unwrap()];
+            let mask = bins_of(t);
+            for k in 0..=20 {
+                for j in 0..=20 {
+                    let v = DVec2::new(x0 + w * k as f64 / 20.0, y0 + h * j as f64 / 20.0);
+                    if v == DVec2::ZERO {
+                        continue;
+                    }
+                    let b = bin_of_tangent(v);
+                    assert!(mask & (1 << b) != 0, "{t:?}: bin {b} of {v} not in {mask:09b}");
+                }
+            }
+            // Not everything, for small boxes away from the origin.
+            if !(t[0].contains(0.0) && t[1].contains(0.0))
+                && w + h < 1e-3
+                && x0.abs() + y0.abs() > 0.5
+            {
+                assert!(mask.count_ones() <= 2, "{t:?}: {mask:09b}");
+            }
+        }
+    }
 
     #[test]
     fn tangent_bins_match_the_angle_rule() {

@@ -1,7 +1,9 @@
 //! Soundness of the interval projection: for random cells and poses sampled
 //! inside them, the exact projection always lies in the interval rectangle.
 
-use geometry::{Camera, Dim, Interval, IntervalProjector, Pose, PoseCell, PoseSpace};
+use geometry::{
+    AzimuthTrig, Camera, Dim, Interval, IntervalProjector, PolarXY, Pose, PoseCell, PoseSpace,
+};
 use glam::DVec3;
 use proptest::prelude::*;
 
@@ -58,7 +60,14 @@ proptest! {
         let rect = cam.project_interval(p, &cell);
         // The batch projector: sound too, and as tight (within rounding).
         let mut batch = Vec::new();
-        IntervalProjector::new(cam, &[p]).project(&cell, &mut batch);
+        let projector = IntervalProjector::new(cam, &[p]);
+        projector.project(&cell, &mut batch);
+        let mut edges = Vec::new();
+        projector.project_edges(&cell, &[(e, PolarXY::new(e.x, e.y))], &mut edges);
+        let trig = AzimuthTrig::new(cell.get(Dim::Azimuth));
+        // n·(C − p) = d·(n_x sin a − n_y cos a) + n_z·b − n·p.
+        let (_, sn) = trig.ranges(&PolarXY::new(n.x, n.y));
+        let face_batch = cell.get(Dim::Depth).mul(sn).add(cell.get(Dim::Elevation).scale(n.z)).add_scalar(-n.dot(p));
         if let (Some(r), Some(b)) = (rect, batch[0]) {
             prop_assert!((b.x.width() - r.x.width()).abs() <= 1e-6 * (1.0 + r.x.width()), "{b:?} vs {r:?}");
             prop_assert!((b.y.width() - r.y.width()).abs() <= 1e-6 * (1.0 + r.y.width()), "{b:?} vs {r:?}");
@@ -79,9 +88,13 @@ proptest! {
                 let [tx, ty] = dir.expect("finite direction box");
                 prop_assert!(tx.contains(rho2 * t.x) && ty.contains(rho2 * t.y),
                     "tangent {t:?} outside {tx:?} × {ty:?}");
+                let (rect_b, [bx, by]) = edges[0].expect("the batch agrees on finiteness");
+                prop_assert!(bx.contains(rho2 * t.x) && by.contains(rho2 * t.y), "batch tangent {t:?} outside {bx:?} × {by:?}");
+                prop_assert!(rect_b.contains(x));
             }
             let f = Camera::facing(n, p, &pose);
             prop_assert!(face.contains(f), "facing {f} outside {face:?}");
+            prop_assert!(face_batch.contains(f), "facing {f} outside the batch {face_batch:?}");
         }
     }
 }
