@@ -200,38 +200,11 @@ impl Camera {
     }
 
     /// A sound interval of `n · (C − p)` over every pose of the cell, from
-    /// the closed form `d·r·sin(a − φ) + n_z·b − n·p` with `r = |n_xy|`,
-    /// `φ = atan2(n_y, n_x)` (the sine range over the azimuth interval is
-    /// exact).
+    /// the closed form `d·(n_x sin a − n_y cos a) + n_z·b − n·p` (the
+    /// sinusoid's range over the azimuth interval is exact: see
+    /// [`AzimuthTrig::facing`]).
     pub fn facing_interval(n: DVec3, p: DVec3, cell: &PoseCell) -> Interval {
-        let r = n.x.hypot(n.y);
-        let phi = n.y.atan2(n.x);
-        let sin = cell.get(Dim::Azimuth).sub(Interval::point(phi)).sin();
-        let horiz = cell.get(Dim::Depth).mul(sin.scale(r));
-        horiz.add(cell.get(Dim::Elevation).scale(n.z)).add_scalar(-n.dot(p))
-    }
-
-    /// Interval camera quantities of a point over a cell:
-    /// `(X, Y·ρ, Z·ρ, ρ)` (scaled by ρ to avoid a division), with `Z·ρ`
-    /// taken as the intersection of two equivalent sound forms.
-    fn cam_interval(p: DVec3, cell: &PoseCell) -> (Interval, Interval, Interval, Interval) {
-        let a = cell.get(Dim::Azimuth);
-        let b = cell.get(Dim::Elevation);
-        let d = cell.get(Dim::Depth);
-        let r = p.x.hypot(p.y);
-        let phi = p.y.atan2(p.x);
-        // X = r·cos(a − φ), s = r·sin(a − φ): exact ranges over the interval.
-        let t = a.sub(Interval::point(phi));
-        let x = t.cos().scale(r);
-        let s = t.sin().scale(r);
-        let rho2 = d.sqr().add(b.sqr());
-        let y_rho = b.mul(s).sub(d.scale(p.z));
-        // Z·ρ = ρ² − d·s − b·p_z = d·(d − s) + b·(b − p_z): both are sound,
-        // so is their intersection (which is never empty).
-        let z1 = rho2.sub(d.mul(s)).sub(b.scale(p.z));
-        let z2 = d.mul(d.sub(s)).add(b.mul(b.add_scalar(-p.z)));
-        let z_rho = z1.intersect(z2).unwrap_or(z1);
-        (x, y_rho, z_rho, rho2.sqrt())
+        AzimuthTrig::new(cell.get(Dim::Azimuth)).facing(n, &PolarXY::new(n.x, n.y), p, cell)
     }
 
     /// Applies the tilt rotation to an interval vector.
@@ -246,23 +219,11 @@ impl Camera {
     /// A pixel rectangle that contains the projection of `p` for **every**
     /// pose of the cell (interval arithmetic with outward rounding, not
     /// corner sampling). `None` if the point may lie on or behind the camera
-    /// plane somewhere in the cell, where no finite rectangle exists.
+    /// plane somewhere in the cell, where no finite rectangle exists. (The
+    /// same computation as [`IntervalProjector`], for one point.)
     pub fn project_interval(&self, p: DVec3, cell: &PoseCell) -> Option<PixelRect> {
-        let (x, y_rho, z_rho, rho) = Self::cam_interval(p, cell);
-        if z_rho.lo() <= 0.0 {
-            return None;
-        }
-        // X/Z = X·ρ/(Z·ρ) and Y/Z = (Y·ρ)/(Z·ρ).
-        let xn = x.mul(rho).div(z_rho)?;
-        let yn = y_rho.div(z_rho)?;
-        let (xn, yn) = Self::tilt_interval(cell.get(Dim::Tilt), xn, yn);
-        let tu = cell.get(Dim::U).tan()?;
-        let tv = cell.get(Dim::V).tan()?;
-        let pp = self.principal_point();
-        Some(PixelRect {
-            x: xn.add(tu).scale(self.focal).add_scalar(pp.x),
-            y: yn.add(tv).scale(self.focal).add_scalar(pp.y),
-        })
+        let c = CellConstants::new(self, cell)?;
+        c.camera_intervals(p, p.x.hypot(p.y), p.y.atan2(p.x)).map(|ci| c.rect(&ci))
     }
 
     /// Sound intervals of the image tangent of edge direction `e` at `p`
@@ -271,25 +232,9 @@ impl Camera {
     /// a positive multiple of a vector inside the returned box). `None` if
     /// the point may be on or behind the camera plane.
     pub fn direction_interval(&self, p: DVec3, e: DVec3, cell: &PoseCell) -> Option<[Interval; 2]> {
-        let (x, y_rho, z_rho, rho) = Self::cam_interval(p, cell);
-        if z_rho.lo() <= 0.0 {
-            return None;
-        }
-        let a = cell.get(Dim::Azimuth);
-        let b = cell.get(Dim::Elevation);
-        let d = cell.get(Dim::Depth);
-        let r = e.x.hypot(e.y);
-        let phi = e.y.atan2(e.x);
-        let t = a.sub(Interval::point(phi));
-        let xe = t.cos().scale(r);
-        let se = t.sin().scale(r);
-        let ye_rho = b.mul(se).sub(d.scale(e.z));
-        let ze_rho = d.mul(se).add(b.scale(e.z)).neg();
-        // t ∝ (ρ·(Xe·Zρ − X·Zeρ), Yeρ·Zρ − Yρ·Zeρ) with the positive factor ρ².
-        let tx = rho.mul(xe.mul(z_rho).sub(x.mul(ze_rho)));
-        let ty = ye_rho.mul(z_rho).sub(y_rho.mul(ze_rho));
-        let (tx, ty) = Self::tilt_interval(cell.get(Dim::Tilt), tx, ty);
-        Some([tx, ty])
+        let c = CellConstants::new(self, cell)?;
+        let ci = c.camera_intervals(p, p.x.hypot(p.y), p.y.atan2(p.x))?;
+        Some(c.tangent(&ci, e, &PolarXY::new(e.x, e.y)))
     }
 }
 
@@ -337,6 +282,18 @@ impl AzimuthTrig {
     #[inline]
     pub fn ranges(&self, v: &PolarXY) -> (Interval, Interval) {
         self.ranges_of(v.x, v.y, v.r, v.phi)
+    }
+
+    /// `n · (C − p) = d·(n_x sin a − n_y cos a) + n_z·b − n·p` over the
+    /// cell (`n_polar` is the polar form of `(n_x, n_y)`): whether a surface
+    /// with normal `n` at `p` can face the camera.
+    #[inline]
+    pub fn facing(&self, n: DVec3, n_polar: &PolarXY, p: DVec3, cell: &PoseCell) -> Interval {
+        let (_, s) = self.ranges(n_polar);
+        cell.get(Dim::Depth)
+            .mul_nonneg(s)
+            .add(cell.get(Dim::Elevation).scale(n.z))
+            .add_scalar(-n.dot(p))
     }
 
     /// [`AzimuthTrig::ranges`] from the parts of the polar form.
@@ -460,16 +417,9 @@ impl IntervalProjector {
             return;
         };
         for (&(p, r, phi), (e, epolar)) in self.points.iter().zip(dirs) {
-            out.push(c.camera_intervals(p, r, phi).map(|ci| {
-                let (xe, se) = c.trig.ranges(epolar);
-                let ye_rho = c.b.mul_nonneg(se).sub(c.d.scale(e.z));
-                let ze_rho = c.d.mul_nonneg(se).add(c.b.scale(e.z)).neg();
-                // t ∝ (ρ·(Xe·Zρ − X·Zeρ), Yeρ·Zρ − Yρ·Zeρ), factor ρ² > 0.
-                let tx = c.rho.mul_nonneg(xe.mul(ci.z_rho).sub(ci.x.mul(ze_rho)));
-                let ty = ye_rho.mul(ci.z_rho).sub(ci.y_rho.mul(ze_rho));
-                let (tx, ty) = Camera::tilt_interval(c.tilt, tx, ty);
-                (c.rect(&ci), [tx, ty])
-            }));
+            out.push(
+                c.camera_intervals(p, r, phi).map(|ci| (c.rect(&ci), c.tangent(&ci, *e, epolar))),
+            );
         }
     }
 }
@@ -532,6 +482,19 @@ impl CellConstants {
         // One reciprocal instead of two divisions.
         let inv = Interval::point(1.0).div(z_rho)?;
         Some(CamIntervals { x, y_rho, z_rho, inv })
+    }
+
+    /// The tangent box of edge direction `e` at a point with camera
+    /// intervals `ci`: `t ∝ (ρ·(Xe·Zρ − X·Zeρ), Yeρ·Zρ − Yρ·Zeρ)`, factor ρ² > 0.
+    #[inline(always)]
+    fn tangent(&self, ci: &CamIntervals, e: DVec3, e_polar: &PolarXY) -> [Interval; 2] {
+        let (xe, se) = self.trig.ranges(e_polar);
+        let ye_rho = self.b.mul_nonneg(se).sub(self.d.scale(e.z));
+        let ze_rho = self.d.mul_nonneg(se).add(self.b.scale(e.z)).neg();
+        let tx = self.rho.mul_nonneg(xe.mul(ci.z_rho).sub(ci.x.mul(ze_rho)));
+        let ty = ye_rho.mul(ci.z_rho).sub(ci.y_rho.mul(ze_rho));
+        let (tx, ty) = Camera::tilt_interval(self.tilt, tx, ty);
+        [tx, ty]
     }
 
     #[inline(always)]

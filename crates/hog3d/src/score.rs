@@ -214,17 +214,13 @@ impl ShapeModel {
     pub fn bound_det(&self, map: &MatchMap, cell: &PoseCell) -> f64 {
         let everything = map.max_in(0, 0, map.width() as i64, map.height() as i64, 0x1ff) as f64;
         let trig = AzimuthTrig::new(cell.get(Dim::Azimuth));
-        let (d, b) = (cell.get(Dim::Depth), cell.get(Dim::Elevation));
         let mut edges = Vec::with_capacity(self.dirs.len());
         self.projector.project_edges(cell, &self.dirs, &mut edges);
         let mut total = 0.0;
         for ((q, normals), edge) in self.wireframe.primitives.iter().zip(&self.normals).zip(&edges)
         {
-            // n·(C − p) = d·(n_x sin a − n_y cos a) + n_z·b − n·p over the cell.
-            let facing = |n: glam::DVec3, polar: &PolarXY| {
-                let (_, s) = trig.ranges(polar);
-                d.mul_nonneg(s).add(b.scale(n.z)).add_scalar(-n.dot(q.p)).hi() > 0.0
-            };
+            let facing =
+                |n: glam::DVec3, polar: &PolarXY| trig.facing(n, polar, q.p, cell).hi() > 0.0;
             if !facing(q.n1, &normals[0]) && !facing(q.n2, &normals[1]) {
                 continue;
             }
