@@ -10,32 +10,6 @@ use geometry::{Camera, Dim, Interval, Pose, PoseSpace};
 use glam::{DVec2, DVec3};
 use volume_bounds::{alpha_shape, AlphaParams, BoundKind, Mask, Segment, VolumeModel};
 
-fn car_points(step: f64) -> Vec<DVec3> {
-    let boxes = [([-2.3, -0.9, -0.7], [2.3, 0.9, 0.05]), ([-1.2, -0.8, 0.05], [1.0, 0.8, 0.7])];
-    let mut pts = Vec::new();
-    for (lo, hi) in boxes {
-        let c = |i: usize| {
-            DVec3::new(
-                if i & 1 == 0 { lo[0] } else { hi[0] },
-                if i & 2 == 0 { lo[1] } else { hi[1] },
-                if i & 4 == 0 { lo[2] } else { hi[2] },
-            )
-        };
-        for i in 0..8 {
-            for bit in [1, 2, 4] {
-                if i & bit == 0 {
-                    let (a, b) = (c(i), c(i | bit));
-                    let n = ((b - a).length() / step).ceil() as usize;
-                    for k in 0..=n {
-                        pts.push(a + (b - a) * (k as f64 / n as f64));
-                    }
-                }
-            }
-        }
-    }
-    pts
-}
-
 /// A curved car: rounded side profiles and cross-sections, so that no
 /// three consecutive points are collinear (about 1000 points).
 fn curved_points() -> Vec<DVec3> {
@@ -55,7 +29,7 @@ fn curved_points() -> Vec<DVec3> {
 
 fn benches(c: &mut Criterion) {
     let cam = Camera::new(500, 375).expect("camera");
-    let pts = car_points(0.05);
+    let pts = volume_bounds::synthetic::box_car_points(0.05).expect("points");
     let model = VolumeModel::new(pts.clone(), cam, AlphaParams::default()).expect("model");
     let pose = Pose { azimuth: 0.5, elevation: 1.2, tilt: 0.0, depth: 8.0, u: 0.02, v: 0.01 };
     let projected: Vec<DVec2> = pts.iter().filter_map(|&p| cam.project(p, &pose)).collect();

@@ -11,6 +11,7 @@
 //! - [`VolumeModel`]: `|X ∩ π(T)|` and `|Xᶜ ∩ πᶜ(T)|` for a fixed
 //!   segmentation ([`Segment`]) at a pose, and two upper bounds over a
 //!   [`geometry::PoseCell`] ([`BoundKind`]).
+//! - [`synthetic`]: a two-box car point set for runs without real meshes.
 //!
 //! # The certified bounds, and why they hold
 //!
@@ -70,6 +71,7 @@ mod delaunay;
 mod error;
 mod hull3d;
 mod mask;
+pub mod synthetic;
 mod volume;
 
 pub use alpha::{alpha_shape, delaunay, prctile, AlphaParams, Hull};

@@ -147,32 +147,9 @@ fn integral_image_counts_match_brute_force() {
 }
 
 /// A car-like wireframe: the edges of a body box and a cabin, sampled
-/// every 12 cm (metres, x = length).
+/// every 12 cm.
 fn car_points() -> Vec<DVec3> {
-    let boxes = [([-2.3, -0.9, -0.7], [2.3, 0.9, 0.05]), ([-1.2, -0.8, 0.05], [1.0, 0.8, 0.7])];
-    let mut pts = Vec::new();
-    for (lo, hi) in boxes {
-        let c = |i: usize| {
-            DVec3::new(
-                if i & 1 == 0 { lo[0] } else { hi[0] },
-                if i & 2 == 0 { lo[1] } else { hi[1] },
-                if i & 4 == 0 { lo[2] } else { hi[2] },
-            )
-        };
-        for i in 0..8 {
-            for bit in [1, 2, 4] {
-                let j = i | bit;
-                if j != i {
-                    let (a, b) = (c(i), c(j));
-                    let n = ((b - a).length() / 0.12).ceil() as usize;
-                    for k in 0..=n {
-                        pts.push(a + (b - a) * (k as f64 / n as f64));
-                    }
-                }
-            }
-        }
-    }
-    pts
+    volume_bounds::synthetic::box_car_points(0.12).unwrap()
 }
 
 /// A random cell of the paper's space, sized like branch-and-bound cells
