@@ -8,25 +8,15 @@
 //! for the oracle. The bytes per queued cell are printed once.
 #![allow(missing_docs, clippy::print_stderr)]
 
-use bnb_pose::{exhaustive, search, Objective, SearchParams};
+use bnb_pose::{exhaustive, search, SearchParams};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use geometry::{Dim, Pose, PoseCell, PoseSpace};
+use geometry::{Dim, PoseSpace};
 
-struct Lipschitz {
-    c: [f64; 6],
-    l: [f64; 6],
-}
-
-impl Objective for Lipschitz {
-    fn score(&self, p: &Pose) -> f64 {
-        let x = p.to_array();
-        -(0..6).map(|k| self.l[k] * (x[k] - self.c[k]).abs()).sum::<f64>()
-    }
-    fn bound(&self, cell: &PoseCell) -> f64 {
-        let w = cell.widths();
-        self.score(&cell.centre()) + (0..6).map(|k| self.l[k] * w[k] / 2.0).sum::<f64>()
-    }
-}
+// The test suite's toy objectives; the bench uses `Lipschitz`.
+#[allow(dead_code, unreachable_pub, clippy::unwrap_used)]
+#[path = "../tests/it/toys.rs"]
+mod toys;
+use toys::Lipschitz;
 
 fn benches(c: &mut Criterion) {
     let space = PoseSpace::default();

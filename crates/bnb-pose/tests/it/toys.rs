@@ -212,7 +212,8 @@ impl<O: Objective> Objective for Unsound<O> {
 }
 
 /// A cheap, Lipschitz objective whose bound `f(centre) + Σ L_k·w_k/2` is
-/// loose, so the search expands many cells (used by the benchmark too).
+/// loose, so the search expands many cells (the benchmark includes this
+/// file for it).
 pub(crate) struct Lipschitz {
     pub(crate) c: [f64; 6],
     pub(crate) l: [f64; 6],
