@@ -130,13 +130,8 @@ fn range_maxima_equal_brute_force() {
     for levels in [None, Some(8)] {
         let m = MatchMap::new(&f, levels);
         assert_eq!((m.width(), m.height()), (f.width(), f.height()));
-        let mut s = 12345u64;
-        let mut r = move |n: i64| {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s % (n as u64 + 6)) as i64 - 3
-        };
+        let mut rng = Rng(12345);
+        let mut r = |n: i64| (rng.next_u64() % (n as u64 + 6)) as i64 - 3;
         for _ in 0..3000 {
             let (a, b) = (r(m.width() as i64), r(m.width() as i64));
             let (c, d) = (r(m.height() as i64), r(m.height() as i64));
@@ -238,40 +233,57 @@ fn car_box() -> hog3d::Wireframe {
         .unwrap()
 }
 
+/// A xorshift64 generator, so the tests need no rand dependency.
+struct Rng(u64);
+
+impl Rng {
+    fn next_u64(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+    fn f64(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// A random cell sized like branch-and-bound cells near the leaves (1 to 16
+/// leaf widths per dimension), at depth 4–20 and roughly in view.
+fn random_cell(space: &geometry::PoseSpace, r: &mut Rng) -> geometry::PoseCell {
+    use geometry::{Dim, Interval};
+    let (root, res) = (space.root(), space.resolution());
+    let mut cell = root;
+    for d in Dim::ALL {
+        let iv = root.get(d);
+        let w = (res[d as usize] * (1 << (r.f64() * 4.0) as u32) as f64).min(iv.width());
+        let span = match d {
+            Dim::Depth => (4.0, 20.0),
+            Dim::U | Dim::V => (-0.3, 0.3),
+            _ => (iv.lo(), iv.hi()),
+        };
+        let lo = span.0 + r.f64() * (span.1 - span.0 - w).max(0.0);
+        cell = cell.with(d, Interval::new(lo, (lo + w).min(iv.hi())).unwrap());
+    }
+    cell
+}
+
 #[test]
 fn detection_bound_is_never_below_the_score() {
-    use geometry::{Camera, Dim, Interval, PoseSpace};
+    use geometry::{Camera, PoseSpace};
     use hog3d::{MatchMap, ShapeModel};
     let img = textured(320, 240);
     let map = MatchMap::new(&hog(&img, &HogParams::default()).unwrap(), None);
     let model = ShapeModel::new(car_box(), Camera::new(320, 240).unwrap(), 8);
     let space = PoseSpace::default();
-    let (root, res) = (space.root(), space.resolution());
-    let mut s = 99u64;
-    let mut r = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut r = Rng(99);
     let (mut slack, mut n) = (0.0, 0);
     for round in 0..300 {
-        let mut cell = root;
-        for d in Dim::ALL {
-            let iv = root.get(d);
-            let w = (res[d as usize] * (1 << (r() * 4.0) as u32) as f64).min(iv.width());
-            let span = match d {
-                Dim::Depth => (4.0, 20.0),
-                Dim::U | Dim::V => (-0.3, 0.3),
-                _ => (iv.lo(), iv.hi()),
-            };
-            let lo = span.0 + r() * (span.1 - span.0 - w).max(0.0);
-            cell = cell.with(d, Interval::new(lo, (lo + w).min(iv.hi())).unwrap());
-        }
+        let cell = random_cell(&space, &mut r);
         let b = model.bound_det(&map, &cell);
         let mut best = 0.0f64;
         for k in 0..12 {
-            let t = std::array::from_fn(|_| if k == 0 { 0.5 } else { r() });
+            let t = std::array::from_fn(|_| if k == 0 { 0.5 } else { r.f64() });
             let score = model.f_det(&map, &cell.lerp(t));
             assert!(score <= b + 1e-9, "round {round}: score {score} above bound {b}");
             best = best.max(score);
@@ -308,7 +320,7 @@ fn visibility_and_bins_of_a_side_view() {
 
 #[test]
 fn f_seg_h2_and_the_masked_bound() {
-    use geometry::{Camera, Dim, Interval, Pose, PoseSpace};
+    use geometry::{Camera, Pose, PoseSpace};
     use hog3d::{MatchMap, ShapeModel};
     let (w, h) = (320usize, 240usize);
     let img = textured(w as u32, h as u32);
@@ -328,34 +340,16 @@ fn f_seg_h2_and_the_masked_bound() {
     assert!(model.h2(&map, &pose, &labels, 10).is_err(), "labels beyond the count");
     // The masked map bounds f_seg over cells.
     let space = PoseSpace::default();
-    let (root, res) = (space.root(), space.resolution());
-    let mut s = 5u64;
-    let mut r = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut r = Rng(5);
     for round in 0..100 {
-        let car: Vec<bool> = (0..192).map(|_| r() < 0.4).collect();
+        let car: Vec<bool> = (0..192).map(|_| r.f64() < 0.4).collect();
         let mask: Vec<bool> = labels.iter().map(|&l| car[l as usize]).collect();
         let masked = map.masked(&mask, w, h, 8).unwrap();
-        let mut cell = root;
-        for d in Dim::ALL {
-            let iv = root.get(d);
-            let wd = (res[d as usize] * (1 << (r() * 4.0) as u32) as f64).min(iv.width());
-            let span = match d {
-                Dim::Depth => (4.0, 20.0),
-                Dim::U | Dim::V => (-0.3, 0.3),
-                _ => (iv.lo(), iv.hi()),
-            };
-            let lo = span.0 + r() * (span.1 - span.0 - wd).max(0.0);
-            cell = cell.with(d, Interval::new(lo, (lo + wd).min(iv.hi())).unwrap());
-        }
+        let cell = random_cell(&space, &mut r);
         let b = model.bound_det(&masked, &cell);
         assert!(b <= model.bound_det(&map, &cell) + 1e-9, "masking only lowers the bound");
         for k in 0..8 {
-            let t = std::array::from_fn(|_| if k == 0 { 0.5 } else { r() });
+            let t = std::array::from_fn(|_| if k == 0 { 0.5 } else { r.f64() });
             let f = model.f_seg(&map, &cell.lerp(t), &labels, &car).unwrap();
             assert!(f <= b + 1e-9, "round {round}: f_seg {f} above the masked bound {b}");
         }
