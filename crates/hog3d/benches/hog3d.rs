@@ -42,6 +42,21 @@ fn benches(c: &mut Criterion) {
     g.bench_function("hog/500x375", |b| b.iter(|| hog(&img, &HogParams::default())));
     g.bench_function(format!("f_det/{m}"), |b| b.iter(|| model.f_det(&map, &pose)));
     g.bench_function(format!("bound/{m}"), |b| b.iter(|| model.bound_det(&map, &cell)));
+    let pts: Vec<DVec3> = model.wireframe().primitives.iter().map(|q| q.p).collect();
+    let dirs: Vec<(DVec3, geometry::PolarXY)> = model
+        .wireframe()
+        .primitives
+        .iter()
+        .map(|q| (q.e, geometry::PolarXY::new(q.e.x, q.e.y)))
+        .collect();
+    let proj = geometry::IntervalProjector::new(Camera::new(500, 375).expect("camera"), &pts);
+    let mut out = Vec::new();
+    g.bench_function(format!("project_edges/{m}"), |b| {
+        b.iter(|| {
+            proj.project_edges(&cell, &dirs, &mut out);
+            out.len()
+        })
+    });
     g.finish();
 }
 
