@@ -41,6 +41,7 @@
 
 mod blueprint;
 mod error;
+pub mod fixtures;
 pub mod raster;
 mod rng;
 mod scene;

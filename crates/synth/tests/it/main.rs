@@ -314,3 +314,20 @@ fn supersampled_scenes_keep_their_masks() {
     assert!(differ <= 3, "{differ} pixels differ");
     assert_ne!(a.image, b.image);
 }
+
+/// The committed `fixtures/synth/` files are what `synth::fixtures` makes
+/// today (regenerate with `cargo run --release -p synth --example fixtures
+/// -- fixtures/synth`).
+#[test]
+fn fixtures_are_current() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/synth");
+    for (name, bytes) in synth::fixtures::all().unwrap() {
+        let path = dir.join(name);
+        let committed = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert!(
+            committed == bytes,
+            "{} is stale: regenerate it (see fixtures/README.md)",
+            path.display()
+        );
+    }
+}
