@@ -32,12 +32,39 @@ pub struct ExtractParams {
     pub feature_angle: f64,
     /// Distance between primitives along an edge, metres (7.5 cm).
     pub spacing: f64,
+    /// Also keep the edges that can be on the silhouette: those where one
+    /// adjacent face turns towards and the other away from the camera for
+    /// some viewpoint of the paper's pose space (72 azimuths × camera
+    /// heights 0, 1, 2, 3 m at 10 m). On a smooth body these are the
+    /// occluding contours that a dihedral-angle test misses.
+    pub silhouette: bool,
+    /// A contour edge is kept only if its faces' normals differ by more
+    /// than this (radians; 10° by default): the finely tessellated parts
+    /// of a smooth surface would otherwise all qualify.
+    pub silhouette_angle: f64,
 }
 
 impl Default for ExtractParams {
     fn default() -> Self {
-        ExtractParams { feature_angle: 30f64.to_radians(), spacing: 0.075 }
+        ExtractParams {
+            feature_angle: 30f64.to_radians(),
+            spacing: 0.075,
+            silhouette: true,
+            silhouette_angle: 10f64.to_radians(),
+        }
     }
+}
+
+/// Camera centres of the silhouette test (object frame, metres).
+fn silhouette_views() -> Vec<DVec3> {
+    let mut v = Vec::with_capacity(72 * 4);
+    for k in 0..72 {
+        let a = (k as f64 * 5.0).to_radians();
+        for b in [0.0, 1.0, 2.0, 3.0] {
+            v.push(DVec3::new(10.0 * a.sin(), -10.0 * a.cos(), b));
+        }
+    }
+    v
 }
 
 /// The model: its primitives, centred on their centre of mass.
@@ -121,6 +148,8 @@ impl Wireframe {
         keys.sort_unstable();
         let cos_max = params.feature_angle.cos();
         let v = mesh.vertices();
+        let views = if params.silhouette { silhouette_views() } else { Vec::new() };
+        let cos_contour = params.silhouette_angle.cos();
         let mut prims = Vec::new();
         for key in keys {
             let fs = &faces_of[&key];
@@ -129,11 +158,15 @@ impl Wireframe {
             if n1 == DVec3::ZERO || n2 == DVec3::ZERO {
                 continue; // a degenerate face has no normal
             }
+            let (a, b) = (v[key.0 as usize], v[key.1 as usize]);
             let feature = fs.len() == 1 || n1.dot(n2) < cos_max;
-            if !feature {
+            let contour = || {
+                let m = 0.5 * (a + b);
+                views.iter().any(|&c| (n1.dot(c - m) > 0.0) != (n2.dot(c - m) > 0.0))
+            };
+            if !feature && !(n1.dot(n2) < cos_contour && contour()) {
                 continue;
             }
-            let (a, b) = (v[key.0 as usize], v[key.1 as usize]);
             let len = a.distance(b);
             if len == 0.0 {
                 continue;

@@ -4,6 +4,8 @@
 use hog3d::{hog, Error, HogParams, HOG_DIMS, INSENSITIVE};
 use image::{Rgb, RgbImage};
 
+mod sedan;
+
 fn ramp(w: u32, h: u32, angle_deg: f64) -> RgbImage {
     let (c, s) = (angle_deg.to_radians().cos(), angle_deg.to_radians().sin());
     RgbImage::from_fn(w, h, |x, y| {
@@ -234,7 +236,7 @@ fn car_box() -> hog3d::Wireframe {
 }
 
 /// A xorshift64 generator, so the tests need no rand dependency.
-struct Rng(u64);
+pub(crate) struct Rng(pub(crate) u64);
 
 impl Rng {
     fn next_u64(&mut self) -> u64 {
@@ -243,7 +245,7 @@ impl Rng {
         self.0 ^= self.0 << 17;
         self.0
     }
-    fn f64(&mut self) -> f64 {
+    pub(crate) fn f64(&mut self) -> f64 {
         (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
     }
 }
