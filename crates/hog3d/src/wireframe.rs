@@ -164,7 +164,8 @@ impl Wireframe {
                 let m = 0.5 * (a + b);
                 views.iter().any(|&c| (n1.dot(c - m) > 0.0) != (n2.dot(c - m) > 0.0))
             };
-            if !feature && !(n1.dot(n2) < cos_contour && contour()) {
+            let keep = feature || (n1.dot(n2) < cos_contour && contour());
+            if !keep {
                 continue;
             }
             let len = a.distance(b);
