@@ -42,6 +42,25 @@ fn benches(c: &mut Criterion) {
     g.bench_function("hog/500x375", |b| b.iter(|| hog(&img, &HogParams::default())));
     g.bench_function(format!("f_det/{m}"), |b| b.iter(|| model.f_det(&map, &pose)));
     g.bench_function(format!("bound/{m}"), |b| b.iter(|| model.bound_det(&map, &cell)));
+    // Masking: from scratch, and in place after a small change (a disc
+    // grown by 4 pixels, as between two alternating-minimisation steps).
+    let disc = |r: f64| -> Vec<bool> {
+        (0..500 * 375)
+            .map(|i| ((i % 500) as f64 - 250.0).hypot((i / 500) as f64 - 190.0) < r)
+            .collect()
+    };
+    let (m0, m1) = (disc(100.0), disc(104.0));
+    g.bench_function("masked/500x375", |b| {
+        b.iter(|| map.masked(&m0, 500, 375, 8).map(|m| m.width()))
+    });
+    let mut live = map.masked(&m0, 500, 375, 8).expect("mask");
+    let mut flip = false;
+    g.bench_function("remask/500x375", |b| {
+        b.iter(|| {
+            flip = !flip;
+            live.remask(&map, if flip { &m1 } else { &m0 }, 500, 375, 8)
+        })
+    });
     let pts: Vec<DVec3> = model.wireframe().primitives.iter().map(|q| q.p).collect();
     let dirs: Vec<(DVec3, geometry::PolarXY)> = model
         .wireframe()

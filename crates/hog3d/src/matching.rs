@@ -23,6 +23,8 @@ pub struct MatchMap {
     /// `tables[ky][kx]`: for every cell and bin, the maximum over the
     /// `2^kx × 2^ky` box starting there (same layout as `values`).
     tables: Vec<Vec<Vec<f32>>>,
+    /// For a masked map, which cells hold a car pixel.
+    cells_on: Option<Vec<bool>>,
 }
 
 fn log2_floor(n: usize) -> usize {
@@ -47,7 +49,7 @@ impl MatchMap {
             }
         }
         let tables = build_tables(width, height, &values);
-        MatchMap { width, height, values, tables }
+        MatchMap { width, height, values, tables, cells_on: None }
     }
 
     /// `H_X(u, v, w) = H(u, v, w)·[cell (u, v) holds a car pixel of X]`
@@ -55,8 +57,9 @@ impl MatchMap {
     /// pixel is car, this map bounds `f_seg` the way `H` bounds `f_det`.
     /// `mask` is row-major over a `width × height` image; cell `(u, v)`
     /// covers the pixels `[8(u+1), 8(u+2)) × [8(v+1), 8(v+2))` for cell size 8.
-    /// The values are masked in one pass and the tables rebuilt from them
-    /// (O(cells · log² cells), about a millisecond at 500×375).
+    /// The values are masked in one pass and the tables built from them
+    /// (O(cells · log² cells)); to follow a changing segmentation use
+    /// [`MatchMap::remask`], which rewrites only what changed.
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] if the mask has the wrong length.
@@ -67,6 +70,89 @@ impl MatchMap {
         height: usize,
         cell_size: usize,
     ) -> Result<MatchMap> {
+        let has = self.cells_with_car(mask, width, height, cell_size)?;
+        let values: Vec<f32> = self
+            .values
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| if has[i / BINS] { v } else { 0.0 })
+            .collect();
+        let tables = build_tables(self.width, self.height, &values);
+        Ok(MatchMap { width: self.width, height: self.height, values, tables, cells_on: Some(has) })
+    }
+
+    /// Changes the mask of a masked map in place: only the cells whose
+    /// car/background status changed are rewritten, and in each range
+    /// table only the entries whose box meets the bounding box of those
+    /// cells. Alternating minimisation changes the segmentation little
+    /// between steps, so this costs a fraction of [`MatchMap::masked`]; the
+    /// result is identical to it. `unmasked` is the map this one was masked
+    /// from (the map of [`MatchMap::new`]). Returns the number of cells
+    /// that changed.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] if the mask has the wrong length or
+    /// `unmasked` is not a map of the same size without a mask.
+    pub fn remask(
+        &mut self,
+        unmasked: &MatchMap,
+        mask: &[bool],
+        width: usize,
+        height: usize,
+        cell_size: usize,
+    ) -> Result<usize> {
+        if unmasked.cells_on.is_some()
+            || (unmasked.width, unmasked.height) != (self.width, self.height)
+        {
+            return Err(Error::InvalidParameter {
+                what: "unmasked map",
+                message: format!(
+                    "a {}x{} map{} for a {}x{} one",
+                    unmasked.width,
+                    unmasked.height,
+                    if unmasked.cells_on.is_some() { " with a mask" } else { "" },
+                    self.width,
+                    self.height
+                ),
+            });
+        }
+        let has = unmasked.cells_with_car(mask, width, height, cell_size)?;
+        let before = self.cells_on.take().unwrap_or_else(|| vec![true; has.len()]);
+        let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
+        let mut changed = 0;
+        for (c, (&now, &was)) in has.iter().zip(&before).enumerate() {
+            if now == was {
+                continue;
+            }
+            changed += 1;
+            let (x, y) = (c % self.width, c / self.width);
+            (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
+            for b in 0..BINS {
+                let i = c * BINS + b;
+                self.values[i] = if now { unmasked.values[i] } else { 0.0 };
+            }
+        }
+        self.cells_on = Some(has);
+        if changed > 0 {
+            refill_tables(
+                &mut self.tables,
+                self.width,
+                self.height,
+                &self.values,
+                [x0, y0, x1, y1],
+            );
+        }
+        Ok(changed)
+    }
+
+    /// Which cells hold a pixel of the mask.
+    fn cells_with_car(
+        &self,
+        mask: &[bool],
+        width: usize,
+        height: usize,
+        cell_size: usize,
+    ) -> Result<Vec<bool>> {
         if mask.len() != width * height || cell_size == 0 {
             return Err(Error::InvalidParameter {
                 what: "mask",
@@ -86,14 +172,7 @@ impl MatchMap {
                 }
             }
         }
-        let values: Vec<f32> = self
-            .values
-            .iter()
-            .enumerate()
-            .map(|(i, &v)| if has[i / BINS] { v } else { 0.0 })
-            .collect();
-        let tables = build_tables(self.width, self.height, &values);
-        Ok(MatchMap { width: self.width, height: self.height, values, tables })
+        Ok(has)
     }
 
     /// Cells per row.
@@ -147,48 +226,66 @@ impl MatchMap {
 }
 
 /// The 2-D sparse tables: level (0, 0) is the values; each level doubles
-/// the box in x (from the level to its left) or in y (from the level above).
+/// the box in x (from the level to its left) or, in the first column, in y
+/// (from the level above).
 fn build_tables(width: usize, height: usize, values: &[f32]) -> Vec<Vec<Vec<f32>>> {
     if width == 0 || height == 0 {
         return vec![vec![values.to_vec()]];
     }
     let (lx, ly) = (log2_floor(width) + 1, log2_floor(height) + 1);
-    let mut tables: Vec<Vec<Vec<f32>>> = Vec::with_capacity(ly);
-    for ky in 0..ly {
-        let mut row: Vec<Vec<f32>> = Vec::with_capacity(lx);
-        for kx in 0..lx {
-            let t = if kx == 0 && ky == 0 {
-                values.to_vec()
-            } else if kx > 0 {
-                let prev = &row[kx - 1];
-                let half = 1 << (kx - 1);
-                let mut t = prev.clone();
-                for y in 0..height {
-                    for x in 0..width.saturating_sub(half) {
-                        for b in 0..BINS {
-                            let i = (y * width + x) * BINS + b;
-                            t[i] = prev[i].max(prev[i + half * BINS]);
-                        }
-                    }
-                }
-                t
-            } else {
-                let prev: &Vec<f32> = &tables[ky - 1][0];
-                let half = 1 << (ky - 1);
-                let mut t = prev.clone();
-                for y in 0..height.saturating_sub(half) {
-                    for x in 0..width {
-                        for b in 0..BINS {
-                            let i = (y * width + x) * BINS + b;
-                            t[i] = prev[i].max(prev[i + half * width * BINS]);
-                        }
-                    }
-                }
-                t
-            };
-            row.push(t);
-        }
-        tables.push(row);
-    }
+    let mut tables = vec![vec![values.to_vec(); lx]; ly];
+    refill_tables(&mut tables, width, height, values, [0, 0, width - 1, height - 1]);
     tables
+}
+
+/// Recomputes every table entry whose box meets the cells
+/// `[x0, x1] × [y0, y1]` (inclusive), level by level in the order
+/// [`build_tables`] fills them, so the result equals a full rebuild.
+fn refill_tables(
+    tables: &mut [Vec<Vec<f32>>],
+    width: usize,
+    height: usize,
+    values: &[f32],
+    [x0, y0, x1, y1]: [usize; 4],
+) {
+    if width == 0 || height == 0 {
+        return;
+    }
+    for ky in 0..tables.len() {
+        let ys = (y0 + 1).saturating_sub(1 << ky)..=y1;
+        for kx in 0..tables[ky].len() {
+            let xs = (x0 + 1).saturating_sub(1 << kx)..=x1;
+            // Split the borrow: the level being written and its source.
+            let (above, here) = tables.split_at_mut(ky);
+            let row = &mut here[0];
+            let (left, rest) = row.split_at_mut(kx);
+            let t = &mut rest[0];
+            let (src, stride, half): (&[f32], usize, usize) = if kx == 0 && ky == 0 {
+                (values, 0, 0)
+            } else if kx > 0 {
+                (&left[kx - 1], BINS, 1 << (kx - 1))
+            } else {
+                (&above[ky - 1][0], width * BINS, 1 << (ky - 1))
+            };
+            for y in ys.clone() {
+                for x in xs.clone() {
+                    let i = (y * width + x) * BINS;
+                    let partner = if stride == 0 {
+                        false
+                    } else if stride == BINS {
+                        x + half < width
+                    } else {
+                        y + half < height
+                    };
+                    for b in 0..BINS {
+                        t[i + b] = if partner {
+                            src[i + b].max(src[i + b + half * stride])
+                        } else {
+                            src[i + b]
+                        };
+                    }
+                }
+            }
+        }
+    }
 }

@@ -401,3 +401,48 @@ fn mirroring_the_image_mirrors_the_bins() {
         hog(&up, &HogParams::default()).unwrap()
     );
 }
+
+/// Re-masking in place gives exactly the map masked from scratch, over a
+/// sequence of masks that change a little (as alternating minimisation
+/// does) and a lot.
+#[test]
+fn remasking_in_place_equals_masking_from_scratch() {
+    use hog3d::MatchMap;
+    let (w, h) = (200usize, 150usize);
+    let map =
+        MatchMap::new(&hog(&textured(w as u32, h as u32), &HogParams::default()).unwrap(), None);
+    let mut r = Rng(31);
+    // A disc that moves and grows.
+    let disc = |cx: f64, cy: f64, rad: f64| -> Vec<bool> {
+        (0..w * h)
+            .map(|i| {
+                let (x, y) = ((i % w) as f64, (i / w) as f64);
+                (x - cx).powi(2) + (y - cy).powi(2) < rad * rad
+            })
+            .collect()
+    };
+    let first = disc(100.0, 75.0, 30.0);
+    let mut live = map.masked(&first, w, h, 8).unwrap();
+    let (mut cx, mut cy, mut rad) = (100.0, 75.0, 30.0);
+    for step in 0..40 {
+        if step % 10 == 9 {
+            (cx, cy, rad) = (r.f64() * 200.0, r.f64() * 150.0, 5.0 + r.f64() * 60.0);
+        } else {
+            cx += (r.f64() - 0.5) * 12.0;
+            cy += (r.f64() - 0.5) * 12.0;
+            rad = (rad + (r.f64() - 0.5) * 8.0).max(1.0);
+        }
+        let m = disc(cx, cy, rad);
+        let changed = live.remask(&map, &m, w, h, 8).unwrap();
+        let fresh = map.masked(&m, w, h, 8).unwrap();
+        assert!(live == fresh, "step {step}: {changed} changed cells, maps differ");
+    }
+    // Unmasked → masked in place as well.
+    let mut whole = map.clone();
+    whole.remask(&map, &first, w, h, 8).unwrap();
+    assert!(whole == map.masked(&first, w, h, 8).unwrap());
+    assert_eq!(whole.remask(&map, &first, w, h, 8).unwrap(), 0, "same mask, nothing to do");
+    let masked_base = map.masked(&first, w, h, 8).unwrap();
+    assert!(whole.remask(&masked_base, &first, w, h, 8).is_err(), "the base must be unmasked");
+    assert!(whole.remask(&map, &first[1..], w, h, 8).is_err());
+}
