@@ -296,6 +296,36 @@ impl AzimuthTrig {
             .add_scalar(-n.dot(p))
     }
 
+    /// Whether `n · (C − p) > 0` is possible in the cell: the upper end of
+    /// [`AzimuthTrig::facing`], computed alone (a third of the work).
+    /// `n_dot_p` is `n · p`.
+    #[inline]
+    pub fn can_face(&self, n_z: f64, n_polar: &PolarXY, n_dot_p: f64, cell: &PoseCell) -> bool {
+        use std::f64::consts::FRAC_PI_2;
+        let (x, y, r) = (n_polar.x, n_polar.y, n_polar.r);
+        // Upper end of s = x·sin a − y·cos a over the azimuth interval.
+        let s_hi = if self.full || passes(self.a.lo(), self.a.hi(), n_polar.phi + FRAC_PI_2) {
+            r
+        } else {
+            let slack = 8.0 * f64::EPSILON * (x.abs() + y.abs()) + f64::MIN_POSITIVE;
+            (x * self.sl - y * self.cl).max(x * self.sh - y * self.ch) + slack
+        };
+        let (d, b) = (cell.get(Dim::Depth), cell.get(Dim::Elevation));
+        if d.lo() < 0.0 {
+            // Not a valid depth; the general interval form stays sound.
+            return self.facing(DVec3::new(x, y, n_z), n_polar, DVec3::ZERO, cell).hi() > n_dot_p;
+        }
+        let ds = if s_hi >= 0.0 { d.hi() * s_hi } else { d.lo() * s_hi };
+        let bz = if n_z >= 0.0 { b.hi() * n_z } else { b.lo() * n_z };
+        // A few roundings of relative size ε on terms bounded by the
+        // magnitudes below (here and in a pose's own evaluation of
+        // `n · (C − p)`): 16ε times their sum covers them.
+        let total = ds + bz - n_dot_p;
+        let slack = 16.0 * f64::EPSILON * (ds.abs() + bz.abs() + n_dot_p.abs() + r * d.hi())
+            + f64::MIN_POSITIVE;
+        total + slack > 0.0
+    }
+
     /// [`AzimuthTrig::ranges`] from the parts of the polar form.
     #[inline(always)]
     fn ranges_of(&self, x: f64, y: f64, r: f64, phi: f64) -> (Interval, Interval) {
@@ -411,12 +441,33 @@ impl IntervalProjector {
         dirs: &[(DVec3, PolarXY)],
         out: &mut Vec<Option<(PixelRect, [Interval; 2])>>,
     ) {
+        self.project_edges_where(cell, dirs, |_| true, out);
+    }
+
+    /// [`IntervalProjector::project_edges`] for the points `i` with
+    /// `wanted(i)` only; the others get `None` without any arithmetic (the
+    /// caller, having excluded them, must not read their entries as "may
+    /// be behind the camera").
+    ///
+    /// # Panics
+    /// If `dirs` is shorter than the point list.
+    pub fn project_edges_where(
+        &self,
+        cell: &PoseCell,
+        dirs: &[(DVec3, PolarXY)],
+        wanted: impl Fn(usize) -> bool,
+        out: &mut Vec<Option<(PixelRect, [Interval; 2])>>,
+    ) {
         out.clear();
         let Some(c) = CellConstants::new(&self.camera, cell) else {
             out.resize(self.points.len(), None);
             return;
         };
-        for (&(p, r, phi), (e, epolar)) in self.points.iter().zip(dirs) {
+        for (i, (&(p, r, phi), (e, epolar))) in self.points.iter().zip(dirs).enumerate() {
+            if !wanted(i) {
+                out.push(None);
+                continue;
+            }
             out.push(
                 c.camera_intervals(p, r, phi).map(|ci| (c.rect(&ci), c.tangent(&ci, *e, epolar))),
             );

@@ -7,7 +7,7 @@ use glam::DVec2;
 
 use crate::error::{Error, Result};
 use crate::matching::{MatchMap, BINS};
-use crate::wireframe::Wireframe;
+use crate::wireframe::{EdgePrimitive, Wireframe};
 
 /// One primitive seen at a pose.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -36,6 +36,8 @@ pub struct ShapeModel {
     dirs: Vec<(glam::DVec3, PolarXY)>,
     /// The polar forms of the two normals' horizontal parts.
     normals: Vec<[PolarXY; 2]>,
+    /// `n1 · p` and `n2 · p` of every primitive.
+    n_dot_p: Vec<[f64; 2]>,
 }
 
 /// The 9 bin directions `(cos 20k°, sin 20k°)`.
@@ -68,6 +70,52 @@ fn bin_of_tangent(t: DVec2) -> usize {
     bin
 }
 
+/// Everything of a pose the projection of a primitive needs, once: the
+/// rotation, the camera centre, the principal point and the translation.
+struct PoseConstants {
+    r: glam::DMat3,
+    c: glam::DVec3,
+    f: f64,
+    origin: DVec2,
+}
+
+impl PoseConstants {
+    fn new(camera: &Camera, pose: &Pose) -> PoseConstants {
+        let f = camera.focal();
+        let shift = DVec2::new(f * pose.u.tan(), f * pose.v.tan());
+        PoseConstants {
+            r: Camera::rotation(pose),
+            c: Camera::centre(pose),
+            f,
+            origin: camera.principal_point() + shift,
+        }
+    }
+
+    /// Whether one of the primitive's surfaces faces the camera.
+    #[inline(always)]
+    fn visible(&self, q: &EdgePrimitive) -> bool {
+        let to_cam = self.c - q.p;
+        q.n1.dot(to_cam) > 0.0 || q.n2.dot(to_cam) > 0.0
+    }
+
+    /// The pixel and the image tangent of a primitive (`None` behind the
+    /// camera or for an edge along the viewing ray): the transform of
+    /// `Camera::project` by the rotation matrix.
+    #[inline(always)]
+    fn project(&self, q: &EdgePrimitive) -> Option<(DVec2, DVec2)> {
+        let x = self.r * (q.p - self.c);
+        if x.z <= 0.0 {
+            return None;
+        }
+        let ce = self.r * q.e;
+        let t = DVec2::new(ce.x * x.z - x.x * ce.z, ce.y * x.z - x.y * ce.z);
+        if t == DVec2::ZERO {
+            return None;
+        }
+        Some((self.origin + self.f * DVec2::new(x.x / x.z, x.y / x.z), t))
+    }
+}
+
 impl ShapeModel {
     /// A model for images of the camera's size, HOG cells of `cell_size`
     /// pixels (8 for the DPM).
@@ -80,7 +128,9 @@ impl ShapeModel {
             .iter()
             .map(|q| [PolarXY::new(q.n1.x, q.n1.y), PolarXY::new(q.n2.x, q.n2.y)])
             .collect();
+        let n_dot_p = prims.iter().map(|q| [q.n1.dot(q.p), q.n2.dot(q.p)]).collect();
         ShapeModel {
+            n_dot_p,
             wireframe,
             camera,
             cell_size: cell_size.max(1) as f64,
@@ -112,44 +162,30 @@ impl ShapeModel {
 
     /// [`ShapeModel::project`] as an iterator (no allocation).
     fn projected(&self, pose: &Pose) -> impl Iterator<Item = Option<ProjectedPrimitive>> + '_ {
-        // Everything that depends on the pose alone, once: the rotation, the
-        // camera centre, the principal point and the translation.
-        let r = Camera::rotation(pose);
-        let c = Camera::centre(pose);
-        let f = self.camera.focal();
-        let pp = self.camera.principal_point();
-        let shift = DVec2::new(f * pose.u.tan(), f * pose.v.tan());
+        let k = PoseConstants::new(&self.camera, pose);
         self.wireframe.primitives.iter().map(move |q| {
-            // Camera coordinates by the rotation (the same transform as
-            // `Camera::project`, which uses the closed form).
-            let x = r * (q.p - c);
-            if x.z <= 0.0 {
-                return None;
-            }
-            let px = pp + f * DVec2::new(x.x / x.z, x.y / x.z) + shift;
-            let ce = r * q.e;
-            let t = DVec2::new(ce.x * x.z - x.x * ce.z, ce.y * x.z - x.y * ce.z);
-            if t == DVec2::ZERO {
-                return None;
-            }
-            let to_cam = c - q.p;
-            let visible = q.n1.dot(to_cam) > 0.0 || q.n2.dot(to_cam) > 0.0;
+            let (px, t) = k.project(q)?;
             Some(ProjectedPrimitive {
                 pixel: px,
                 cell: (self.cell_of(px.x), self.cell_of(px.y)),
                 bin: bin_of_tangent(t),
-                visible,
+                visible: k.visible(q),
             })
         })
     }
 
     /// `f_det(T)`.
     pub fn f_det(&self, map: &MatchMap, pose: &Pose) -> f64 {
-        self.projected(pose)
-            .flatten()
-            .filter(|p| p.visible)
-            .map(|p| map.value(p.cell.0, p.cell.1, p.bin) as f64)
-            .sum()
+        // Visibility first: a hidden primitive costs two dot products.
+        let k = PoseConstants::new(&self.camera, pose);
+        let mut total = 0.0;
+        for q in self.wireframe.primitives.iter().filter(|q| k.visible(q)) {
+            if let Some((px, t)) = k.project(q) {
+                total +=
+                    map.value(self.cell_of(px.x), self.cell_of(px.y), bin_of_tangent(t)) as f64;
+            }
+        }
+        total
     }
 
     /// `f_seg(X, T)`: the detection score counting only primitives whose
@@ -214,16 +250,23 @@ impl ShapeModel {
     pub fn bound_det(&self, map: &MatchMap, cell: &PoseCell) -> f64 {
         let everything = map.max_in(0, 0, map.width() as i64, map.height() as i64, 0x1ff) as f64;
         let trig = AzimuthTrig::new(cell.get(Dim::Azimuth));
+        // Visibility first (cheap), then the projection of the primitives
+        // that may be seen.
+        let facing: Vec<bool> = self
+            .wireframe
+            .primitives
+            .iter()
+            .zip(&self.normals)
+            .zip(&self.n_dot_p)
+            .map(|((q, polar), np)| {
+                trig.can_face(q.n1.z, &polar[0], np[0], cell)
+                    || trig.can_face(q.n2.z, &polar[1], np[1], cell)
+            })
+            .collect();
         let mut edges = Vec::with_capacity(self.dirs.len());
-        self.projector.project_edges(cell, &self.dirs, &mut edges);
+        self.projector.project_edges_where(cell, &self.dirs, |i| facing[i], &mut edges);
         let mut total = 0.0;
-        for ((q, normals), edge) in self.wireframe.primitives.iter().zip(&self.normals).zip(&edges)
-        {
-            let facing =
-                |n: glam::DVec3, polar: &PolarXY| trig.facing(n, polar, q.p, cell).hi() > 0.0;
-            if !facing(q.n1, &normals[0]) && !facing(q.n2, &normals[1]) {
-                continue;
-            }
+        for (edge, _) in edges.iter().zip(&facing).filter(|(_, &f)| f) {
             let Some((r, t)) = edge else {
                 total += everything;
                 continue;

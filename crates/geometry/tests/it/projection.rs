@@ -94,6 +94,8 @@ proptest! {
             }
             let f = Camera::facing(n, p, &pose);
             prop_assert!(face.contains(f), "facing {f} outside {face:?}");
+            let can = trig.can_face(n.z, &PolarXY::new(n.x, n.y), n.dot(p), &cell);
+            prop_assert!(can || f <= 0.0, "facing {f} > 0 at {pose:?} but can_face says no");
             prop_assert!(face_batch.contains(f), "facing {f} outside the batch {face_batch:?}");
         }
     }
