@@ -1,15 +1,25 @@
-//! The shape cost of the paper: HOG features and (to come) the 3-D
-//! wireframe car model matched against them.
+//! The shape cost of the paper: HOG features and the 3-D wireframe car
+//! model matched against them.
 //!
-//! Today: [`hog`], the DPM / voc-release 31-D HOG (plus the 32nd truncation
-//! channel) with 8-pixel cells, exactly as `features.cc` computes it, and
-//! the [`MatchMap`] `H(u, v, w)` (the 9 contrast-insensitive channels in
-//! `[0, 1]`, optionally quantised) with O(1) range maxima, and the
-//! [`Wireframe`] of [`EdgePrimitive`]s extracted from a mesh's feature
-//! edges, with its JSON file. The
-//! wireframe model, the projection of its edge primitives, the detection and
-//! shape scores and their sound bounds over pose cells are the rest of this
-//! crate's issue.
+//! - [`hog`]: the DPM / voc-release 31-D HOG (plus the 32nd truncation
+//!   channel) with 8-pixel cells, exactly as `features.cc` computes it.
+//! - [`MatchMap`]: `H(u, v, w)`, the 9 contrast-insensitive channels in
+//!   `[0, 1]` (optionally quantised), with O(1) range maxima over cell
+//!   rectangles and orientation sets; [`MatchMap::masked`] and
+//!   [`MatchMap::remask`] zero the cells without car pixels, so that the
+//!   same bound covers `f_seg`.
+//! - [`Wireframe`]: [`EdgePrimitive`]s `(p, e, n1, n2)` from a mesh's
+//!   feature and contour-capable edges ([`ExtractParams`]), with its JSON
+//!   file.
+//! - [`ShapeModel`]: the primitives seen by a `geometry::Camera` — their
+//!   projection, `f_det(T)`, `f_seg(X, T)`, the per-superpixel `H2(i)` that
+//!   turns the shape term into unaries at a fixed pose (paper Eq. 8–11), and
+//!   [`ShapeModel::bound_det`], an upper bound of `f_det` (or of `f_seg`
+//!   with a masked map) over every pose of a `geometry::PoseCell`, from
+//!   sound interval projection, reachable orientation bins and possible
+//!   visibility.
+//!
+//! It knows nothing of CRFs, masks beyond a pixel bitmap, or search.
 //!
 //! # Example
 //! ```
