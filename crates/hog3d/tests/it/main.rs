@@ -446,3 +446,26 @@ fn remasking_in_place_equals_masking_from_scratch() {
     assert!(whole.remask(&masked_base, &first, w, h, 8).is_err(), "the base must be unmasked");
     assert!(whole.remask(&map, &first[1..], w, h, 8).is_err());
 }
+
+/// Images under three cells a side give an empty grid (documented on
+/// `hog`), and everything downstream takes it: no panic, zero scores.
+#[test]
+fn images_smaller_than_three_cells_give_an_empty_map() {
+    use geometry::{Camera, Pose, PoseSpace};
+    use hog3d::{MatchMap, ShapeModel};
+    // round(n/8) < 3 for n < 20 pixels.
+    for (w, h) in [(19u32, 19u32), (100, 12), (2, 2), (1, 300)] {
+        let f = hog(&textured(w, h), &HogParams::default()).unwrap();
+        assert!(f.width() == 0 || f.height() == 0, "{w}x{h}");
+        assert!(f.data().is_empty());
+        let map = MatchMap::new(&f, None);
+        assert_eq!(map.max_in(0, 0, 10, 10, 0x1ff), 0.0);
+        let model = ShapeModel::new(car_box(), Camera::new(w, h).unwrap(), 8);
+        let pose = Pose { azimuth: 0.3, elevation: 1.0, tilt: 0.0, depth: 8.0, u: 0.0, v: 0.0 };
+        assert_eq!(model.f_det(&map, &pose), 0.0);
+        assert_eq!(model.bound_det(&map, &PoseSpace::default().root()), 0.0);
+        let mask = vec![true; (w * h) as usize];
+        assert!(map.masked(&mask, w as usize, h as usize, 8).is_ok());
+    }
+    assert!(hog(&textured(64, 64), &HogParams { cell_size: 0, ..HogParams::default() }).is_err());
+}
