@@ -467,5 +467,5 @@ fn images_smaller_than_three_cells_give_an_empty_map() {
         let mask = vec![true; (w * h) as usize];
         assert!(map.masked(&mask, w as usize, h as usize, 8).is_ok());
     }
-    assert!(hog(&textured(64, 64), &HogParams { cell_size: 0, ..HogParams::default() }).is_err());
+    assert!(hog(&textured(64, 64), &HogParams { cell_size: 0 }).is_err());
 }
