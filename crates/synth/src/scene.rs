@@ -130,8 +130,9 @@ pub struct SceneParams {
     pub supersample: u32,
     /// Draw azimuth and elevation from this table instead of the ranges.
     pub viewpoints: Option<Arc<ViewpointTable>>,
-    /// Added to a table's azimuth to get the paper's (degrees), see
-    /// `docs/conventions.md`.
+    /// Added to a table's azimuth to get the paper's (degrees): +90° for
+    /// PASCAL3D+ (its azimuth 0 is the frontal view, the paper's 90°; see
+    /// `datasets::PoseConversion`).
     pub table_azimuth_offset_deg: f64,
     /// The fewest visible car pixels a scene may have (else the pose is
     /// redrawn).
@@ -157,7 +158,7 @@ impl Default for SceneParams {
             blur: (0.0, 0.7),
             supersample: 1,
             viewpoints: None,
-            table_azimuth_offset_deg: -90.0,
+            table_azimuth_offset_deg: 90.0,
             min_car_pixels: 1500,
         }
     }

@@ -227,7 +227,7 @@ fn viewpoint_tables_parse_and_bad_ones_are_typed_errors() {
     let params = SceneParams { viewpoints: Some(std::sync::Arc::new(t)), ..small() };
     let s = render_scene(&params, 3).unwrap();
     let a = s.pose.azimuth.to_degrees();
-    assert!((a + 60.0).abs() < 1e-6 || (a - 110.0).abs() < 1e-6, "azimuth {a}");
+    assert!((a - 120.0).abs() < 1e-6 || (a + 70.0).abs() < 1e-6, "azimuth {a}");
     for (text, what) in [
         ("a,b\n1,2\n", "no column"),
         ("azimuth_deg,elevation_deg\n1,x\n", "not a number"),

@@ -1,0 +1,2 @@
+//! Integration tests of datasets.
+#![allow(clippy::unwrap_used)]
