@@ -443,7 +443,8 @@ fn matrix(d: &[u8], at: usize, depth: usize) -> Result<(String, MatValue), MatEr
         CLASS_CHAR => {
             let e = element(d, pos, at)?;
             let units = numbers(&e)?;
-            if units.len() != count {
+            // UTF-8 data count bytes, which may exceed the characters.
+            if units.len() != count && !(e.kind == MI_UTF8 && units.len() >= count) {
                 return err(e.at, format!("{} characters for dimensions {dims:?}", units.len()));
             }
             let text = if e.kind == MI_UTF8 {

@@ -423,4 +423,45 @@ mod tests {
             assert!(e.to_string().starts_with("bad.xml: "), "{e}");
         }
     }
+
+    /// The fuzz target's property on stable: mutated annotations parse or
+    /// fail, never panic, and what parses survives a round trip.
+    #[test]
+    fn mutated_annotations_never_panic() {
+        let a = VocAnnotation {
+            filename: "x.jpg".into(),
+            width: 50,
+            height: 40,
+            segmented: true,
+            objects: vec![VocObject {
+                name: "car".into(),
+                pose: "Left".into(),
+                truncated: true,
+                occluded: false,
+                difficult: false,
+                bbox: [1.0, 2.0, 30.0, 20.0],
+            }],
+        };
+        let text = a.to_xml().into_bytes();
+        let mut seed = 99u64;
+        for _ in 0..20_000 {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            let mut b = text.clone();
+            let i = (seed as usize >> 4) % b.len();
+            match seed % 3 {
+                0 => b[i] = (seed >> 40) as u8,
+                1 => {
+                    b.remove(i);
+                }
+                _ => b.truncate(i),
+            }
+            let t = String::from_utf8_lossy(&b);
+            if let Ok(p) = VocAnnotation::parse(&t, Path::new("m.xml")) {
+                let q = VocAnnotation::parse(&p.to_xml(), Path::new("m.xml")).unwrap();
+                assert_eq!(p.objects.len(), q.objects.len());
+            }
+        }
+    }
 }
