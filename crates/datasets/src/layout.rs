@@ -59,6 +59,18 @@ impl DatasetRoots {
         }
     }
 
+    /// Reads the CAD model `CAD/car/NN.off` of a 1-based `cad_index`.
+    ///
+    /// # Errors
+    /// [`Error::Missing`] if the file is not there, [`Error::Format`] if it
+    /// does not parse as OFF.
+    pub fn read_cad(&self, cad_index: usize) -> Result<geometry::TriMesh> {
+        let path = self.pascal3d.join("CAD").join("car").join(format!("{cad_index:02}.off"));
+        let bytes = crate::error::read(&path, "PASCAL3D+ CAD model")?;
+        let text = String::from_utf8(bytes).map_err(|_| format(&path, "not UTF-8"))?;
+        geometry::TriMesh::from_off_str(&text).map_err(|e| format(&path, e.to_string()))
+    }
+
     fn require_dirs(&self) -> Result<()> {
         for (p, what) in [
             (self.voc.join("ImageSets").join("Main"), "VOC ImageSets/Main folder"),

@@ -194,7 +194,8 @@ fn a_written_dataset_reads_back_the_same_samples() {
     assert_eq!(ann.objects[0].bbox, [12.0, 13.0, 42.0, 31.0], "1-based in the file");
     let lists = voc::read_list(&roots.voc.join("ImageSets/Main/car_val.txt"), true).unwrap();
     assert_eq!(lists.len(), 3);
-    assert!(roots.pascal3d.join("CAD/car/01.off").exists());
+    assert_eq!(roots.read_cad(1).unwrap(), mesh);
+    assert!(matches!(roots.read_cad(2), Err(Error::Missing { .. })));
     // project_3d with the written viewpoint puts the object's origin where
     // the paper's camera does.
     let rec =
