@@ -1,0 +1,3 @@
+//! Criterion benchmark placeholder, filled below.
+#![allow(missing_docs)]
+fn main() {}

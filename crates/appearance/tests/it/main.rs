@@ -1,0 +1,2 @@
+//! Integration tests of appearance.
+#![allow(clippy::unwrap_used)]
