@@ -40,7 +40,13 @@ fn cut_points(x: &[Vec<f32>], bins: usize) -> Vec<Vec<f32>> {
 /// sums of `w` and `w·z` (`z = ±1`), the stump minimising the weighted
 /// squared error is kept (ties to the lower feature index), and the
 /// weights become `w·exp(−z·h(x))`.
-pub(crate) fn gentleboost(x: &[Vec<f32>], y: &[bool], w0: &[f64], rounds: usize, bins: usize) -> Vec<Stump> {
+pub(crate) fn gentleboost(
+    x: &[Vec<f32>],
+    y: &[bool],
+    w0: &[f64],
+    rounds: usize,
+    bins: usize,
+) -> Vec<Stump> {
     let n = x.len();
     let d = x.first().map_or(0, Vec::len);
     if n == 0 || d == 0 {
@@ -86,14 +92,19 @@ pub(crate) fn gentleboost(x: &[Vec<f32>], y: &[bool], w0: &[f64], rounds: usize,
         };
         #[cfg(not(feature = "parallel"))]
         let per: Vec<(f64, usize, f64, f64)> = (0..d).map(best_of).collect();
-        let (j, &(gain, c, left, right)) = per
-            .iter()
-            .enumerate()
-            .fold((usize::MAX, &(f64::NEG_INFINITY, 0, 0.0, 0.0)), |acc, (j, b)| if b.0 > acc.1 .0 { (j, b) } else { acc });
+        let (j, &(gain, c, left, right)) = per.iter().enumerate().fold(
+            (usize::MAX, &(f64::NEG_INFINITY, 0, 0.0, 0.0)),
+            |acc, (j, b)| if b.0 > acc.1 .0 { (j, b) } else { acc },
+        );
         if j == usize::MAX || !gain.is_finite() {
             break; // every feature is constant
         }
-        let s = Stump { feature: j as u32, threshold: cuts[j][c], left: left as f32, right: right as f32 };
+        let s = Stump {
+            feature: j as u32,
+            threshold: cuts[j][c],
+            left: left as f32,
+            right: right as f32,
+        };
         for i in 0..n {
             let h = if binned[j][i] as usize <= c { s.left } else { s.right } as f64;
             w[i] *= (-z[i] * h).exp();
@@ -113,7 +124,10 @@ pub(crate) fn gentleboost(x: &[Vec<f32>], y: &[bool], w0: &[f64], rounds: usize,
 /// weighted likelihood of the labels, with Platt's smoothed targets, by
 /// Newton's method.
 pub(crate) fn platt(f: &[f64], y: &[bool], w: &[f64]) -> (f64, f64) {
-    let (pos, neg): (f64, f64) = y.iter().zip(w).fold((0.0, 0.0), |(p, n), (&c, &wi)| if c { (p + wi, n) } else { (p, n + wi) });
+    let (pos, neg): (f64, f64) =
+        y.iter()
+            .zip(w)
+            .fold((0.0, 0.0), |(p, n), (&c, &wi)| if c { (p + wi, n) } else { (p, n + wi) });
     if pos <= 0.0 || neg <= 0.0 {
         return (1.0, 0.0);
     }
@@ -153,7 +167,9 @@ mod tests {
     #[test]
     fn stumps_learn_a_threshold_and_platt_calibrates() {
         // Label = x0 > 0.3, with x1 noise.
-        let x: Vec<Vec<f32>> = (0..1000).map(|i| vec![(i as f32 / 1000.0), ((i * 7919) % 1000) as f32 / 1000.0]).collect();
+        let x: Vec<Vec<f32>> = (0..1000)
+            .map(|i| vec![(i as f32 / 1000.0), ((i * 7919) % 1000) as f32 / 1000.0])
+            .collect();
         let y: Vec<bool> = x.iter().map(|r| r[0] > 0.3).collect();
         let s = gentleboost(&x, &y, &vec![1.0; 1000], 20, 64);
         assert_eq!(s[0].feature, 0);

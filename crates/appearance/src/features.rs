@@ -31,7 +31,12 @@ fn sample_of(px: &PixelData, x: usize, y: usize) -> usize {
 }
 
 /// The features of every superpixel of one image.
-pub(crate) fn superpixel_features(px: &PixelData, seg: &Segmentation, graph: &RegionGraph, dict: &Dictionaries) -> Vec<Vec<f32>> {
+pub(crate) fn superpixel_features(
+    px: &PixelData,
+    seg: &Segmentation,
+    graph: &RegionGraph,
+    dict: &Dictionaries,
+) -> Vec<Vec<f32>> {
     let n = seg.count() as usize;
     let (nc, nt) = (dict.colour.len(), dict.texture.len());
     let (w, h) = (seg.width() as usize, seg.height() as usize);
@@ -112,7 +117,9 @@ pub(crate) fn superpixel_features(px: &PixelData, seg: &Segmentation, graph: &Re
                     }
                 })
                 .collect();
-            nbrs.sort_unstable_by_key(|&j| (graph.centroid[j][1].to_bits(), graph.centroid[j][0].to_bits(), j));
+            nbrs.sort_unstable_by_key(|&j| {
+                (graph.centroid[j][1].to_bits(), graph.centroid[j][0].to_bits(), j)
+            });
             let mut ctx = vec![0f32; 3 + nc + nt + ORIENTATIONS + 1];
             let mut total = 0f32;
             for j in nbrs {

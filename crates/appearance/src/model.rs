@@ -60,12 +60,27 @@ impl UnaryParams {
     /// # Errors
     /// [`Error::InvalidParameter`] naming the first bad value.
     pub fn validate(&self) -> Result<()> {
-        let bad = |what: &'static str, message: String| Err(Error::InvalidParameter { what, message });
-        if !(2..=1024).contains(&self.colour_textons) || !(2..=1024).contains(&self.texture_textons) {
-            return bad("textons", format!("{} colour, {} texture (2 to 1024)", self.colour_textons, self.texture_textons));
+        let bad =
+            |what: &'static str, message: String| Err(Error::InvalidParameter { what, message });
+        if !(2..=1024).contains(&self.colour_textons) || !(2..=1024).contains(&self.texture_textons)
+        {
+            return bad(
+                "textons",
+                format!(
+                    "{} colour, {} texture (2 to 1024)",
+                    self.colour_textons, self.texture_textons
+                ),
+            );
         }
-        if self.texton_samples_per_image == 0 || self.rounds == 0 || !(2..=256).contains(&self.bins) {
-            return bad("training sizes", format!("samples {}, rounds {}, bins {} (bins 2 to 256)", self.texton_samples_per_image, self.rounds, self.bins));
+        if self.texton_samples_per_image == 0 || self.rounds == 0 || !(2..=256).contains(&self.bins)
+        {
+            return bad(
+                "training sizes",
+                format!(
+                    "samples {}, rounds {}, bins {} (bins 2 to 256)",
+                    self.texton_samples_per_image, self.rounds, self.bins
+                ),
+            );
         }
         if !(0.0..1.0).contains(&self.holdout_fraction) {
             return bad("holdout fraction", format!("{} (in [0, 1))", self.holdout_fraction));
@@ -119,16 +134,32 @@ pub struct UnaryModel {
     calibration: (f64, f64),
 }
 
-fn check_inputs(img: &RgbImage, seg: &Segmentation, graph: &RegionGraph, mask: Option<&[bool]>) -> Result<()> {
+fn check_inputs(
+    img: &RgbImage,
+    seg: &Segmentation,
+    graph: &RegionGraph,
+    mask: Option<&[bool]>,
+) -> Result<()> {
     let n = (img.width() * img.height()) as usize;
     if img.width() < 2 || img.height() < 2 {
-        return Err(Error::InvalidParameter { what: "image", message: format!("{}x{} (at least 2x2)", img.width(), img.height()) });
+        return Err(Error::InvalidParameter {
+            what: "image",
+            message: format!("{}x{} (at least 2x2)", img.width(), img.height()),
+        });
     }
     if (seg.width(), seg.height()) != img.dimensions() {
-        return Err(Error::SizeMismatch { what: "segmentation pixels", got: (seg.width() * seg.height()) as usize, expected: n });
+        return Err(Error::SizeMismatch {
+            what: "segmentation pixels",
+            got: (seg.width() * seg.height()) as usize,
+            expected: n,
+        });
     }
     if graph.len() != seg.count() as usize {
-        return Err(Error::SizeMismatch { what: "region graph superpixels", got: graph.len(), expected: seg.count() as usize });
+        return Err(Error::SizeMismatch {
+            what: "region graph superpixels",
+            got: graph.len(),
+            expected: seg.count() as usize,
+        });
     }
     if let Some(m) = mask {
         if m.len() != n {
@@ -161,11 +192,17 @@ impl UnaryModel {
     /// [`Error::InvalidParameter`] for bad parameters, no images, or
     /// training data with one class only; [`Error::SizeMismatch`] for an
     /// image whose segmentation, graph or mask do not match it.
-    pub fn train(images: &[TrainingImage<'_>], params: &UnaryParams) -> Result<(UnaryModel, TrainInfo)> {
+    pub fn train(
+        images: &[TrainingImage<'_>],
+        params: &UnaryParams,
+    ) -> Result<(UnaryModel, TrainInfo)> {
         let start = std::time::Instant::now();
         params.validate()?;
         if images.is_empty() {
-            return Err(Error::InvalidParameter { what: "training images", message: "none given".into() });
+            return Err(Error::InvalidParameter {
+                what: "training images",
+                message: "none given".into(),
+            });
         }
         for t in images {
             check_inputs(t.image, t.segmentation, t.graph, Some(t.mask))?;
@@ -174,7 +211,7 @@ impl UnaryModel {
         // Texton dictionaries from samples of every image (seeded per image).
         let (mut lab, mut bank) = (Vec::new(), Vec::new());
         for (k, p) in pixels.iter().enumerate() {
-            let mut r = Rng::new(params.seed ^ (k as u64).wrapping_mul(0x51_7CC1_B727_220A));
+            let mut r = Rng::new(params.seed ^ (k as u64).wrapping_mul(0x517C_C1B7_2722_0A95));
             for _ in 0..params.texton_samples_per_image {
                 let s = r.below(p.lab.len());
                 lab.push(p.lab[s].to_vec());
@@ -182,11 +219,22 @@ impl UnaryModel {
             }
         }
         let dictionaries = Dictionaries {
-            colour: Textons::learn(&lab, params.colour_textons, params.kmeans_iterations, params.seed),
-            texture: Textons::learn(&bank, params.texture_textons, params.kmeans_iterations, params.seed.wrapping_add(1)),
+            colour: Textons::learn(
+                &lab,
+                params.colour_textons,
+                params.kmeans_iterations,
+                params.seed,
+            ),
+            texture: Textons::learn(
+                &bank,
+                params.texture_textons,
+                params.kmeans_iterations,
+                params.seed.wrapping_add(1),
+            ),
         };
-        let feats: Vec<Vec<Vec<f32>>> =
-            map(images, |k, t| superpixel_features(&pixels[k], t.segmentation, t.graph, &dictionaries));
+        let feats: Vec<Vec<Vec<f32>>> = map(images, |k, t| {
+            superpixel_features(&pixels[k], t.segmentation, t.graph, &dictionaries)
+        });
         let labels: Vec<(Vec<bool>, Vec<f64>)> = images
             .iter()
             .map(|t| {
@@ -198,12 +246,14 @@ impl UnaryModel {
         // Held-out images: a seeded choice (all images train when there is
         // only one).
         let mut order: Vec<usize> = (0..images.len()).collect();
-        let mut r = Rng::new(params.seed ^ 0xC0FF_EE);
+        let mut r = Rng::new(params.seed ^ 0x00C0_FFEE);
         for i in (1..order.len()).rev() {
             order.swap(i, r.below(i + 1));
         }
-        let n_hold = ((images.len() as f64 * params.holdout_fraction).round() as usize).min(images.len() - 1);
-        let (hold, train): (Vec<usize>, Vec<usize>) = (order[..n_hold].to_vec(), order[n_hold..].to_vec());
+        let n_hold = ((images.len() as f64 * params.holdout_fraction).round() as usize)
+            .min(images.len() - 1);
+        let (hold, train): (Vec<usize>, Vec<usize>) =
+            (order[..n_hold].to_vec(), order[n_hold..].to_vec());
         let gather = |ids: &[usize]| {
             let (mut x, mut y, mut w) = (Vec::new(), Vec::new(), Vec::new());
             for &k in ids {
@@ -218,14 +268,17 @@ impl UnaryModel {
         if pos == 0 || neg == 0 {
             return Err(Error::InvalidParameter {
                 what: "training images",
-                message: format!("{pos} car and {neg} background superpixels: both classes are needed"),
+                message: format!(
+                    "{pos} car and {neg} background superpixels: both classes are needed"
+                ),
             });
         }
         // Normalise the weights to mean 1 (areas vary by orders of magnitude).
         let mean_w = wt.iter().sum::<f64>() / wt.len() as f64;
         let w0: Vec<f64> = wt.iter().map(|w| w / mean_w).collect();
         let stumps = gentleboost(&xt, &yt, &w0, params.rounds, params.bins);
-        let (xh, yh, wh) = if hold.is_empty() { (xt.clone(), yt.clone(), wt.clone()) } else { gather(&hold) };
+        let (xh, yh, wh) =
+            if hold.is_empty() { (xt.clone(), yt.clone(), wt.clone()) } else { gather(&hold) };
         let fh: Vec<f64> = xh.iter().map(|x| score(&stumps, x)).collect();
         let calibration = platt(&fh, &yh, &wh);
         let accuracy = |x: &[Vec<f32>], y: &[bool], w: &[f64]| {
@@ -250,7 +303,16 @@ impl UnaryModel {
             rounds: stumps.len(),
             seconds: start.elapsed().as_secs_f64(),
         };
-        Ok((UnaryModel { version: MODEL_VERSION, params: params.clone(), dictionaries, stumps, calibration }, info))
+        Ok((
+            UnaryModel {
+                version: MODEL_VERSION,
+                params: params.clone(),
+                dictionaries,
+                stumps,
+                calibration,
+            },
+            info,
+        ))
     }
 
     /// The training settings.
@@ -267,7 +329,12 @@ impl UnaryModel {
     ///
     /// # Errors
     /// [`Error::SizeMismatch`] if the inputs disagree in size.
-    pub fn features(&self, img: &RgbImage, seg: &Segmentation, graph: &RegionGraph) -> Result<Vec<Vec<f32>>> {
+    pub fn features(
+        &self,
+        img: &RgbImage,
+        seg: &Segmentation,
+        graph: &RegionGraph,
+    ) -> Result<Vec<Vec<f32>>> {
         check_inputs(img, seg, graph, None)?;
         Ok(superpixel_features(&measure(img), seg, graph, &self.dictionaries))
     }
@@ -276,7 +343,12 @@ impl UnaryModel {
     ///
     /// # Errors
     /// As [`UnaryModel::features`].
-    pub fn predict(&self, img: &RgbImage, seg: &Segmentation, graph: &RegionGraph) -> Result<Vec<f64>> {
+    pub fn predict(
+        &self,
+        img: &RgbImage,
+        seg: &Segmentation,
+        graph: &RegionGraph,
+    ) -> Result<Vec<f64>> {
         let (a, b) = self.calibration;
         Ok(self
             .features(img, seg, graph)?
@@ -290,7 +362,12 @@ impl UnaryModel {
     ///
     /// # Errors
     /// As [`UnaryModel::features`].
-    pub fn unaries(&self, img: &RgbImage, seg: &Segmentation, graph: &RegionGraph) -> Result<Vec<[f64; 2]>> {
+    pub fn unaries(
+        &self,
+        img: &RgbImage,
+        seg: &Segmentation,
+        graph: &RegionGraph,
+    ) -> Result<Vec<[f64; 2]>> {
         let p = self.predict(img, seg, graph)?;
         let c = self.params.clamp;
         Ok(p.iter()
@@ -317,18 +394,34 @@ impl UnaryModel {
         struct Head {
             version: u32,
         }
-        let head: Head = serde_json::from_str(s).map_err(|e| Error::BadModel { message: e.to_string() })?;
+        let head: Head =
+            serde_json::from_str(s).map_err(|e| Error::BadModel { message: e.to_string() })?;
         if head.version != MODEL_VERSION {
             return Err(Error::Version { found: head.version, expected: MODEL_VERSION });
         }
-        let m: UnaryModel = serde_json::from_str(s).map_err(|e| Error::BadModel { message: e.to_string() })?;
+        let m: UnaryModel =
+            serde_json::from_str(s).map_err(|e| Error::BadModel { message: e.to_string() })?;
         let dim = m.feature_dimension();
-        let ok_dict = |t: &Textons, d: usize| t.mean.len() == d && t.whiten.len() == d * d && !t.centres.is_empty() && t.centres.len() % d == 0;
-        if !ok_dict(&m.dictionaries.colour, 3) || !ok_dict(&m.dictionaries.texture, crate::pixels::FILTERS) {
-            return Err(Error::BadModel { message: "texton dictionaries of the wrong shape".into() });
+        let ok_dict = |t: &Textons, d: usize| {
+            t.mean.len() == d
+                && t.whiten.len() == d * d
+                && !t.centres.is_empty()
+                && t.centres.len() % d == 0
+        };
+        if !ok_dict(&m.dictionaries.colour, 3)
+            || !ok_dict(&m.dictionaries.texture, crate::pixels::FILTERS)
+        {
+            return Err(Error::BadModel {
+                message: "texton dictionaries of the wrong shape".into(),
+            });
         }
-        if m.stumps.iter().any(|s| s.feature as usize >= dim || !s.left.is_finite() || !s.right.is_finite()) {
-            return Err(Error::BadModel { message: format!("a stump outside the {dim} features or not finite") });
+        if m.stumps
+            .iter()
+            .any(|s| s.feature as usize >= dim || !s.left.is_finite() || !s.right.is_finite())
+        {
+            return Err(Error::BadModel {
+                message: format!("a stump outside the {dim} features or not finite"),
+            });
         }
         if !(m.calibration.0.is_finite() && m.calibration.1.is_finite()) {
             return Err(Error::BadModel { message: "calibration not finite".into() });

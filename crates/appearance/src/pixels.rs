@@ -42,7 +42,11 @@ fn half_lab(img: &RgbImage) -> (usize, usize, Vec<[f32; 3]>) {
                 let (px, py) = (2 * x as u32 + dx, 2 * y as u32 + dy);
                 if px < iw && py < ih {
                     let p = img.get_pixel(px, py).0;
-                    let lab = superpixel::srgb_to_lab_d65([p[0] as f64 / 255.0, p[1] as f64 / 255.0, p[2] as f64 / 255.0]);
+                    let lab = superpixel::srgb_to_lab_d65([
+                        p[0] as f64 / 255.0,
+                        p[1] as f64 / 255.0,
+                        p[2] as f64 / 255.0,
+                    ]);
                     for k in 0..3 {
                         acc[k] += lab[k];
                     }
@@ -62,7 +66,8 @@ fn kernels(sigma: f64) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
     let g: Vec<f64> = (-r..=r).map(|x| (-(x * x) as f64 / (2.0 * sigma * sigma)).exp()).collect();
     let s: f64 = g.iter().sum();
     let g: Vec<f64> = g.iter().map(|v| v / s).collect();
-    let d1: Vec<f32> = (-r..=r).zip(&g).map(|(x, v)| (-(x as f64) / (sigma * sigma) * v) as f32).collect();
+    let d1: Vec<f32> =
+        (-r..=r).zip(&g).map(|(x, v)| (-(x as f64) / (sigma * sigma) * v) as f32).collect();
     let d2: Vec<f32> = (-r..=r)
         .zip(&g)
         .map(|(x, v)| (((x * x) as f64 / sigma.powi(4) - 1.0 / (sigma * sigma)) * v) as f32)
@@ -165,7 +170,8 @@ pub(crate) fn measure(img: &RgbImage) -> PixelData {
             let gy = at(x as i64, y as i64 + 1) - at(x as i64, y as i64 - 1);
             let mag = (gx * gx + gy * gy).sqrt();
             let theta = gy.atan2(gx).rem_euclid(std::f32::consts::PI);
-            let bin = ((theta / std::f32::consts::PI * ORIENTATIONS as f32).round() as usize) % ORIENTATIONS;
+            let bin = ((theta / std::f32::consts::PI * ORIENTATIONS as f32).round() as usize)
+                % ORIENTATIONS;
             grad[y * w + x] = (bin as u8, mag);
         }
     }
@@ -195,7 +201,13 @@ mod tests {
 
     #[test]
     fn a_vertical_edge_has_horizontal_gradients() {
-        let img = RgbImage::from_fn(40, 30, |x, _| if x < 20 { image::Rgb([20, 20, 20]) } else { image::Rgb([220, 220, 220]) });
+        let img = RgbImage::from_fn(40, 30, |x, _| {
+            if x < 20 {
+                image::Rgb([20, 20, 20])
+            } else {
+                image::Rgb([220, 220, 220])
+            }
+        });
         let d = measure(&img);
         assert_eq!((d.w, d.h), (20, 15));
         let (bin, mag) = d.grad[7 * 20 + 10];

@@ -27,7 +27,10 @@ fn jacobi(mut a: Vec<f64>, n: usize) -> (Vec<f64>, Vec<f64>) {
         v[i * n + i] = 1.0;
     }
     for _sweep in 0..100 {
-        let off: f64 = (0..n).flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j))).map(|(i, j)| a[i * n + j].powi(2)).sum();
+        let off: f64 = (0..n)
+            .flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j)))
+            .map(|(i, j)| a[i * n + j].powi(2))
+            .sum();
         if off < 1e-22 {
             break;
         }
@@ -120,7 +123,8 @@ impl Textons {
                 whiten[r * d + c] = (vecs[c * d + r] * s) as f32;
             }
         }
-        let mut t = Textons { mean: mean.iter().map(|&m| m as f32).collect(), whiten, centres: Vec::new() };
+        let mut t =
+            Textons { mean: mean.iter().map(|&m| m as f32).collect(), whiten, centres: Vec::new() };
         let white: Vec<Vec<f32>> = samples.iter().map(|s| t.whitened(s)).collect();
         t.centres = kmeans(&white, k, iterations, seed);
         t
@@ -130,7 +134,9 @@ impl Textons {
     pub(crate) fn whitened(&self, x: &[f32]) -> Vec<f32> {
         let d = self.dim();
         let centred: Vec<f32> = x.iter().zip(&self.mean).map(|(a, m)| a - m).collect();
-        (0..d).map(|r| self.whiten[r * d..(r + 1) * d].iter().zip(&centred).map(|(a, b)| a * b).sum()).collect()
+        (0..d)
+            .map(|r| self.whiten[r * d..(r + 1) * d].iter().zip(&centred).map(|(a, b)| a * b).sum())
+            .collect()
     }
 
     /// The nearest texton of a (raw) feature vector.
@@ -160,7 +166,8 @@ fn kmeans(x: &[Vec<f32>], k: usize, iterations: usize, seed: u64) -> Vec<f32> {
     }
     let k = k.min(x.len()).max(1);
     let mut r = Rng::new(seed);
-    let dist = |a: &[f32], b: &[f32]| -> f32 { a.iter().zip(b).map(|(p, q)| (p - q) * (p - q)).sum() };
+    let dist =
+        |a: &[f32], b: &[f32]| -> f32 { a.iter().zip(b).map(|(p, q)| (p - q) * (p - q)).sum() };
     let mut centres: Vec<f32> = x[r.below(x.len())].clone();
     let mut d2: Vec<f32> = x.iter().map(|p| dist(p, &centres[..d])).collect();
     while centres.len() / d < k {
@@ -261,8 +268,12 @@ mod tests {
             }
         }
         // Every blob gets its own texton.
-        let labels: Vec<usize> = (0..3).map(|k| t.assign(&[centres[k][0], centres[k][1]])).collect();
-        assert!(labels[0] != labels[1] && labels[1] != labels[2] && labels[0] != labels[2], "{labels:?}");
+        let labels: Vec<usize> =
+            (0..3).map(|k| t.assign(&[centres[k][0], centres[k][1]])).collect();
+        assert!(
+            labels[0] != labels[1] && labels[1] != labels[2] && labels[0] != labels[2],
+            "{labels:?}"
+        );
         assert_eq!(t, Textons::learn(&samples, 3, 30, 1), "deterministic");
     }
 }

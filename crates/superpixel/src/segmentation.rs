@@ -35,6 +35,35 @@ impl Segmentation {
         Ok(Segmentation { width, height, labels: out, count: map.len() as u32 })
     }
 
+    /// A segmentation that keeps the given numbering: `labels` must use
+    /// every label of `0..count` (any order of first appearance).
+    ///
+    /// # Errors
+    /// [`Error::EmptyImage`], [`Error::SizeMismatch`], and
+    /// [`Error::InvalidParameter`] if a label below the largest is unused.
+    pub fn from_dense_labels(width: u32, height: u32, labels: Vec<u32>) -> Result<Segmentation> {
+        let n = width as usize * height as usize;
+        if n == 0 {
+            return Err(Error::EmptyImage { width, height });
+        }
+        if labels.len() != n {
+            return Err(Error::SizeMismatch { what: "label map", expected: n, got: labels.len() });
+        }
+        let count = labels.iter().copied().max().map_or(0, |m| m + 1);
+        let mut used = vec![false; count as usize];
+        for &l in &labels {
+            used[l as usize] = true;
+        }
+        if let Some(l) = used.iter().position(|&u| !u) {
+            return Err(Error::InvalidParameter {
+                what: "unused label of a dense label map",
+                value: l as f64,
+                message: "every label below the largest must be used",
+            });
+        }
+        Ok(Segmentation { width, height, labels, count })
+    }
+
     /// A segmentation whose labels are already `0..count`, each used.
     pub(crate) fn from_dense(
         width: u32,
@@ -162,4 +191,17 @@ pub(crate) fn connected_components(w: usize, h: usize, labels: &[u32]) -> (Vec<u
         *o = id[r];
     }
     (out, count)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dense_labels_keep_their_numbering() {
+        let s = Segmentation::from_dense_labels(3, 1, vec![2, 0, 1]).unwrap();
+        assert_eq!((s.labels(), s.count()), (&[2u32, 0, 1][..], 3));
+        assert!(Segmentation::from_dense_labels(3, 1, vec![2, 0, 0]).is_err(), "label 1 unused");
+        assert!(Segmentation::from_dense_labels(3, 1, vec![0, 0]).is_err());
+    }
 }

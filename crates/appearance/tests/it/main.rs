@@ -1,2 +1,228 @@
-//! Integration tests of appearance.
+//! Integration tests of appearance: separation of a distinctive object,
+//! invariance to label renumbering, model files, determinism and errors.
 #![allow(clippy::unwrap_used)]
+
+use appearance::{Error, TrainingImage, UnaryModel, UnaryParams, MODEL_VERSION};
+use image::{Rgb, RgbImage};
+use superpixel::{slic, RegionGraph, Segmentation, SlicParams};
+
+/// A textured background (green-grey noise with diagonal stripes) and an
+/// ellipse "car" of a distinctive red with a fine checker texture.
+fn scene(seed: u64) -> (RgbImage, Vec<bool>) {
+    let (w, h) = (160u32, 120u32);
+    let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let mut r = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (cx, cy) = (40.0 + 80.0 * r(), 35.0 + 50.0 * r());
+    let (ax, ay) = (25.0 + 15.0 * r(), 15.0 + 8.0 * r());
+    let mut mask = vec![false; (w * h) as usize];
+    let noise: Vec<f64> = (0..w * h).map(|_| r()).collect();
+    let img = RgbImage::from_fn(w, h, |x, y| {
+        let (dx, dy) = ((x as f64 - cx) / ax, (y as f64 - cy) / ay);
+        let n = noise[(y * w + x) as usize];
+        if dx * dx + dy * dy < 1.0 {
+            mask[(y * w + x) as usize] = true;
+            let check = if (x / 2 + y / 2) % 2 == 0 { 30.0 } else { 0.0 };
+            Rgb([(170.0 + check + 20.0 * n) as u8, (25.0 + 15.0 * n) as u8, (30.0 + check) as u8])
+        } else {
+            let stripe = if (x + y) / 6 % 2 == 0 { 25.0 } else { 0.0 };
+            Rgb([
+                (80.0 + stripe + 40.0 * n) as u8,
+                (110.0 + stripe + 40.0 * n) as u8,
+                (70.0 + 30.0 * n) as u8,
+            ])
+        }
+    });
+    (img, mask)
+}
+
+struct Prepared {
+    img: RgbImage,
+    mask: Vec<bool>,
+    seg: Segmentation,
+    graph: RegionGraph,
+}
+
+fn prepare(seed: u64) -> Prepared {
+    let (img, mask) = scene(seed);
+    let seg = slic(&img, &SlicParams { n_segments: 150, ..SlicParams::default() }).unwrap();
+    let graph = RegionGraph::build(&seg, &img).unwrap();
+    Prepared { img, mask, seg, graph }
+}
+
+fn training(p: &[Prepared]) -> Vec<TrainingImage<'_>> {
+    p.iter()
+        .map(|p| TrainingImage {
+            image: &p.img,
+            segmentation: &p.seg,
+            graph: &p.graph,
+            mask: &p.mask,
+        })
+        .collect()
+}
+
+fn small_params() -> UnaryParams {
+    UnaryParams {
+        rounds: 60,
+        texton_samples_per_image: 300,
+        colour_textons: 16,
+        texture_textons: 16,
+        ..UnaryParams::default()
+    }
+}
+
+#[test]
+fn a_distinctive_object_is_separated_on_new_images() {
+    let train: Vec<Prepared> = (0..6).map(prepare).collect();
+    let (model, info) = UnaryModel::train(&training(&train), &small_params()).unwrap();
+    assert!(info.train_accuracy > 0.95, "{info:?}");
+    assert!(info.holdout_samples > 0);
+    for seed in 100..103 {
+        let t = prepare(seed);
+        let p = model.predict(&t.img, &t.seg, &t.graph).unwrap();
+        let car = t.seg.counts_in_mask(&t.mask).unwrap();
+        let (mut right, mut total) = (0.0, 0.0);
+        for ((&pi, &c), &a) in p.iter().zip(&car).zip(&t.graph.area) {
+            let is_car = 2 * c >= a;
+            if (pi > 0.5) == is_car {
+                right += a as f64;
+            }
+            total += a as f64;
+        }
+        assert!(right / total > 0.93, "seed {seed}: {:.3} of the pixels right", right / total);
+        // Unaries: the car label is cheaper where P > ½.
+        let u = model.unaries(&t.img, &t.seg, &t.graph).unwrap();
+        for (i, (&pi, ui)) in p.iter().zip(&u).enumerate() {
+            assert_eq!(pi > 0.5, ui[1] < ui[0], "superpixel {i}: P {pi}, unaries {ui:?}");
+            let a = t.graph.area[i] as f64;
+            let pc = pi.clamp(1e-4, 1.0 - 1e-4);
+            assert!((ui[1] + a * pc.ln()).abs() < 1e-9 * a.max(1.0));
+        }
+    }
+}
+
+/// Renumbering the superpixels permutes their features and nothing else.
+#[test]
+fn features_do_not_depend_on_label_numbering() {
+    let train: Vec<Prepared> = (0..3).map(prepare).collect();
+    let (model, _) = UnaryModel::train(&training(&train), &small_params()).unwrap();
+    let t = prepare(50);
+    let n = t.seg.count();
+    // A fixed permutation: reverse, then swap pairs.
+    let perm: Vec<u32> = (0..n).map(|i| (n - 1 - i) ^ 1).map(|j| j.min(n - 1)).collect();
+    let mut seen = vec![false; n as usize];
+    let perm: Vec<u32> = perm
+        .into_iter()
+        .map(|j| {
+            let j = if seen[j as usize] { (0..n).find(|&k| !seen[k as usize]).unwrap() } else { j };
+            seen[j as usize] = true;
+            j
+        })
+        .collect();
+    let relabelled: Vec<u32> = t.seg.labels().iter().map(|&l| perm[l as usize]).collect();
+    let seg2 = Segmentation::from_dense_labels(t.seg.width(), t.seg.height(), relabelled).unwrap();
+    let graph2 = RegionGraph::build(&seg2, &t.img).unwrap();
+    let f1 = model.features(&t.img, &t.seg, &t.graph).unwrap();
+    let f2 = model.features(&t.img, &seg2, &graph2).unwrap();
+    // The new label of superpixel i, read off its pixels (the segmentation
+    // may compact labels itself).
+    let mut new_of = vec![u32::MAX; n as usize];
+    for (&a, &b) in t.seg.labels().iter().zip(seg2.labels()) {
+        assert!(new_of[a as usize] == u32::MAX || new_of[a as usize] == b);
+        new_of[a as usize] = b;
+    }
+    assert!(new_of.iter().enumerate().any(|(i, &j)| i as u32 != j), "the labels did change");
+    for (i, a) in f1.iter().enumerate() {
+        let b = &f2[new_of[i] as usize];
+        for (k, (x, y)) in a.iter().zip(b).enumerate() {
+            assert!(
+                (x - y).abs() <= 1e-5 * (1.0 + x.abs()),
+                "superpixel {i} feature {k}: {x} vs {y}"
+            );
+        }
+    }
+}
+
+#[test]
+fn model_files_round_trip_and_bad_ones_are_typed_errors() {
+    let train: Vec<Prepared> = (0..3).map(prepare).collect();
+    let (model, _) = UnaryModel::train(&training(&train), &small_params()).unwrap();
+    let json = model.to_json();
+    let back = UnaryModel::from_json(&json).unwrap();
+    assert_eq!(back, model);
+    let t = prepare(9);
+    assert_eq!(
+        model.predict(&t.img, &t.seg, &t.graph).unwrap(),
+        back.predict(&t.img, &t.seg, &t.graph).unwrap()
+    );
+    let other = json.replacen(&format!("\"version\":{MODEL_VERSION}"), "\"version\":99", 1);
+    assert!(matches!(UnaryModel::from_json(&other), Err(Error::Version { found: 99, .. })));
+    assert!(matches!(UnaryModel::from_json(&json[..json.len() / 2]), Err(Error::BadModel { .. })));
+    assert!(matches!(UnaryModel::from_json("{\"version\":1}"), Err(Error::BadModel { .. })));
+    let bad_stump = json.replacen("\"feature\":", "\"feature\":99999", 1).replacen(
+        "\"feature\":99999",
+        "\"feature\":99999",
+        1,
+    );
+    // The replacement above makes "feature":99999<digits>; normalise it to
+    // a valid but out-of-range index.
+    let bad_stump = {
+        let i = bad_stump.find("\"feature\":99999").unwrap() + "\"feature\":".len();
+        let j = i + bad_stump[i..].find(',').unwrap();
+        format!("{}{}{}", &bad_stump[..i], 99999, &bad_stump[j..])
+    };
+    assert!(
+        matches!(UnaryModel::from_json(&bad_stump), Err(Error::BadModel { .. })),
+        "an out-of-range stump"
+    );
+}
+
+#[test]
+fn training_is_deterministic_on_one_thread_or_many() {
+    let train: Vec<Prepared> = (0..4).map(prepare).collect();
+    let (a, _) = UnaryModel::train(&training(&train), &small_params()).unwrap();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let (b, _) = pool.install(|| UnaryModel::train(&training(&train), &small_params())).unwrap();
+    assert_eq!(a.to_json(), b.to_json());
+    let (c, _) =
+        UnaryModel::train(&training(&train), &UnaryParams { seed: 2, ..small_params() }).unwrap();
+    assert_ne!(a.to_json(), c.to_json(), "another seed, another model");
+}
+
+#[test]
+fn bad_inputs_are_typed_errors() {
+    let p = prepare(1);
+    let short = &p.mask[1..];
+    let bad = [TrainingImage { image: &p.img, segmentation: &p.seg, graph: &p.graph, mask: short }];
+    assert!(matches!(UnaryModel::train(&bad, &small_params()), Err(Error::SizeMismatch { .. })));
+    assert!(matches!(UnaryModel::train(&[], &small_params()), Err(Error::InvalidParameter { .. })));
+    let none = vec![false; p.mask.len()];
+    let empty =
+        [TrainingImage { image: &p.img, segmentation: &p.seg, graph: &p.graph, mask: &none }];
+    let e = UnaryModel::train(&empty, &small_params()).unwrap_err();
+    assert!(e.to_string().contains("both classes"), "{e}");
+    for params in [
+        UnaryParams { rounds: 0, ..small_params() },
+        UnaryParams { holdout_fraction: 1.0, ..small_params() },
+        UnaryParams { clamp: f64::NAN, ..small_params() },
+        UnaryParams { colour_textons: 1, ..small_params() },
+    ] {
+        assert!(matches!(
+            UnaryModel::train(&training(std::slice::from_ref(&p)), &params),
+            Err(Error::InvalidParameter { .. })
+        ));
+    }
+    let (model, _) =
+        UnaryModel::train(&training(std::slice::from_ref(&p)), &small_params()).unwrap();
+    let other = prepare(2);
+    let wrong = RegionGraph::build(&other.seg, &other.img).unwrap();
+    if other.seg.count() != p.seg.count() {
+        assert!(matches!(model.predict(&p.img, &p.seg, &wrong), Err(Error::SizeMismatch { .. })));
+    }
+    let big = RgbImage::new(10, 10);
+    assert!(matches!(model.predict(&big, &p.seg, &p.graph), Err(Error::SizeMismatch { .. })));
+}
