@@ -163,17 +163,11 @@ fn model_files_round_trip_and_bad_ones_are_typed_errors() {
     assert!(matches!(UnaryModel::from_json(&other), Err(Error::Version { found: 99, .. })));
     assert!(matches!(UnaryModel::from_json(&json[..json.len() / 2]), Err(Error::BadModel { .. })));
     assert!(matches!(UnaryModel::from_json("{\"version\":1}"), Err(Error::BadModel { .. })));
-    let bad_stump = json.replacen("\"feature\":", "\"feature\":99999", 1).replacen(
-        "\"feature\":99999",
-        "\"feature\":99999",
-        1,
-    );
-    // The replacement above makes "feature":99999<digits>; normalise it to
-    // a valid but out-of-range index.
+    // A stump pointing outside the features.
     let bad_stump = {
-        let i = bad_stump.find("\"feature\":99999").unwrap() + "\"feature\":".len();
-        let j = i + bad_stump[i..].find(',').unwrap();
-        format!("{}{}{}", &bad_stump[..i], 99999, &bad_stump[j..])
+        let i = json.find("\"feature\":").unwrap() + "\"feature\":".len();
+        let j = i + json[i..].find(',').unwrap();
+        format!("{}{}{}", &json[..i], 99999, &json[j..])
     };
     assert!(
         matches!(UnaryModel::from_json(&bad_stump), Err(Error::BadModel { .. })),
