@@ -1,0 +1,92 @@
+//! Trains the appearance unaries on synthetic scenes and evaluates the
+//! Unary and Unary+Pairwise segmentations on the validation scenes (the
+//! first rows of the paper's Table 1, on our data).
+//!
+//! `cargo run --release -p pipeline --example unaries -- [--train N] [--val M] [--rounds R]`
+//!
+//! The pairwise weight is chosen on the training scenes (grid, best car
+//! I/U), never on the validation ones. Prints last
+//! `unary_car_iou=… unary_pairwise_car_iou=… train_seconds=… features_ms=…`.
+
+#![allow(clippy::print_stdout)]
+
+use std::process::ExitCode;
+use std::time::Instant;
+
+use appearance::{TrainingImage, UnaryModel, UnaryParams};
+use pipeline::metrics::IouCounts;
+use pipeline::{segment_given_pose, superpixels, Frame, FrameParams, Weights};
+use rayon::prelude::*;
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn arg(args: &[String], name: &str, default: usize) -> Result<usize, String> {
+    match args.iter().position(|a| a == name) {
+        None => Ok(default),
+        Some(i) => args.get(i + 1).and_then(|v| v.parse().ok()).ok_or_else(|| format!("{name} needs a number")),
+    }
+}
+
+fn run() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let (n_train, n_val) = (arg(&args, "--train", 60)?, arg(&args, "--val", 30)?);
+    let rounds = arg(&args, "--rounds", 200)?;
+    let fp = FrameParams::default();
+    let t = Instant::now();
+    let (train, val) = pipeline::synthetic::split(n_train, n_val, &synth::SceneParams::default())?;
+    eprintln!("rendered {} + {} scenes in {:.1} s", train.len(), val.len(), t.elapsed().as_secs_f64());
+    let t = Instant::now();
+    let sp: Vec<_> = train.par_iter().map(|s| superpixels(&s.image, &fp)).collect::<Result<_, _>>()?;
+    eprintln!("superpixels of the training scenes in {:.1} s", t.elapsed().as_secs_f64());
+    let images: Vec<TrainingImage<'_>> = train
+        .iter()
+        .zip(&sp)
+        .map(|(s, (seg, graph))| TrainingImage { image: &s.image, segmentation: seg, graph, mask: &s.mask })
+        .collect();
+    let t = Instant::now();
+    let (model, info) = UnaryModel::train(&images, &UnaryParams { rounds, ..UnaryParams::default() })?;
+    let train_seconds = t.elapsed().as_secs_f64();
+    eprintln!("unary model: {info:?}");
+    // Frames of both splits.
+    let frames = |scenes: &[synth::Scene]| -> Result<Vec<Frame>, pipeline::Error> {
+        scenes.par_iter().map(|s| Frame::new(s.image.clone(), &model, &fp)).collect()
+    };
+    let (ftrain, fval) = (frames(&train)?, frames(&val)?);
+    let evaluate = |frames: &[Frame], scenes: &[synth::Scene], w: &Weights| -> Result<IouCounts, pipeline::Error> {
+        let mut c = IouCounts::default();
+        for (f, s) in frames.iter().zip(scenes) {
+            let (x, _) = segment_given_pose(f, None, 1, w, None)?;
+            c.add(&f.paint(&x)?, &s.mask, None);
+        }
+        Ok(c)
+    };
+    let unary = Weights([1.0, 0.0, 0.0, 0.0, 0.0]);
+    let mut best = (f64::NEG_INFINITY, 0.0);
+    for w2 in [0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0] {
+        let car = evaluate(&ftrain, &train, &Weights([1.0, w2, 0.0, 0.0, 0.0]))?.iou().car;
+        eprintln!("  w2 = {w2}: train car I/U {car:.1}");
+        if car > best.0 {
+            best = (car, w2);
+        }
+    }
+    let u = evaluate(&fval, &val, &unary)?.iou();
+    let up = evaluate(&fval, &val, &Weights([1.0, best.1, 0.0, 0.0, 0.0]))?.iou();
+    let mut ms: Vec<f64> = fval.iter().map(|f| 1000.0 * f.timings.unaries).collect();
+    ms.sort_by(f64::total_cmp);
+    let median = ms.get(ms.len() / 2).copied().unwrap_or(0.0);
+    println!("val (n = {}): unary bg {:.1} car {:.1} mean {:.1}", val.len(), u.bg, u.car, u.mean);
+    println!("val (n = {}): unary+pairwise (w2 = {}) bg {:.1} car {:.1} mean {:.1}", val.len(), best.1, up.bg, up.car, up.mean);
+    println!(
+        "unary_car_iou={:.1} unary_pairwise_car_iou={:.1} train_seconds={train_seconds:.1} features_ms={median:.1}",
+        u.car, up.car
+    );
+    Ok(())
+}

@@ -1,0 +1,177 @@
+//! Everything computed once per image: superpixels and their graph, the
+//! unaries, the pairwise weights, the HOG matching map.
+
+use std::time::Instant;
+
+use appearance::UnaryModel;
+use geometry::Camera;
+use hog3d::{hog, HogParams, MatchMap};
+use image::RgbImage;
+use serde::{Deserialize, Serialize};
+use superpixel::{Algorithm, QuickshiftParams, RegionGraph, Segmentation};
+
+use crate::error::{invalid, Result};
+
+/// How a frame is prepared.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FrameParams {
+    /// Quick shift `ratio` (colour against position).
+    pub quickshift_ratio: f64,
+    /// Quick shift kernel size σ.
+    pub quickshift_kernel: f64,
+    /// Quick shift maximum link distance τ.
+    pub quickshift_max_dist: f64,
+    /// `γ` of the pairwise term `ψ_ij = L_ij / (1 + γ‖I_i − I_j‖)` (LUV,
+    /// 0–100 units; specs/03 §5 leaves it open, [DESIGN]).
+    pub gamma: f64,
+    /// HOG cell size (the DPM's 8).
+    pub cell_size: usize,
+    /// Horizontal field of view, radians (the paper's 55°).
+    pub hfov: f64,
+}
+
+impl Default for FrameParams {
+    fn default() -> Self {
+        let q = QuickshiftParams::default();
+        FrameParams {
+            quickshift_ratio: q.ratio,
+            quickshift_kernel: q.kernel_size,
+            quickshift_max_dist: q.max_dist,
+            gamma: 0.03,
+            cell_size: 8,
+            hfov: 55f64.to_radians(),
+        }
+    }
+}
+
+/// Wall time of each step of [`Frame::new`], seconds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FrameTimings {
+    /// Superpixels and their graph.
+    pub superpixels: f64,
+    /// The unaries.
+    pub unaries: f64,
+    /// HOG and the matching map.
+    pub hog: f64,
+}
+
+/// One image, prepared.
+#[derive(Clone, Debug)]
+pub struct Frame {
+    /// The image.
+    pub image: RgbImage,
+    /// The camera (the image's size, the paper's field of view).
+    pub camera: Camera,
+    /// Superpixels.
+    pub segmentation: Segmentation,
+    /// Their graph.
+    pub graph: RegionGraph,
+    /// `[φ_i(bg), φ_i(car)]` per superpixel.
+    pub unaries: Vec<[f64; 2]>,
+    /// `(i, j, ψ_ij)` for every adjacent pair.
+    pub pairs: Vec<(u32, u32, f64)>,
+    /// The HOG matching map `H`.
+    pub map: MatchMap,
+    /// Timings.
+    pub timings: FrameTimings,
+}
+
+impl Frame {
+    /// Prepares an image: Quick shift superpixels, their graph, the unaries
+    /// of `unary`, the pairwise weights and the HOG map.
+    ///
+    /// # Errors
+    /// The stages' errors (an image under 16 pixels a side is refused).
+    pub fn new(image: RgbImage, unary: &UnaryModel, params: &FrameParams) -> Result<Frame> {
+        if image.width() < 16 || image.height() < 16 {
+            return Err(invalid("image", format!("{}x{} (at least 16x16)", image.width(), image.height())));
+        }
+        let t = Instant::now();
+        let (segmentation, graph) = superpixels(&image, params)?;
+        let superpixels = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let unaries = unary.unaries(&image, &segmentation, &graph)?;
+        let unaries_s = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let map = MatchMap::new(&hog(&image, &HogParams { cell_size: params.cell_size })?, None);
+        let hog_s = t.elapsed().as_secs_f64();
+        let pairs = pairwise(&graph, params.gamma);
+        let camera = Camera::with_hfov(image.width(), image.height(), params.hfov)?;
+        Ok(Frame {
+            image,
+            camera,
+            segmentation,
+            graph,
+            unaries,
+            pairs,
+            map,
+            timings: FrameTimings { superpixels, unaries: unaries_s, hog: hog_s },
+        })
+    }
+
+    /// Number of superpixels.
+    pub fn len(&self) -> usize {
+        self.graph.len()
+    }
+
+    /// Whether there are no superpixels (never, for a valid frame).
+    pub fn is_empty(&self) -> bool {
+        self.graph.is_empty()
+    }
+
+    /// Pixels of the image.
+    pub fn pixels(&self) -> usize {
+        (self.image.width() * self.image.height()) as usize
+    }
+
+    /// A superpixel labelling painted back to pixels.
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] if `labels` does not have one
+    /// entry per superpixel.
+    pub fn paint(&self, labels: &[bool]) -> Result<Vec<bool>> {
+        if labels.len() != self.len() {
+            return Err(invalid("labelling", format!("{} labels for {} superpixels", labels.len(), self.len())));
+        }
+        Ok(self.segmentation.labels().iter().map(|&l| labels[l as usize]).collect())
+    }
+
+    /// The majority label of every superpixel under a pixel mask (ties to
+    /// car).
+    ///
+    /// # Errors
+    /// [`crate::Error::Superpixel`] if the mask has the wrong size.
+    pub fn majority(&self, mask: &[bool]) -> Result<Vec<bool>> {
+        let car = self.segmentation.counts_in_mask(mask)?;
+        Ok(car.iter().zip(&self.graph.area).map(|(&c, &a)| 2 * c >= a).collect())
+    }
+}
+
+/// Quick shift superpixels of an image and their graph.
+///
+/// # Errors
+/// [`crate::Error::Superpixel`].
+pub fn superpixels(image: &RgbImage, params: &FrameParams) -> Result<(Segmentation, RegionGraph)> {
+    let q = QuickshiftParams {
+        ratio: params.quickshift_ratio,
+        kernel_size: params.quickshift_kernel,
+        max_dist: params.quickshift_max_dist,
+        ..QuickshiftParams::default()
+    };
+    let segmentation = superpixel::segment(image, &Algorithm::Quickshift(q))?;
+    let graph = RegionGraph::build(&segmentation, image)?;
+    Ok((segmentation, graph))
+}
+
+/// `ψ_ij = L_ij / (1 + γ‖I_i − I_j‖)` on the mean LUV colours.
+pub fn pairwise(graph: &RegionGraph, gamma: f64) -> Vec<(u32, u32, f64)> {
+    graph
+        .edges
+        .iter()
+        .map(|e| {
+            let (a, b) = (graph.mean_luv[e.a as usize], graph.mean_luv[e.b as usize]);
+            let d = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+            (e.a, e.b, e.length as f64 / (1.0 + gamma * d))
+        })
+        .collect()
+}

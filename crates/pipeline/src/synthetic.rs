@@ -1,0 +1,21 @@
+//! The default synthetic data: scenes of the `synth` crate split into
+//! train and val by seed (train seeds `0..n`, val seeds from 1 000 000), so
+//! the two never share a scene.
+
+use synth::{render_scenes, Scene, SceneParams};
+
+use crate::error::Result;
+
+/// First seed of the validation scenes.
+pub const VAL_SEED_BASE: u64 = 1_000_000;
+
+/// `n_train` training and `n_val` validation scenes (rendered in parallel;
+/// the same bytes on any thread count).
+///
+/// # Errors
+/// [`crate::Error::Synth`].
+pub fn split(n_train: usize, n_val: usize, params: &SceneParams) -> Result<(Vec<Scene>, Vec<Scene>)> {
+    let train: Vec<u64> = (0..n_train as u64).collect();
+    let val: Vec<u64> = (0..n_val as u64).map(|k| VAL_SEED_BASE + k).collect();
+    Ok((render_scenes(params, &train)?, render_scenes(params, &val)?))
+}

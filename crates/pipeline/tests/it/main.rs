@@ -1,0 +1,2 @@
+//! Integration tests of the pipeline.
+#![allow(clippy::unwrap_used)]
