@@ -2,10 +2,14 @@
 //! Unary and Unary+Pairwise segmentations on the validation scenes (the
 //! first rows of the paper's Table 1, on our data).
 //!
-//! `cargo run --release -p pipeline --example unaries -- [--train N] [--val M] [--rounds R]`
+//! `cargo run --release -p pipeline --example unaries -- [--train N] [--val M] [--rounds R] [--out DIR]`
 //!
-//! The pairwise weight is chosen on the training scenes (grid, best car
-//! I/U), never on the validation ones. Prints last
+//! With `--out`, writes three panels (image | P(car) | segmentation with the
+//! true outline in red) as `DIR/unaries_K.jpg` and `.png`.
+//!
+//! The unaries are trained on the first four fifths of the training
+//! scenes; the pairwise weight is chosen on the last fifth (grid, best car
+//! I/U), never on the validation scenes. Prints last
 //! `unary_car_iou=… unary_pairwise_car_iou=… train_seconds=… features_ms=…`.
 
 #![allow(clippy::print_stdout)]
@@ -31,7 +35,10 @@ fn main() -> ExitCode {
 fn arg(args: &[String], name: &str, default: usize) -> Result<usize, String> {
     match args.iter().position(|a| a == name) {
         None => Ok(default),
-        Some(i) => args.get(i + 1).and_then(|v| v.parse().ok()).ok_or_else(|| format!("{name} needs a number")),
+        Some(i) => args
+            .get(i + 1)
+            .and_then(|v| v.parse().ok())
+            .ok_or_else(|| format!("{name} needs a number")),
     }
 }
 
@@ -42,25 +49,44 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     let fp = FrameParams::default();
     let t = Instant::now();
     let (train, val) = pipeline::synthetic::split(n_train, n_val, &synth::SceneParams::default())?;
-    eprintln!("rendered {} + {} scenes in {:.1} s", train.len(), val.len(), t.elapsed().as_secs_f64());
+    eprintln!(
+        "rendered {} + {} scenes in {:.1} s",
+        train.len(),
+        val.len(),
+        t.elapsed().as_secs_f64()
+    );
     let t = Instant::now();
-    let sp: Vec<_> = train.par_iter().map(|s| superpixels(&s.image, &fp)).collect::<Result<_, _>>()?;
+    let sp: Vec<_> =
+        train.par_iter().map(|s| superpixels(&s.image, &fp)).collect::<Result<_, _>>()?;
     eprintln!("superpixels of the training scenes in {:.1} s", t.elapsed().as_secs_f64());
-    let images: Vec<TrainingImage<'_>> = train
+    // The last fifth of the training scenes is kept from the unaries to
+    // choose the pairwise weight on out-of-sample unaries.
+    let n_fit = (train.len() * 4).div_ceil(5).max(1);
+    let images: Vec<TrainingImage<'_>> = train[..n_fit]
         .iter()
         .zip(&sp)
-        .map(|(s, (seg, graph))| TrainingImage { image: &s.image, segmentation: seg, graph, mask: &s.mask })
+        .map(|(s, (seg, graph))| TrainingImage {
+            image: &s.image,
+            segmentation: seg,
+            graph,
+            mask: &s.mask,
+        })
         .collect();
     let t = Instant::now();
-    let (model, info) = UnaryModel::train(&images, &UnaryParams { rounds, ..UnaryParams::default() })?;
+    let (model, info) =
+        UnaryModel::train(&images, &UnaryParams { rounds, ..UnaryParams::default() })?;
     let train_seconds = t.elapsed().as_secs_f64();
     eprintln!("unary model: {info:?}");
     // Frames of both splits.
     let frames = |scenes: &[synth::Scene]| -> Result<Vec<Frame>, pipeline::Error> {
         scenes.par_iter().map(|s| Frame::new(s.image.clone(), &model, &fp)).collect()
     };
-    let (ftrain, fval) = (frames(&train)?, frames(&val)?);
-    let evaluate = |frames: &[Frame], scenes: &[synth::Scene], w: &Weights| -> Result<IouCounts, pipeline::Error> {
+    let tune = &train[n_fit..];
+    let (ftune, fval) = (frames(tune)?, frames(&val)?);
+    let evaluate = |frames: &[Frame],
+                    scenes: &[synth::Scene],
+                    w: &Weights|
+     -> Result<IouCounts, pipeline::Error> {
         let mut c = IouCounts::default();
         for (f, s) in frames.iter().zip(scenes) {
             let (x, _) = segment_given_pose(f, None, 1, w, None)?;
@@ -70,20 +96,83 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     };
     let unary = Weights([1.0, 0.0, 0.0, 0.0, 0.0]);
     let mut best = (f64::NEG_INFINITY, 0.0);
-    for w2 in [0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0] {
-        let car = evaluate(&ftrain, &train, &Weights([1.0, w2, 0.0, 0.0, 0.0]))?.iou().car;
-        eprintln!("  w2 = {w2}: train car I/U {car:.1}");
+    for w2 in [0.0, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0] {
+        let car = evaluate(&ftune, tune, &Weights([1.0, w2, 0.0, 0.0, 0.0]))?.iou().car;
+        eprintln!("  w2 = {w2}: tuning car I/U {car:.1}");
         if car > best.0 {
             best = (car, w2);
         }
     }
     let u = evaluate(&fval, &val, &unary)?.iou();
     let up = evaluate(&fval, &val, &Weights([1.0, best.1, 0.0, 0.0, 0.0]))?.iou();
+    // Example panels: image | P(car) heat map | Unary+Pairwise segmentation.
+    if let Some(i) = args.iter().position(|a| a == "--out") {
+        let dir = std::path::PathBuf::from(args.get(i + 1).ok_or("--out needs a folder")?);
+        std::fs::create_dir_all(&dir)?;
+        for (k, (f, s)) in fval.iter().zip(&val).take(3).enumerate() {
+            let p = model.predict(&f.image, &f.segmentation, &f.graph)?;
+            let (x, _) =
+                segment_given_pose(f, None, 1, &Weights([1.0, best.1, 0.0, 0.0, 0.0]), None)?;
+            let heat = f.segmentation.paint(&p)?;
+            let mask = f.paint(&x)?;
+            let (w, h) = f.image.dimensions();
+            let panel = image::RgbImage::from_fn(3 * w, h, |px, py| {
+                let (c, x0) = (px / w, px % w);
+                let i = (py * w + x0) as usize;
+                let o = f.image.get_pixel(x0, py).0;
+                match c {
+                    0 => image::Rgb(o),
+                    1 => {
+                        let v = heat[i];
+                        image::Rgb([
+                            (255.0 * v) as u8,
+                            (255.0 * (1.0 - (2.0 * v - 1.0).abs())) as u8 / 2,
+                            (255.0 * (1.0 - v)) as u8,
+                        ])
+                    }
+                    _ => {
+                        // Our mask tinted green, the truth's outline red.
+                        let edge = s.mask[i]
+                            && (x0 == 0
+                                || !s.mask[i - 1]
+                                || x0 + 1 == w
+                                || !s.mask[i + 1]
+                                || py == 0
+                                || !s.mask[i - w as usize]
+                                || py + 1 == h
+                                || !s.mask[i + w as usize]);
+                        if edge {
+                            image::Rgb([255, 0, 0])
+                        } else if mask[i] {
+                            image::Rgb([o[0] / 2, o[1] / 2 + 127, o[2] / 2])
+                        } else {
+                            image::Rgb([o[0] / 2, o[1] / 2, o[2] / 2])
+                        }
+                    }
+                }
+            });
+            let path = dir.join(format!("unaries_{k}.jpg"));
+            let mut bytes = Vec::new();
+            panel.write_with_encoder(image::codecs::jpeg::JpegEncoder::new_with_quality(
+                &mut bytes, 80,
+            ))?;
+            std::fs::write(&path, bytes)?;
+            panel.save(dir.join(format!("unaries_{k}.png")))?;
+            eprintln!("wrote {}", path.display());
+        }
+    }
     let mut ms: Vec<f64> = fval.iter().map(|f| 1000.0 * f.timings.unaries).collect();
     ms.sort_by(f64::total_cmp);
     let median = ms.get(ms.len() / 2).copied().unwrap_or(0.0);
     println!("val (n = {}): unary bg {:.1} car {:.1} mean {:.1}", val.len(), u.bg, u.car, u.mean);
-    println!("val (n = {}): unary+pairwise (w2 = {}) bg {:.1} car {:.1} mean {:.1}", val.len(), best.1, up.bg, up.car, up.mean);
+    println!(
+        "val (n = {}): unary+pairwise (w2 = {}) bg {:.1} car {:.1} mean {:.1}",
+        val.len(),
+        best.1,
+        up.bg,
+        up.car,
+        up.mean
+    );
     println!(
         "unary_car_iou={:.1} unary_pairwise_car_iou={:.1} train_seconds={train_seconds:.1} features_ms={median:.1}",
         u.car, up.car

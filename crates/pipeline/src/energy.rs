@@ -123,9 +123,17 @@ impl PoseTerms {
 ///
 /// # Errors
 /// [`crate::Error::InvalidParameter`] for a labelling of the wrong length.
-pub fn features(frame: &Frame, labels: &[bool], terms: Option<&PoseTerms>, primitives: usize) -> Result<[f64; FEATURES]> {
+pub fn features(
+    frame: &Frame,
+    labels: &[bool],
+    terms: Option<&PoseTerms>,
+    primitives: usize,
+) -> Result<[f64; FEATURES]> {
     if labels.len() != frame.len() {
-        return Err(invalid("labelling", format!("{} labels for {} superpixels", labels.len(), frame.len())));
+        return Err(invalid(
+            "labelling",
+            format!("{} labels for {} superpixels", labels.len(), frame.len()),
+        ));
     }
     let n = frame.pixels() as f64;
     let m = primitives.max(1) as f64;
@@ -141,7 +149,12 @@ pub fn features(frame: &Frame, labels: &[bool], terms: Option<&PoseTerms>, primi
             }
         }
     }
-    psi[1] = frame.pairs.iter().filter(|(a, b, _)| labels[*a as usize] != labels[*b as usize]).map(|p| p.2).sum();
+    psi[1] = frame
+        .pairs
+        .iter()
+        .filter(|(a, b, _)| labels[*a as usize] != labels[*b as usize])
+        .map(|p| p.2)
+        .sum();
     Ok([psi[0] / n, psi[1] / n, psi[2] / m, psi[3] / n, psi[4] / n])
 }
 
@@ -149,7 +162,13 @@ pub fn features(frame: &Frame, labels: &[bool], terms: Option<&PoseTerms>, primi
 ///
 /// # Errors
 /// As [`features`].
-pub fn energy(frame: &Frame, labels: &[bool], terms: Option<&PoseTerms>, primitives: usize, w: &Weights) -> Result<f64> {
+pub fn energy(
+    frame: &Frame,
+    labels: &[bool],
+    terms: Option<&PoseTerms>,
+    primitives: usize,
+    w: &Weights,
+) -> Result<f64> {
     let psi = features(frame, labels, terms, primitives)?;
     Ok(psi.iter().zip(&w.0).map(|(p, w)| p * w).sum())
 }

@@ -84,7 +84,10 @@ impl Frame {
     /// The stages' errors (an image under 16 pixels a side is refused).
     pub fn new(image: RgbImage, unary: &UnaryModel, params: &FrameParams) -> Result<Frame> {
         if image.width() < 16 || image.height() < 16 {
-            return Err(invalid("image", format!("{}x{} (at least 16x16)", image.width(), image.height())));
+            return Err(invalid(
+                "image",
+                format!("{}x{} (at least 16x16)", image.width(), image.height()),
+            ));
         }
         let t = Instant::now();
         let (segmentation, graph) = superpixels(&image, params)?;
@@ -131,7 +134,10 @@ impl Frame {
     /// entry per superpixel.
     pub fn paint(&self, labels: &[bool]) -> Result<Vec<bool>> {
         if labels.len() != self.len() {
-            return Err(invalid("labelling", format!("{} labels for {} superpixels", labels.len(), self.len())));
+            return Err(invalid(
+                "labelling",
+                format!("{} labels for {} superpixels", labels.len(), self.len()),
+            ));
         }
         Ok(self.segmentation.labels().iter().map(|&l| labels[l as usize]).collect())
     }

@@ -10,21 +10,34 @@
 //! - [`energy`]: the joint features `Ψ`, the weights of the four models,
 //!   the pose's per-superpixel terms ([`PoseTerms`]: `H2(i)`, `|S_i ∩ π|`,
 //!   `|S_i ∩ πᶜ|`) and [`segment_given_pose`], the exact graph cut.
+//! - [`PoseObjective`] and [`best_pose`]: pose given a segmentation (or
+//!   none: No-Seg) by branch and bound with the sound shape and volume
+//!   bounds.
+//! - [`joint`]: B1, B2 and the alternating minimisation, whose energy never
+//!   rises.
+//! - [`SegExperiment`]: the segmentation experiment (given the true pose)
+//!   as a structured-SVM model, area-weighted Hamming loss, exact
+//!   loss-augmented oracle.
 //! - [`metrics`]: dataset-level I/U.
 //! - [`synthetic`]: the default synthetic data (train/val scenes).
 //!
-//! To come (issue 11): pose given segmentation by branch and bound, the
-//! alternating minimisation, the box prior, the structured-SVM models, the
-//! pose metrics and `segment_and_estimate`.
+//! To come (issue 11): the box prior, the pose experiment's structured
+//! model, the pose metrics and `segment_and_estimate`.
 
 pub mod energy;
 mod error;
 mod frame;
+mod joint;
+mod learn;
 pub mod metrics;
+mod pose;
 mod shape;
 pub mod synthetic;
 
 pub use energy::{segment_given_pose, ModelKind, PoseTerms, Weights};
 pub use error::{Error, Result};
 pub use frame::{pairwise, superpixels, Frame, FrameParams, FrameTimings};
+pub use joint::{joint, JointMethod, JointParams, JointResult, Step};
+pub use learn::{learn_seg_weights, Labelling, SegExample, SegExperiment};
+pub use pose::{best_pose, PoseObjective, PoseParams};
 pub use shape::CarModel3d;

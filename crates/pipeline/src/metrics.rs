@@ -60,7 +60,13 @@ impl IouCounts {
     /// The I/U of both classes in per cent (100 for a class absent from
     /// both predictions and truth).
     pub fn iou(&self) -> Iou {
-        let r = |c: usize| if self.union[c] == 0 { 100.0 } else { 100.0 * self.intersection[c] as f64 / self.union[c] as f64 };
+        let r = |c: usize| {
+            if self.union[c] == 0 {
+                100.0
+            } else {
+                100.0 * self.intersection[c] as f64 / self.union[c] as f64
+            }
+        };
         let (bg, car) = (r(0), r(1));
         Iou { bg, car, mean: 0.5 * (bg + car) }
     }

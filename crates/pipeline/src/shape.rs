@@ -14,6 +14,7 @@ pub struct CarModel3d {
     pub shape: ShapeModel,
     /// The projected volume of the primitives' points.
     pub volume: VolumeModel,
+    cell_size: usize,
 }
 
 impl CarModel3d {
@@ -21,12 +22,23 @@ impl CarModel3d {
     ///
     /// # Errors
     /// [`crate::Error::Volume`] if the wireframe has no points.
-    pub fn new(wireframe: &Wireframe, camera: Camera, cell_size: usize, alpha: AlphaParams) -> Result<CarModel3d> {
+    pub fn new(
+        wireframe: &Wireframe,
+        camera: Camera,
+        cell_size: usize,
+        alpha: AlphaParams,
+    ) -> Result<CarModel3d> {
         let points = wireframe.primitives.iter().map(|p| p.p).collect();
         Ok(CarModel3d {
             shape: ShapeModel::new(wireframe.clone(), camera, cell_size),
             volume: VolumeModel::new(points, camera, alpha)?,
+            cell_size,
         })
+    }
+
+    /// The HOG cell size the shape model was made for.
+    pub fn shape_cell_size(&self) -> usize {
+        self.cell_size
     }
 
     /// Number of primitives `M`.

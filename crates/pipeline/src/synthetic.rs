@@ -14,7 +14,11 @@ pub const VAL_SEED_BASE: u64 = 1_000_000;
 ///
 /// # Errors
 /// [`crate::Error::Synth`].
-pub fn split(n_train: usize, n_val: usize, params: &SceneParams) -> Result<(Vec<Scene>, Vec<Scene>)> {
+pub fn split(
+    n_train: usize,
+    n_val: usize,
+    params: &SceneParams,
+) -> Result<(Vec<Scene>, Vec<Scene>)> {
     let train: Vec<u64> = (0..n_train as u64).collect();
     let val: Vec<u64> = (0..n_val as u64).map(|k| VAL_SEED_BASE + k).collect();
     Ok((render_scenes(params, &train)?, render_scenes(params, &val)?))

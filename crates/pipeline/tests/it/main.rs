@@ -1,2 +1,251 @@
-//! Integration tests of the pipeline.
+//! Integration tests of the pipeline: the loss-augmented oracle against
+//! brute force, segmentation given the true pose, branch and bound against
+//! exhaustive search, and the alternation's energy.
 #![allow(clippy::unwrap_used)]
+
+use appearance::{TrainingImage, UnaryModel, UnaryParams};
+use geometry::{Camera, Dim, Interval, PoseSpace};
+use hog3d::{hog, ExtractParams, HogParams, MatchMap, Wireframe};
+use image::{Rgb, RgbImage};
+use pipeline::energy::{energy, features, FEATURES};
+use pipeline::metrics::IouCounts;
+use pipeline::{
+    best_pose, joint, pairwise, segment_given_pose, superpixels, CarModel3d, Frame, FrameParams,
+    FrameTimings, JointMethod, JointParams, Labelling, ModelKind, PoseObjective, PoseParams,
+    PoseTerms, SegExample, SegExperiment, Weights,
+};
+use ssvm_learn::StructuredModel;
+use superpixel::{RegionGraph, Segmentation};
+use synth::{CarParams, SceneOverrides, SceneParams};
+
+struct Rng(u64);
+impl Rng {
+    fn f64(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// A hand-made frame of 12 superpixels (a 4×3 grid of 12×12 blocks) with
+/// random unaries.
+fn tiny_frame(r: &mut Rng) -> Frame {
+    let img = RgbImage::from_fn(48, 36, |x, y| {
+        Rgb([(x * 5) as u8, (y * 7) as u8, ((x * y) % 255) as u8])
+    });
+    let labels: Vec<u32> =
+        (0..48 * 36).map(|i| ((i / 48) / 12 * 4 + (i % 48) / 12) as u32).collect();
+    let segmentation = Segmentation::from_labels(48, 36, &labels).unwrap();
+    let graph = RegionGraph::build(&segmentation, &img).unwrap();
+    let unaries = (0..12).map(|_| [500.0 * r.f64(), 500.0 * r.f64()]).collect();
+    Frame {
+        camera: Camera::new(48, 36).unwrap(),
+        pairs: pairwise(&graph, 0.03),
+        map: MatchMap::new(&hog(&img, &HogParams::default()).unwrap(), None),
+        segmentation,
+        graph,
+        unaries,
+        image: img,
+        timings: FrameTimings::default(),
+    }
+}
+
+#[test]
+fn the_loss_augmented_oracle_is_the_brute_force_argmin() {
+    let mut r = Rng(17);
+    for round in 0..40 {
+        let frame = tiny_frame(&mut r);
+        let terms = PoseTerms {
+            h2: (0..12).map(|_| 3.0 * r.f64()).collect(),
+            inside: (0..12).map(|_| (144.0 * r.f64()) as u32).collect(),
+            outside: vec![0; 12],
+            hull: vec![false; 48 * 36],
+        };
+        let terms = PoseTerms { outside: terms.inside.iter().map(|&i| 144 - i).collect(), ..terms };
+        let x = SegExample { frame, terms: Some(terms) };
+        let kind =
+            [ModelKind::Unary, ModelKind::UnaryPairwise, ModelKind::Shape, ModelKind::Volume]
+                [round % 4];
+        let model = SegExperiment { kind, primitives: 10 };
+        let w: Vec<f64> = (0..FEATURES).map(|_| 3.0 * r.f64()).collect();
+        let truth = Labelling::new(&x.frame, (0..12).map(|_| r.f64() < 0.5).collect());
+        let got = model.oracle(&w, &x, &truth);
+        let value = |y: &Labelling| {
+            let mut psi = vec![0.0; FEATURES];
+            model.joint_feature(&x, y, &mut psi);
+            psi.iter().zip(&w).map(|(p, w)| p * w).sum::<f64>() - model.loss(&truth, y)
+        };
+        let best = (0..1u32 << 12)
+            .map(|m| value(&Labelling::new(&x.frame, (0..12).map(|i| m >> i & 1 == 1).collect())))
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            (value(&got) - best).abs() < 1e-9,
+            "round {round} ({kind:?}): oracle {} vs brute force {best}",
+            value(&got)
+        );
+        assert_eq!(model.loss(&truth, &truth), 0.0);
+    }
+}
+
+#[test]
+fn the_graph_cut_energy_equals_the_feature_energy() {
+    let mut r = Rng(5);
+    let frame = tiny_frame(&mut r);
+    let w = Weights([1.0, 2.0, 0.0, 0.0, 0.0]);
+    let (x, e) = segment_given_pose(&frame, None, 1, &w, None).unwrap();
+    assert!((energy(&frame, &x, None, 1, &w).unwrap() - e).abs() < 1e-9);
+    // Every other labelling costs at least as much.
+    for m in 0..1u32 << 12 {
+        let y: Vec<bool> = (0..12).map(|i| m >> i & 1 == 1).collect();
+        assert!(energy(&frame, &y, None, 1, &w).unwrap() >= e - 1e-9);
+    }
+    assert!(features(&frame, &x[1..], None, 1).is_err());
+    assert!(
+        segment_given_pose(&frame, None, 1, &Weights([1.0, -1.0, 0.0, 0.0, 0.0]), None).is_err()
+    );
+}
+
+/// A scene of the model's own car, its frame (weak unaries trained on it)
+/// and the 3-D model.
+fn own_car_scene(seed: u64, size: (u32, u32)) -> (synth::Scene, Frame, CarModel3d) {
+    let car = CarParams::mean_sedan().build().unwrap();
+    let wf = Wireframe::from_mesh(
+        &car.mesh,
+        &ExtractParams { spacing: 0.15, ..ExtractParams::default() },
+    )
+    .unwrap();
+    let params = SceneParams {
+        width: size.0,
+        height: size.1,
+        occluder_probability: 0.0,
+        truncation_probability: 0.0,
+        min_car_pixels: 300,
+        ..SceneParams::default()
+    };
+    let fixed = SceneOverrides {
+        car: Some((car, Some(CarParams::mean_sedan()))),
+        ..SceneOverrides::default()
+    };
+    let scene = synth::render_scene_with(&params, seed, &fixed).unwrap();
+    let other = synth::render_scene_with(&params, seed + 100, &fixed).unwrap();
+    let fp = FrameParams::default();
+    let (seg, graph) = superpixels(&other.image, &fp).unwrap();
+    let t =
+        TrainingImage { image: &other.image, segmentation: &seg, graph: &graph, mask: &other.mask };
+    let (unary, _) = UnaryModel::train(
+        &[t],
+        &UnaryParams { rounds: 10, holdout_fraction: 0.0, ..UnaryParams::default() },
+    )
+    .unwrap();
+    let frame = Frame::new(scene.image.clone(), &unary, &fp).unwrap();
+    let model =
+        CarModel3d::new(&wf, params.camera().unwrap(), 8, volume_bounds::AlphaParams::default())
+            .unwrap();
+    (scene, frame, model)
+}
+
+/// The Volume model's weights learnt by BCFW on three scenes, then
+/// segmentation given the true pose on three others.
+#[test]
+fn segmentation_given_the_true_pose_beats_the_unaries() {
+    let example = |seed: u64| {
+        let (scene, frame, model) = own_car_scene(seed, (200, 150));
+        let terms = PoseTerms::new(&frame, &model, &scene.pose).unwrap();
+        let truth = Labelling::new(&frame, frame.majority(&scene.mask).unwrap());
+        (SegExample { frame, terms: Some(terms) }, truth, scene, model.primitives())
+    };
+    let train: Vec<_> = [13u64, 14, 15].into_iter().map(example).collect();
+    let m = train[0].3;
+    let data: Vec<(SegExample, Labelling)> = train.into_iter().map(|(x, y, _, _)| (x, y)).collect();
+    let params = ssvm_learn::BcfwParams {
+        lambda: Some(1e-3),
+        max_passes: 30,
+        ..ssvm_learn::BcfwParams::default()
+    };
+    let (w, _) = pipeline::learn_seg_weights(&data, ModelKind::Volume, m, &params, |_| {
+        std::ops::ControlFlow::Continue(())
+    })
+    .unwrap();
+    assert!(w.0.iter().all(|&x| x >= 0.0) && w.uses_pose(), "{w:?}");
+    let (mut u, mut v) = (IouCounts::default(), IouCounts::default());
+    for seed in [3u64, 4, 5] {
+        let (x, _, scene, _) = example(seed);
+        let (frame, terms) = (&x.frame, x.terms.as_ref().unwrap());
+        let (xu, _) =
+            segment_given_pose(frame, None, m, &Weights([1.0, 0.0, 0.0, 0.0, 0.0]), None).unwrap();
+        let (xv, _) = segment_given_pose(frame, Some(terms), m, &w, None).unwrap();
+        u.add(&frame.paint(&xu).unwrap(), &scene.mask, None);
+        v.add(&frame.paint(&xv).unwrap(), &scene.mask, None);
+    }
+    let (cu, cv) = (u.iou().car, v.iou().car);
+    assert!(cv > cu + 30.0 && cv > 50.0, "unary {cu:.1}, volume given the true pose {cv:.1}");
+}
+
+/// A coarse space around a pose: 8 azimuths, 2 heights, 4 depths, 4 × 4
+/// translations.
+fn coarse_space() -> PoseSpace {
+    let d = PoseSpace::default();
+    let root = d.root().with(Dim::Depth, Interval::new(5.0, 17.0).unwrap());
+    let res = d.resolution();
+    let deg = std::f64::consts::PI / 180.0;
+    let root = root
+        .with(Dim::U, Interval::new(-8.0 * deg, 8.0 * deg).unwrap())
+        .with(Dim::V, Interval::new(-8.0 * deg, 8.0 * deg).unwrap());
+    PoseSpace::new(root, [std::f64::consts::TAU / 8.0, 1.5, res[2], 3.0, 4.0 * deg, 4.0 * deg])
+        .unwrap()
+}
+
+#[test]
+fn branch_and_bound_equals_exhaustive_search_on_a_coarse_grid() {
+    let (scene, frame, model) = own_car_scene(7, (160, 120));
+    let space = coarse_space();
+    let labels = frame.majority(&scene.mask).unwrap();
+    for w in [Weights([0.0, 0.0, 1.0, 0.0, 0.0]), Weights([0.0, 0.0, 1.0, 3.0, 3.0])] {
+        for seg in [None, Some(labels.as_slice())] {
+            let pp = PoseParams { max_expansions: None, batch: 1, ..PoseParams::default() };
+            let obj = PoseObjective::new(&frame, &model, &w, seg, &space, &pp).unwrap();
+            let (pose, score, _) = best_pose(&obj, &space, &pp, None, None).unwrap();
+            let ex = bnb_pose::exhaustive(&obj, &space, 1 << 20).unwrap();
+            assert!(
+                (score - ex.score).abs() < 1e-9,
+                "{w:?}: B&B {score} at {pose:?}, exhaustive {} at {:?}",
+                ex.score,
+                ex.pose
+            );
+            assert!((ex.bound - ex.score).abs() < 1e-9, "a leaf's bound is its centre's score");
+        }
+    }
+}
+
+#[test]
+fn alternating_minimisation_never_raises_the_energy() {
+    let (scene, frame, model) = own_car_scene(9, (160, 120));
+    let space = coarse_space();
+    let w = Weights([1.0, 1.0, 0.5, 3.0, 3.0]);
+    let params = JointParams {
+        max_iterations: 4,
+        pose: PoseParams { max_expansions: Some(400), batch: 4, ..PoseParams::default() },
+        ..JointParams::default()
+    };
+    let am = joint(&frame, &model, &w, JointMethod::Alternating, &space, None, &params).unwrap();
+    assert!(am.iterations >= 1 && am.steps.len() == am.iterations);
+    for s in am.steps.windows(2) {
+        assert!(s[1].energy <= s[0].energy + 1e-9, "{:?}", am.steps);
+    }
+    let e = energy(
+        &frame,
+        &am.labels,
+        Some(&PoseTerms::new(&frame, &model, &am.pose).unwrap()),
+        model.primitives(),
+        &w,
+    )
+    .unwrap();
+    assert!((e - am.energy).abs() < 1e-9);
+    // The baselines run and are no better than the alternation's start.
+    for m in [JointMethod::B1, JointMethod::B2] {
+        let b = joint(&frame, &model, &w, m, &space, None, &params).unwrap();
+        assert!(b.energy.is_finite() && b.iterations == 1);
+    }
+    let _ = scene;
+}

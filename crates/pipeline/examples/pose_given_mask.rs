@@ -1,0 +1,123 @@
+//! Pose given the true segmentation on synthetic scenes of the mean sedan
+//! (the model's own car, so the pose is exactly recoverable): prints the
+//! found and the true pose, the cells expanded and the time.
+//!
+//! `cargo run --release -p pipeline --example pose_given_mask -- [--scenes N] [--seed S]`
+//! prints last `azimuth_err_deg=… depth_err_m=… expanded=… seconds=…` (medians).
+
+#![allow(clippy::print_stdout)]
+
+use std::process::ExitCode;
+use std::time::Instant;
+
+use appearance::{TrainingImage, UnaryModel, UnaryParams};
+use geometry::PoseSpace;
+use hog3d::{ExtractParams, Wireframe};
+use pipeline::{
+    best_pose, superpixels, CarModel3d, Frame, FrameParams, PoseObjective, PoseParams, Weights,
+};
+use synth::{CarParams, SceneOverrides, SceneParams};
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let get = |name: &str, d: u64| -> u64 {
+        args.iter()
+            .position(|a| a == name)
+            .and_then(|i| args.get(i + 1))
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(d)
+    };
+    let get_f = |name: &str, d: f64| -> f64 {
+        args.iter()
+            .position(|a| a == name)
+            .and_then(|i| args.get(i + 1))
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(d)
+    };
+    let (n, seed) = (get("--scenes", 5) as usize, get("--seed", 1));
+    let car = CarParams::mean_sedan().build()?;
+    let wf = Wireframe::from_mesh(&car.mesh, &ExtractParams::default())?;
+    let params = SceneParams {
+        occluder_probability: 0.0,
+        truncation_probability: 0.0,
+        ..SceneParams::default()
+    };
+    let fixed = SceneOverrides {
+        car: Some((car.clone(), Some(CarParams::mean_sedan()))),
+        ..SceneOverrides::default()
+    };
+    let scenes: Vec<_> = (0..n as u64)
+        .map(|k| synth::render_scene_with(&params, seed + k, &fixed))
+        .collect::<Result<_, _>>()?;
+    // A throw-away unary model (the pose search does not use the unaries).
+    let fp = FrameParams::default();
+    let (seg, graph) = superpixels(&scenes[0].image, &fp)?;
+    let t = TrainingImage {
+        image: &scenes[0].image,
+        segmentation: &seg,
+        graph: &graph,
+        mask: &scenes[0].mask,
+    };
+    let (unary, _) = UnaryModel::train(
+        &[t],
+        &UnaryParams { rounds: 5, holdout_fraction: 0.0, ..UnaryParams::default() },
+    )?;
+    let camera = params.camera()?;
+    let model = CarModel3d::new(&wf, camera, 8, volume_bounds::AlphaParams::default())?;
+    let space = PoseSpace::default();
+    let (mut az, mut dp, mut ex, mut secs) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for s in &scenes {
+        let frame = Frame::new(s.image.clone(), &unary, &fp)?;
+        let labels = frame.majority(&s.mask)?;
+        let w = Weights([0.0, 0.0, get_f("--w3", 1.0), get_f("--w4", 4.0), get_f("--w5", 4.0)]);
+        let pp = PoseParams::default();
+        let obj = PoseObjective::new(&frame, &model, &w, Some(&labels), &space, &pp)?;
+        let t = Instant::now();
+        let (pose, score, info) = best_pose(&obj, &space, &pp, None, None)?;
+        let dt = t.elapsed().as_secs_f64();
+        let truth = obj.try_score(&s.pose)?;
+        let da = geometry::Pose::wrap_angle(pose.azimuth - s.pose.azimuth).to_degrees().abs();
+        println!(
+            "seed {}: found a {:.1}° b {:.2} d {:.2} u {:.1}° v {:.1}° (score {score:.4}); true a {:.1}° b {:.2} d {:.2} u {:.1}° v {:.1}° (score {truth:.4}); {} expanded, {:?}, {dt:.2} s",
+            s.seed,
+            pose.azimuth.to_degrees(),
+            pose.elevation,
+            pose.depth,
+            pose.u.to_degrees(),
+            pose.v.to_degrees(),
+            s.pose.azimuth.to_degrees(),
+            s.pose.elevation,
+            s.pose.depth,
+            s.pose.u.to_degrees(),
+            s.pose.v.to_degrees(),
+            info.expanded,
+            info.stop
+        );
+        az.push(da);
+        dp.push((pose.depth - s.pose.depth).abs());
+        ex.push(info.expanded as f64);
+        secs.push(dt);
+    }
+    let med = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    println!(
+        "azimuth_err_deg={:.1} depth_err_m={:.2} expanded={:.0} seconds={:.2}",
+        med(&mut az),
+        med(&mut dp),
+        med(&mut ex),
+        med(&mut secs)
+    );
+    Ok(())
+}

@@ -1,0 +1,205 @@
+//! Joint inference by alternating minimisation (paper §6.3) and the B1 / B2
+//! baselines (the procedure stopped after one step).
+
+use std::time::Instant;
+
+use geometry::{Pose, PoseCell, PoseSpace};
+use serde::{Deserialize, Serialize};
+
+use crate::energy::{energy, segment_given_pose, ModelKind, PoseTerms, Weights};
+use crate::error::Result;
+use crate::frame::Frame;
+use crate::pose::{best_pose, PoseObjective, PoseParams};
+use crate::shape::CarModel3d;
+
+/// Settings of the alternation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct JointParams {
+    /// Pose search settings.
+    pub pose: PoseParams,
+    /// Most alternation steps.
+    pub max_iterations: usize,
+    /// Converged when successive segmentations overlap with an I/U above
+    /// this (the paper's 0.98).
+    pub convergence_iou: f64,
+    /// The refinement threshold τ: a pose search may stop as soon as it
+    /// finds a pose whose score beats the current pose's by `τ·(1 + |S|)`
+    /// (0: search to the optimal leaf).
+    pub tau: f64,
+}
+
+impl Default for JointParams {
+    fn default() -> Self {
+        JointParams {
+            pose: PoseParams::default(),
+            max_iterations: 10,
+            convergence_iou: 0.98,
+            tau: 0.0,
+        }
+    }
+}
+
+/// Which procedure.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum JointMethod {
+    /// `X⁰` from Unary+Pairwise, then the pose given `X⁰`.
+    B1,
+    /// `T⁰` from No-Seg, then the segmentation given `T⁰`.
+    B2,
+    /// Alternating minimisation from `(X⁰, T⁰)`.
+    Alternating,
+}
+
+/// One step of the alternation, for the record.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Step {
+    /// Energy after the step.
+    pub energy: f64,
+    /// I/U of the segmentation with the previous one.
+    pub iou_with_previous: f64,
+    /// B&B cells expanded in the step.
+    pub expanded: u64,
+}
+
+/// The result of joint inference.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct JointResult {
+    /// Superpixel labels (car = true).
+    pub labels: Vec<bool>,
+    /// The pose.
+    pub pose: Pose,
+    /// `E(X, T)`.
+    pub energy: f64,
+    /// Alternation steps taken.
+    pub iterations: usize,
+    /// The energies after each step (never increasing).
+    pub steps: Vec<Step>,
+    /// B&B cells expanded in all.
+    pub expanded: u64,
+    /// Seconds in segmentation and in pose search.
+    pub seconds: [f64; 2],
+}
+
+fn iou(a: &[bool], b: &[bool], area: &[u32]) -> f64 {
+    let (mut i, mut u) = (0u64, 0u64);
+    for ((&x, &y), &s) in a.iter().zip(b).zip(area) {
+        if x && y {
+            i += s as u64;
+        }
+        if x || y {
+            u += s as u64;
+        }
+    }
+    if u == 0 {
+        1.0
+    } else {
+        i as f64 / u as f64
+    }
+}
+
+/// Runs B1, B2 or the alternating minimisation with weights `w` (the
+/// Shape or Volume model's).
+///
+/// # Errors
+/// The stages' errors.
+pub fn joint(
+    frame: &Frame,
+    model: &CarModel3d,
+    w: &Weights,
+    method: JointMethod,
+    space: &PoseSpace,
+    restrict: Option<PoseCell>,
+    params: &JointParams,
+) -> Result<JointResult> {
+    w.validate()?;
+    let m = model.primitives();
+    let (mut seg_s, mut pose_s, mut expanded) = (0.0, 0.0, 0u64);
+    let t = Instant::now();
+    let up = w.restricted(ModelKind::UnaryPairwise);
+    let (x0, _) = segment_given_pose(frame, None, m, &up, None)?;
+    seg_s += t.elapsed().as_secs_f64();
+    let pose_for = |labels: Option<&[bool]>,
+                    stop: Option<f64>,
+                    exp: &mut u64,
+                    secs: &mut f64|
+     -> Result<(Pose, f64)> {
+        let t = Instant::now();
+        let obj = PoseObjective::new(frame, model, w, labels, space, &params.pose)?;
+        let (p, s, info) = best_pose(&obj, space, &params.pose, restrict, stop)?;
+        *exp += info.expanded;
+        *secs += t.elapsed().as_secs_f64();
+        Ok((p, s))
+    };
+    let seg_for = |pose: &Pose, secs: &mut f64| -> Result<(Vec<bool>, PoseTerms)> {
+        let t = Instant::now();
+        let terms = PoseTerms::new(frame, model, pose)?;
+        let (x, _) = segment_given_pose(frame, Some(&terms), m, w, None)?;
+        *secs += t.elapsed().as_secs_f64();
+        Ok((x, terms))
+    };
+    let finish = |labels: Vec<bool>,
+                  pose: Pose,
+                  terms: &PoseTerms,
+                  steps: Vec<Step>,
+                  it: usize,
+                  expanded: u64,
+                  secs: [f64; 2]|
+     -> Result<JointResult> {
+        let e = energy(frame, &labels, Some(terms), m, w)?;
+        Ok(JointResult { labels, pose, energy: e, iterations: it, steps, expanded, seconds: secs })
+    };
+    match method {
+        JointMethod::B1 => {
+            let (pose, _) = pose_for(Some(&x0), None, &mut expanded, &mut pose_s)?;
+            let terms = PoseTerms::new(frame, model, &pose)?;
+            finish(x0, pose, &terms, Vec::new(), 1, expanded, [seg_s, pose_s])
+        }
+        JointMethod::B2 => {
+            let (t0, _) = pose_for(None, None, &mut expanded, &mut pose_s)?;
+            let (x, terms) = seg_for(&t0, &mut seg_s)?;
+            finish(x, t0, &terms, Vec::new(), 1, expanded, [seg_s, pose_s])
+        }
+        JointMethod::Alternating => {
+            let (mut pose, _) = pose_for(None, None, &mut expanded, &mut pose_s)?;
+            let mut labels = x0;
+            let mut terms = PoseTerms::new(frame, model, &pose)?;
+            let mut e = energy(frame, &labels, Some(&terms), m, w)?;
+            let mut steps = Vec::new();
+            let mut it = 0;
+            while it < params.max_iterations {
+                it += 1;
+                // Segmentation given the pose: exact, so E cannot rise.
+                let (x, t) = seg_for(&pose, &mut seg_s)?;
+                let overlap = iou(&x, &labels, &frame.graph.area);
+                labels = x;
+                terms = t;
+                // Pose given the segmentation: keep the current pose unless
+                // the search finds a better one (refinement: E never rises).
+                let obj = PoseObjective::new(frame, model, w, Some(&labels), space, &params.pose)?;
+                let current = obj.try_score(&pose)?;
+                let stop = (params.tau > 0.0).then(|| current + params.tau * (1.0 + current.abs()));
+                let before = expanded;
+                let (p, s) = pose_for(Some(&labels), stop, &mut expanded, &mut pose_s)?;
+                if s > current {
+                    pose = p;
+                    terms = PoseTerms::new(frame, model, &pose)?;
+                }
+                let e_new = energy(frame, &labels, Some(&terms), m, w)?;
+                debug_assert!(
+                    e_new <= e + 1e-9 * (1.0 + e.abs()),
+                    "energy rose from {e} to {e_new}"
+                );
+                e = e_new;
+                steps.push(Step {
+                    energy: e,
+                    iou_with_previous: overlap,
+                    expanded: expanded - before,
+                });
+                if overlap > params.convergence_iou {
+                    break;
+                }
+            }
+            finish(labels, pose, &terms, steps, it, expanded, [seg_s, pose_s])
+        }
+    }
+}

@@ -1,0 +1,186 @@
+//! Pose given a segmentation: the pose-dependent part of the energy as a
+//! `bnb_pose::Objective` (its score is `−E` up to terms without the pose)
+//! and its search.
+
+use bnb_pose::{search, Objective, SearchInfo, SearchParams};
+use geometry::{Pose, PoseCell, PoseSpace};
+use hog3d::MatchMap;
+use serde::{Deserialize, Serialize};
+use volume_bounds::{BoundKind, Mask, Segment};
+
+use crate::energy::Weights;
+use crate::error::{invalid, Result};
+use crate::frame::Frame;
+use crate::shape::CarModel3d;
+
+/// How poses are searched.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PoseParams {
+    /// Certified volume bounds (default) or the paper's recipe.
+    pub paper_volume_bound: bool,
+    /// Stop after this many cell expansions (`None`: to the optimal leaf).
+    pub max_expansions: Option<u64>,
+    /// Cells expanded together (in parallel); the result does not depend
+    /// on the thread count.
+    pub batch: usize,
+}
+
+impl Default for PoseParams {
+    fn default() -> Self {
+        PoseParams { paper_volume_bound: false, max_expansions: Some(200_000), batch: 8 }
+    }
+}
+
+/// The segmentation the pose is scored against.
+struct SegState {
+    /// Car superpixels.
+    labels: Vec<bool>,
+    /// The matching map with background cells zeroed (bounds `f_seg`).
+    masked: MatchMap,
+    /// The volume model's view of the mask.
+    segment: Segment,
+}
+
+/// `S(T) = w3·f(X, T)/M + w4·|X ∩ π(T)|/|I| + w5·|Xᶜ ∩ πᶜ(T)|/|I|`, where
+/// `f` is `f_seg` for a given segmentation and `f_det` without one (the
+/// No-Seg model; then only `w3` counts). Minimising `E(X, ·)` is maximising
+/// `S`.
+///
+/// The search is over the leaf centres of a [`PoseSpace`] (the paper's
+/// discrete pose grid): a leaf cell's bound is the exact score at its
+/// centre, every larger cell's the sound interval bound, so branch and
+/// bound returns the best leaf centre — what exhaustive search over the
+/// grid would.
+pub struct PoseObjective<'a> {
+    frame: &'a Frame,
+    model: &'a CarModel3d,
+    w: Weights,
+    seg: Option<SegState>,
+    kind: BoundKind,
+    space: PoseSpace,
+}
+
+impl<'a> PoseObjective<'a> {
+    /// The objective for a superpixel labelling (`None`: No-Seg).
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] for negative weights or a
+    /// labelling of the wrong length; the volume model's errors.
+    pub fn new(
+        frame: &'a Frame,
+        model: &'a CarModel3d,
+        w: &Weights,
+        labels: Option<&[bool]>,
+        space: &PoseSpace,
+        params: &PoseParams,
+    ) -> Result<PoseObjective<'a>> {
+        w.validate()?;
+        let seg = match labels {
+            None => None,
+            Some(l) => {
+                let pixels = frame.paint(l)?;
+                let (wd, ht) = (frame.image.width(), frame.image.height());
+                let masked =
+                    frame.map.masked(&pixels, wd as usize, ht as usize, model.shape_cell_size())?;
+                let segment = Segment::new(Mask::from_bools(wd, ht, &pixels)?);
+                Some(SegState { labels: l.to_vec(), masked, segment })
+            }
+        };
+        let kind = if params.paper_volume_bound { BoundKind::Paper } else { BoundKind::Certified };
+        Ok(PoseObjective { frame, model, w: *w, seg, kind, space: *space })
+    }
+
+    fn m(&self) -> f64 {
+        self.model.primitives().max(1) as f64
+    }
+
+    fn n(&self) -> f64 {
+        self.frame.pixels() as f64
+    }
+
+    /// The score, with errors (the trait's `score` maps them to −∞).
+    ///
+    /// # Errors
+    /// The shape and volume models' errors.
+    pub fn try_score(&self, pose: &Pose) -> Result<f64> {
+        let (w, m, n) = (&self.w.0, self.m(), self.n());
+        Ok(match &self.seg {
+            None => w[2] * self.model.shape.f_det(&self.frame.map, pose) / m,
+            Some(s) => {
+                let f = self.model.shape.f_seg(
+                    &self.frame.map,
+                    pose,
+                    self.frame.segmentation.labels(),
+                    &s.labels,
+                )?;
+                let v = if w[3] > 0.0 || w[4] > 0.0 {
+                    self.model.volume.terms(&s.segment, pose)?
+                } else {
+                    volume_bounds::VolumeTerms { inside: 0.0, outside: 0.0 }
+                };
+                w[2] * f / m + w[3] * v.inside / n + w[4] * v.outside / n
+            }
+        })
+    }
+
+    /// The bound, with errors.
+    ///
+    /// # Errors
+    /// The volume model's errors.
+    pub fn try_bound(&self, cell: &PoseCell) -> Result<f64> {
+        if self.space.split_dim(cell).is_none() {
+            return self.try_score(&cell.centre());
+        }
+        let (w, m, n) = (&self.w.0, self.m(), self.n());
+        Ok(match &self.seg {
+            None => w[2] * self.model.shape.bound_det(&self.frame.map, cell) / m,
+            Some(s) => {
+                let shape =
+                    if w[2] > 0.0 { self.model.shape.bound_det(&s.masked, cell) } else { 0.0 };
+                let v = if w[3] > 0.0 || w[4] > 0.0 {
+                    self.model.volume.bound(&s.segment, cell, self.kind)?
+                } else {
+                    volume_bounds::VolumeTerms { inside: 0.0, outside: 0.0 }
+                };
+                w[2] * shape / m + w[3] * v.inside / n + w[4] * v.outside / n
+            }
+        })
+    }
+}
+
+impl Objective for PoseObjective<'_> {
+    fn score(&self, pose: &Pose) -> f64 {
+        self.try_score(pose).unwrap_or(f64::NEG_INFINITY)
+    }
+
+    fn bound(&self, cell: &PoseCell) -> f64 {
+        self.try_bound(cell).unwrap_or(f64::INFINITY)
+    }
+}
+
+/// The best pose by branch and bound over `space` (optionally restricted
+/// and with the refinement target `stop_above`).
+///
+/// # Errors
+/// The search's errors.
+pub fn best_pose(
+    objective: &dyn Objective,
+    space: &PoseSpace,
+    params: &PoseParams,
+    restrict: Option<PoseCell>,
+    stop_above: Option<f64>,
+) -> Result<(Pose, f64, SearchInfo)> {
+    if params.batch == 0 {
+        return Err(invalid("batch", "0 (at least 1)"));
+    }
+    let sp = SearchParams {
+        max_expansions: params.max_expansions,
+        restrict,
+        stop_above,
+        batch: params.batch,
+        fail_on_unsound_bound: false,
+        ..SearchParams::default()
+    };
+    let (sol, info) = search(objective, space, &sp)?;
+    Ok((sol.pose, sol.score, info))
+}
