@@ -24,6 +24,12 @@
 //! To come (issue 11): the box prior, the pose experiment's structured
 //! model, the pose metrics and `segment_and_estimate`.
 
+/// The crates this one wires together, re-exported so that a user (and
+/// the `xtask` commands) can name their types through one dependency.
+pub use {
+    appearance, datasets, geometry, glam, hog3d, ssvm_learn, superpixel, synth, volume_bounds,
+};
+
 pub mod energy;
 mod error;
 mod frame;

@@ -1,0 +1,239 @@
+//! `cargo xtask synth` and the loading of a dataset for `train` / `eval`.
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use pipeline::datasets::{self, DatasetRoots, PoseConversion, Sample, Split, WriteParams};
+use pipeline::synth::{self, SceneParams, TurntableParams};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::common::{bar, workspace_root, write_atomic, Result};
+
+/// Where the data come from (`--data`, or the three folders, or the
+/// default synthetic set).
+#[derive(Args, Clone, Debug, Default)]
+pub(crate) struct DataArgs {
+    /// A root holding VOCdevkit/VOC2011, benchmark_RELEASE/dataset and
+    /// PASCAL3D+_release1.1 (see docs/datasets.md).
+    #[arg(long)]
+    pub(crate) data: Option<PathBuf>,
+    /// VOCdevkit/VOC2011 folder (with --sbd and --pascal3d).
+    #[arg(long, requires_all = ["sbd", "pascal3d"])]
+    pub(crate) voc: Option<PathBuf>,
+    /// SBD benchmark_RELEASE/dataset folder.
+    #[arg(long, requires_all = ["voc", "pascal3d"])]
+    pub(crate) sbd: Option<PathBuf>,
+    /// PASCAL3D+_release1.1 folder.
+    #[arg(long, requires_all = ["voc", "sbd"])]
+    pub(crate) pascal3d: Option<PathBuf>,
+    /// Metres per PASCAL3D+ CAD unit (real data only; 1 for ours).
+    #[arg(long, default_value_t = 1.0)]
+    pub(crate) cad_scale: f64,
+    /// Size of the default synthetic set: training scenes.
+    #[arg(long, default_value_t = 300)]
+    pub(crate) n_train: usize,
+    /// … validation scenes.
+    #[arg(long, default_value_t = 150)]
+    pub(crate) n_val: usize,
+    /// Seed of the synthetic set.
+    #[arg(long, default_value_t = 1)]
+    pub(crate) seed: u64,
+}
+
+/// `cargo xtask synth`.
+#[derive(Args, Clone, Debug)]
+pub(crate) struct SynthArgs {
+    #[command(flatten)]
+    pub(crate) data: DataArgs,
+    /// Skip the 480-image turntable set.
+    #[arg(long)]
+    pub(crate) no_turntable: bool,
+    /// Write here instead of the cache under target/.
+    #[arg(long)]
+    pub(crate) out: Option<PathBuf>,
+    /// Render these meshes (OBJ/OFF/three.js files in a folder, ApolloCar3D
+    /// axes: x width, y down, z length) instead of blueprint cars.
+    #[arg(long)]
+    pub(crate) meshes: Option<PathBuf>,
+}
+
+/// What a synthetic set is; written last, so its presence means the set is
+/// complete (the cache check).
+#[derive(Serialize, Deserialize, PartialEq, Debug)]
+struct Manifest {
+    version: u32,
+    n_train: usize,
+    n_val: usize,
+    seed: u64,
+    turntable: bool,
+    meshes: Option<String>,
+}
+
+fn default_dir(d: &DataArgs) -> PathBuf {
+    workspace_root()
+        .join("target")
+        .join("carseg3d")
+        .join(format!("synthetic-v1-{}-{}-s{}", d.n_train, d.n_val, d.seed))
+}
+
+fn to_sample(id: String, s: synth::Scene) -> Sample {
+    let bbox = s.bbox.map_or([0.0; 4], |b| b.map(f64::from));
+    Sample {
+        id,
+        image: s.image,
+        mask: s.mask,
+        pose: s.pose,
+        bbox,
+        truncated: s.truncated,
+        occluded: s.occluded,
+        difficult: false,
+    }
+}
+
+fn load_meshes(dir: &Path) -> Result<Vec<synth::CarModel>> {
+    let norm = pipeline::geometry::NormalizeParams {
+        front: pipeline::geometry::SignedAxis::PosZ,
+        up: pipeline::geometry::SignedAxis::NegY,
+        target_length: Some(4.5),
+        ..Default::default()
+    };
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| format!("{}: {e}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| matches!(p.extension().and_then(|e| e.to_str()), Some("obj" | "off" | "json")))
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        return Err(format!("{}: no .obj, .off or .json meshes", dir.display()));
+    }
+    files.iter().map(|f| synth::CarModel::load(f, &norm).map_err(|e| e.to_string())).collect()
+}
+
+/// Renders the synthetic set (unless it is cached) and returns its root.
+pub(crate) fn synth(args: &SynthArgs) -> Result<PathBuf> {
+    let d = &args.data;
+    let dir = args.out.clone().unwrap_or_else(|| default_dir(d));
+    let manifest = Manifest {
+        version: 1,
+        n_train: d.n_train,
+        n_val: d.n_val,
+        seed: d.seed,
+        turntable: !args.no_turntable,
+        meshes: args.meshes.as_ref().map(|m| m.display().to_string()),
+    };
+    let mpath = dir.join("manifest.json");
+    if let Ok(text) = std::fs::read_to_string(&mpath) {
+        if serde_json::from_str::<Manifest>(&text).ok().as_ref() == Some(&manifest) {
+            eprintln!("synth: {} is up to date", dir.display());
+            return Ok(dir);
+        }
+    }
+    if d.n_train == 0 || d.n_val == 0 {
+        return Err("synth: --n-train and --n-val must be at least 1".into());
+    }
+    let mut params = SceneParams::default();
+    if let Some(m) = &args.meshes {
+        params.cars = synth::CarSource::Models(std::sync::Arc::new(load_meshes(m)?));
+    }
+    let base = d.seed.wrapping_mul(10_000_000);
+    let render = |n: usize, offset: u64, name: &str, prefix: &str| -> Result<Vec<Sample>> {
+        let b = bar(n, name);
+        let out: std::result::Result<Vec<Sample>, String> = (0..n)
+            .into_par_iter()
+            .map(|k| {
+                let s = synth::render_scene(&params, base + offset + k as u64)
+                    .map_err(|e| format!("synth: scene {k}: {e}"))?;
+                b.inc(1);
+                Ok(to_sample(format!("{prefix}_{k:06}"), s))
+            })
+            .collect();
+        b.finish_and_clear();
+        out
+    };
+    let train = render(d.n_train, 0, "train scenes", "2011")?;
+    let val = render(d.n_val, 1_000_000, "val scenes", "2012")?;
+    let cad = synth::CarParams::mean_sedan().build().map_err(|e| e.to_string())?;
+    // The CAD model of the records, in PASCAL3D+'s axes (front −y).
+    let verts: Vec<_> =
+        cad.mesh.vertices().iter().map(|v| pipeline::glam::DVec3::new(v.y, -v.x, v.z)).collect();
+    let cad_mesh = pipeline::geometry::TriMesh::new(verts, cad.mesh.triangles().to_vec())
+        .map_err(|e| e.to_string())?;
+    eprintln!("synth: writing {} + {} samples under {}", train.len(), val.len(), dir.display());
+    datasets::write_dataset(&dir, &train, &val, Some(&cad_mesh), &WriteParams::default())
+        .map_err(|e| e.to_string())?;
+    drop((train, val));
+    if !args.no_turntable {
+        let t = TurntableParams { seed: d.seed, ..TurntableParams::default() };
+        let views = t.views();
+        let b = bar(views.len(), "turntable");
+        let root = dir.join("3DObject");
+        views.par_iter().try_for_each(|&v| -> Result<()> {
+            let s = t.render(v).map_err(|e| format!("synth: turntable {v:?}: {e}"))?;
+            datasets::object3d::write_view(
+                &root,
+                (v.instance, v.azimuth, v.elevation, v.distance),
+                &s.image,
+                &s.mask,
+            )
+            .map_err(|e| e.to_string())?;
+            b.inc(1);
+            Ok(())
+        })?;
+        b.finish_and_clear();
+    }
+    write_atomic(
+        &mpath,
+        serde_json::to_string_pretty(&manifest).map_err(|e| e.to_string())?.as_bytes(),
+    )?;
+    eprintln!("synth: done ({})", dir.display());
+    Ok(dir)
+}
+
+/// The dataset roots of the arguments (rendering the default synthetic set
+/// first when no dataset is given).
+pub(crate) fn roots(d: &DataArgs) -> Result<(DatasetRoots, PoseConversion, String)> {
+    let conv = PoseConversion { metres_per_cad_unit: d.cad_scale, ..PoseConversion::default() };
+    if let (Some(voc), Some(sbd), Some(p3d)) = (&d.voc, &d.sbd, &d.pascal3d) {
+        return Ok((
+            DatasetRoots { voc: voc.clone(), sbd: sbd.clone(), pascal3d: p3d.clone() },
+            conv,
+            format!("VOC {}", voc.display()),
+        ));
+    }
+    if let Some(root) = &d.data {
+        if !root.is_dir() {
+            return Err(format!("{}: no such folder (--data)", root.display()));
+        }
+        return Ok((DatasetRoots::under(root), conv, root.display().to_string()));
+    }
+    let dir = synth(&SynthArgs { data: d.clone(), no_turntable: false, out: None, meshes: None })?;
+    Ok((DatasetRoots::under(&dir), conv, format!("synthetic ({})", dir.display())))
+}
+
+/// The samples of a split, decoded in parallel, with the join's counts.
+pub(crate) fn load(
+    roots: &DatasetRoots,
+    conv: &PoseConversion,
+    split: Split,
+) -> Result<(Vec<Sample>, datasets::JoinCounts)> {
+    let (refs, counts) = datasets::paper_split(roots, split, conv).map_err(|e| e.to_string())?;
+    if refs.is_empty() {
+        return Err(format!(
+            "{}: no {} samples pass the filter ({counts:?})",
+            roots.voc.display(),
+            split.name()
+        ));
+    }
+    let b = bar(refs.len(), &format!("load {}", split.name()));
+    let out: std::result::Result<Vec<Sample>, String> = refs
+        .par_iter()
+        .map(|r| {
+            let s = r.load().map_err(|e| e.to_string());
+            b.inc(1);
+            s
+        })
+        .collect();
+    b.finish_and_clear();
+    Ok((out?, counts))
+}

@@ -1,0 +1,248 @@
+//! `cargo xtask eval`: the paper's experiments on a split, `metrics.json`,
+//! `report.md`, overlays and `index.html`.
+//!
+//! Today: experiment 1, segmentation given the true pose (Table 1: Unary,
+//! Unary+Pairwise, projected wireframe, Shape, Volume). The pose
+//! experiments (2, 3) need pose inference at the paper's grid, which is not
+//! yet fast enough here (see docs/benchmarks.md); the report says so.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Args;
+use image::{Rgb, RgbImage};
+use pipeline::datasets::{Sample, Split};
+use pipeline::metrics::IouCounts;
+use pipeline::{segment_given_pose, CarModel3d, ModelKind};
+use rayon::prelude::*;
+use serde_json::json;
+
+use crate::common::{bar, workspace_root, write_atomic, Result};
+use crate::data::{load, roots, DataArgs};
+use crate::modelfile::ModelDir;
+use crate::train::examples;
+
+/// `cargo xtask eval`.
+#[derive(Args, Clone, Debug)]
+pub(crate) struct EvalArgs {
+    #[command(flatten)]
+    pub(crate) data: DataArgs,
+    /// Model folder (default: the committed fixtures/models/default).
+    #[arg(long)]
+    pub(crate) model: Option<PathBuf>,
+    /// Output folder (default target/eval).
+    #[arg(long)]
+    pub(crate) out: Option<PathBuf>,
+    /// Overlays to draw.
+    #[arg(long, default_value_t = 6)]
+    pub(crate) overlays: usize,
+}
+
+/// The paper's Table 1 (VOC 2011 val), where our sources give it.
+const PAPER_TABLE1: [(&str, Option<[f64; 3]>); 5] = [
+    ("unary", Some([87.53, 51.51, 69.52])),
+    ("unary_pairwise", None),
+    ("projected_wireframe", None),
+    ("shape", None),
+    ("volume", None),
+];
+
+/// The paper's Unary+Pairwise car I/U (the issue's floor).
+const PAPER_UP_CAR: f64 = 54.6;
+
+fn overlay(s: &Sample, ours: &[bool], hull: &[bool], wire: &[(f64, f64)]) -> RgbImage {
+    let (w, h) = s.image.dimensions();
+    RgbImage::from_fn(4 * w, h, |px, py| {
+        let (c, x) = (px / w, px % w);
+        let i = (py * w + x) as usize;
+        let o = s.image.get_pixel(x, py).0;
+        let dim = |o: [u8; 3]| [o[0] / 2, o[1] / 2, o[2] / 2];
+        match c {
+            0 => Rgb(o),
+            1 => Rgb(if s.mask[i] { [o[0] / 2 + 127, o[1] / 2, o[2] / 2] } else { dim(o) }),
+            2 => Rgb(if ours[i] { [o[0] / 2, o[1] / 2 + 127, o[2] / 2] } else { dim(o) }),
+            _ => Rgb(if hull[i] { [o[0] / 2, o[1] / 2, o[2] / 2 + 100] } else { dim(o) }),
+        }
+    })
+    .tap_wire(w, wire)
+}
+
+trait TapWire {
+    fn tap_wire(self, w: u32, wire: &[(f64, f64)]) -> Self;
+}
+
+impl TapWire for RgbImage {
+    /// Draws the visible wireframe points on the fourth panel.
+    fn tap_wire(mut self, w: u32, wire: &[(f64, f64)]) -> Self {
+        let h = self.height();
+        for &(x, y) in wire {
+            if x >= 0.0 && y >= 0.0 && (x as u32) < w && (y as u32) < h {
+                self.put_pixel(3 * w + x as u32, y as u32, Rgb([255, 255, 0]));
+            }
+        }
+        self
+    }
+}
+
+pub(crate) fn run(args: &EvalArgs) -> Result<()> {
+    let start = Instant::now();
+    let model_dir = args
+        .model
+        .clone()
+        .unwrap_or_else(|| workspace_root().join("fixtures").join("models").join("default"));
+    let model = ModelDir::load(&model_dir)?;
+    let out = args.out.clone().unwrap_or_else(|| workspace_root().join("target").join("eval"));
+    let (roots, conv, desc) = roots(&args.data)?;
+    let (val, counts) = load(&roots, &conv, Split::Val)?;
+    eprintln!("eval: {} val samples from {desc}", val.len());
+    let t = Instant::now();
+    let data = examples(&val, &model.unary, &model.frame, &model.wireframe, "frames")?;
+    let frames_s = t.elapsed().as_secs_f64();
+    let m = model.wireframe.primitives.len();
+    let kinds = [ModelKind::Unary, ModelKind::UnaryPairwise, ModelKind::Shape, ModelKind::Volume];
+    let weights: Vec<_> = kinds.iter().map(|&k| model.weights_of(k)).collect::<Result<_>>()?;
+    let b = bar(data.len(), "segment");
+    let t = Instant::now();
+    type PerImage = (Vec<Vec<bool>>, Vec<bool>);
+    let per: std::result::Result<Vec<PerImage>, String> = data
+        .par_iter()
+        .map(|(x, _)| {
+            let masks = weights
+                .iter()
+                .map(|w| {
+                    let terms = if w.uses_pose() { x.terms.as_ref() } else { None };
+                    let (l, _) = segment_given_pose(&x.frame, terms, m, w, None)
+                        .map_err(|e| e.to_string())?;
+                    x.frame.paint(&l).map_err(|e| e.to_string())
+                })
+                .collect::<Result<Vec<_>>>()?;
+            let hull = x.terms.as_ref().map(|t| t.hull.clone()).unwrap_or_default();
+            b.inc(1);
+            Ok((masks, hull))
+        })
+        .collect();
+    let per = per?;
+    b.finish_and_clear();
+    let seg_s = t.elapsed().as_secs_f64();
+    let mut iou: BTreeMap<&str, IouCounts> = BTreeMap::new();
+    for ((masks, hull), s) in per.iter().zip(&val) {
+        for (k, mask) in kinds.iter().zip(masks) {
+            iou.entry(k.name()).or_default().add(mask, &s.mask, None);
+        }
+        iou.entry("projected_wireframe").or_default().add(hull, &s.mask, None);
+    }
+    // Overlays: image | truth | Volume | projected volume with the wireframe.
+    std::fs::create_dir_all(out.join("overlays")).map_err(|e| format!("{}: {e}", out.display()))?;
+    let mut overlay_files = Vec::new();
+    for (k, ((masks, hull), s)) in per.iter().zip(&val).enumerate().take(args.overlays) {
+        let camera = data[k].0.frame.camera;
+        let cm =
+            CarModel3d::new(&model.wireframe, camera, model.frame.cell_size, Default::default())
+                .map_err(|e| e.to_string())?;
+        let wire: Vec<(f64, f64)> = cm
+            .shape
+            .project(&s.pose)
+            .into_iter()
+            .flatten()
+            .filter(|p| p.visible)
+            .map(|p| (p.pixel.x, p.pixel.y))
+            .collect();
+        let img = overlay(s, &masks[3], hull, &wire);
+        let name = format!("overlays/{}.png", s.id);
+        let mut bytes = Vec::new();
+        img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+            .map_err(|e| format!("{name}: {e}"))?;
+        write_atomic(&out.join(&name), &bytes)?;
+        overlay_files.push(name);
+    }
+    let table: serde_json::Map<String, serde_json::Value> = iou
+        .iter()
+        .map(|(k, c)| {
+            let r = c.iou();
+            ((*k).to_string(), json!({ "bg": r.bg, "car": r.car, "mean": r.mean }))
+        })
+        .collect();
+    let metrics = json!({
+        "seg_given_gt_pose": table,
+        "pose_given_gt_seg": { "status": "not run: pose inference at the paper's grid is too slow here yet (docs/benchmarks.md)" },
+        "joint": { "status": "not run: needs pose inference" },
+        "timing": { "frames_s": frames_s, "segmentation_s": seg_s, "total_s": start.elapsed().as_secs_f64(),
+                    "per_image_frame_s": frames_s / val.len() as f64 },
+        "counts": { "val": val.len(), "listed": counts.listed, "with_record": counts.with_record, "one_car": counts.one_car,
+                    "fine_viewpoint": counts.fine_viewpoint, "in_sbd": counts.in_sbd },
+        "data": desc,
+        "model": { "folder": model_dir.display().to_string(), "command": model.command, "primitives": m,
+                   "weights": model.weights.iter().map(|(k, w)| (k.clone(), json!(w.0))).collect::<serde_json::Map<_, _>>() },
+    });
+    write_atomic(
+        &out.join("metrics.json"),
+        serde_json::to_string_pretty(&metrics).map_err(|e| e.to_string())?.as_bytes(),
+    )?;
+    // report.md and index.html.
+    let mut md = String::from("# Evaluation report\n\n");
+    md += &format!(
+        "Data: {desc}, {} validation images. Model: `{}`.\n\n",
+        val.len(),
+        model_dir.display()
+    );
+    md += "## Table 1 — segmentation given the ground-truth pose (I/U, %)\n\n";
+    md += "| model | Bg. | Car | Mean | paper Bg. | paper Car | paper Mean |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: |\n";
+    for (name, paper) in PAPER_TABLE1 {
+        let r = iou.get(name).map(|c| c.iou());
+        let (ours, theirs) = match (r, paper) {
+            (Some(r), Some(p)) => (
+                format!("{:.1} | {:.1} | {:.1}", r.bg, r.car, r.mean),
+                format!("{:.2} | {:.2} | {:.2}", p[0], p[1], p[2]),
+            ),
+            (Some(r), None) if name == "unary_pairwise" => (
+                format!("{:.1} | {:.1} | {:.1}", r.bg, r.car, r.mean),
+                format!("— | {PAPER_UP_CAR:.1} | —"),
+            ),
+            (Some(r), None) => {
+                (format!("{:.1} | {:.1} | {:.1}", r.bg, r.car, r.mean), "— | — | —".into())
+            }
+            (None, _) => ("— | — | —".into(), "— | — | —".into()),
+        };
+        md += &format!("| {name} | {ours} | {theirs} |\n");
+    }
+    md += "\nThe paper's values are on VOC 2011 with SBD masks; ours on the data above, so only the orderings compare. \
+           Paper values shown as — are not in the sources this project has.\n\n";
+    md += "## Tables 3–5 — pose and joint experiments\n\nNot run yet: pose inference over the paper's 2.1 M-leaf grid takes minutes per image here \
+           (the shape bound is 0.26 ms per cell; see `docs/benchmarks.md`). `metrics.json` marks them `not run`.\n\n";
+    md += &format!("## Timing\n\nFrames (superpixels, unaries, HOG, pose terms): {frames_s:.1} s; segmentation: {seg_s:.1} s; total {:.1} s.\n\n", start.elapsed().as_secs_f64());
+    md += "## Overlays\n\nimage | ground truth | Volume model | projected volume and wireframe at the true pose\n\n";
+    for f in &overlay_files {
+        md += &format!("![{f}]({f})\n\n");
+    }
+    write_atomic(&out.join("report.md"), md.as_bytes())?;
+    let mut html = String::from("<!doctype html><meta charset=\"utf-8\"><title>carseg3d evaluation</title>\
+        <style>body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:4px 8px;text-align:right}img{max-width:100%}</style>\
+        <h1>Evaluation</h1>");
+    html += &format!("<p>{desc}, {} validation images.</p><h2>Segmentation given the true pose (I/U, %)</h2><table><tr><th>model<th>Bg.<th>Car<th>Mean", val.len());
+    for (k, c) in &iou {
+        let r = c.iou();
+        html += &format!(
+            "<tr><td style=\"text-align:left\">{k}<td>{:.1}<td>{:.1}<td>{:.1}",
+            r.bg, r.car, r.mean
+        );
+    }
+    html += "</table><h2>Overlays</h2><p>image | ground truth | Volume | projected volume and wireframe</p>";
+    for f in &overlay_files {
+        html += &format!("<p><img src=\"{f}\"></p>");
+    }
+    write_atomic(&out.join("index.html"), html.as_bytes())?;
+    let car = |k: &str| iou.get(k).map_or(f64::NAN, |c| c.iou().car);
+    println!(
+        "unary_car={:.1} unary_pairwise_car={:.1} projected_wireframe_car={:.1} shape_car={:.1} volume_car={:.1} images={} seconds={:.1}",
+        car("unary"),
+        car("unary_pairwise"),
+        car("projected_wireframe"),
+        car("shape"),
+        car("volume"),
+        val.len(),
+        start.elapsed().as_secs_f64()
+    );
+    eprintln!("eval: report in {}", out.join("report.md").display());
+    Ok(())
+}

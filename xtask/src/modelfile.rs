@@ -1,0 +1,105 @@
+//! The model folder: `model.json` (format version, frame settings, the
+//! learnt weights of every model, how it was made) beside `wireframe.json`
+//! and `unary.json`.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use pipeline::appearance::UnaryModel;
+use pipeline::hog3d::Wireframe;
+use pipeline::{FrameParams, ModelKind, Weights};
+use serde::{Deserialize, Serialize};
+
+use crate::common::{read_text, write_atomic, Result};
+
+/// Version of `model.json` this build reads and writes.
+pub(crate) const VERSION: u32 = 1;
+
+#[derive(Serialize, Deserialize)]
+struct ModelJson {
+    version: u32,
+    frame: FrameParams,
+    /// Weights by model name (`unary`, `unary_pairwise`, `shape`, `volume`).
+    weights: BTreeMap<String, [f64; 5]>,
+    /// The command that made the folder.
+    command: String,
+    /// What training reported.
+    training: serde_json::Value,
+}
+
+/// A loaded model folder.
+pub(crate) struct ModelDir {
+    pub(crate) frame: FrameParams,
+    pub(crate) weights: BTreeMap<String, Weights>,
+    pub(crate) wireframe: Wireframe,
+    pub(crate) unary: UnaryModel,
+    pub(crate) command: String,
+    pub(crate) training: serde_json::Value,
+}
+
+impl ModelDir {
+    /// The weights of a model.
+    pub(crate) fn weights_of(&self, kind: ModelKind) -> Result<Weights> {
+        self.weights
+            .get(kind.name())
+            .copied()
+            .ok_or_else(|| format!("model.json: no weights for {}", kind.name()))
+    }
+
+    pub(crate) fn save(&self, dir: &Path) -> Result<()> {
+        let m = ModelJson {
+            version: VERSION,
+            frame: self.frame.clone(),
+            weights: self.weights.iter().map(|(k, w)| (k.clone(), w.0)).collect(),
+            command: self.command.clone(),
+            training: self.training.clone(),
+        };
+        write_atomic(&dir.join("wireframe.json"), self.wireframe.to_json().as_bytes())?;
+        write_atomic(&dir.join("unary.json"), self.unary.to_json().as_bytes())?;
+        let text = serde_json::to_string_pretty(&m).map_err(|e| format!("model.json: {e}"))?;
+        write_atomic(&dir.join("model.json"), text.as_bytes())
+    }
+
+    pub(crate) fn load(dir: &Path) -> Result<ModelDir> {
+        if !dir.is_dir() {
+            return Err(format!("{}: no such model folder", dir.display()));
+        }
+        let mp = dir.join("model.json");
+        let text = read_text(&mp)?;
+        #[derive(Deserialize)]
+        struct Head {
+            version: u32,
+        }
+        let head: Head =
+            serde_json::from_str(&text).map_err(|e| format!("{}: {e}", mp.display()))?;
+        if head.version != VERSION {
+            return Err(format!(
+                "{}: model version {}, this build reads version {VERSION}",
+                mp.display(),
+                head.version
+            ));
+        }
+        let m: ModelJson =
+            serde_json::from_str(&text).map_err(|e| format!("{}: {e}", mp.display()))?;
+        let mut weights = BTreeMap::new();
+        for (k, w) in m.weights {
+            let w = Weights(w);
+            w.validate().map_err(|e| format!("{}: weights of {k}: {e}", mp.display()))?;
+            weights.insert(k, w);
+        }
+        let wp = dir.join("wireframe.json");
+        let wireframe =
+            Wireframe::from_json(&read_text(&wp)?).map_err(|e| format!("{}: {e}", wp.display()))?;
+        let up = dir.join("unary.json");
+        let unary = UnaryModel::from_json(&read_text(&up)?)
+            .map_err(|e| format!("{}: {e}", up.display()))?;
+        Ok(ModelDir {
+            frame: m.frame,
+            weights,
+            wireframe,
+            unary,
+            command: m.command,
+            training: m.training,
+        })
+    }
+}
