@@ -39,6 +39,9 @@ pub(crate) struct DataArgs {
     /// Seed of the synthetic set.
     #[arg(long, default_value_t = 1)]
     pub(crate) seed: u64,
+    /// Skip the 480-image turntable set of the synthetic data.
+    #[arg(long)]
+    pub(crate) no_turntable: bool,
 }
 
 /// `cargo xtask synth`.
@@ -46,9 +49,6 @@ pub(crate) struct DataArgs {
 pub(crate) struct SynthArgs {
     #[command(flatten)]
     pub(crate) data: DataArgs,
-    /// Skip the 480-image turntable set.
-    #[arg(long)]
-    pub(crate) no_turntable: bool,
     /// Write here instead of the cache under target/.
     #[arg(long)]
     pub(crate) out: Option<PathBuf>,
@@ -119,7 +119,7 @@ pub(crate) fn synth(args: &SynthArgs) -> Result<PathBuf> {
         n_train: d.n_train,
         n_val: d.n_val,
         seed: d.seed,
-        turntable: !args.no_turntable,
+        turntable: !d.no_turntable,
         meshes: args.meshes.as_ref().map(|m| m.display().to_string()),
     };
     let mpath = dir.join("manifest.json");
@@ -163,7 +163,7 @@ pub(crate) fn synth(args: &SynthArgs) -> Result<PathBuf> {
     datasets::write_dataset(&dir, &train, &val, Some(&cad_mesh), &WriteParams::default())
         .map_err(|e| e.to_string())?;
     drop((train, val));
-    if !args.no_turntable {
+    if !d.no_turntable {
         let t = TurntableParams { seed: d.seed, ..TurntableParams::default() };
         let views = t.views();
         let b = bar(views.len(), "turntable");
@@ -207,7 +207,7 @@ pub(crate) fn roots(d: &DataArgs) -> Result<(DatasetRoots, PoseConversion, Strin
         }
         return Ok((DatasetRoots::under(root), conv, root.display().to_string()));
     }
-    let dir = synth(&SynthArgs { data: d.clone(), no_turntable: false, out: None, meshes: None })?;
+    let dir = synth(&SynthArgs { data: d.clone(), out: None, meshes: None })?;
     Ok((DatasetRoots::under(&dir), conv, format!("synthetic ({})", dir.display())))
 }
 
