@@ -154,7 +154,12 @@ pub(crate) fn run(args: &EvalArgs) -> Result<()> {
         img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
             .map_err(|e| format!("{name}: {e}"))?;
         write_atomic(&out.join(&name), &bytes)?;
-        overlay_files.push(name);
+        // A small JPEG beside it, for the report and the docs.
+        let jname = format!("overlays/{}.jpg", s.id);
+        let mut jbytes = Vec::new();
+        img.write_with_encoder(image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jbytes, 85)).map_err(|e| format!("{jname}: {e}"))?;
+        write_atomic(&out.join(&jname), &jbytes)?;
+        overlay_files.push(jname);
     }
     let table: serde_json::Map<String, serde_json::Value> = iou
         .iter()
