@@ -157,7 +157,8 @@ pub(crate) fn run(args: &EvalArgs) -> Result<()> {
         // A small JPEG beside it, for the report and the docs.
         let jname = format!("overlays/{}.jpg", s.id);
         let mut jbytes = Vec::new();
-        img.write_with_encoder(image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jbytes, 85)).map_err(|e| format!("{jname}: {e}"))?;
+        img.write_with_encoder(image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jbytes, 85))
+            .map_err(|e| format!("{jname}: {e}"))?;
         write_atomic(&out.join(&jname), &jbytes)?;
         overlay_files.push(jname);
     }

@@ -1,5 +1,7 @@
 //! Evaluation measures (specs/09): dataset-level intersection over union
-//! for background and car.
+//! for background and car; the VOC box overlap, detection accuracy and
+//! average precision (`VOCap`); the circular azimuth error, oriented
+//! detection accuracy and the 8-way azimuth class.
 
 use serde::{Deserialize, Serialize};
 
@@ -72,9 +74,121 @@ impl IouCounts {
     }
 }
 
+/// VOC overlap of two boxes `[x1, y1, x2, y2]` in inclusive pixel
+/// coordinates (`VOCevaldet`: widths with the +1 convention); 0 when they
+/// do not meet.
+pub fn voc_overlap(a: [f64; 4], b: [f64; 4]) -> f64 {
+    let iw = a[2].min(b[2]) - a[0].max(b[0]) + 1.0;
+    let ih = a[3].min(b[3]) - a[1].max(b[1]) + 1.0;
+    if iw <= 0.0 || ih <= 0.0 {
+        return 0.0;
+    }
+    let area = |r: [f64; 4]| (r[2] - r[0] + 1.0) * (r[3] - r[1] + 1.0);
+    let inter = iw * ih;
+    inter / (area(a) + area(b) - inter)
+}
+
+/// Per cent of images whose estimate overlaps the truth by at least `t`
+/// (the paper's detection accuracy; one car and one estimate per image).
+pub fn detection_accuracy(overlaps: &[f64], t: f64) -> f64 {
+    if overlaps.is_empty() {
+        return 0.0;
+    }
+    100.0 * overlaps.iter().filter(|&&o| o >= t).count() as f64 / overlaps.len() as f64
+}
+
+/// VOC 2010+ average precision (`VOCap`) in per cent of detections given
+/// as `(confidence, overlap with the image's one ground truth, difficult)`
+/// for `npos` non-difficult ground truths: detections sorted by confidence
+/// (descending; ties keep their order), TP if the overlap is ≥ `t` and the
+/// image's truth is not difficult, difficult ones ignored; precision made
+/// non-increasing from the right and summed over the recall steps.
+pub fn average_precision(detections: &[(f64, f64, bool)], npos: usize, t: f64) -> f64 {
+    if npos == 0 {
+        return 0.0;
+    }
+    let mut order: Vec<usize> = (0..detections.len()).collect();
+    order.sort_by(|&a, &b| detections[b].0.total_cmp(&detections[a].0).then(a.cmp(&b)));
+    let (mut tp, mut fp) = (0.0, 0.0);
+    let (mut rec, mut prec) = (vec![0.0], vec![0.0]);
+    for i in order {
+        let (_, ov, difficult) = detections[i];
+        if difficult && ov >= t {
+            continue; // "don't care"
+        }
+        if ov >= t {
+            tp += 1.0;
+        } else {
+            fp += 1.0;
+        }
+        rec.push(tp / npos as f64);
+        prec.push(tp / (tp + fp));
+    }
+    rec.push(1.0);
+    prec.push(0.0);
+    for i in (0..prec.len() - 1).rev() {
+        prec[i] = prec[i].max(prec[i + 1]);
+    }
+    let mut ap = 0.0;
+    for i in 1..rec.len() {
+        if rec[i] != rec[i - 1] {
+            ap += (rec[i] - rec[i - 1]) * prec[i];
+        }
+    }
+    100.0 * ap
+}
+
+/// Circular azimuth error in degrees, in `[0, 180]`.
+pub fn azimuth_error_deg(a: f64, b: f64) -> f64 {
+    let d = (a - b).to_degrees().rem_euclid(360.0);
+    d.min(360.0 - d)
+}
+
+/// Per cent of images with overlap > 0.5 and azimuth error < 20° (the
+/// paper's oriented detection accuracy), from `(overlap, azimuth error in
+/// degrees)` pairs.
+pub fn oriented_accuracy(results: &[(f64, f64)]) -> f64 {
+    if results.is_empty() {
+        return 0.0;
+    }
+    100.0 * results.iter().filter(|(o, e)| *o > 0.5 && *e < 20.0).count() as f64
+        / results.len() as f64
+}
+
+/// The 8-way azimuth class of an azimuth: the nearest of 0°, 45°, …, 315°.
+pub fn azimuth8(a: f64) -> usize {
+    ((a.to_degrees() / 45.0).round() as i64).rem_euclid(8) as usize
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pose_metrics_by_hand() {
+        // Identical boxes; half-overlapping boxes of 10×10 pixels.
+        assert_eq!(voc_overlap([0.0, 0.0, 9.0, 9.0], [0.0, 0.0, 9.0, 9.0]), 1.0);
+        let o = voc_overlap([0.0, 0.0, 9.0, 9.0], [5.0, 0.0, 14.0, 9.0]);
+        assert!((o - 50.0 / 150.0).abs() < 1e-12);
+        assert_eq!(voc_overlap([0.0, 0.0, 4.0, 4.0], [6.0, 6.0, 9.0, 9.0]), 0.0);
+        assert_eq!(detection_accuracy(&[0.9, 0.4, 0.6, 0.1], 0.5), 50.0);
+        // AP: detections (conf, overlap): TP at 0.9, FP at 0.8, TP at 0.7,
+        // npos 3. rec = 1/3, 1/3, 2/3; prec = 1, 1/2, 2/3; after the
+        // envelope: 1, 2/3, 2/3 → AP = 1/3·1 + 1/3·2/3 = 5/9.
+        let d = [(0.9, 0.8, false), (0.8, 0.2, false), (0.7, 0.6, false)];
+        assert!((average_precision(&d, 3, 0.5) - 500.0 / 9.0).abs() < 1e-9);
+        // A difficult truth detected is ignored, not a false positive.
+        let d2 = [(0.9, 0.8, false), (0.85, 0.9, true), (0.7, 0.6, false)];
+        assert!((average_precision(&d2, 2, 0.5) - 100.0).abs() < 1e-9);
+        assert!(
+            (azimuth_error_deg(170f64.to_radians(), (-170f64).to_radians()) - 20.0).abs() < 1e-9
+        );
+        assert_eq!(oriented_accuracy(&[(0.6, 10.0), (0.6, 25.0), (0.4, 5.0), (0.51, 19.9)]), 50.0);
+        assert_eq!(
+            (azimuth8(0.0), azimuth8(100f64.to_radians()), azimuth8((-30f64).to_radians())),
+            (0, 2, 7)
+        );
+    }
 
     #[test]
     fn iou_by_hand() {
