@@ -6,6 +6,8 @@
 //! - `train`: the unary model and the learnt weights of the four models;
 //! - `eval`: the experiments, `metrics.json`, `report.md`, overlays and
 //!   `index.html` in `target/eval/`;
+//! - `infer`: one image — segmentation given a pose, pose given a mask,
+//!   or both by alternating minimisation;
 //! - `tidy`: the dependency rules (also a unit test).
 #![allow(clippy::print_stdout)]
 
@@ -16,6 +18,7 @@ use clap::{Parser, Subcommand};
 mod common;
 mod data;
 mod eval;
+mod infer;
 mod modelfile;
 mod tidy;
 mod train;
@@ -39,6 +42,8 @@ enum Command {
     Train(train::TrainArgs),
     /// Run the experiments and write the report.
     Eval(eval::EvalArgs),
+    /// Segmentation and pose of one image (mask.png, pose.json, overlay.png).
+    Infer(infer::InferArgs),
     /// Check crate dependencies against the table in docs/architecture.md.
     Tidy,
 }
@@ -53,6 +58,7 @@ fn main() -> ExitCode {
         Command::Synth(a) => data::synth(&a).map(|_| ()),
         Command::Train(a) => train::run(&a),
         Command::Eval(a) => eval::run(&a),
+        Command::Infer(a) => infer::run(&a),
         Command::Tidy => {
             let problems = tidy::check(&tidy::workspace_root());
             if problems.is_empty() {

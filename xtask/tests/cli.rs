@@ -76,3 +76,51 @@ fn bad_arguments_are_refused() {
     let (ok, err) = xtask(&["eval", "--n-train", "many"]);
     assert!(!ok && err.contains("invalid value"), "{err}");
 }
+
+#[test]
+fn infer_refuses_bad_images_masks_and_poses() {
+    let dir = tmp("infer");
+    let img = dir.join("img.png");
+    image::RgbImage::from_pixel(40, 30, image::Rgb([90, 90, 90])).save(&img).unwrap();
+    let out = dir.join("out");
+    let o = out.to_str().unwrap();
+    let i = img.to_str().unwrap();
+    assert_clean_failure(
+        &["infer", "--image", dir.join("none.png").to_str().unwrap(), "--out", o],
+        "none.png",
+    );
+    std::fs::write(dir.join("empty.png"), b"").unwrap();
+    assert_clean_failure(
+        &["infer", "--image", dir.join("empty.png").to_str().unwrap(), "--out", o],
+        "empty file",
+    );
+    std::fs::write(dir.join("text.png"), b"not an image").unwrap();
+    assert_clean_failure(
+        &["infer", "--image", dir.join("text.png").to_str().unwrap(), "--out", o],
+        "not an image",
+    );
+    let small = dir.join("small.png");
+    image::GrayImage::from_pixel(10, 10, image::Luma([255])).save(&small).unwrap();
+    assert_clean_failure(
+        &["infer", "--image", i, "--mask", small.to_str().unwrap(), "--out", o],
+        "mask is 10x10",
+    );
+    let grey = dir.join("grey.png");
+    image::GrayImage::from_pixel(40, 30, image::Luma([128])).save(&grey).unwrap();
+    assert_clean_failure(
+        &["infer", "--image", i, "--mask", grey.to_str().unwrap(), "--out", o],
+        "not binary",
+    );
+    let pose = dir.join("pose.json");
+    std::fs::write(&pose, "{\"azimuth_deg\": 10}").unwrap();
+    assert_clean_failure(
+        &["infer", "--image", i, "--pose", pose.to_str().unwrap(), "--out", o],
+        "pose.json",
+    );
+    std::fs::write(&pose, "{\"azimuth_deg\":0,\"elevation_m\":1,\"tilt_deg\":0,\"depth_m\":-3,\"u_deg\":0,\"v_deg\":0}").unwrap();
+    assert_clean_failure(
+        &["infer", "--image", i, "--pose", pose.to_str().unwrap(), "--out", o],
+        "pose.json",
+    );
+    assert!(!out.join("mask.png").exists() && !out.join("pose.json").exists(), "no partial output");
+}

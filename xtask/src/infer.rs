@@ -1,0 +1,217 @@
+//! `cargo xtask infer`: one image. With `--pose`, the segmentation given
+//! that pose; with `--mask`, the pose given that segmentation; with
+//! neither, joint inference (alternating minimisation). The Volume model's
+//! weights are used throughout.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use clap::Args;
+use image::{GrayImage, Luma, Rgb};
+use pipeline::geometry::{Pose, PoseSpace};
+use pipeline::{
+    best_pose, joint, segment_given_pose, CarModel3d, Frame, JointMethod, JointParams, ModelKind,
+    PoseObjective, PoseParams, PoseTerms,
+};
+use serde::{Deserialize, Serialize};
+
+use crate::common::{read_text, workspace_root, write_atomic, Result};
+use crate::modelfile::ModelDir;
+
+/// `cargo xtask infer`.
+#[derive(Args, Clone, Debug)]
+pub(crate) struct InferArgs {
+    /// The image (PNG or JPEG).
+    #[arg(long)]
+    pub(crate) image: PathBuf,
+    /// A car mask (PNG, 0/255, the image's size): estimate the pose given it.
+    #[arg(long, conflicts_with = "pose")]
+    pub(crate) mask: Option<PathBuf>,
+    /// A pose (JSON as written by infer): segment given it.
+    #[arg(long)]
+    pub(crate) pose: Option<PathBuf>,
+    /// Model folder (default: the committed fixtures/models/default).
+    #[arg(long)]
+    pub(crate) model: Option<PathBuf>,
+    /// Output folder (default target/infer).
+    #[arg(long)]
+    pub(crate) out: Option<PathBuf>,
+    /// Branch-and-bound budget per pose search (cells expanded).
+    #[arg(long, default_value_t = 20_000)]
+    pub(crate) max_expansions: u64,
+}
+
+/// `pose.json`.
+#[derive(Serialize, Deserialize, Debug)]
+pub(crate) struct PoseFile {
+    azimuth_deg: f64,
+    elevation_m: f64,
+    tilt_deg: f64,
+    depth_m: f64,
+    u_deg: f64,
+    v_deg: f64,
+    #[serde(default)]
+    score: Option<f64>,
+    #[serde(default)]
+    energy: Option<f64>,
+    #[serde(default)]
+    iterations: Option<usize>,
+    #[serde(default)]
+    seconds: Option<f64>,
+}
+
+impl PoseFile {
+    fn pose(&self) -> Pose {
+        Pose {
+            azimuth: self.azimuth_deg.to_radians(),
+            elevation: self.elevation_m,
+            tilt: self.tilt_deg.to_radians(),
+            depth: self.depth_m,
+            u: self.u_deg.to_radians(),
+            v: self.v_deg.to_radians(),
+        }
+    }
+}
+
+fn read_image(path: &Path) -> Result<image::RgbImage> {
+    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    if bytes.is_empty() {
+        return Err(format!("{}: empty file", path.display()));
+    }
+    image::load_from_memory(&bytes)
+        .map(|i| i.to_rgb8())
+        .map_err(|e| format!("{}: not an image ({e})", path.display()))
+}
+
+fn read_mask(path: &Path, w: u32, h: u32) -> Result<Vec<bool>> {
+    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let g = image::load_from_memory(&bytes)
+        .map_err(|e| format!("{}: not an image ({e})", path.display()))?
+        .to_luma8();
+    if g.dimensions() != (w, h) {
+        return Err(format!(
+            "{}: mask is {}x{}, the image is {w}x{h}",
+            path.display(),
+            g.width(),
+            g.height()
+        ));
+    }
+    if let Some(p) = g.pixels().find(|p| p[0] != 0 && p[0] != 255) {
+        return Err(format!(
+            "{}: mask is not binary (value {}; use 0 and 255)",
+            path.display(),
+            p[0]
+        ));
+    }
+    Ok(g.pixels().map(|p| p[0] == 255).collect())
+}
+
+pub(crate) fn run(args: &InferArgs) -> Result<()> {
+    let start = Instant::now();
+    let model_dir = args
+        .model
+        .clone()
+        .unwrap_or_else(|| workspace_root().join("fixtures").join("models").join("default"));
+    let model = ModelDir::load(&model_dir)?;
+    let img = read_image(&args.image)?;
+    let (w, h) = img.dimensions();
+    let given_mask = args.mask.as_ref().map(|p| read_mask(p, w, h)).transpose()?;
+    let given_pose = match &args.pose {
+        Some(p) => {
+            let f: PoseFile = serde_json::from_str(&read_text(p)?)
+                .map_err(|e| format!("{}: {e}", p.display()))?;
+            let pose = f.pose();
+            pose.validate().map_err(|e| format!("{}: {e}", p.display()))?;
+            Some(pose)
+        }
+        None => None,
+    };
+    let out = args.out.clone().unwrap_or_else(|| workspace_root().join("target").join("infer"));
+    let frame = Frame::new(img.clone(), &model.unary, &model.frame)
+        .map_err(|e| format!("{}: {e}", args.image.display()))?;
+    let cm =
+        CarModel3d::new(&model.wireframe, frame.camera, model.frame.cell_size, Default::default())
+            .map_err(|e| e.to_string())?;
+    let w_vol = model.weights_of(ModelKind::Volume)?;
+    let m = cm.primitives();
+    let space = PoseSpace::default();
+    let pp = PoseParams { max_expansions: Some(args.max_expansions), ..PoseParams::default() };
+    let (labels, pose, score, energy, iterations) = if let Some(pose) = given_pose {
+        let terms = PoseTerms::new(&frame, &cm, &pose).map_err(|e| e.to_string())?;
+        let (x, e) =
+            segment_given_pose(&frame, Some(&terms), m, &w_vol, None).map_err(|e| e.to_string())?;
+        (x, pose, None, Some(e), 1)
+    } else if let Some(mask) = &given_mask {
+        let labels = frame.majority(mask).map_err(|e| e.to_string())?;
+        let obj = PoseObjective::new(&frame, &cm, &w_vol, Some(&labels), &space, &pp)
+            .map_err(|e| e.to_string())?;
+        let (pose, s, info) =
+            best_pose(&obj, &space, &pp, None, None).map_err(|e| e.to_string())?;
+        eprintln!("infer: pose search {:?} after {} cells", info.stop, info.expanded);
+        (labels, pose, Some(s), None, 1)
+    } else {
+        let jp = JointParams { pose: pp, max_iterations: 3, ..JointParams::default() };
+        let r = joint(&frame, &cm, &w_vol, JointMethod::Alternating, &space, None, &jp)
+            .map_err(|e| e.to_string())?;
+        eprintln!("infer: {} alternation steps, {} cells expanded", r.iterations, r.expanded);
+        (r.labels, r.pose, None, Some(r.energy), r.iterations)
+    };
+    let mask = frame.paint(&labels).map_err(|e| e.to_string())?;
+    let seconds = start.elapsed().as_secs_f64();
+    let car_pixels = mask.iter().filter(|&&c| c).count();
+    let pf = PoseFile {
+        azimuth_deg: pose.azimuth.to_degrees(),
+        elevation_m: pose.elevation,
+        tilt_deg: pose.tilt.to_degrees(),
+        depth_m: pose.depth,
+        u_deg: pose.u.to_degrees(),
+        v_deg: pose.v.to_degrees(),
+        score,
+        energy,
+        iterations: Some(iterations),
+        seconds: Some(seconds),
+    };
+    let png = |img: &dyn Fn(&mut Vec<u8>) -> image::ImageResult<()>, name: &str| -> Result<()> {
+        let mut bytes = Vec::new();
+        img(&mut bytes).map_err(|e| format!("{name}: {e}"))?;
+        write_atomic(&out.join(name), &bytes)
+    };
+    let m_img =
+        GrayImage::from_fn(w, h, |x, y| Luma([if mask[(y * w + x) as usize] { 255 } else { 0 }]));
+    let wire: Vec<(u32, u32)> = cm
+        .shape
+        .project(&pose)
+        .into_iter()
+        .flatten()
+        .filter(|p| {
+            p.visible
+                && p.pixel.x >= 0.0
+                && p.pixel.y >= 0.0
+                && p.pixel.x < w as f64
+                && p.pixel.y < h as f64
+        })
+        .map(|p| (p.pixel.x as u32, p.pixel.y as u32))
+        .collect();
+    let mut ov = image::RgbImage::from_fn(w, h, |x, y| {
+        let o = img.get_pixel(x, y).0;
+        if mask[(y * w + x) as usize] {
+            Rgb([o[0] / 2, o[1] / 2 + 127, o[2] / 2])
+        } else {
+            Rgb(o)
+        }
+    });
+    for (x, y) in wire {
+        ov.put_pixel(x, y, Rgb([255, 255, 0]));
+    }
+    png(&|b| m_img.write_to(&mut std::io::Cursor::new(b), image::ImageFormat::Png), "mask.png")?;
+    png(&|b| ov.write_to(&mut std::io::Cursor::new(b), image::ImageFormat::Png), "overlay.png")?;
+    write_atomic(
+        &out.join("pose.json"),
+        serde_json::to_string_pretty(&pf).map_err(|e| e.to_string())?.as_bytes(),
+    )?;
+    println!(
+        "azimuth_deg={:.1} depth_m={:.2} car_pixels={car_pixels} seconds={seconds:.2}",
+        pf.azimuth_deg, pf.depth_m
+    );
+    Ok(())
+}
