@@ -7,11 +7,11 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
-use pipeline::appearance::{TrainingImage, UnaryModel, UnaryParams};
+use pipeline::appearance::{UnaryModel, UnaryParams};
 use pipeline::datasets::{Sample, Split};
 use pipeline::hog3d::{ExtractParams, Wireframe};
 use pipeline::{
-    learn_seg_weights, superpixels, CarModel3d, Frame, FrameParams, Labelling, ModelKind,
+    learn_seg_weights, train_unaries, CarModel3d, Frame, FrameParams, Labelling, ModelKind,
     PoseTerms, SegExample,
 };
 use rayon::prelude::*;
@@ -101,37 +101,24 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
     let (for_unary, for_weights) = train.split_at(n_unary);
     let fp = FrameParams::default();
     let b = bar(for_unary.len(), "superpixels");
-    let sp: std::result::Result<Vec<_>, String> = for_unary
-        .par_iter()
-        .map(|s| {
-            let r = superpixels(&s.image, &fp).map_err(|e| format!("{}: {e}", s.id));
-            b.inc(1);
-            r
-        })
-        .collect();
-    let sp = sp?;
-    b.finish_and_clear();
-    let images: Vec<TrainingImage<'_>> = for_unary
-        .iter()
-        .zip(&sp)
-        .map(|(s, (seg, graph))| TrainingImage {
-            image: &s.image,
-            segmentation: seg,
-            graph,
-            mask: &s.mask,
-        })
-        .collect();
     let t = Instant::now();
-    let (unary, uinfo) =
-        UnaryModel::train(&images, &UnaryParams { rounds: args.rounds, ..UnaryParams::default() })
-            .map_err(|e| e.to_string())?;
+    let imgs: Vec<&image::RgbImage> = for_unary.iter().map(|s| &s.image).collect();
+    let masks: Vec<&[bool]> = for_unary.iter().map(|s| s.mask.as_slice()).collect();
+    let (unary, uinfo) = train_unaries(
+        &imgs,
+        &masks,
+        &fp,
+        &UnaryParams { rounds: args.rounds, ..UnaryParams::default() },
+        || b.inc(1),
+    )
+    .map_err(|e| format!("train unaries: {e}"))?;
+    b.finish_and_clear();
     eprintln!(
         "train: unaries on {} images in {:.1} s (holdout accuracy {:.3})",
-        images.len(),
+        imgs.len(),
         t.elapsed().as_secs_f64(),
         uinfo.holdout_accuracy
     );
-    drop(sp);
     let wf = default_wireframe()?;
     let data = examples(for_weights, &unary, &fp, &wf, "frames")?;
     let m = wf.primitives.len();

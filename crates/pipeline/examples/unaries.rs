@@ -7,8 +7,8 @@
 //! With `--out`, writes three panels (image | P(car) | segmentation with the
 //! true outline in red) as `DIR/unaries_K.jpg` and `.png`.
 //!
-//! The unaries are trained on the first four fifths of the training
-//! scenes; the pairwise weight is chosen on the last fifth (grid, best car
+//! The unaries (superpixels included in the training time) are trained on
+//! the first four fifths of the training scenes; the pairwise weight is chosen on the last fifth (grid, best car
 //! I/U), never on the validation scenes. Prints last
 //! `unary_car_iou=… unary_pairwise_car_iou=… train_seconds=… features_ms=…`.
 
@@ -17,9 +17,9 @@
 use std::process::ExitCode;
 use std::time::Instant;
 
-use appearance::{TrainingImage, UnaryModel, UnaryParams};
+use appearance::UnaryParams;
 use pipeline::metrics::IouCounts;
-use pipeline::{segment_given_pose, superpixels, Frame, FrameParams, Weights};
+use pipeline::{segment_given_pose, train_unaries, Frame, FrameParams, Weights};
 use rayon::prelude::*;
 
 fn main() -> ExitCode {
@@ -55,26 +55,19 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         val.len(),
         t.elapsed().as_secs_f64()
     );
-    let t = Instant::now();
-    let sp: Vec<_> =
-        train.par_iter().map(|s| superpixels(&s.image, &fp)).collect::<Result<_, _>>()?;
-    eprintln!("superpixels of the training scenes in {:.1} s", t.elapsed().as_secs_f64());
     // The last fifth of the training scenes is kept from the unaries to
     // choose the pairwise weight on out-of-sample unaries.
     let n_fit = (train.len() * 4).div_ceil(5).max(1);
-    let images: Vec<TrainingImage<'_>> = train[..n_fit]
-        .iter()
-        .zip(&sp)
-        .map(|(s, (seg, graph))| TrainingImage {
-            image: &s.image,
-            segmentation: seg,
-            graph,
-            mask: &s.mask,
-        })
-        .collect();
+    let imgs: Vec<&image::RgbImage> = train[..n_fit].iter().map(|s| &s.image).collect();
+    let masks: Vec<&[bool]> = train[..n_fit].iter().map(|s| s.mask.as_slice()).collect();
     let t = Instant::now();
-    let (model, info) =
-        UnaryModel::train(&images, &UnaryParams { rounds, ..UnaryParams::default() })?;
+    let (model, info) = train_unaries(
+        &imgs,
+        &masks,
+        &fp,
+        &UnaryParams { rounds, ..UnaryParams::default() },
+        || {},
+    )?;
     let train_seconds = t.elapsed().as_secs_f64();
     eprintln!("unary model: {info:?}");
     // Frames of both splits.

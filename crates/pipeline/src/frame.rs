@@ -181,3 +181,50 @@ pub fn pairwise(graph: &RegionGraph, gamma: f64) -> Vec<(u32, u32, f64)> {
         })
         .collect()
 }
+
+/// Trains the unary model on images with their car masks: Quick shift
+/// superpixels of every image (in parallel; `tick` is called once per
+/// image, for progress bars), then `appearance::UnaryModel::train`.
+///
+/// # Errors
+/// [`crate::Error::InvalidParameter`] if the lists differ in length; the
+/// superpixels' and the training's errors.
+pub fn train_unaries(
+    images: &[&RgbImage],
+    masks: &[&[bool]],
+    frame: &FrameParams,
+    params: &appearance::UnaryParams,
+    tick: impl Fn() + Sync,
+) -> Result<(UnaryModel, appearance::TrainInfo)> {
+    if images.len() != masks.len() {
+        return Err(invalid(
+            "training data",
+            format!("{} images and {} masks", images.len(), masks.len()),
+        ));
+    }
+    let job = |img: &&RgbImage| {
+        let r = superpixels(img, frame);
+        tick();
+        r
+    };
+    #[cfg(feature = "parallel")]
+    let sp: Result<Vec<_>> = {
+        use rayon::prelude::*;
+        images.par_iter().map(job).collect()
+    };
+    #[cfg(not(feature = "parallel"))]
+    let sp: Result<Vec<_>> = images.iter().map(job).collect();
+    let sp = sp?;
+    let data: Vec<appearance::TrainingImage<'_>> = images
+        .iter()
+        .zip(masks)
+        .zip(&sp)
+        .map(|((img, mask), (seg, graph))| appearance::TrainingImage {
+            image: img,
+            segmentation: seg,
+            graph,
+            mask,
+        })
+        .collect();
+    Ok(UnaryModel::train(&data, params)?)
+}

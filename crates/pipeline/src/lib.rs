@@ -42,7 +42,7 @@ pub mod synthetic;
 
 pub use energy::{segment_given_pose, ModelKind, PoseTerms, Weights};
 pub use error::{Error, Result};
-pub use frame::{pairwise, superpixels, Frame, FrameParams, FrameTimings};
+pub use frame::{pairwise, superpixels, train_unaries, Frame, FrameParams, FrameTimings};
 pub use joint::{joint, JointMethod, JointParams, JointResult, Step};
 pub use learn::{learn_seg_weights, Labelling, SegExample, SegExperiment};
 pub use pose::{best_pose, PoseObjective, PoseParams};
