@@ -2,7 +2,7 @@
 //! (the model's own car, so the pose is exactly recoverable): prints the
 //! found and the true pose, the cells expanded and the time.
 //!
-//! `cargo run --release -p pipeline --example pose_given_mask -- [--scenes N] [--seed S]`
+//! `cargo run --release -p pipeline --example pose_given_mask -- [--scenes N] [--seed S] [--max-expansions K] [--w3 A --w4 B --w5 C]`
 //! prints last `azimuth_err_deg=… depth_err_m=… expanded=… seconds=…` (medians).
 
 #![allow(clippy::print_stdout)]
@@ -80,7 +80,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         let frame = Frame::new(s.image.clone(), &unary, &fp)?;
         let labels = frame.majority(&s.mask)?;
         let w = Weights([0.0, 0.0, get_f("--w3", 1.0), get_f("--w4", 4.0), get_f("--w5", 4.0)]);
-        let pp = PoseParams::default();
+        let pp = PoseParams { max_expansions: Some(get("--max-expansions", 200_000)), ..PoseParams::default() };
         let obj = PoseObjective::new(&frame, &model, &w, Some(&labels), &space, &pp)?;
         let t = Instant::now();
         let (pose, score, info) = best_pose(&obj, &space, &pp, None, None)?;
