@@ -37,6 +37,96 @@ pub(crate) struct EvalArgs {
     /// Overlays to draw.
     #[arg(long, default_value_t = 6)]
     pub(crate) overlays: usize,
+    /// Run the pose experiment (pose given the true segmentation: No-Seg,
+    /// Shape, Volume) on the first N validation images (0: not run; each
+    /// search takes tens of seconds).
+    #[arg(long, default_value_t = 0)]
+    pub(crate) pose_images: usize,
+    /// Branch-and-bound budget of each pose search (cells expanded).
+    #[arg(long, default_value_t = 20_000)]
+    pub(crate) max_expansions: u64,
+}
+
+fn median_u64(mut v: Vec<u64>) -> u64 {
+    v.sort_unstable();
+    v.get(v.len() / 2).copied().unwrap_or(0)
+}
+
+/// The box of a mask, `[x0, y0, x1, y1]` inclusive (`None` if empty).
+fn mask_box(mask: &[bool], w: usize) -> Option<[f64; 4]> {
+    let mut b: Option<[f64; 4]> = None;
+    for (i, _) in mask.iter().enumerate().filter(|(_, &m)| m) {
+        let (x, y) = ((i % w) as f64, (i / w) as f64);
+        b = Some(match b {
+            None => [x, y, x, y],
+            Some(r) => [r[0].min(x), r[1].min(y), r[2].max(x), r[3].max(y)],
+        });
+    }
+    b
+}
+
+/// Experiment 2 on the first `n` samples: for No-Seg (`f_det`), Shape and
+/// Volume, the pose given the true segmentation, its projected box against
+/// the true box, and the azimuth error.
+fn pose_experiment(
+    data: &[(pipeline::SegExample, pipeline::Labelling)],
+    val: &[Sample],
+    model: &ModelDir,
+    n: usize,
+    max_expansions: u64,
+) -> Result<serde_json::Value> {
+    use pipeline::geometry::PoseSpace;
+    use pipeline::metrics::{average_precision, azimuth_error_deg, detection_accuracy, oriented_accuracy, voc_overlap};
+    use pipeline::{best_pose, PoseObjective, PoseParams, PoseTerms, Weights};
+    let space = PoseSpace::default();
+    let pp = PoseParams { max_expansions: Some(max_expansions), ..PoseParams::default() };
+    let shape_w = model.weights_of(ModelKind::Shape)?;
+    let vol_w = model.weights_of(ModelKind::Volume)?;
+    let runs: [(&str, Weights, bool); 3] = [
+        ("no_seg", Weights([0.0, 0.0, 1.0, 0.0, 0.0]), false),
+        ("shape", Weights([0.0, 0.0, shape_w.0[2].max(1e-6), 0.0, 0.0]), true),
+        ("volume", Weights([0.0, 0.0, vol_w.0[2], vol_w.0[3], vol_w.0[4]]), true),
+    ];
+    let mut out = serde_json::Map::new();
+    for (name, w, with_seg) in runs {
+        let b = bar(n, &format!("pose {name}"));
+        let per: std::result::Result<Vec<(f64, f64, f64, u64)>, String> = data[..n]
+            .iter()
+            .zip(&val[..n])
+            .map(|((x, y), s)| {
+                let frame = &x.frame;
+                let cm = CarModel3d::new(&model.wireframe, frame.camera, model.frame.cell_size, Default::default()).map_err(|e| e.to_string())?;
+                let seg = with_seg.then_some(y.labels.as_slice());
+                let obj = PoseObjective::new(frame, &cm, &w, seg, &space, &pp).map_err(|e| e.to_string())?;
+                let (pose, score, info) = best_pose(&obj, &space, &pp, None, None).map_err(|e| e.to_string())?;
+                let hull = PoseTerms::new(frame, &cm, &pose).map_err(|e| e.to_string())?.hull;
+                let ov = mask_box(&hull, frame.image.width() as usize).map_or(0.0, |bx| voc_overlap(bx, s.bbox));
+                b.inc(1);
+                Ok((ov, azimuth_error_deg(pose.azimuth, s.pose.azimuth), score, info.expanded))
+            })
+            .collect();
+        b.finish_and_clear();
+        let per = per?;
+        let ovs: Vec<f64> = per.iter().map(|p| p.0).collect();
+        let mut errs: Vec<f64> = per.iter().map(|p| p.1).collect();
+        errs.sort_by(f64::total_cmp);
+        let thresholds = [0.1, 0.3, 0.5, 0.7, 0.9];
+        let dets: Vec<(f64, f64, bool)> = per.iter().map(|p| (p.2, p.0, false)).collect();
+        out.insert(
+            name.into(),
+            json!({
+                "images": n,
+                "oriented_accuracy": oriented_accuracy(&per.iter().map(|p| (p.0, p.1)).collect::<Vec<_>>()),
+                "azimuth_median_error_deg": errs[errs.len() / 2],
+                "detection_accuracy": thresholds.iter().map(|&t| (format!("{t}"), json!(detection_accuracy(&ovs, t)))).collect::<serde_json::Map<_, _>>(),
+                "ap": thresholds.iter().map(|&t| (format!("{t}"), json!(average_precision(&dets, n, t)))).collect::<serde_json::Map<_, _>>(),
+                "expanded_median": median_u64(per.iter().map(|p| p.3).collect()),
+                "max_expansions": max_expansions,
+            }),
+        );
+        eprintln!("eval: pose {name}: {}", out[name]);
+    }
+    Ok(serde_json::Value::Object(out))
 }
 
 /// The paper's Table 1 (VOC 2011 val), where our sources give it.
@@ -162,6 +252,11 @@ pub(crate) fn run(args: &EvalArgs) -> Result<()> {
         write_atomic(&out.join(&jname), &jbytes)?;
         overlay_files.push(jname);
     }
+    let pose_given_gt_seg = if args.pose_images > 0 {
+        pose_experiment(&data, &val, &model, args.pose_images.min(val.len()), args.max_expansions)?
+    } else {
+        json!({ "status": "not run (cargo xtask eval --pose-images N): pose inference at the paper's grid is too slow here yet (docs/benchmarks.md)" })
+    };
     let table: serde_json::Map<String, serde_json::Value> = iou
         .iter()
         .map(|(k, c)| {
@@ -171,7 +266,7 @@ pub(crate) fn run(args: &EvalArgs) -> Result<()> {
         .collect();
     let metrics = json!({
         "seg_given_gt_pose": table,
-        "pose_given_gt_seg": { "status": "not run: pose inference at the paper's grid is too slow here yet (docs/benchmarks.md)" },
+        "pose_given_gt_seg": pose_given_gt_seg,
         "joint": { "status": "not run: needs pose inference" },
         "timing": { "frames_s": frames_s, "segmentation_s": seg_s, "total_s": start.elapsed().as_secs_f64(),
                     "per_image_frame_s": frames_s / val.len() as f64 },
@@ -214,8 +309,25 @@ pub(crate) fn run(args: &EvalArgs) -> Result<()> {
     }
     md += "\nThe paper's values are on VOC 2011 with SBD masks; ours on the data above, so only the orderings compare. \
            Paper values shown as — are not in the sources this project has.\n\n";
-    md += "## Tables 3–5 — pose and joint experiments\n\nNot run yet: pose inference over the paper's 2.1 M-leaf grid takes minutes per image here \
-           (the shape bound is 0.26 ms per cell; see `docs/benchmarks.md`). `metrics.json` marks them `not run`.\n\n";
+    md += "## Table 4 / Fig. 6 — pose given the ground-truth segmentation\n\n";
+    if let Some(runs) = pose_given_gt_seg.as_object().filter(|o| o.contains_key("volume")) {
+        md += "Budgeted searches (see `max_expansions`), on the first validation images only; the Shape and Volume weights are \
+               the segmentation experiment's (the pose experiment's own structured model is not built yet).\n\n";
+        md += "| model | images | det. acc. @0.5 | AP @0.5 | oriented acc. | median azimuth error (°) | paper oriented acc. |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: |\n";
+        for (name, paper) in [("no_seg", 11.45), ("shape", 13.86), ("volume", 27.11)] {
+            let r = &runs[name];
+            md += &format!(
+                "| {name} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {paper:.2} |\n",
+                r["images"], r["detection_accuracy"]["0.5"].as_f64().unwrap_or(f64::NAN), r["ap"]["0.5"].as_f64().unwrap_or(f64::NAN),
+                r["oriented_accuracy"].as_f64().unwrap_or(f64::NAN), r["azimuth_median_error_deg"].as_f64().unwrap_or(f64::NAN)
+            );
+        }
+        md += "\n";
+    } else {
+        md += "Not run (`cargo xtask eval --pose-images N` runs it on N images): one search over the paper's 2.1 M-leaf grid takes \
+               minutes per image here (see `docs/benchmarks.md`).\n\n";
+    }
+    md += "## Tables 3 and 5 — 8-way azimuth, joint inference\n\nNot run yet (`metrics.json` marks them `not run`).\n\n";
     md += &format!("## Timing\n\nFrames (superpixels, unaries, HOG, pose terms): {frames_s:.1} s; segmentation: {seg_s:.1} s; total {:.1} s.\n\n", start.elapsed().as_secs_f64());
     md += "## Overlays\n\nimage | ground truth | Volume model | projected volume and wireframe at the true pose\n\n";
     for f in &overlay_files {
