@@ -76,7 +76,9 @@ fn pose_experiment(
     max_expansions: u64,
 ) -> Result<serde_json::Value> {
     use pipeline::geometry::PoseSpace;
-    use pipeline::metrics::{average_precision, azimuth_error_deg, detection_accuracy, oriented_accuracy, voc_overlap};
+    use pipeline::metrics::{
+        average_precision, azimuth_error_deg, detection_accuracy, oriented_accuracy, voc_overlap,
+    };
     use pipeline::{best_pose, PoseObjective, PoseParams, PoseTerms, Weights};
     let space = PoseSpace::default();
     let pp = PoseParams { max_expansions: Some(max_expansions), ..PoseParams::default() };
@@ -95,12 +97,21 @@ fn pose_experiment(
             .zip(&val[..n])
             .map(|((x, y), s)| {
                 let frame = &x.frame;
-                let cm = CarModel3d::new(&model.wireframe, frame.camera, model.frame.cell_size, Default::default()).map_err(|e| e.to_string())?;
+                let cm = CarModel3d::new(
+                    &model.wireframe,
+                    frame.camera,
+                    model.frame.cell_size,
+                    Default::default(),
+                )
+                .map_err(|e| e.to_string())?;
                 let seg = with_seg.then_some(y.labels.as_slice());
-                let obj = PoseObjective::new(frame, &cm, &w, seg, &space, &pp).map_err(|e| e.to_string())?;
-                let (pose, score, info) = best_pose(&obj, &space, &pp, None, None).map_err(|e| e.to_string())?;
+                let obj = PoseObjective::new(frame, &cm, &w, seg, &space, &pp)
+                    .map_err(|e| e.to_string())?;
+                let (pose, score, info) =
+                    best_pose(&obj, &space, &pp, None, None).map_err(|e| e.to_string())?;
                 let hull = PoseTerms::new(frame, &cm, &pose).map_err(|e| e.to_string())?.hull;
-                let ov = mask_box(&hull, frame.image.width() as usize).map_or(0.0, |bx| voc_overlap(bx, s.bbox));
+                let ov = mask_box(&hull, frame.image.width() as usize)
+                    .map_or(0.0, |bx| voc_overlap(bx, s.bbox));
                 b.inc(1);
                 Ok((ov, azimuth_error_deg(pose.azimuth, s.pose.azimuth), score, info.expanded))
             })
@@ -318,8 +329,11 @@ pub(crate) fn run(args: &EvalArgs) -> Result<()> {
             let r = &runs[name];
             md += &format!(
                 "| {name} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {paper:.2} |\n",
-                r["images"], r["detection_accuracy"]["0.5"].as_f64().unwrap_or(f64::NAN), r["ap"]["0.5"].as_f64().unwrap_or(f64::NAN),
-                r["oriented_accuracy"].as_f64().unwrap_or(f64::NAN), r["azimuth_median_error_deg"].as_f64().unwrap_or(f64::NAN)
+                r["images"],
+                r["detection_accuracy"]["0.5"].as_f64().unwrap_or(f64::NAN),
+                r["ap"]["0.5"].as_f64().unwrap_or(f64::NAN),
+                r["oriented_accuracy"].as_f64().unwrap_or(f64::NAN),
+                r["azimuth_median_error_deg"].as_f64().unwrap_or(f64::NAN)
             );
         }
         md += "\n";

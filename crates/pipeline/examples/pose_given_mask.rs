@@ -80,7 +80,10 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         let frame = Frame::new(s.image.clone(), &unary, &fp)?;
         let labels = frame.majority(&s.mask)?;
         let w = Weights([0.0, 0.0, get_f("--w3", 1.0), get_f("--w4", 4.0), get_f("--w5", 4.0)]);
-        let pp = PoseParams { max_expansions: Some(get("--max-expansions", 200_000)), ..PoseParams::default() };
+        let pp = PoseParams {
+            max_expansions: Some(get("--max-expansions", 200_000)),
+            ..PoseParams::default()
+        };
         let obj = PoseObjective::new(&frame, &model, &w, Some(&labels), &space, &pp)?;
         let t = Instant::now();
         let (pose, score, info) = best_pose(&obj, &space, &pp, None, None)?;
