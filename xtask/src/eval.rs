@@ -188,10 +188,7 @@ impl TapWire for RgbImage {
 
 pub(crate) fn run(args: &EvalArgs) -> Result<()> {
     let start = Instant::now();
-    let model_dir = args
-        .model
-        .clone()
-        .unwrap_or_else(|| workspace_root().join("fixtures").join("models").join("default"));
+    let model_dir = args.model.clone().unwrap_or_else(crate::modelfile::default_model_dir);
     let model = ModelDir::load(&model_dir)?;
     let out = args.out.clone().unwrap_or_else(|| workspace_root().join("target").join("eval"));
     let (roots, conv, desc) = roots(&args.data)?;

@@ -108,10 +108,7 @@ fn read_mask(path: &Path, w: u32, h: u32) -> Result<Vec<bool>> {
 
 pub(crate) fn run(args: &InferArgs) -> Result<()> {
     let start = Instant::now();
-    let model_dir = args
-        .model
-        .clone()
-        .unwrap_or_else(|| workspace_root().join("fixtures").join("models").join("default"));
+    let model_dir = args.model.clone().unwrap_or_else(crate::modelfile::default_model_dir);
     let model = ModelDir::load(&model_dir)?;
     let img = read_image(&args.image)?;
     let (w, h) = img.dimensions();

@@ -27,6 +27,11 @@ struct ModelJson {
     training: serde_json::Value,
 }
 
+/// The committed default model, `fixtures/models/default`.
+pub(crate) fn default_model_dir() -> std::path::PathBuf {
+    crate::common::workspace_root().join("fixtures").join("models").join("default")
+}
+
 /// A loaded model folder.
 pub(crate) struct ModelDir {
     pub(crate) frame: FrameParams,

@@ -8,8 +8,9 @@
 //! true outline in red) as `DIR/unaries_K.jpg` and `.png`.
 //!
 //! The unaries (superpixels included in the training time) are trained on
-//! the first four fifths of the training scenes; the pairwise weight is chosen on the last fifth (grid, best car
-//! I/U), never on the validation scenes. Prints last
+//! the first four fifths of the training scenes; the pairwise weight is
+//! chosen on the last fifth (grid, best car I/U), never on the validation
+//! scenes. Prints last
 //! `unary_car_iou=… unary_pairwise_car_iou=… train_seconds=… features_ms=…`.
 
 #![allow(clippy::print_stdout)]
