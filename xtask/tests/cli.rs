@@ -124,3 +124,43 @@ fn infer_refuses_bad_images_masks_and_poses() {
     );
     assert!(!out.join("mask.png").exists() && !out.join("pose.json").exists(), "no partial output");
 }
+
+/// The same `metrics.json` (timings aside) with one thread or two, on a
+/// tiny synthetic set and the committed model.
+#[test]
+fn eval_gives_the_same_metrics_on_one_thread_or_two() {
+    let dir = tmp("threads");
+    let data = dir.join("data");
+    let run = |threads: &str, out: &Path| -> serde_json::Value {
+        let args = [
+            "--threads",
+            threads,
+            "eval",
+            "--n-train",
+            "2",
+            "--n-val",
+            "3",
+            "--seed",
+            "77",
+            "--no-turntable",
+            "--overlays",
+            "1",
+        ];
+        let status = Command::new(env!("CARGO_BIN_EXE_xtask"))
+            .args(args)
+            .args(["--out", out.to_str().unwrap()])
+            .env("CARSEG3D_DATA_DIR", &data)
+            .output()
+            .unwrap();
+        assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stderr));
+        let mut m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap())
+                .unwrap();
+        m.as_object_mut().unwrap().remove("timing");
+        m
+    };
+    let a = run("1", &dir.join("one"));
+    let b = run("2", &dir.join("two"));
+    assert_eq!(a, b);
+    assert!(a["seg_given_gt_pose"]["volume"]["car"].as_f64().unwrap() >= 0.0);
+}
