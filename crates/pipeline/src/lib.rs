@@ -21,8 +21,13 @@
 //! - [`metrics`]: dataset-level I/U.
 //! - [`synthetic`]: the default synthetic data (train/val scenes).
 //!
-//! To come (issue 11): the box prior, the pose experiment's structured
-//! model, the pose metrics and `segment_and_estimate`.
+//! - [`segment_and_estimate`]: the one call on an image (frame, then joint
+//!   inference), with per-stage timings.
+//! - [`metrics`] also holds the pose measures (VOC overlap, detection
+//!   accuracy, VOCap, oriented accuracy, 8-way azimuth).
+//!
+//! To come (issue 11): the box prior and its detector, the pose
+//! experiment's structured model, and the speed targets.
 
 /// The crates this one wires together, re-exported so that a user (and
 /// the `xtask` commands) can name their types through one dependency.
@@ -32,6 +37,7 @@ pub use {
 
 pub mod energy;
 mod error;
+mod estimate;
 mod frame;
 mod joint;
 mod learn;
@@ -42,6 +48,7 @@ pub mod synthetic;
 
 pub use energy::{segment_given_pose, ModelKind, PoseTerms, Weights};
 pub use error::{Error, Result};
+pub use estimate::{segment_and_estimate, Estimate, EstimateParams, Model, StageTimes};
 pub use frame::{pairwise, superpixels, train_unaries, Frame, FrameParams, FrameTimings};
 pub use joint::{joint, JointMethod, JointParams, JointResult, Step};
 pub use learn::{learn_seg_weights, Labelling, SegExample, SegExperiment};

@@ -1,0 +1,118 @@
+//! The one call a user makes on an image: `segment_and_estimate`.
+
+use std::time::Instant;
+
+use appearance::UnaryModel;
+use geometry::{Pose, PoseSpace};
+use hog3d::Wireframe;
+use image::RgbImage;
+use serde::{Deserialize, Serialize};
+
+use crate::energy::Weights;
+use crate::error::Result;
+use crate::frame::{Frame, FrameParams};
+use crate::joint::{joint, JointMethod, JointParams};
+use crate::shape::CarModel3d;
+
+/// What inference needs: the frame settings, the unary model, the
+/// wireframe and the weights of the model to use (the Volume model's, say).
+#[derive(Clone, Debug)]
+pub struct Model {
+    /// How frames are prepared.
+    pub frame: FrameParams,
+    /// The bottom-up unaries.
+    pub unary: UnaryModel,
+    /// The 3-D car model.
+    pub wireframe: Wireframe,
+    /// The energy's weights.
+    pub weights: Weights,
+}
+
+/// How [`segment_and_estimate`] searches.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EstimateParams {
+    /// The alternation and its pose searches.
+    pub joint: JointParams,
+    /// B1, B2 or the alternating minimisation.
+    pub method: JointMethod,
+    /// The pose space (the paper's by default).
+    pub space: PoseSpace,
+}
+
+impl Default for EstimateParams {
+    fn default() -> Self {
+        EstimateParams {
+            joint: JointParams::default(),
+            method: JointMethod::Alternating,
+            space: PoseSpace::default(),
+        }
+    }
+}
+
+/// Wall time of each stage, seconds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct StageTimes {
+    /// Superpixels and their graph.
+    pub superpixels: f64,
+    /// The unaries.
+    pub unaries: f64,
+    /// HOG.
+    pub hog: f64,
+    /// Segmentation steps.
+    pub segmentation: f64,
+    /// Pose searches.
+    pub pose: f64,
+    /// Everything.
+    pub total: f64,
+}
+
+/// The result of [`segment_and_estimate`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Estimate {
+    /// Car pixels (row-major, the image's size).
+    pub mask: Vec<bool>,
+    /// The pose.
+    pub pose: Pose,
+    /// `E(X, T)`.
+    pub energy: f64,
+    /// Alternation steps.
+    pub iterations: usize,
+    /// B&B cells expanded in all.
+    pub expanded: u64,
+    /// Per-stage timings.
+    pub times: StageTimes,
+}
+
+/// Segmentation and pose of the car in `image`: the frame, then joint
+/// inference with `model`'s weights.
+///
+/// # Errors
+/// Every stage's error, wrapped in [`crate::Error`].
+pub fn segment_and_estimate(
+    image: &RgbImage,
+    model: &Model,
+    params: &EstimateParams,
+) -> Result<Estimate> {
+    let start = Instant::now();
+    let frame = Frame::new(image.clone(), &model.unary, &model.frame)?;
+    let cm =
+        CarModel3d::new(&model.wireframe, frame.camera, model.frame.cell_size, Default::default())?;
+    let r = joint(&frame, &cm, &model.weights, params.method, &params.space, None, &params.joint)?;
+    let mask = frame.paint(&r.labels)?;
+    let t = frame.timings;
+    Ok(Estimate {
+        mask,
+        pose: r.pose,
+        energy: r.energy,
+        iterations: r.iterations,
+        expanded: r.expanded,
+        times: StageTimes {
+            superpixels: t.superpixels,
+            unaries: t.unaries,
+            hog: t.hog,
+            segmentation: r.seconds[0],
+            pose: r.seconds[1],
+            total: start.elapsed().as_secs_f64(),
+        },
+    })
+}
