@@ -18,6 +18,15 @@ pub trait Objective: Sync {
     fn score(&self, pose: &Pose) -> f64;
     /// An upper bound of [`Objective::score`] over every pose of the cell.
     fn bound(&self, cell: &PoseCell) -> f64;
+    /// The score [`search`](crate::search) records for a new cell: by
+    /// default the score of its centre. An objective whose scores are
+    /// costly may return `−∞` for cells it does not want scored (all but
+    /// the leaves, say): the search then tracks its best pose among the
+    /// scored cells only, which weakens pruning and the refinement target
+    /// but never the result when the search runs to the optimal leaf.
+    fn score_cell(&self, cell: &PoseCell) -> f64 {
+        self.score(&cell.centre())
+    }
 }
 
 impl<O: Objective + ?Sized> Objective for &O {
@@ -27,6 +36,9 @@ impl<O: Objective + ?Sized> Objective for &O {
     fn bound(&self, cell: &PoseCell) -> f64 {
         (**self).bound(cell)
     }
+    fn score_cell(&self, cell: &PoseCell) -> f64 {
+        (**self).score_cell(cell)
+    }
 }
 
 impl<O: Objective + ?Sized> Objective for Box<O> {
@@ -35,6 +47,9 @@ impl<O: Objective + ?Sized> Objective for Box<O> {
     }
     fn bound(&self, cell: &PoseCell) -> f64 {
         (**self).bound(cell)
+    }
+    fn score_cell(&self, cell: &PoseCell) -> f64 {
+        (**self).score_cell(cell)
     }
 }
 
@@ -81,6 +96,9 @@ impl Objective for WeightedSum<'_> {
     }
     fn bound(&self, cell: &PoseCell) -> f64 {
         self.terms.iter().filter(|t| t.0 != 0.0).map(|(w, f)| w * f.bound(cell)).sum()
+    }
+    fn score_cell(&self, cell: &PoseCell) -> f64 {
+        self.terms.iter().filter(|t| t.0 != 0.0).map(|(w, f)| w * f.score_cell(cell)).sum()
     }
 }
 

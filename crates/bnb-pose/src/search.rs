@@ -179,7 +179,7 @@ fn evaluate<O: Objective + ?Sized>(obj: &O, code: CellCode, cell: PoseCell) -> R
         return Err(Error::NotANumber { what: "bound", cell: Box::new(cell) });
     }
     let centre = cell.centre();
-    let score = obj.score(&centre);
+    let score = obj.score_cell(&cell);
     if score.is_nan() {
         return Err(Error::NotANumber { what: "score", cell: Box::new(cell) });
     }

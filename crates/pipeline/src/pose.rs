@@ -23,11 +23,20 @@ pub struct PoseParams {
     /// Cells expanded together (in parallel); the result does not depend
     /// on the thread count.
     pub batch: usize,
+    /// Score only the leaf cells (the others' centres cost an alpha shape
+    /// each and matter only for pruning and for a budgeted search's best
+    /// pose). The optimal leaf is the same either way.
+    pub score_leaves_only: bool,
 }
 
 impl Default for PoseParams {
     fn default() -> Self {
-        PoseParams { paper_volume_bound: false, max_expansions: Some(200_000), batch: 8 }
+        PoseParams {
+            paper_volume_bound: false,
+            max_expansions: Some(200_000),
+            batch: 8,
+            score_leaves_only: true,
+        }
     }
 }
 
@@ -58,6 +67,7 @@ pub struct PoseObjective<'a> {
     seg: Option<SegState>,
     kind: BoundKind,
     space: PoseSpace,
+    leaves_only: bool,
 }
 
 impl<'a> PoseObjective<'a> {
@@ -87,7 +97,15 @@ impl<'a> PoseObjective<'a> {
             }
         };
         let kind = if params.paper_volume_bound { BoundKind::Paper } else { BoundKind::Certified };
-        Ok(PoseObjective { frame, model, w: *w, seg, kind, space: *space })
+        Ok(PoseObjective {
+            frame,
+            model,
+            w: *w,
+            seg,
+            kind,
+            space: *space,
+            leaves_only: params.score_leaves_only,
+        })
     }
 
     fn m(&self) -> f64 {
@@ -155,6 +173,14 @@ impl Objective for PoseObjective<'_> {
 
     fn bound(&self, cell: &PoseCell) -> f64 {
         self.try_bound(cell).unwrap_or(f64::INFINITY)
+    }
+
+    fn score_cell(&self, cell: &PoseCell) -> f64 {
+        if self.leaves_only && self.space.split_dim(cell).is_some() {
+            f64::NEG_INFINITY
+        } else {
+            self.score(&cell.centre())
+        }
     }
 }
 

@@ -214,3 +214,33 @@ fn loss_augmented_sum_equals_exhaustive() {
     assert!(matches!(WeightedSum::new().with(-1.0, &a), Err(Error::BadWeight { term: 0, .. })));
     assert!(matches!(WeightedSum::new().with(f64::NAN, &a), Err(Error::BadWeight { .. })));
 }
+
+/// An objective that scores only the leaves (`score_cell` is −∞ elsewhere)
+/// finds the same leaf as exhaustive search, and its best pose is a leaf
+/// centre.
+#[test]
+fn scoring_only_the_leaves_finds_the_same_leaf() {
+    struct LeavesOnly<'a>(Coupled, &'a PoseSpace);
+    impl Objective for LeavesOnly<'_> {
+        fn score(&self, p: &geometry::Pose) -> f64 {
+            self.0.score(p)
+        }
+        fn bound(&self, c: &geometry::PoseCell) -> f64 {
+            self.0.bound(c)
+        }
+        fn score_cell(&self, c: &geometry::PoseCell) -> f64 {
+            if self.1.split_dim(c).is_none() {
+                self.0.score(&c.centre())
+            } else {
+                f64::NEG_INFINITY
+            }
+        }
+    }
+    let space = space_6d();
+    for seed in 1..=30u64 {
+        let obj = LeavesOnly(Coupled::random(&mut Rng(seed), &space), &space);
+        let (sol, _) = agree(&obj, &space, &strict(), &format!("leaves only, seed {seed}"));
+        assert!(space.split_dim(&sol.cell).is_none());
+        assert!(sol.score.is_finite(), "seed {seed}: the best pose is a scored leaf centre");
+    }
+}
