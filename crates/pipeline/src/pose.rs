@@ -68,7 +68,13 @@ pub struct PoseObjective<'a> {
     kind: BoundKind,
     space: PoseSpace,
     leaves_only: bool,
+    /// A number no other objective of this process has (the leaf cache's
+    /// key; an address could be reused by the next objective).
+    id: u64,
 }
+
+/// The source of [`PoseObjective`] identities.
+static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
 impl<'a> PoseObjective<'a> {
     /// The objective for a superpixel labelling (`None`: No-Seg).
@@ -105,6 +111,7 @@ impl<'a> PoseObjective<'a> {
             kind,
             space: *space,
             leaves_only: params.score_leaves_only,
+            id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         })
     }
 
@@ -147,7 +154,9 @@ impl<'a> PoseObjective<'a> {
     /// The volume model's errors.
     pub fn try_bound(&self, cell: &PoseCell) -> Result<f64> {
         if self.space.split_dim(cell).is_none() {
-            return self.try_score(&cell.centre());
+            let s = self.try_score(&cell.centre())?;
+            LAST_LEAF.with(|l| l.set(Some((self.id, *cell, s))));
+            return Ok(s);
         }
         let (w, m, n) = (&self.w.0, self.m(), self.n());
         Ok(match &self.seg {
@@ -166,6 +175,11 @@ impl<'a> PoseObjective<'a> {
     }
 }
 
+thread_local! {
+    /// The last leaf bounded on this thread: (objective, cell, score).
+    static LAST_LEAF: std::cell::Cell<Option<(u64, PoseCell, f64)>> = const { std::cell::Cell::new(None) };
+}
+
 impl Objective for PoseObjective<'_> {
     fn score(&self, pose: &Pose) -> f64 {
         self.try_score(pose).unwrap_or(f64::NEG_INFINITY)
@@ -177,10 +191,16 @@ impl Objective for PoseObjective<'_> {
 
     fn score_cell(&self, cell: &PoseCell) -> f64 {
         if self.leaves_only && self.space.split_dim(cell).is_some() {
-            f64::NEG_INFINITY
-        } else {
-            self.score(&cell.centre())
+            return f64::NEG_INFINITY;
         }
+        // The search bounds a cell and then scores it on the same thread: a
+        // leaf's bound was its centre's score, so reuse it.
+        if let Some((id, c, s)) = LAST_LEAF.with(|l| l.get()) {
+            if id == self.id && c == *cell {
+                return s;
+            }
+        }
+        self.score(&cell.centre())
     }
 }
 
