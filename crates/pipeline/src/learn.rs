@@ -126,3 +126,101 @@ pub fn learn_seg_weights(
     }
     Ok((Weights(out), info))
 }
+
+/// One example of the pose experiment: a frame, its car model and the
+/// ground-truth segmentation (superpixel labels), searched over `space`.
+pub struct PoseExample {
+    /// The image, prepared.
+    pub frame: Frame,
+    /// The wireframe's models for the frame's camera.
+    pub model: crate::shape::CarModel3d,
+    /// The true segmentation.
+    pub labels: Vec<bool>,
+    /// The pose grid.
+    pub space: geometry::PoseSpace,
+}
+
+/// Pose given the true segmentation (the paper's second experiment kind)
+/// as a structured-SVM model: `Ψ(x, T)` is the pose part of the joint
+/// features (`Ψ3..5`; the others are constant in `T` and left 0), the loss
+/// the azimuth loss `Δ2` (bnb-pose's [`bnb_pose::AzimuthLoss`]), and the
+/// oracle branch and bound over the grid's leaf centres of
+/// `w·S(T) + Δ2(T)` — exact on the grid when the search finishes.
+#[derive(Clone, Debug)]
+pub struct PoseExperiment {
+    /// Search settings of the oracle.
+    pub params: crate::pose::PoseParams,
+}
+
+/// `S(T) + Δ2(T)`, exact at leaf centres.
+struct LossAugmented<'a> {
+    objective: crate::pose::PoseObjective<'a>,
+    loss: bnb_pose::AzimuthLoss,
+    space: geometry::PoseSpace,
+}
+
+impl bnb_pose::Objective for LossAugmented<'_> {
+    fn score(&self, pose: &geometry::Pose) -> f64 {
+        self.objective.score(pose) + self.loss.loss(pose.azimuth)
+    }
+    fn bound(&self, cell: &geometry::PoseCell) -> f64 {
+        if self.space.split_dim(cell).is_none() {
+            self.score(&cell.centre())
+        } else {
+            self.objective.bound(cell) + self.loss.bound(cell)
+        }
+    }
+    fn score_cell(&self, cell: &geometry::PoseCell) -> f64 {
+        if self.space.split_dim(cell).is_some() {
+            f64::NEG_INFINITY
+        } else {
+            self.score(&cell.centre())
+        }
+    }
+}
+
+fn pose_weights(w: &[f64]) -> Weights {
+    Weights([0.0, 0.0, w[2].max(0.0), w[3].max(0.0), w[4].max(0.0)])
+}
+
+impl StructuredModel for PoseExperiment {
+    type Input = PoseExample;
+    type Output = geometry::Pose;
+
+    fn dim(&self) -> usize {
+        FEATURES
+    }
+
+    fn joint_feature(&self, x: &PoseExample, y: &geometry::Pose, out: &mut [f64]) {
+        let psi = PoseTerms::new(&x.frame, &x.model, y)
+            .and_then(|t| features(&x.frame, &x.labels, Some(&t), x.model.primitives()))
+            .unwrap_or([0.0; FEATURES]);
+        out.fill(0.0);
+        out[2..FEATURES].copy_from_slice(&psi[2..FEATURES]);
+    }
+
+    fn loss(&self, y_true: &geometry::Pose, y: &geometry::Pose) -> f64 {
+        bnb_pose::AzimuthLoss { target: y_true.azimuth }.loss(y.azimuth)
+    }
+
+    fn oracle(&self, w: &[f64], x: &PoseExample, y_true: &geometry::Pose) -> geometry::Pose {
+        let run = || -> crate::Result<geometry::Pose> {
+            let objective = crate::pose::PoseObjective::new(
+                &x.frame,
+                &x.model,
+                &pose_weights(w),
+                Some(&x.labels),
+                &x.space,
+                &self.params,
+            )?;
+            let la = LossAugmented {
+                objective,
+                loss: bnb_pose::AzimuthLoss { target: y_true.azimuth },
+                space: x.space,
+            };
+            let (pose, _, _) = crate::pose::best_pose(&la, &x.space, &self.params, None, None)?;
+            Ok(pose)
+        };
+        run().unwrap_or(*y_true)
+    }
+}

@@ -17,7 +17,9 @@
 //!   rises.
 //! - [`SegExperiment`]: the segmentation experiment (given the true pose)
 //!   as a structured-SVM model, area-weighted Hamming loss, exact
-//!   loss-augmented oracle.
+//!   loss-augmented oracle; [`PoseExperiment`]: the pose experiment (given
+//!   the true segmentation), azimuth loss, branch-and-bound oracle exact on
+//!   the leaf grid.
 //! - [`metrics`]: dataset-level I/U.
 //! - [`synthetic`]: the default synthetic data (train/val scenes).
 //!
@@ -26,8 +28,8 @@
 //! - [`metrics`] also holds the pose measures (VOC overlap, detection
 //!   accuracy, VOCap, oriented accuracy, 8-way azimuth).
 //!
-//! To come (issue 11): the box prior and its detector, the pose
-//! experiment's structured model, and the speed targets.
+//! To come (issue 11): the box prior and its detector, learning the pose
+//! experiment's weights at scale, and the speed targets.
 
 /// The crates this one wires together, re-exported so that a user (and
 /// the `xtask` commands) can name their types through one dependency.
@@ -51,6 +53,8 @@ pub use error::{Error, Result};
 pub use estimate::{segment_and_estimate, Estimate, EstimateParams, Model, StageTimes};
 pub use frame::{pairwise, superpixels, train_unaries, Frame, FrameParams, FrameTimings};
 pub use joint::{joint, JointMethod, JointParams, JointResult, Step};
-pub use learn::{learn_seg_weights, Labelling, SegExample, SegExperiment};
+pub use learn::{
+    learn_seg_weights, Labelling, PoseExample, PoseExperiment, SegExample, SegExperiment,
+};
 pub use pose::{best_pose, PoseObjective, PoseParams};
 pub use shape::CarModel3d;

@@ -249,3 +249,45 @@ fn alternating_minimisation_never_raises_the_energy() {
     }
     let _ = scene;
 }
+
+/// The pose experiment's loss-augmented oracle returns the grid pose that
+/// minimises `w·Ψ(T) − Δ2(T)`, as exhaustive search over the coarse grid's
+/// leaf centres finds it.
+#[test]
+fn the_pose_oracle_is_the_exhaustive_argmin_on_a_coarse_grid() {
+    use pipeline::{PoseExample, PoseExperiment};
+    let (scene, frame, model) = own_car_scene(21, (160, 120));
+    let space = coarse_space();
+    let labels = frame.majority(&scene.mask).unwrap();
+    let x = PoseExample { frame, model, labels, space };
+    let exp = PoseExperiment {
+        params: PoseParams { max_expansions: None, batch: 1, ..PoseParams::default() },
+    };
+    let value = |w: &[f64], t: &geometry::Pose| {
+        let mut psi = vec![0.0; FEATURES];
+        exp.joint_feature(&x, t, &mut psi);
+        psi.iter().zip(w).map(|(p, w)| p * w).sum::<f64>() - exp.loss(&scene.pose, t)
+    };
+    for w in [[0.0, 0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.5, 2.0, 2.0], [0.0; 5]] {
+        let got = exp.oracle(&w, &x, &scene.pose);
+        // Every leaf centre of the grid.
+        let mut best = f64::INFINITY;
+        let mut stack = vec![space.root()];
+        while let Some(c) = stack.pop() {
+            match space.split_dim(&c) {
+                None => best = best.min(value(&w, &c.centre())),
+                Some(d) => {
+                    let (a, b) = c.split(d);
+                    stack.push(a);
+                    stack.push(b);
+                }
+            }
+        }
+        assert!(
+            (value(&w, &got) - best).abs() < 1e-9,
+            "{w:?}: oracle {} vs exhaustive {best}",
+            value(&w, &got)
+        );
+    }
+    assert_eq!(exp.loss(&scene.pose, &scene.pose), 0.0);
+}
