@@ -45,6 +45,78 @@ pub(crate) struct EvalArgs {
     /// Branch-and-bound budget of each pose search (cells expanded).
     #[arg(long, default_value_t = 20_000)]
     pub(crate) max_expansions: u64,
+    /// Run the 8-way azimuth experiment (Table 3) on N views of the
+    /// 3DObject-layout set found as `3DObject/` beside `VOCdevkit/` (the
+    /// synthetic turntable set, or a real one renamed into the layout of
+    /// docs/datasets.md), spread over the set (0: not run).
+    #[arg(long, default_value_t = 0)]
+    pub(crate) azimuth8_images: usize,
+}
+
+/// Table 3: the 8-way azimuth class of the pose found given the view's
+/// mask, for No-Seg, Shape and Volume, on `n` views spread over the set.
+fn azimuth8_experiment(
+    root: &std::path::Path,
+    model: &ModelDir,
+    n: usize,
+    max_expansions: u64,
+) -> Result<serde_json::Value> {
+    use pipeline::datasets::object3d;
+    use pipeline::geometry::PoseSpace;
+    use pipeline::metrics::azimuth8;
+    use pipeline::{best_pose, Frame, PoseObjective, PoseParams, Weights};
+    let views = object3d::list(root).map_err(|e| e.to_string())?;
+    if views.is_empty() {
+        return Err(format!("{}: no 3DObject views", root.display()));
+    }
+    let step = (views.len() / n.max(1)).max(1);
+    let chosen: Vec<_> = views.iter().step_by(step).take(n).collect();
+    let space = PoseSpace::default();
+    let pp = PoseParams { max_expansions: Some(max_expansions), ..PoseParams::default() };
+    let (sw, vw) = (model.weights_of(ModelKind::Shape)?, model.weights_of(ModelKind::Volume)?);
+    let runs: [(&str, Weights, bool); 3] = [
+        ("no_seg", Weights([0.0, 0.0, 1.0, 0.0, 0.0]), false),
+        ("shape", Weights([0.0, 0.0, sw.0[2].max(1e-6), 0.0, 0.0]), true),
+        ("volume", Weights([0.0, 0.0, vw.0[2], vw.0[3], vw.0[4]]), true),
+    ];
+    let b = bar(chosen.len(), "azimuth8");
+    let mut correct = [0usize; 3];
+    for v in &chosen {
+        let img =
+            image::open(&v.image).map_err(|e| format!("{}: {e}", v.image.display()))?.to_rgb8();
+        let mask_path = v.mask.as_ref().ok_or_else(|| format!("{}: no mask", v.image.display()))?;
+        let (_, _, mask) = object3d::read_mask(mask_path).map_err(|e| e.to_string())?;
+        let frame = Frame::new(img, &model.unary, &model.frame)
+            .map_err(|e| format!("{}: {e}", v.image.display()))?;
+        let cm = CarModel3d::new(
+            &model.wireframe,
+            frame.camera,
+            model.frame.cell_size,
+            Default::default(),
+        )
+        .map_err(|e| e.to_string())?;
+        let labels = frame.majority(&mask).map_err(|e| e.to_string())?;
+        for (k, (_, w, with_seg)) in runs.iter().enumerate() {
+            let seg = with_seg.then_some(labels.as_slice());
+            let obj =
+                PoseObjective::new(&frame, &cm, w, seg, &space, &pp).map_err(|e| e.to_string())?;
+            let (pose, _, _) =
+                best_pose(&obj, &space, &pp, None, None).map_err(|e| e.to_string())?;
+            if azimuth8(pose.azimuth) == v.azimuth {
+                correct[k] += 1;
+            }
+        }
+        b.inc(1);
+    }
+    b.finish_and_clear();
+    let mut out = serde_json::Map::new();
+    for (k, (name, _, _)) in runs.iter().enumerate() {
+        out.insert((*name).into(), json!(100.0 * correct[k] as f64 / chosen.len() as f64));
+    }
+    out.insert("images".into(), json!(chosen.len()));
+    out.insert("max_expansions".into(), json!(max_expansions));
+    eprintln!("eval: azimuth8 {}", serde_json::Value::Object(out.clone()));
+    Ok(serde_json::Value::Object(out))
 }
 
 fn median_u64(mut v: Vec<u64>) -> u64 {
@@ -265,6 +337,17 @@ pub(crate) fn run(args: &EvalArgs) -> Result<()> {
     } else {
         json!({ "status": "not run (cargo xtask eval --pose-images N): pose inference at the paper's grid is too slow here yet (docs/benchmarks.md)" })
     };
+    let azimuth8 = if args.azimuth8_images > 0 {
+        let root = roots
+            .voc
+            .parent()
+            .and_then(|p| p.parent())
+            .map(|p| p.join("3DObject"))
+            .unwrap_or_default();
+        azimuth8_experiment(&root, &model, args.azimuth8_images, args.max_expansions)?
+    } else {
+        json!({ "status": "not run (cargo xtask eval --azimuth8-images N)" })
+    };
     let table: serde_json::Map<String, serde_json::Value> = iou
         .iter()
         .map(|(k, c)| {
@@ -275,6 +358,7 @@ pub(crate) fn run(args: &EvalArgs) -> Result<()> {
     let metrics = json!({
         "seg_given_gt_pose": table,
         "pose_given_gt_seg": pose_given_gt_seg,
+        "azimuth8": azimuth8,
         "joint": { "status": "not run: needs pose inference" },
         "timing": { "frames_s": frames_s, "segmentation_s": seg_s, "total_s": start.elapsed().as_secs_f64(),
                     "per_image_frame_s": frames_s / val.len() as f64 },
