@@ -422,7 +422,22 @@ pub(crate) fn run(args: &EvalArgs) -> Result<()> {
         md += "Not run (`cargo xtask eval --pose-images N` runs it on N images): one search over the paper's 2.1 M-leaf grid takes \
                minutes per image here (see `docs/benchmarks.md`).\n\n";
     }
-    md += "## Tables 3 and 5 — 8-way azimuth, joint inference\n\nNot run yet (`metrics.json` marks them `not run`).\n\n";
+    md += "## Table 3 — 8-way azimuth on the 3DObject-layout set (%)\n\n";
+    if let Some(a) = azimuth8.as_object().filter(|o| o.contains_key("volume")) {
+        md += &format!(
+            "{} views, every search stopped at {} cells.\n\n",
+            a["images"], a["max_expansions"]
+        );
+        md += "| model | ours | paper |\n| --- | ---: | ---: |\n";
+        for (name, paper) in [("no_seg", 78.13), ("shape", 85.42), ("volume", 91.67)] {
+            md +=
+                &format!("| {name} | {:.1} | {paper:.2} |\n", a[name].as_f64().unwrap_or(f64::NAN));
+        }
+        md += "\n";
+    } else {
+        md += "Not run (`cargo xtask eval --azimuth8-images N`).\n\n";
+    }
+    md += "## Table 5 — joint inference\n\nNot run yet (`metrics.json` marks it `not run`).\n\n";
     md += &format!("## Timing\n\nFrames (superpixels, unaries, HOG, pose terms): {frames_s:.1} s; segmentation: {seg_s:.1} s; total {:.1} s.\n\n", start.elapsed().as_secs_f64());
     md += "## Overlays\n\nimage | ground truth | Volume model | projected volume and wireframe at the true pose\n\n";
     for f in &overlay_files {
