@@ -194,6 +194,7 @@ fn pose_experiment(
         let mut errs: Vec<f64> = per.iter().map(|p| p.1).collect();
         errs.sort_by(f64::total_cmp);
         let thresholds = [0.1, 0.3, 0.5, 0.7, 0.9];
+        let curve: Vec<f64> = (0..=20).map(|k| detection_accuracy(&ovs, k as f64 / 20.0)).collect();
         let dets: Vec<(f64, f64, bool)> = per.iter().map(|p| (p.2, p.0, false)).collect();
         out.insert(
             name.into(),
@@ -205,6 +206,7 @@ fn pose_experiment(
                 "ap": thresholds.iter().map(|&t| (format!("{t}"), json!(average_precision(&dets, n, t)))).collect::<serde_json::Map<_, _>>(),
                 "expanded_median": median_u64(per.iter().map(|p| p.3).collect()),
                 "max_expansions": max_expansions,
+                "detection_accuracy_curve": curve,
             }),
         );
         eprintln!("eval: pose {name}: {}", out[name]);
@@ -418,6 +420,24 @@ pub(crate) fn run(args: &EvalArgs) -> Result<()> {
             );
         }
         md += "\n";
+        let curve = |n: &str| -> Vec<f64> {
+            runs[n]["detection_accuracy_curve"]
+                .as_array()
+                .map(|a| a.iter().filter_map(|v| v.as_f64()).collect())
+                .unwrap_or_default()
+        };
+        let (c0, c1, c2) = (curve("no_seg"), curve("shape"), curve("volume"));
+        let img = crate::plot::curves(&[
+            (&c0, [140, 140, 140]),
+            (&c1, [40, 90, 220]),
+            (&c2, [220, 40, 40]),
+        ]);
+        let mut bytes = Vec::new();
+        img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+            .map_err(|e| format!("detection_accuracy.png: {e}"))?;
+        write_atomic(&out.join("detection_accuracy.png"), &bytes)?;
+        md += "![detection accuracy over IoU thresholds](detection_accuracy.png)\n\n*Detection accuracy (%, y, 0–100) over the IoU threshold (x, 0–1): \
+               grey No-Seg, blue Shape, red Volume (the paper's Fig. 6).*\n\n";
     } else {
         md += "Not run (`cargo xtask eval --pose-images N` runs it on N images): one search over the paper's 2.1 M-leaf grid takes \
                minutes per image here (see `docs/benchmarks.md`).\n\n";
@@ -455,7 +475,13 @@ pub(crate) fn run(args: &EvalArgs) -> Result<()> {
             r.bg, r.car, r.mean
         );
     }
-    html += "</table><h2>Overlays</h2><p>image | ground truth | Volume | projected volume and wireframe</p>";
+    html += "</table>";
+    if pose_given_gt_seg.get("volume").is_some() {
+        html += "<h2>Detection accuracy over IoU thresholds</h2><p>grey No-Seg, blue Shape, red Volume (x: IoU threshold 0–1, y: accuracy 0–100 %)</p>\
+                 <p><img src=\"detection_accuracy.png\"></p>";
+    }
+    html +=
+        "<h2>Overlays</h2><p>image | ground truth | Volume | projected volume and wireframe</p>";
     for f in &overlay_files {
         html += &format!("<p><img src=\"{f}\"></p>");
     }

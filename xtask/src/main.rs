@@ -20,6 +20,7 @@ mod data;
 mod eval;
 mod infer;
 mod modelfile;
+mod plot;
 mod tidy;
 mod train;
 
