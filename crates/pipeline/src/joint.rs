@@ -118,14 +118,15 @@ pub fn joint(
     let up = w.restricted(ModelKind::UnaryPairwise);
     let (x0, _) = segment_given_pose(frame, None, m, &up, None)?;
     seg_s += t.elapsed().as_secs_f64();
-    let pose_for = |labels: Option<&[bool]>,
+    let objective =
+        |labels: Option<&[bool]>| PoseObjective::new(frame, model, w, labels, space, &params.pose);
+    let pose_for = |obj: &PoseObjective<'_>,
                     stop: Option<f64>,
                     exp: &mut u64,
                     secs: &mut f64|
      -> Result<(Pose, f64)> {
         let t = Instant::now();
-        let obj = PoseObjective::new(frame, model, w, labels, space, &params.pose)?;
-        let (p, s, info) = best_pose(&obj, space, &params.pose, restrict, stop)?;
+        let (p, s, info) = best_pose(obj, space, &params.pose, restrict, stop)?;
         *exp += info.expanded;
         *secs += t.elapsed().as_secs_f64();
         Ok((p, s))
@@ -150,17 +151,17 @@ pub fn joint(
     };
     match method {
         JointMethod::B1 => {
-            let (pose, _) = pose_for(Some(&x0), None, &mut expanded, &mut pose_s)?;
+            let (pose, _) = pose_for(&objective(Some(&x0))?, None, &mut expanded, &mut pose_s)?;
             let terms = PoseTerms::new(frame, model, &pose)?;
             finish(x0, pose, &terms, Vec::new(), 1, expanded, [seg_s, pose_s])
         }
         JointMethod::B2 => {
-            let (t0, _) = pose_for(None, None, &mut expanded, &mut pose_s)?;
+            let (t0, _) = pose_for(&objective(None)?, None, &mut expanded, &mut pose_s)?;
             let (x, terms) = seg_for(&t0, &mut seg_s)?;
             finish(x, t0, &terms, Vec::new(), 1, expanded, [seg_s, pose_s])
         }
         JointMethod::Alternating => {
-            let (mut pose, _) = pose_for(None, None, &mut expanded, &mut pose_s)?;
+            let (mut pose, _) = pose_for(&objective(None)?, None, &mut expanded, &mut pose_s)?;
             let mut labels = x0;
             let mut terms = PoseTerms::new(frame, model, &pose)?;
             let mut e = energy(frame, &labels, Some(&terms), m, w)?;
@@ -175,11 +176,11 @@ pub fn joint(
                 terms = t;
                 // Pose given the segmentation: keep the current pose unless
                 // the search finds a better one (refinement: E never rises).
-                let obj = PoseObjective::new(frame, model, w, Some(&labels), space, &params.pose)?;
+                let obj = objective(Some(&labels))?;
                 let current = obj.try_score(&pose)?;
                 let stop = (params.tau > 0.0).then(|| current + params.tau * (1.0 + current.abs()));
                 let before = expanded;
-                let (p, s) = pose_for(Some(&labels), stop, &mut expanded, &mut pose_s)?;
+                let (p, s) = pose_for(&obj, stop, &mut expanded, &mut pose_s)?;
                 if s > current {
                     pose = p;
                     terms = PoseTerms::new(frame, model, &pose)?;

@@ -79,10 +79,7 @@ impl StructuredModel for SegExperiment {
     }
 
     fn oracle(&self, w: &[f64], x: &SegExample, y_true: &Labelling) -> Labelling {
-        let mut ww = [0.0; FEATURES];
-        for (k, m) in self.kind.mask().iter().enumerate() {
-            ww[k] = if *m { w[k].max(0.0) } else { 0.0 };
-        }
+        let ww = nonneg(w).restricted(self.kind);
         // −Δ as unaries: the label that differs from the truth gets
         // −|S_i|/|I|; exact, since the loss is a sum over superpixels.
         let extra: Vec<[f64; 2]> = y_true
@@ -98,7 +95,7 @@ impl StructuredModel for SegExperiment {
                 }
             })
             .collect();
-        segment_given_pose(&x.frame, x.terms.as_ref(), self.primitives, &Weights(ww), Some(&extra))
+        segment_given_pose(&x.frame, x.terms.as_ref(), self.primitives, &ww, Some(&extra))
             .map(|(l, _)| Labelling { labels: l, area: y_true.area.clone() })
             .unwrap_or_else(|_| y_true.clone())
     }
@@ -120,11 +117,7 @@ pub fn learn_seg_weights(
     let model = SegExperiment { kind, primitives };
     let p = ssvm_learn::BcfwParams { nonneg: true, ..params.clone() };
     let (w, info) = ssvm_learn::bcfw(&model, data, &p, progress)?;
-    let mut out = [0.0; FEATURES];
-    for (k, m) in kind.mask().iter().enumerate() {
-        out[k] = if *m { w[k].max(0.0) } else { 0.0 };
-    }
-    Ok((Weights(out), info))
+    Ok((nonneg(&w).restricted(kind), info))
 }
 
 /// One example of the pose experiment: a frame, its car model and the
@@ -179,8 +172,18 @@ impl bnb_pose::Objective for LossAugmented<'_> {
     }
 }
 
+/// `max(0, w)` as [`Weights`] (the learner's raw weights, the model the
+/// oracle uses).
+fn nonneg(w: &[f64]) -> Weights {
+    Weights(std::array::from_fn(|k| w.get(k).copied().unwrap_or(0.0).max(0.0)))
+}
+
+/// The pose part of the weights (`w3..5`; the others do not depend on `T`).
 fn pose_weights(w: &[f64]) -> Weights {
-    Weights([0.0, 0.0, w[2].max(0.0), w[3].max(0.0), w[4].max(0.0)])
+    let mut p = nonneg(w);
+    p.0[0] = 0.0;
+    p.0[1] = 0.0;
+    p
 }
 
 impl StructuredModel for PoseExperiment {
