@@ -18,7 +18,7 @@ use pipeline::{segment_given_pose, CarModel3d, ModelKind};
 use rayon::prelude::*;
 use serde_json::json;
 
-use crate::common::{bar, workspace_root, write_atomic, Result};
+use crate::common::{bar, workspace_root, write_atomic, write_jpeg, write_png, Result};
 use crate::data::{load, roots, DataArgs};
 use crate::modelfile::ModelDir;
 use crate::train::examples;
@@ -124,19 +124,6 @@ fn median_u64(mut v: Vec<u64>) -> u64 {
     v.get(v.len() / 2).copied().unwrap_or(0)
 }
 
-/// The box of a mask, `[x0, y0, x1, y1]` inclusive (`None` if empty).
-fn mask_box(mask: &[bool], w: usize) -> Option<[f64; 4]> {
-    let mut b: Option<[f64; 4]> = None;
-    for (i, _) in mask.iter().enumerate().filter(|(_, &m)| m) {
-        let (x, y) = ((i % w) as f64, (i / w) as f64);
-        b = Some(match b {
-            None => [x, y, x, y],
-            Some(r) => [r[0].min(x), r[1].min(y), r[2].max(x), r[3].max(y)],
-        });
-    }
-    b
-}
-
 /// Experiment 2 on the first `n` samples: for No-Seg (`f_det`), Shape and
 /// Volume, the pose given the true segmentation, its projected box against
 /// the true box, and the azimuth error.
@@ -182,8 +169,8 @@ fn pose_experiment(
                 let (pose, score, info) =
                     best_pose(&obj, &space, &pp, None, None).map_err(|e| e.to_string())?;
                 let hull = PoseTerms::new(frame, &cm, &pose).map_err(|e| e.to_string())?.hull;
-                let ov = mask_box(&hull, frame.image.width() as usize)
-                    .map_or(0.0, |bx| voc_overlap(bx, s.bbox));
+                let ov = pipeline::synth::mask_bbox(&hull, frame.image.width() as usize)
+                    .map_or(0.0, |bx| voc_overlap(bx.map(f64::from), s.bbox));
                 b.inc(1);
                 Ok((ov, azimuth_error_deg(pose.azimuth, s.pose.azimuth), score, info.expanded))
             })
@@ -228,7 +215,7 @@ const PAPER_UP_CAR: f64 = 54.6;
 
 fn overlay(s: &Sample, ours: &[bool], hull: &[bool], wire: &[(f64, f64)]) -> RgbImage {
     let (w, h) = s.image.dimensions();
-    RgbImage::from_fn(4 * w, h, |px, py| {
+    let mut img = RgbImage::from_fn(4 * w, h, |px, py| {
         let (c, x) = (px / w, px % w);
         let i = (py * w + x) as usize;
         let o = s.image.get_pixel(x, py).0;
@@ -239,25 +226,14 @@ fn overlay(s: &Sample, ours: &[bool], hull: &[bool], wire: &[(f64, f64)]) -> Rgb
             2 => Rgb(if ours[i] { [o[0] / 2, o[1] / 2 + 127, o[2] / 2] } else { dim(o) }),
             _ => Rgb(if hull[i] { [o[0] / 2, o[1] / 2, o[2] / 2 + 100] } else { dim(o) }),
         }
-    })
-    .tap_wire(w, wire)
-}
-
-trait TapWire {
-    fn tap_wire(self, w: u32, wire: &[(f64, f64)]) -> Self;
-}
-
-impl TapWire for RgbImage {
-    /// Draws the visible wireframe points on the fourth panel.
-    fn tap_wire(mut self, w: u32, wire: &[(f64, f64)]) -> Self {
-        let h = self.height();
-        for &(x, y) in wire {
-            if x >= 0.0 && y >= 0.0 && (x as u32) < w && (y as u32) < h {
-                self.put_pixel(3 * w + x as u32, y as u32, Rgb([255, 255, 0]));
-            }
+    });
+    // The visible wireframe points on the fourth panel.
+    for &(x, y) in wire {
+        if x >= 0.0 && y >= 0.0 && (x as u32) < w && (y as u32) < h {
+            img.put_pixel(3 * w + x as u32, y as u32, Rgb([255, 255, 0]));
         }
-        self
     }
+    img
 }
 
 pub(crate) fn run(args: &EvalArgs) -> Result<()> {
@@ -321,17 +297,10 @@ pub(crate) fn run(args: &EvalArgs) -> Result<()> {
             .map(|p| (p.pixel.x, p.pixel.y))
             .collect();
         let img = overlay(s, &masks[3], hull, &wire);
-        let name = format!("overlays/{}.png", s.id);
-        let mut bytes = Vec::new();
-        img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
-            .map_err(|e| format!("{name}: {e}"))?;
-        write_atomic(&out.join(&name), &bytes)?;
+        write_png(&out.join(format!("overlays/{}.png", s.id)), &img)?;
         // A small JPEG beside it, for the report and the docs.
         let jname = format!("overlays/{}.jpg", s.id);
-        let mut jbytes = Vec::new();
-        img.write_with_encoder(image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jbytes, 85))
-            .map_err(|e| format!("{jname}: {e}"))?;
-        write_atomic(&out.join(&jname), &jbytes)?;
+        write_jpeg(&out.join(&jname), &img, 85)?;
         overlay_files.push(jname);
     }
     let pose_given_gt_seg = if args.pose_images > 0 {
@@ -432,10 +401,7 @@ pub(crate) fn run(args: &EvalArgs) -> Result<()> {
             (&c1, [40, 90, 220]),
             (&c2, [220, 40, 40]),
         ]);
-        let mut bytes = Vec::new();
-        img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
-            .map_err(|e| format!("detection_accuracy.png: {e}"))?;
-        write_atomic(&out.join("detection_accuracy.png"), &bytes)?;
+        write_png(&out.join("detection_accuracy.png"), &img)?;
         md += "![detection accuracy over IoU thresholds](detection_accuracy.png)\n\n*Detection accuracy (%, y, 0–100) over the IoU threshold (x, 0–1): \
                grey No-Seg, blue Shape, red Volume (the paper's Fig. 6).*\n\n";
     } else {

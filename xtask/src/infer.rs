@@ -15,7 +15,7 @@ use pipeline::{
 };
 use serde::{Deserialize, Serialize};
 
-use crate::common::{read_text, workspace_root, write_atomic, Result};
+use crate::common::{read_text, workspace_root, write_atomic, write_png, Result};
 use crate::modelfile::ModelDir;
 
 /// `cargo xtask infer`.
@@ -168,11 +168,6 @@ pub(crate) fn run(args: &InferArgs) -> Result<()> {
         iterations: Some(iterations),
         seconds: Some(seconds),
     };
-    let png = |img: &dyn Fn(&mut Vec<u8>) -> image::ImageResult<()>, name: &str| -> Result<()> {
-        let mut bytes = Vec::new();
-        img(&mut bytes).map_err(|e| format!("{name}: {e}"))?;
-        write_atomic(&out.join(name), &bytes)
-    };
     let m_img =
         GrayImage::from_fn(w, h, |x, y| Luma([if mask[(y * w + x) as usize] { 255 } else { 0 }]));
     let wire: Vec<(u32, u32)> = cm
@@ -200,8 +195,8 @@ pub(crate) fn run(args: &InferArgs) -> Result<()> {
     for (x, y) in wire {
         ov.put_pixel(x, y, Rgb([255, 255, 0]));
     }
-    png(&|b| m_img.write_to(&mut std::io::Cursor::new(b), image::ImageFormat::Png), "mask.png")?;
-    png(&|b| ov.write_to(&mut std::io::Cursor::new(b), image::ImageFormat::Png), "overlay.png")?;
+    write_png(&out.join("mask.png"), &m_img)?;
+    write_png(&out.join("overlay.png"), &ov)?;
     write_atomic(
         &out.join("pose.json"),
         serde_json::to_string_pretty(&pf).map_err(|e| e.to_string())?.as_bytes(),

@@ -51,7 +51,7 @@ pub use blueprint::{BodyType, CarModel, CarParams, Part};
 pub use error::{Error, Result};
 pub use rng::Rng;
 pub use scene::{
-    render_scene, render_scene_with, render_scenes, scene_geometry, CarSource, Scene,
+    mask_bbox, render_scene, render_scene_with, render_scenes, scene_geometry, CarSource, Scene,
     SceneGeometry, SceneOverrides, SceneParams, ViewpointTable, CAR_OBJECT,
 };
 pub use turntable::{TurntableParams, ViewIndex};

@@ -379,7 +379,7 @@ pub fn render_scene_with(params: &SceneParams, seed: u64, fixed: &SceneOverrides
     let image = post_process(&frame.colour, w, h, params, &mut Rng::stream(seed, 4));
     let visible = mask.iter().filter(|&&m| m).count();
     let total = amodal.iter().filter(|&&m| m).count();
-    let bbox = bbox_of(&mask, w);
+    let bbox = mask_bbox(&mask, w);
     let truncated = touches_border(&amodal, w, h)
         || model.mesh.vertices().iter().any(|&v| match camera.project(v, &pose) {
             Some(q) => q.x < 0.0 || q.y < 0.0 || q.x > w as f64 || q.y > h as f64,
@@ -527,7 +527,7 @@ fn build_geometry(
     // Clutter: objects on the ground, kept off the road and away from the
     // car, and not in front of it (occluders are placed on purpose below).
     let cam_centre = Camera::centre(&pose);
-    let car_box = bbox_of(&amodal, params.width as usize);
+    let car_box = mask_bbox(&amodal, params.width as usize);
     let count =
         params.clutter.0 + env.below((params.clutter.1 - params.clutter.0 + 1) as usize) as u32;
     let view_dir = (-cam_centre.truncate()).normalize_or_zero();
@@ -845,8 +845,9 @@ fn in_front_of_car(
     !(hi.x < x0 as f64 || lo.x > x1 as f64 + 1.0 || hi.y < y0 as f64 || lo.y > y1 as f64 + 1.0)
 }
 
-/// Inclusive pixel box of a mask.
-pub(crate) fn bbox_of(mask: &[bool], w: usize) -> Option<[u32; 4]> {
+/// The box `[x0, y0, x1, y1]` (inclusive, 0-based) of the true pixels of a
+/// row-major mask `w` pixels wide; `None` if there are none.
+pub fn mask_bbox(mask: &[bool], w: usize) -> Option<[u32; 4]> {
     let mut b: Option<[u32; 4]> = None;
     for (i, _) in mask.iter().enumerate().filter(|(_, &m)| m) {
         let (x, y) = ((i % w) as u32, (i / w) as u32);
