@@ -14,14 +14,14 @@ use clap::Args;
 use image::{Rgb, RgbImage};
 use pipeline::datasets::{Sample, Split};
 use pipeline::metrics::IouCounts;
-use pipeline::{segment_given_pose, CarModel3d, ModelKind};
+use pipeline::{segment_given_pose, ModelKind};
 use rayon::prelude::*;
 use serde_json::json;
 
 use crate::common::{bar, workspace_root, write_atomic, write_jpeg, write_png, Result};
 use crate::data::{load, roots, DataArgs};
 use crate::modelfile::ModelDir;
-use crate::train::examples;
+use crate::train::{examples, CarModels};
 
 /// `cargo xtask eval`.
 #[derive(Args, Clone, Debug)]
@@ -56,6 +56,7 @@ pub(crate) struct EvalArgs {
 /// Table 3: the 8-way azimuth class of the pose found given the view's
 /// mask, for No-Seg, Shape and Volume, on `n` views spread over the set.
 fn azimuth8_experiment(
+    models: &CarModels<'_>,
     root: &std::path::Path,
     model: &ModelDir,
     n: usize,
@@ -88,13 +89,7 @@ fn azimuth8_experiment(
         let (_, _, mask) = object3d::read_mask(mask_path).map_err(|e| e.to_string())?;
         let frame = Frame::new(img, &model.unary, &model.frame)
             .map_err(|e| format!("{}: {e}", v.image.display()))?;
-        let cm = CarModel3d::new(
-            &model.wireframe,
-            frame.camera,
-            model.frame.cell_size,
-            Default::default(),
-        )
-        .map_err(|e| e.to_string())?;
+        let cm = models.get(frame.camera)?;
         let labels = frame.majority(&mask).map_err(|e| e.to_string())?;
         for (k, (_, w, with_seg)) in runs.iter().enumerate() {
             let seg = with_seg.then_some(labels.as_slice());
@@ -128,6 +123,7 @@ fn median_u64(mut v: Vec<u64>) -> u64 {
 /// Volume, the pose given the true segmentation, its projected box against
 /// the true box, and the azimuth error.
 fn pose_experiment(
+    models: &CarModels<'_>,
     data: &[(pipeline::SegExample, pipeline::Labelling)],
     val: &[Sample],
     model: &ModelDir,
@@ -156,13 +152,7 @@ fn pose_experiment(
             .zip(&val[..n])
             .map(|((x, y), s)| {
                 let frame = &x.frame;
-                let cm = CarModel3d::new(
-                    &model.wireframe,
-                    frame.camera,
-                    model.frame.cell_size,
-                    Default::default(),
-                )
-                .map_err(|e| e.to_string())?;
+                let cm = models.get(frame.camera)?;
                 let seg = with_seg.then_some(y.labels.as_slice());
                 let obj = PoseObjective::new(frame, &cm, &w, seg, &space, &pp)
                     .map_err(|e| e.to_string())?;
@@ -245,7 +235,8 @@ pub(crate) fn run(args: &EvalArgs) -> Result<()> {
     let (val, counts) = load(&roots, &conv, Split::Val)?;
     eprintln!("eval: {} val samples from {desc}", val.len());
     let t = Instant::now();
-    let data = examples(&val, &model.unary, &model.frame, &model.wireframe, "frames")?;
+    let models = CarModels::new(&model.wireframe, model.frame.cell_size);
+    let data = examples(&models, &val, &model.unary, &model.frame, "frames")?;
     let frames_s = t.elapsed().as_secs_f64();
     let m = model.wireframe.primitives.len();
     let kinds = [ModelKind::Unary, ModelKind::UnaryPairwise, ModelKind::Shape, ModelKind::Volume];
@@ -285,9 +276,7 @@ pub(crate) fn run(args: &EvalArgs) -> Result<()> {
     let mut overlay_files = Vec::new();
     for (k, ((masks, hull), s)) in per.iter().zip(&val).enumerate().take(args.overlays) {
         let camera = data[k].0.frame.camera;
-        let cm =
-            CarModel3d::new(&model.wireframe, camera, model.frame.cell_size, Default::default())
-                .map_err(|e| e.to_string())?;
+        let cm = models.get(camera)?;
         let wire: Vec<(f64, f64)> = cm
             .shape
             .project(&s.pose)
@@ -304,7 +293,14 @@ pub(crate) fn run(args: &EvalArgs) -> Result<()> {
         overlay_files.push(jname);
     }
     let pose_given_gt_seg = if args.pose_images > 0 {
-        pose_experiment(&data, &val, &model, args.pose_images.min(val.len()), args.max_expansions)?
+        pose_experiment(
+            &models,
+            &data,
+            &val,
+            &model,
+            args.pose_images.min(val.len()),
+            args.max_expansions,
+        )?
     } else {
         json!({ "status": "not run (cargo xtask eval --pose-images N): pose inference at the paper's grid is too slow here yet (docs/benchmarks.md)" })
     };
@@ -315,7 +311,7 @@ pub(crate) fn run(args: &EvalArgs) -> Result<()> {
             .and_then(|p| p.parent())
             .map(|p| p.join("3DObject"))
             .unwrap_or_default();
-        azimuth8_experiment(&root, &model, args.azimuth8_images, args.max_expansions)?
+        azimuth8_experiment(&models, &root, &model, args.azimuth8_images, args.max_expansions)?
     } else {
         json!({ "status": "not run (cargo xtask eval --azimuth8-images N)" })
     };

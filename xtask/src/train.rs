@@ -55,12 +55,44 @@ pub(crate) fn default_wireframe() -> Result<Wireframe> {
     Wireframe::from_mesh(&car.mesh, &ExtractParams::default()).map_err(|e| e.to_string())
 }
 
+/// The wireframe's shape and volume models, built once per image size
+/// (building one computes the model's 3-D hull; a dataset has few sizes).
+pub(crate) struct CarModels<'a> {
+    wireframe: &'a Wireframe,
+    cell_size: usize,
+    built: std::sync::Mutex<std::collections::HashMap<(u32, u32), std::sync::Arc<CarModel3d>>>,
+}
+
+impl<'a> CarModels<'a> {
+    pub(crate) fn new(wireframe: &'a Wireframe, cell_size: usize) -> CarModels<'a> {
+        CarModels { wireframe, cell_size, built: Default::default() }
+    }
+
+    /// The models for a camera.
+    pub(crate) fn get(
+        &self,
+        camera: pipeline::geometry::Camera,
+    ) -> Result<std::sync::Arc<CarModel3d>> {
+        let key = (camera.width(), camera.height());
+        let mut built = self.built.lock().map_err(|_| "car model cache poisoned".to_string())?;
+        if let Some(m) = built.get(&key) {
+            return Ok(m.clone());
+        }
+        let m = std::sync::Arc::new(
+            CarModel3d::new(self.wireframe, camera, self.cell_size, Default::default())
+                .map_err(|e| e.to_string())?,
+        );
+        built.insert(key, m.clone());
+        Ok(m)
+    }
+}
+
 /// Frames of samples with the terms of their true poses, in parallel.
 pub(crate) fn examples(
+    models: &CarModels<'_>,
     samples: &[Sample],
     unary: &UnaryModel,
     fp: &FrameParams,
-    wf: &Wireframe,
     what: &str,
 ) -> Result<Vec<(SegExample, Labelling)>> {
     let b = bar(samples.len(), what);
@@ -69,8 +101,7 @@ pub(crate) fn examples(
         .map(|s| {
             let frame =
                 Frame::new(s.image.clone(), unary, fp).map_err(|e| format!("{}: {e}", s.id))?;
-            let model = CarModel3d::new(wf, frame.camera, fp.cell_size, Default::default())
-                .map_err(|e| e.to_string())?;
+            let model = models.get(frame.camera)?;
             let terms =
                 PoseTerms::new(&frame, &model, &s.pose).map_err(|e| format!("{}: {e}", s.id))?;
             let truth = Labelling::new(
@@ -120,7 +151,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
         uinfo.holdout_accuracy
     );
     let wf = default_wireframe()?;
-    let data = examples(for_weights, &unary, &fp, &wf, "frames")?;
+    let data = examples(&CarModels::new(&wf, fp.cell_size), for_weights, &unary, &fp, "frames")?;
     let m = wf.primitives.len();
     let mut weights = BTreeMap::new();
     let mut report = serde_json::Map::new();
