@@ -232,39 +232,50 @@ pub fn paper_split(
     }
     let mut counts = JoinCounts::default();
     let mut out = Vec::new();
-    for (id, flag) in ids {
-        if flag != 1 {
-            continue;
+    for (id, _) in ids.into_iter().filter(|(_, f)| *f == 1) {
+        if let Some(r) = join_id(roots, id, conv, |id| sbd_ids.contains(id), &mut counts)? {
+            out.push(r);
         }
-        counts.listed += 1;
-        let rp = roots.record(&id);
-        if !rp.exists() {
-            continue;
-        }
-        counts.with_record += 1;
-        let rec = P3dRecord::read(&rp)?;
-        let cars: Vec<&P3dObject> = rec.objects.iter().filter(|o| o.class == "car").collect();
-        let [car] = cars.as_slice() else { continue };
-        counts.one_car += 1;
-        let Some(vp) = car.viewpoint.filter(|v| v.is_fine()) else { continue };
-        counts.fine_viewpoint += 1;
-        let mask_path = roots.cls(&id);
-        if !mask_path.exists() || !sbd_ids.contains(&id) {
-            continue;
-        }
-        counts.in_sbd += 1;
-        let pose =
-            conv.to_pose(&vp, rec.width, rec.height).map_err(|e| format(&rp, e.to_string()))?;
-        out.push(SampleRef {
-            image_path: roots.image(&id),
-            mask_path,
-            object: (*car).clone(),
-            size: (rec.width, rec.height),
-            pose,
-            id,
-        });
     }
     Ok((out, counts))
+}
+
+/// One listed id through the filter of [`paper_split`] (counting the
+/// steps it passes): `None` when a step drops it, an error when its record
+/// does not read or its viewpoint does not convert.
+fn join_id(
+    roots: &DatasetRoots,
+    id: String,
+    conv: &PoseConversion,
+    in_sbd_lists: impl Fn(&str) -> bool,
+    counts: &mut JoinCounts,
+) -> Result<Option<SampleRef>> {
+    counts.listed += 1;
+    let rp = roots.record(&id);
+    if !rp.exists() {
+        return Ok(None);
+    }
+    counts.with_record += 1;
+    let rec = P3dRecord::read(&rp)?;
+    let cars: Vec<&P3dObject> = rec.objects.iter().filter(|o| o.class == "car").collect();
+    let [car] = cars.as_slice() else { return Ok(None) };
+    counts.one_car += 1;
+    let Some(vp) = car.viewpoint.filter(|v| v.is_fine()) else { return Ok(None) };
+    counts.fine_viewpoint += 1;
+    let mask_path = roots.cls(&id);
+    if !mask_path.exists() || !in_sbd_lists(&id) {
+        return Ok(None);
+    }
+    counts.in_sbd += 1;
+    let pose = conv.to_pose(&vp, rec.width, rec.height).map_err(|e| format(&rp, e.to_string()))?;
+    Ok(Some(SampleRef {
+        image_path: roots.image(&id),
+        mask_path,
+        object: (*car).clone(),
+        size: (rec.width, rec.height),
+        pose,
+        id,
+    }))
 }
 
 /// Image encoding of a written dataset.
@@ -470,43 +481,21 @@ pub fn check(roots: &DatasetRoots, conv: &PoseConversion) -> Vec<Problem> {
                 continue;
             }
         };
-        for (id, flag) in ids.into_iter().filter(|(_, f)| *f == 1) {
-            let _ = flag;
+        for (id, _) in ids.into_iter().filter(|(_, f)| *f == 1) {
             let img = roots.image(&id);
             if !img.exists() {
                 push(Error::Missing { path: img, what: "image of a listed id" });
                 continue;
             }
-            let rp = roots.record(&id);
-            let rec = match P3dRecord::read(&rp) {
-                Ok(r) => r,
-                Err(Error::Missing { .. }) => continue, // not every VOC car has a record
+            // The same filter as the join (the SBD lists aside: a mask file
+            // is enough to be checked).
+            let r = match join_id(roots, id, conv, |_| true, &mut JoinCounts::default()) {
+                Ok(Some(r)) => r,
+                Ok(None) => continue,
                 Err(e) => {
                     push(e);
                     continue;
                 }
-            };
-            let cars: Vec<&P3dObject> = rec.objects.iter().filter(|o| o.class == "car").collect();
-            let [car] = cars.as_slice() else { continue };
-            let Some(vp) = car.viewpoint.filter(|v| v.is_fine()) else { continue };
-            let pose = match conv.to_pose(&vp, rec.width, rec.height) {
-                Ok(p) => p,
-                Err(e) => {
-                    push(format(&rp, e.to_string()));
-                    continue;
-                }
-            };
-            let mask_path = roots.cls(&id);
-            if !mask_path.exists() {
-                continue;
-            }
-            let r = SampleRef {
-                id,
-                image_path: img,
-                mask_path,
-                object: (*car).clone(),
-                size: (rec.width, rec.height),
-                pose,
             };
             if let Err(e) = r.load() {
                 push(e);
