@@ -249,27 +249,8 @@ mod count_tests {
     #[test]
     #[allow(clippy::print_stdout)]
     fn wireframe_box_keeps_few_vertices() {
-        let boxes = [([-2.3, -0.9, -0.7], [2.3, 0.9, 0.05]), ([-1.2, -0.8, 0.05], [1.0, 0.8, 0.7])];
-        let mut pts = Vec::new();
-        for (lo, hi) in boxes {
-            let c = |i: usize| {
-                DVec3::new(
-                    if i & 1 == 0 { lo[0] } else { hi[0] },
-                    if i & 2 == 0 { lo[1] } else { hi[1] },
-                    if i & 4 == 0 { lo[2] } else { hi[2] },
-                )
-            };
-            for i in 0..8 {
-                for bit in [1, 2, 4] {
-                    if i & bit == 0 {
-                        let (a, b) = (c(i), c(i | bit));
-                        for k in 0..=40 {
-                            pts.push(a + (b - a) * (k as f64 / 40.0));
-                        }
-                    }
-                }
-            }
-        }
+        // The two-box car sampled densely (about 40 points per long edge).
+        let pts = crate::synthetic::box_car_points(0.05).expect("a valid step");
         let v = hull_vertices(&pts);
         println!("box wireframe: {} of {} points are hull vertices", v.len(), pts.len());
 
