@@ -386,6 +386,32 @@ impl PoseSpace {
         cell
     }
 
+    /// The leaf cell that holds `pose` (the lower half on a shared face),
+    /// found by the search's own bisections; `None` if the pose is outside
+    /// the root (azimuths are taken modulo a turn into the root's range
+    /// first when the root spans one).
+    pub fn leaf_containing(&self, pose: &Pose) -> Option<PoseCell> {
+        let depths = self.leaf_depths();
+        let mut cell = self.root;
+        for d in Dim::ALL {
+            let k = d as usize;
+            let mut iv = self.root.get(d);
+            let mut x = pose.get(d);
+            if d == Dim::Azimuth && iv.width() >= std::f64::consts::TAU * (1.0 - 1e-12) {
+                x = iv.lo() + (x - iv.lo()).rem_euclid(std::f64::consts::TAU);
+            }
+            if !(x >= iv.lo() && x <= iv.hi()) {
+                return None;
+            }
+            for _ in 0..depths[k] {
+                let (lo, hi) = iv.bisect();
+                iv = if x <= lo.hi() { lo } else { hi };
+            }
+            cell.dims[k] = iv;
+        }
+        Some(cell)
+    }
+
     /// The leaf with flat index `i` (`< leaf_count`), parameters in [`Dim`]
     /// order with the last one varying fastest.
     pub fn leaf_at(&self, mut i: u64) -> PoseCell {
@@ -428,6 +454,24 @@ mod tests {
         }
         assert_eq!(cell, s.leaf([63, 3, 0, 31, 15, 15]));
         assert_eq!(cell, s.leaf_at(s.leaf_count() - 1));
+    }
+
+    #[test]
+    fn leaf_containing_finds_the_grid_leaf() {
+        let s = PoseSpace::default();
+        for i in (0..s.leaf_count()).step_by(9973) {
+            let leaf = s.leaf_at(i);
+            // The centre and a point near a corner both land in the leaf.
+            let c = leaf.centre();
+            assert_eq!(s.leaf_containing(&c), Some(leaf));
+            let near = leaf.lerp([0.01, 0.99, 0.5, 0.02, 0.98, 0.03]);
+            assert_eq!(s.leaf_containing(&near), Some(leaf));
+            // An azimuth a whole turn away is the same leaf.
+            let turned = Pose { azimuth: c.azimuth + 2.0 * PI, ..c };
+            assert_eq!(s.leaf_containing(&turned), Some(leaf));
+        }
+        let far = Pose { depth: 1e3, ..s.root().centre() };
+        assert_eq!(s.leaf_containing(&far), None);
     }
 
     #[test]

@@ -2,7 +2,7 @@
 //! (the model's own car, so the pose is exactly recoverable): prints the
 //! found and the true pose, the cells expanded and the time.
 //!
-//! `cargo run --release -p pipeline --example pose_given_mask -- [--scenes N] [--seed S] [--max-expansions K] [--w3 A --w4 B --w5 C]`
+//! `cargo run --release -p pipeline --example pose_given_mask -- [--scenes N] [--seed S] [--max-expansions K] [--exact-leaves] [--paper-volume] [--explain] [--w3 A --w4 B --w5 C]`
 //! prints last `azimuth_err_deg=… depth_err_m=… expanded=… seconds=…` (medians).
 
 #![allow(clippy::print_stdout)]
@@ -80,8 +80,15 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         let frame = Frame::new(s.image.clone(), &unary, &fp)?;
         let labels = frame.majority(&s.mask)?;
         let w = Weights([0.0, 0.0, get_f("--w3", 1.0), get_f("--w4", 4.0), get_f("--w5", 4.0)]);
+        let leaf_value = if args.iter().any(|a| a == "--exact-leaves") {
+            pipeline::LeafValue::CentreScore
+        } else {
+            pipeline::LeafValue::Bound
+        };
         let pp = PoseParams {
             max_expansions: Some(get("--max-expansions", 200_000)),
+            leaf_value,
+            paper_volume_bound: args.iter().any(|a| a == "--paper-volume"),
             ..PoseParams::default()
         };
         let obj = PoseObjective::new(&frame, &model, &w, Some(&labels), &space, &pp)?;
@@ -106,6 +113,25 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             info.expanded,
             info.stop
         );
+        if args.iter().any(|a| a == "--explain") {
+            // The bound and exact score of the found leaf and of the true
+            // pose's leaf, per term.
+            let found_leaf = space.leaf_containing(&pose).ok_or("found pose off the grid")?;
+            let true_leaf = space.leaf_containing(&s.pose).ok_or("true pose off the grid")?;
+            for (k, name) in [(2usize, "shape"), (3, "inside"), (4, "outside")] {
+                let mut wk = Weights([0.0; 5]);
+                wk.0[k] = w.0[k];
+                let o = PoseObjective::new(&frame, &model, &wk, Some(&labels), &space, &pp)?;
+                println!(
+                    "  {name:8} found leaf: bound {:.4} centre {:.4} | true leaf: bound {:.4} centre {:.4} truth {:.4}",
+                    o.try_bound(&found_leaf)?,
+                    o.try_score(&found_leaf.centre())?,
+                    o.try_bound(&true_leaf)?,
+                    o.try_score(&true_leaf.centre())?,
+                    o.try_score(&s.pose)?,
+                );
+            }
+        }
         az.push(da);
         dp.push((pose.depth - s.pose.depth).abs());
         ex.push(info.expanded as f64);

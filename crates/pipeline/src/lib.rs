@@ -28,8 +28,9 @@
 //! - [`metrics`] also holds the pose measures (VOC overlap, detection
 //!   accuracy, VOCap, oriented accuracy, 8-way azimuth).
 //!
-//! To come (issue 11): the box prior and its detector, learning the pose
-//! experiment's weights at scale, and the speed targets.
+//! - [`box_prior`]: the pose cell a detection box restricts the search to
+//!   (the paper's "-DPM" rows), and [`Detector`], a HOG sliding-window
+//!   linear detector standing in for the paper's DPM.
 
 /// The crates this one wires together, re-exported so that a user (and
 /// the `xtask` commands) can name their types through one dependency.
@@ -37,6 +38,8 @@ pub use {
     appearance, datasets, geometry, glam, hog3d, ssvm_learn, superpixel, synth, volume_bounds,
 };
 
+mod boxprior;
+mod detector;
 pub mod energy;
 mod error;
 mod estimate;
@@ -48,6 +51,10 @@ mod pose;
 mod shape;
 pub mod synthetic;
 
+pub use boxprior::{box_prior, model_box, BoxPriorParams};
+pub use detector::{
+    Component, Detection, Detector, DetectorImage, DetectorParams, DETECTOR_VERSION,
+};
 pub use energy::{segment_given_pose, ModelKind, PoseTerms, Weights};
 pub use error::{Error, Result};
 pub use estimate::{segment_and_estimate, Estimate, EstimateParams, Model, StageTimes};
@@ -56,5 +63,5 @@ pub use joint::{joint, JointMethod, JointParams, JointResult, Step};
 pub use learn::{
     learn_seg_weights, Labelling, PoseExample, PoseExperiment, SegExample, SegExperiment,
 };
-pub use pose::{best_pose, PoseObjective, PoseParams};
+pub use pose::{best_pose, LeafValue, PoseObjective, PoseParams};
 pub use shape::CarModel3d;

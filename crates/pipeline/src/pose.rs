@@ -27,6 +27,23 @@ pub struct PoseParams {
     /// each and matter only for pruning and for a budgeted search's best
     /// pose). The optimal leaf is the same either way.
     pub score_leaves_only: bool,
+    /// What a leaf cell is worth to the search.
+    pub leaf_value: LeafValue,
+}
+
+/// The value branch and bound gives a leaf cell of the pose grid.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum LeafValue {
+    /// The paper's search (§6.2): a leaf is worth its bound, so the search
+    /// stops at the first leaf it pops and returns that leaf's centre (the
+    /// leaf of largest bound). Fast, and the reported score is re-computed
+    /// exactly at the returned pose.
+    Bound,
+    /// A leaf is worth the exact score at its centre: the search returns the
+    /// best leaf centre of the grid, what exhaustive search over the leaf
+    /// centres would, at the price of expanding every cell whose bound
+    /// exceeds that score.
+    CentreScore,
 }
 
 impl Default for PoseParams {
@@ -36,6 +53,7 @@ impl Default for PoseParams {
             max_expansions: Some(200_000),
             batch: 8,
             score_leaves_only: true,
+            leaf_value: LeafValue::CentreScore,
         }
     }
 }
@@ -68,6 +86,7 @@ pub struct PoseObjective<'a> {
     kind: BoundKind,
     space: PoseSpace,
     leaves_only: bool,
+    leaf_value: LeafValue,
     /// A number no other objective of this process has (the leaf cache's
     /// key; an address could be reused by the next objective).
     id: u64,
@@ -111,6 +130,7 @@ impl<'a> PoseObjective<'a> {
             kind,
             space: *space,
             leaves_only: params.score_leaves_only,
+            leaf_value: params.leaf_value,
             id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         })
     }
@@ -153,11 +173,21 @@ impl<'a> PoseObjective<'a> {
     /// # Errors
     /// The volume model's errors.
     pub fn try_bound(&self, cell: &PoseCell) -> Result<f64> {
-        if self.space.split_dim(cell).is_none() {
+        let leaf = self.space.split_dim(cell).is_none();
+        if leaf && self.leaf_value == LeafValue::CentreScore {
             let s = self.try_score(&cell.centre())?;
             LAST_LEAF.with(|l| l.set(Some((self.id, *cell, s))));
             return Ok(s);
         }
+        let b = self.interval_bound(cell)?;
+        if leaf {
+            LAST_LEAF.with(|l| l.set(Some((self.id, *cell, b))));
+        }
+        Ok(b)
+    }
+
+    /// The sound interval bound of the score over a cell.
+    fn interval_bound(&self, cell: &PoseCell) -> Result<f64> {
         let (w, m, n) = (&self.w.0, self.m(), self.n());
         Ok(match &self.seg {
             None => w[2] * self.model.shape.bound_det(&self.frame.map, cell) / m,
@@ -228,5 +258,8 @@ pub fn best_pose(
         ..SearchParams::default()
     };
     let (sol, info) = search(objective, space, &sp)?;
-    Ok((sol.pose, sol.score, info))
+    // With `LeafValue::Bound` the search's score of a leaf is its bound:
+    // report the exact score of the returned pose.
+    let score = objective.score(&sol.pose);
+    Ok((sol.pose, score, info))
 }

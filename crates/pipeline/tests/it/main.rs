@@ -11,12 +11,14 @@ use pipeline::energy::{energy, features, FEATURES};
 use pipeline::metrics::IouCounts;
 use pipeline::{
     best_pose, joint, pairwise, segment_given_pose, superpixels, CarModel3d, Frame, FrameParams,
-    FrameTimings, JointMethod, JointParams, Labelling, ModelKind, PoseObjective, PoseParams,
-    PoseTerms, SegExample, SegExperiment, Weights,
+    FrameTimings, JointMethod, JointParams, Labelling, LeafValue, ModelKind, PoseObjective,
+    PoseParams, PoseTerms, SegExample, SegExperiment, Weights,
 };
 use ssvm_learn::StructuredModel;
 use superpixel::{RegionGraph, Segmentation};
 use synth::{CarParams, SceneOverrides, SceneParams};
+
+mod boxes;
 
 struct Rng(u64);
 impl Rng {
@@ -214,6 +216,22 @@ fn branch_and_bound_equals_exhaustive_search_on_a_coarse_grid() {
                 ex.pose
             );
             assert!((ex.bound - ex.score).abs() < 1e-9, "a leaf's bound is its centre's score");
+            // The paper's search: a leaf is worth its bound, and the search
+            // returns the leaf of largest bound.
+            let pb = PoseParams { leaf_value: LeafValue::Bound, ..pp.clone() };
+            let obj = PoseObjective::new(&frame, &model, &w, seg, &space, &pb).unwrap();
+            let (pose, score, _) = best_pose(&obj, &space, &pb, None, None).unwrap();
+            let ex = bnb_pose::exhaustive(&obj, &space, 1 << 20).unwrap();
+            let leaf = space.leaf_containing(&pose).unwrap();
+            assert!(
+                (obj.try_bound(&leaf).unwrap() - ex.bound).abs() < 1e-9,
+                "{w:?}: B&B leaf bound {} at {pose:?}, exhaustive {} at {:?}",
+                obj.try_bound(&leaf).unwrap(),
+                ex.bound,
+                ex.cell
+            );
+            // Its score is the exact score of the returned pose.
+            assert!((score - obj.try_score(&pose).unwrap()).abs() < 1e-12);
         }
     }
 }

@@ -1,0 +1,85 @@
+//! Trains the sliding-window detector on synthetic scenes and reports how
+//! often its best box overlaps the car on new ones.
+//!
+//! `cargo run --release -p pipeline --example detector -- [--train N] [--test M] [--c C] [--components K]`
+//! prints last `hit_rate=… mean_iou=… train_seconds=… seconds=…` (seconds: detection per image).
+
+#![allow(clippy::print_stdout)]
+
+use std::process::ExitCode;
+use std::time::Instant;
+
+use pipeline::metrics::voc_overlap;
+use pipeline::{Detector, DetectorImage, DetectorParams};
+use synth::SceneParams;
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let get = |name: &str, d: f64| -> f64 {
+        args.iter()
+            .position(|a| a == name)
+            .and_then(|i| args.get(i + 1))
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(d)
+    };
+    let (ntrain, ntest) = (get("--train", 100.0) as u64, get("--test", 40.0) as u64);
+    let params = SceneParams::default();
+    let scenes: Vec<_> = (0..ntrain + ntest)
+        .map(|k| synth::render_scene(&params, 1000 + k))
+        .collect::<Result<_, _>>()?;
+    let (train, test) = scenes.split_at(ntrain as usize);
+    let imgs: Vec<DetectorImage<'_>> = train
+        .iter()
+        .map(|s| DetectorImage {
+            image: &s.image,
+            boxes: s.bbox.map(|b| b.map(f64::from)).into_iter().collect(),
+        })
+        .collect();
+    let d = DetectorParams::default();
+    let dp = DetectorParams {
+        c: get("--c", d.c),
+        components: get("--components", d.components as f64) as usize,
+        ..d
+    };
+    let t = Instant::now();
+    let det = Detector::train(&imgs, &dp)?;
+    let train_s = t.elapsed().as_secs_f64();
+    let (mut hits, mut sum, mut secs) = (0, 0.0, 0.0);
+    for s in test {
+        let t = Instant::now();
+        let best = det.best(&s.image)?;
+        secs += t.elapsed().as_secs_f64();
+        let ov = match (best, s.bbox) {
+            (Some(b), Some(g)) => voc_overlap(b.bbox, g.map(f64::from)),
+            _ => 0.0,
+        };
+        if args.iter().any(|a| a == "--verbose") {
+            println!(
+                "{}: truth {:?} best {:?} iou {ov:.2}",
+                s.seed,
+                s.bbox,
+                best.map(|b| (b.bbox.map(|v| v.round()), b.score, b.component))
+            );
+        }
+        hits += usize::from(ov > 0.5);
+        sum += ov;
+    }
+    let n = test.len().max(1) as f64;
+    println!(
+        "hit_rate={:.3} mean_iou={:.3} train_seconds={train_s:.1} seconds={:.3}",
+        hits as f64 / n,
+        sum / n,
+        secs / n
+    );
+    Ok(())
+}

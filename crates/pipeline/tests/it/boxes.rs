@@ -1,0 +1,131 @@
+//! The box prior and the sliding-window detector.
+
+use geometry::{Dim, PoseSpace};
+use hog3d::{ExtractParams, Wireframe};
+use pipeline::metrics::voc_overlap;
+use pipeline::{
+    box_prior, model_box, BoxPriorParams, CarModel3d, Detector, DetectorImage, DetectorParams,
+};
+use synth::{CarParams, SceneOverrides, SceneParams};
+
+fn scene_params() -> SceneParams {
+    SceneParams {
+        width: 320,
+        height: 240,
+        occluder_probability: 0.0,
+        truncation_probability: 0.0,
+        min_car_pixels: 1500,
+        ..SceneParams::default()
+    }
+}
+
+fn sedan_model(params: &SceneParams) -> CarModel3d {
+    let car = CarParams::mean_sedan().build().unwrap();
+    let wf = Wireframe::from_mesh(&car.mesh, &ExtractParams::default()).unwrap();
+    CarModel3d::new(&wf, params.camera().unwrap(), 8, volume_bounds::AlphaParams::default())
+        .unwrap()
+}
+
+/// The prior from the true box keeps the true pose's depth and `(u, v)`.
+#[test]
+fn the_prior_of_the_true_box_holds_the_true_pose() {
+    let params = scene_params();
+    let model = sedan_model(&params);
+    let car = CarParams::mean_sedan().build().unwrap();
+    let fixed = SceneOverrides {
+        car: Some((car, Some(CarParams::mean_sedan()))),
+        ..SceneOverrides::default()
+    };
+    let space = PoseSpace::default();
+    let full = space.root();
+    for seed in 1..=6u64 {
+        let s = synth::render_scene_with(&params, seed, &fixed).unwrap();
+        // The model's own box at the true pose (the visible mask's box is
+        // the same up to a pixel for an unoccluded car).
+        let bbox = model_box(&model, &s.pose).unwrap();
+        let cell = box_prior(&model, &space, bbox, &BoxPriorParams::default()).unwrap();
+        for d in [Dim::Depth, Dim::U, Dim::V] {
+            let (iv, x) = (cell.get(d), s.pose.get(d));
+            assert!(iv.lo() <= x && x <= iv.hi(), "seed {seed}: {} {x} outside {iv:?}", d.name());
+            assert!(full.get(d).contains_interval(iv), "inside the root");
+        }
+        // It narrows the search: (u, v) to 10° of 55°, depth to a few leaves.
+        let shrink = |d: Dim| cell.get(d).width() / full.get(d).width();
+        assert!(shrink(Dim::U) < 0.2 && shrink(Dim::V) < 0.2);
+        assert!(shrink(Dim::Depth) < 0.5, "seed {seed}: depth {:?}", cell.get(Dim::Depth));
+        // Azimuth and elevation are left alone.
+        assert_eq!(cell.get(Dim::Azimuth), full.get(Dim::Azimuth));
+        assert_eq!(cell.get(Dim::Elevation), full.get(Dim::Elevation));
+    }
+}
+
+#[test]
+fn bad_boxes_are_errors() {
+    let params = scene_params();
+    let model = sedan_model(&params);
+    let space = PoseSpace::default();
+    let p = BoxPriorParams::default();
+    for b in [
+        [10.0, 10.0, 5.0, 20.0],
+        [10.0, 10.0, 20.0, 10.0],
+        [f64::NAN, 0.0, 10.0, 10.0],
+        [0.0, 0.0, f64::INFINITY, 10.0],
+        // Centre far outside the image: outside the (u, v) range.
+        [5000.0, 10.0, 5100.0, 60.0],
+    ] {
+        let e = box_prior(&model, &space, b, &p).unwrap_err().to_string();
+        assert!(e.contains("box"), "{e}");
+    }
+    for bad in [
+        BoxPriorParams { min_iou: 1.0, ..p },
+        BoxPriorParams { uv_half_width_deg: 0.0, ..p },
+        BoxPriorParams { azimuth_samples: 0, ..p },
+    ] {
+        assert!(box_prior(&model, &space, [10.0, 10.0, 60.0, 40.0], &bad).is_err());
+    }
+}
+
+/// Trained on synthetic scenes, the detector's best box overlaps the car on
+/// new scenes far more often than chance, survives a JSON round trip, and
+/// rejects a file of another version.
+#[test]
+fn the_detector_finds_cars_in_new_scenes() {
+    let params = scene_params();
+    let scenes: Vec<_> =
+        (0..30u64).map(|k| synth::render_scene(&params, 500 + k).unwrap()).collect();
+    let (train, test) = scenes.split_at(22);
+    let imgs: Vec<DetectorImage<'_>> = train
+        .iter()
+        .map(|s| DetectorImage {
+            image: &s.image,
+            boxes: s.bbox.map(|b| b.map(f64::from)).into_iter().collect(),
+        })
+        .collect();
+    let dp = DetectorParams {
+        components: 2,
+        hard_negative_images: 8,
+        levels_per_octave: 3,
+        ..DetectorParams::default()
+    };
+    let det = Detector::train(&imgs, &dp).unwrap();
+    let mut hits = 0;
+    for s in test {
+        let best = det.best(&s.image).unwrap().unwrap();
+        if s.bbox.map_or(0.0, |b| voc_overlap(best.bbox, b.map(f64::from))) > 0.5 {
+            hits += 1;
+        }
+    }
+    assert!(hits >= test.len() / 2, "{hits} of {} test cars found", test.len());
+    // JSON round trip, same detections.
+    let json = serde_json::to_string(&det).unwrap();
+    let back: Detector = serde_json::from_str(&json).unwrap();
+    assert_eq!(back, det);
+    assert_eq!(back.detect(&test[0].image).unwrap(), det.detect(&test[0].image).unwrap());
+    // Another version, a malformed template.
+    let mut old = det.clone();
+    old.version += 1;
+    assert!(old.detect(&test[0].image).unwrap_err().to_string().contains("version"));
+    let mut cut = det.clone();
+    cut.components[0].weights.pop();
+    assert!(cut.detect(&test[0].image).is_err());
+}
