@@ -2,7 +2,7 @@
 //! (the model's own car, so the pose is exactly recoverable): prints the
 //! found and the true pose, the cells expanded and the time.
 //!
-//! `cargo run --release -p pipeline --example pose_given_mask -- [--scenes N] [--seed S] [--max-expansions K] [--exact-leaves] [--paper-volume] [--explain] [--w3 A --w4 B --w5 C]`
+//! `cargo run --release -p pipeline --example pose_given_mask -- [--scenes N] [--seed S] [--max-expansions K] [--exact-leaves | --pooled] [--paper-volume] [--explain] [--box] [--w3 A --w4 B --w5 C]`
 //! prints last `azimuth_err_deg=… depth_err_m=… expanded=… seconds=…` (medians).
 
 #![allow(clippy::print_stdout)]
@@ -82,6 +82,8 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         let w = Weights([0.0, 0.0, get_f("--w3", 1.0), get_f("--w4", 4.0), get_f("--w5", 4.0)]);
         let leaf_value = if args.iter().any(|a| a == "--exact-leaves") {
             pipeline::LeafValue::CentreScore
+        } else if args.iter().any(|a| a == "--pooled") {
+            pipeline::LeafValue::PooledShape
         } else {
             pipeline::LeafValue::Bound
         };
@@ -93,7 +95,13 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         };
         let obj = PoseObjective::new(&frame, &model, &w, Some(&labels), &space, &pp)?;
         let t = Instant::now();
-        let (pose, score, info) = best_pose(&obj, &space, &pp, None, None)?;
+        let restrict = if args.iter().any(|a| a == "--box") {
+            let b = s.bbox.ok_or("scene without a box")?.map(f64::from);
+            Some(pipeline::box_prior(&model, &space, b, &pipeline::BoxPriorParams::default())?)
+        } else {
+            None
+        };
+        let (pose, score, info) = best_pose(&obj, &space, &pp, restrict, None)?;
         let dt = t.elapsed().as_secs_f64();
         let truth = obj.try_score(&s.pose)?;
         let da = geometry::Pose::wrap_angle(pose.azimuth - s.pose.azimuth).to_degrees().abs();

@@ -44,6 +44,12 @@ pub enum LeafValue {
     /// centres would, at the price of expanding every cell whose bound
     /// exceeds that score.
     CentreScore,
+    /// The shape term's bound over the leaf (the best match of every
+    /// primitive within the leaf's reach: the HOG max-pooled at the grid's
+    /// scale) plus the volume terms' exact value at the centre. Every
+    /// ancestor's bound is at least this, so branch and bound returns the
+    /// leaf of largest such value.
+    PooledShape,
 }
 
 impl Default for PoseParams {
@@ -53,7 +59,7 @@ impl Default for PoseParams {
             max_expansions: Some(200_000),
             batch: 8,
             score_leaves_only: true,
-            leaf_value: LeafValue::CentreScore,
+            leaf_value: LeafValue::Bound,
         }
     }
 }
@@ -179,11 +185,34 @@ impl<'a> PoseObjective<'a> {
             LAST_LEAF.with(|l| l.set(Some((self.id, *cell, s))));
             return Ok(s);
         }
+        if leaf && self.leaf_value == LeafValue::PooledShape {
+            let v = self.pooled_leaf(cell)?;
+            LAST_LEAF.with(|l| l.set(Some((self.id, *cell, v))));
+            return Ok(v);
+        }
         let b = self.interval_bound(cell)?;
         if leaf {
             LAST_LEAF.with(|l| l.set(Some((self.id, *cell, b))));
         }
         Ok(b)
+    }
+
+    /// [`LeafValue::PooledShape`]'s value of a leaf.
+    fn pooled_leaf(&self, cell: &PoseCell) -> Result<f64> {
+        let (w, m, n) = (&self.w.0, self.m(), self.n());
+        Ok(match &self.seg {
+            None => w[2] * self.model.shape.bound_det(&self.frame.map, cell) / m,
+            Some(s) => {
+                let shape =
+                    if w[2] > 0.0 { self.model.shape.bound_det(&s.masked, cell) } else { 0.0 };
+                let v = if w[3] > 0.0 || w[4] > 0.0 {
+                    self.model.volume.terms(&s.segment, &cell.centre())?
+                } else {
+                    volume_bounds::VolumeTerms { inside: 0.0, outside: 0.0 }
+                };
+                w[2] * shape / m + w[3] * v.inside / n + w[4] * v.outside / n
+            }
+        })
     }
 
     /// The sound interval bound of the score over a cell.

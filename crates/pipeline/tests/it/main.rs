@@ -205,7 +205,12 @@ fn branch_and_bound_equals_exhaustive_search_on_a_coarse_grid() {
     let labels = frame.majority(&scene.mask).unwrap();
     for w in [Weights([0.0, 0.0, 1.0, 0.0, 0.0]), Weights([0.0, 0.0, 1.0, 3.0, 3.0])] {
         for seg in [None, Some(labels.as_slice())] {
-            let pp = PoseParams { max_expansions: None, batch: 1, ..PoseParams::default() };
+            let pp = PoseParams {
+                max_expansions: None,
+                batch: 1,
+                leaf_value: LeafValue::CentreScore,
+                ..PoseParams::default()
+            };
             let obj = PoseObjective::new(&frame, &model, &w, seg, &space, &pp).unwrap();
             let (pose, score, _) = best_pose(&obj, &space, &pp, None, None).unwrap();
             let ex = bnb_pose::exhaustive(&obj, &space, 1 << 20).unwrap();
@@ -216,22 +221,25 @@ fn branch_and_bound_equals_exhaustive_search_on_a_coarse_grid() {
                 ex.pose
             );
             assert!((ex.bound - ex.score).abs() < 1e-9, "a leaf's bound is its centre's score");
-            // The paper's search: a leaf is worth its bound, and the search
-            // returns the leaf of largest bound.
-            let pb = PoseParams { leaf_value: LeafValue::Bound, ..pp.clone() };
-            let obj = PoseObjective::new(&frame, &model, &w, seg, &space, &pb).unwrap();
-            let (pose, score, _) = best_pose(&obj, &space, &pb, None, None).unwrap();
-            let ex = bnb_pose::exhaustive(&obj, &space, 1 << 20).unwrap();
-            let leaf = space.leaf_containing(&pose).unwrap();
-            assert!(
-                (obj.try_bound(&leaf).unwrap() - ex.bound).abs() < 1e-9,
-                "{w:?}: B&B leaf bound {} at {pose:?}, exhaustive {} at {:?}",
-                obj.try_bound(&leaf).unwrap(),
-                ex.bound,
-                ex.cell
-            );
-            // Its score is the exact score of the returned pose.
-            assert!((score - obj.try_score(&pose).unwrap()).abs() < 1e-12);
+            // The paper's search (a leaf is worth its bound) and the pooled
+            // one (shape bound + exact volume): the search returns the leaf
+            // of largest value, as exhaustive search finds it, and reports
+            // the exact score of its centre.
+            for lv in [LeafValue::Bound, LeafValue::PooledShape] {
+                let pb = PoseParams { leaf_value: lv, ..pp.clone() };
+                let obj = PoseObjective::new(&frame, &model, &w, seg, &space, &pb).unwrap();
+                let (pose, score, _) = best_pose(&obj, &space, &pb, None, None).unwrap();
+                let ex = bnb_pose::exhaustive(&obj, &space, 1 << 20).unwrap();
+                let leaf = space.leaf_containing(&pose).unwrap();
+                assert!(
+                    (obj.try_bound(&leaf).unwrap() - ex.bound).abs() < 1e-9,
+                    "{w:?} {lv:?}: B&B leaf value {} at {pose:?}, exhaustive {} at {:?}",
+                    obj.try_bound(&leaf).unwrap(),
+                    ex.bound,
+                    ex.cell
+                );
+                assert!((score - obj.try_score(&pose).unwrap()).abs() < 1e-12);
+            }
         }
     }
 }
