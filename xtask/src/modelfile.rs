@@ -1,19 +1,19 @@
 //! The model folder: `model.json` (format version, frame settings, the
-//! learnt weights of every model, how it was made) beside `wireframe.json`
-//! and `unary.json`.
+//! learnt weights of every model for both experiment kinds, how it was
+//! made) beside `wireframe.json`, `unary.json` and `detector.json`.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
 use pipeline::appearance::UnaryModel;
 use pipeline::hog3d::Wireframe;
-use pipeline::{FrameParams, ModelKind, Weights};
+use pipeline::{Detector, FrameParams, ModelKind, Weights};
 use serde::{Deserialize, Serialize};
 
 use crate::common::{read_text, write_atomic, Result};
 
 /// Version of `model.json` this build reads and writes.
-pub(crate) const VERSION: u32 = 1;
+pub(crate) const VERSION: u32 = 2;
 
 #[derive(Serialize, Deserialize)]
 struct ModelJson {
@@ -21,6 +21,9 @@ struct ModelJson {
     frame: FrameParams,
     /// Weights by model name (`unary`, `unary_pairwise`, `shape`, `volume`).
     weights: BTreeMap<String, [f64; 5]>,
+    /// Weights of the pose experiment (`shape`, `volume`), learnt with the
+    /// true segmentation.
+    pose_weights: BTreeMap<String, [f64; 5]>,
     /// The command that made the folder.
     command: String,
     /// What training reported.
@@ -38,6 +41,8 @@ pub(crate) struct ModelDir {
     pub(crate) weights: BTreeMap<String, Weights>,
     pub(crate) wireframe: Wireframe,
     pub(crate) unary: UnaryModel,
+    pub(crate) detector: Detector,
+    pub(crate) pose_weights: BTreeMap<String, Weights>,
     pub(crate) command: String,
     pub(crate) training: serde_json::Value,
 }
@@ -51,16 +56,26 @@ impl ModelDir {
             .ok_or_else(|| format!("model.json: no weights for {}", kind.name()))
     }
 
+    /// The pose experiment's weights of a model (Shape or Volume).
+    pub(crate) fn pose_weights_of(&self, kind: ModelKind) -> Result<Weights> {
+        self.pose_weights
+            .get(kind.name())
+            .copied()
+            .ok_or_else(|| format!("model.json: no pose weights for {}", kind.name()))
+    }
+
     pub(crate) fn save(&self, dir: &Path) -> Result<()> {
         let m = ModelJson {
             version: VERSION,
             frame: self.frame.clone(),
             weights: self.weights.iter().map(|(k, w)| (k.clone(), w.0)).collect(),
+            pose_weights: self.pose_weights.iter().map(|(k, w)| (k.clone(), w.0)).collect(),
             command: self.command.clone(),
             training: self.training.clone(),
         };
         write_atomic(&dir.join("wireframe.json"), self.wireframe.to_json().as_bytes())?;
         write_atomic(&dir.join("unary.json"), self.unary.to_json().as_bytes())?;
+        write_detector(&dir.join("detector.json"), &self.detector)?;
         let text = serde_json::to_string_pretty(&m).map_err(|e| format!("model.json: {e}"))?;
         write_atomic(&dir.join("model.json"), text.as_bytes())
     }
@@ -86,25 +101,48 @@ impl ModelDir {
         }
         let m: ModelJson =
             serde_json::from_str(&text).map_err(|e| format!("{}: {e}", mp.display()))?;
-        let mut weights = BTreeMap::new();
-        for (k, w) in m.weights {
-            let w = Weights(w);
-            w.validate().map_err(|e| format!("{}: weights of {k}: {e}", mp.display()))?;
-            weights.insert(k, w);
-        }
+        let check =
+            |map: BTreeMap<String, [f64; 5]>, what: &str| -> Result<BTreeMap<String, Weights>> {
+                let mut out = BTreeMap::new();
+                for (k, w) in map {
+                    let w = Weights(w);
+                    w.validate().map_err(|e| format!("{}: {what} of {k}: {e}", mp.display()))?;
+                    out.insert(k, w);
+                }
+                Ok(out)
+            };
+        let weights = check(m.weights, "weights")?;
+        let pose_weights = check(m.pose_weights, "pose weights")?;
         let wp = dir.join("wireframe.json");
         let wireframe =
             Wireframe::from_json(&read_text(&wp)?).map_err(|e| format!("{}: {e}", wp.display()))?;
         let up = dir.join("unary.json");
         let unary = UnaryModel::from_json(&read_text(&up)?)
             .map_err(|e| format!("{}: {e}", up.display()))?;
+        let detector = read_detector(&dir.join("detector.json"))?;
         Ok(ModelDir {
             frame: m.frame,
             weights,
+            pose_weights,
             wireframe,
             unary,
+            detector,
             command: m.command,
             training: m.training,
         })
     }
+}
+
+/// Writes a detector as JSON (atomically).
+pub(crate) fn write_detector(path: &Path, d: &Detector) -> Result<()> {
+    let text = serde_json::to_string(d).map_err(|e| format!("{}: {e}", path.display()))?;
+    write_atomic(path, text.as_bytes())
+}
+
+/// Reads and checks a detector file.
+pub(crate) fn read_detector(path: &Path) -> Result<Detector> {
+    let d: Detector =
+        serde_json::from_str(&read_text(path)?).map_err(|e| format!("{}: {e}", path.display()))?;
+    d.validate().map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(d)
 }

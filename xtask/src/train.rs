@@ -1,6 +1,8 @@
-//! `cargo xtask train`: the unary model, the wireframe, and the weights of
-//! the four models for the segmentation experiment (given the true pose),
-//! learnt by BCFW with `w ≥ 0`.
+//! `cargo xtask train`: the unary model, the detector, the wireframe, the
+//! weights of the four models for the segmentation experiment (given the
+//! true pose) and of Shape and Volume for the pose experiment (given the
+//! true segmentation), learnt by BCFW with `w ≥ 0`. Killed and run again
+//! with the same arguments, it resumes from its finished stages.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -9,10 +11,12 @@ use std::time::Instant;
 use clap::Args;
 use pipeline::appearance::{UnaryModel, UnaryParams};
 use pipeline::datasets::{Sample, Split};
+use pipeline::geometry::PoseSpace;
 use pipeline::hog3d::{ExtractParams, Wireframe};
 use pipeline::{
-    learn_seg_weights, train_unaries, CarModel3d, Frame, FrameParams, Labelling, ModelKind,
-    PoseTerms, SegExample,
+    learn_pose_weights, learn_seg_weights, train_unaries, BoxPriorParams, CarModel3d, Detector,
+    DetectorImage, DetectorParams, Frame, FrameParams, Labelling, ModelKind, PoseExample,
+    PoseParams, PoseTerms, SegExample, Weights,
 };
 use rayon::prelude::*;
 
@@ -42,6 +46,18 @@ pub(crate) struct TrainArgs {
     /// learn the weights (on unaries they were not trained on).
     #[arg(long, default_value_t = 0.6)]
     pub(crate) unary_fraction: f64,
+    /// Examples (of the weight images) of the pose experiment's learning.
+    #[arg(long, default_value_t = 24)]
+    pub(crate) pose_examples: usize,
+    /// BCFW passes of the pose experiment (each oracle call is a search).
+    #[arg(long, default_value_t = 2)]
+    pub(crate) pose_passes: usize,
+    /// Branch-and-bound budget (cells) of each loss-augmented search.
+    #[arg(long, default_value_t = 3000)]
+    pub(crate) pose_budget: u64,
+    /// SVM cost C of the detector.
+    #[arg(long, default_value_t = 0.1)]
+    pub(crate) detector_c: f64,
 }
 
 /// The default model folder of `train`.
@@ -88,9 +104,9 @@ impl<'a> CarModels<'a> {
 }
 
 /// Frames of samples with the terms of their true poses, in parallel.
-pub(crate) fn examples(
+pub(crate) fn examples<S: std::borrow::Borrow<Sample> + Sync>(
     models: &CarModels<'_>,
-    samples: &[Sample],
+    samples: &[S],
     unary: &UnaryModel,
     fp: &FrameParams,
     what: &str,
@@ -99,6 +115,7 @@ pub(crate) fn examples(
     let out: std::result::Result<Vec<_>, String> = samples
         .par_iter()
         .map(|s| {
+            let s: &Sample = s.borrow();
             let frame =
                 Frame::new(s.image.clone(), unary, fp).map_err(|e| format!("{}: {e}", s.id))?;
             let model = models.get(frame.camera)?;
@@ -116,6 +133,47 @@ pub(crate) fn examples(
     out
 }
 
+/// The stages a killed `train` resumes from: each writes one file under
+/// `OUT/stages/` atomically, beside a fingerprint of the arguments and the
+/// data; a later run with the same fingerprint loads the finished stages
+/// instead of redoing them (every stage is deterministic, so the model is
+/// the one an uninterrupted run makes).
+struct Stages {
+    dir: PathBuf,
+}
+
+impl Stages {
+    fn open(out: &std::path::Path, fingerprint: &serde_json::Value) -> Result<Stages> {
+        let dir = out.join("stages");
+        let fp_path = dir.join("fingerprint.json");
+        let same = std::fs::read_to_string(&fp_path)
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .is_some_and(|v| &v == fingerprint);
+        if !same && dir.exists() {
+            std::fs::remove_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        }
+        let text = serde_json::to_string_pretty(fingerprint).map_err(|e| e.to_string())?;
+        crate::common::write_atomic(&fp_path, text.as_bytes())?;
+        Ok(Stages { dir })
+    }
+
+    fn path(&self, name: &str) -> PathBuf {
+        self.dir.join(name)
+    }
+
+    /// The finished stage's text, if any.
+    fn done(&self, name: &str) -> Option<String> {
+        let t = std::fs::read_to_string(self.path(name)).ok()?;
+        eprintln!("train: resuming: {name} already done");
+        Some(t)
+    }
+
+    fn save(&self, name: &str, text: &str) -> Result<()> {
+        crate::common::write_atomic(&self.path(name), text.as_bytes())
+    }
+}
+
 pub(crate) fn run(args: &TrainArgs) -> Result<()> {
     let start = Instant::now();
     if !(args.unary_fraction > 0.0 && args.unary_fraction < 1.0) {
@@ -127,35 +185,95 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
     if train.len() < 2 {
         return Err("train: at least 2 training samples are needed".into());
     }
+    let out = args.out.clone().unwrap_or_else(default_out);
+    let stages = Stages::open(
+        &out,
+        &serde_json::json!({
+            "data": desc, "samples": train.len(), "rounds": args.rounds, "passes": args.passes,
+            "lambda": args.lambda, "unary_fraction": args.unary_fraction,
+            "pose_examples": args.pose_examples, "pose_passes": args.pose_passes,
+            "pose_budget": args.pose_budget, "detector_c": args.detector_c,
+        }),
+    )?;
     let n_unary =
         ((train.len() as f64 * args.unary_fraction).round() as usize).clamp(1, train.len() - 1);
     let (for_unary, for_weights) = train.split_at(n_unary);
     let fp = FrameParams::default();
-    let b = bar(for_unary.len(), "superpixels");
-    let t = Instant::now();
-    let imgs: Vec<&image::RgbImage> = for_unary.iter().map(|s| &s.image).collect();
-    let masks: Vec<&[bool]> = for_unary.iter().map(|s| s.mask.as_slice()).collect();
-    let (unary, uinfo) = train_unaries(
-        &imgs,
-        &masks,
-        &fp,
-        &UnaryParams { rounds: args.rounds, ..UnaryParams::default() },
-        || b.inc(1),
-    )
-    .map_err(|e| format!("train unaries: {e}"))?;
-    b.finish_and_clear();
-    eprintln!(
-        "train: unaries on {} images in {:.1} s (holdout accuracy {:.3})",
-        imgs.len(),
-        t.elapsed().as_secs_f64(),
-        uinfo.holdout_accuracy
-    );
+    // Stage 1: the unaries.
+    let (unary, uinfo) = match stages.done("unary.json") {
+        Some(t) => {
+            let u = UnaryModel::from_json(&t).map_err(|e| format!("stages/unary.json: {e}"))?;
+            let info = stages
+                .done("unary_info.json")
+                .and_then(|t| serde_json::from_str(&t).ok())
+                .unwrap_or(serde_json::Value::Null);
+            (u, info)
+        }
+        None => {
+            let b = bar(for_unary.len(), "superpixels");
+            let t = Instant::now();
+            let imgs: Vec<&image::RgbImage> = for_unary.iter().map(|s| &s.image).collect();
+            let masks: Vec<&[bool]> = for_unary.iter().map(|s| s.mask.as_slice()).collect();
+            let (unary, uinfo) = train_unaries(
+                &imgs,
+                &masks,
+                &fp,
+                &UnaryParams { rounds: args.rounds, ..UnaryParams::default() },
+                || b.inc(1),
+            )
+            .map_err(|e| format!("train unaries: {e}"))?;
+            b.finish_and_clear();
+            eprintln!(
+                "train: unaries on {} images in {:.1} s (holdout accuracy {:.3})",
+                imgs.len(),
+                t.elapsed().as_secs_f64(),
+                uinfo.holdout_accuracy
+            );
+            let info = serde_json::json!({ "rounds": uinfo.rounds, "train_accuracy": uinfo.train_accuracy, "holdout_accuracy": uinfo.holdout_accuracy, "seconds": uinfo.seconds });
+            stages.save("unary_info.json", &info.to_string())?;
+            stages.save("unary.json", &unary.to_json())?;
+            (unary, info)
+        }
+    };
+    // Stage 2: the detector, on every training image.
+    let detector = match stages.done("detector.json") {
+        Some(_) => crate::modelfile::read_detector(&stages.path("detector.json"))?,
+        None => {
+            let t = Instant::now();
+            let imgs: Vec<DetectorImage<'_>> = train
+                .iter()
+                .map(|s| DetectorImage { image: &s.image, boxes: vec![s.bbox] })
+                .collect();
+            let dp = DetectorParams { c: args.detector_c, ..DetectorParams::default() };
+            let d = Detector::train(&imgs, &dp).map_err(|e| format!("train detector: {e}"))?;
+            eprintln!(
+                "train: detector ({} templates) on {} images in {:.1} s",
+                d.components.len(),
+                imgs.len(),
+                t.elapsed().as_secs_f64()
+            );
+            crate::modelfile::write_detector(&stages.path("detector.json"), &d)?;
+            d
+        }
+    };
     let wf = default_wireframe()?;
-    let data = examples(&CarModels::new(&wf, fp.cell_size), for_weights, &unary, &fp, "frames")?;
+    let models = CarModels::new(&wf, fp.cell_size);
+    let data = examples(&models, for_weights, &unary, &fp, "frames")?;
     let m = wf.primitives.len();
     let mut weights = BTreeMap::new();
     let mut report = serde_json::Map::new();
+    // Stage 3: the segmentation experiment's weights, model by model.
     for kind in [ModelKind::Unary, ModelKind::UnaryPairwise, ModelKind::Shape, ModelKind::Volume] {
+        let name = format!("seg_{}.json", kind.name());
+        if let Some(t) = stages.done(&name) {
+            let v: serde_json::Value =
+                serde_json::from_str(&t).map_err(|e| format!("stages/{name}: {e}"))?;
+            let w: [f64; 5] = serde_json::from_value(v["weights"].clone())
+                .map_err(|e| format!("stages/{name}: {e}"))?;
+            weights.insert(kind.name().to_string(), Weights(w));
+            report.insert(kind.name().into(), v["info"].clone());
+            continue;
+        }
         let b = bar(args.passes, kind.name());
         let params = pipeline::ssvm_learn::BcfwParams {
             lambda: Some(args.lambda),
@@ -178,24 +296,105 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
             info.last.primal,
             info.last.gap
         );
-        report.insert(
-            kind.name().into(),
-            serde_json::json!({ "passes": info.passes, "primal": info.last.primal, "gap": info.last.gap, "seconds": info.elapsed.as_secs_f64() }),
-        );
+        let info = serde_json::json!({ "passes": info.passes, "primal": info.last.primal, "gap": info.last.gap, "seconds": info.elapsed.as_secs_f64() });
+        stages.save(&name, &serde_json::json!({ "weights": w.0, "info": info }).to_string())?;
+        report.insert(kind.name().into(), info);
         weights.insert(kind.name().to_string(), w);
     }
-    let out = args.out.clone().unwrap_or_else(default_out);
+    // Stage 4: the pose experiment's weights (pose given the true
+    // segmentation, azimuth loss, branch-and-bound oracle inside the box
+    // prior of the true box).
+    let space = PoseSpace::default();
+    let n_pose = args.pose_examples.min(data.len());
+    let mut pose_weights = BTreeMap::new();
+    let mut pose_report = serde_json::Map::new();
+    let mut pose_data: Option<Vec<(PoseExample, pipeline::geometry::Pose)>> = None;
+    for kind in [ModelKind::Shape, ModelKind::Volume] {
+        let name = format!("pose_{}.json", kind.name());
+        if let Some(t) = stages.done(&name) {
+            let v: serde_json::Value =
+                serde_json::from_str(&t).map_err(|e| format!("stages/{name}: {e}"))?;
+            let w: [f64; 5] = serde_json::from_value(v["weights"].clone())
+                .map_err(|e| format!("stages/{name}: {e}"))?;
+            pose_weights.insert(kind.name().to_string(), Weights(w));
+            pose_report.insert(kind.name().into(), v["info"].clone());
+            continue;
+        }
+        if pose_data.is_none() {
+            let mut v = Vec::new();
+            for ((x, y), s) in data.iter().zip(for_weights).take(n_pose) {
+                let model = models.get(x.frame.camera)?;
+                let restrict =
+                    pipeline::box_prior(&model, &space, s.bbox, &BoxPriorParams::default())
+                        .map_err(|e| format!("{}: {e}", s.id))?;
+                v.push((
+                    PoseExample {
+                        frame: x.frame.clone(),
+                        model,
+                        labels: y.labels.clone(),
+                        space,
+                        restrict: Some(restrict),
+                    },
+                    s.pose,
+                ));
+            }
+            pose_data = Some(v);
+        }
+        let pd = pose_data.as_deref().unwrap_or(&[]);
+        if pd.is_empty() {
+            return Err("train: no examples for the pose experiment".into());
+        }
+        let b = bar(args.pose_passes, &format!("pose {}", kind.name()));
+        let params = pipeline::ssvm_learn::BcfwParams {
+            lambda: Some(args.lambda),
+            max_passes: args.pose_passes,
+            gap_check: 0,
+            ..Default::default()
+        };
+        let search = PoseParams { max_expansions: Some(args.pose_budget), ..PoseParams::default() };
+        let (w, info) = learn_pose_weights(pd, kind, &search, &params, |p| {
+            b.set_position(p.pass as u64);
+            std::ops::ControlFlow::Continue(())
+        })
+        .map_err(|e| format!("train pose {}: {e}", kind.name()))?;
+        b.finish_and_clear();
+        eprintln!(
+            "train: pose {} weights {:?} ({} passes, primal {:.4}, gap {:.2e}, {:.0} s)",
+            kind.name(),
+            w.0,
+            info.passes,
+            info.last.primal,
+            info.last.gap,
+            info.elapsed.as_secs_f64()
+        );
+        let info = serde_json::json!({ "examples": pd.len(), "passes": info.passes, "primal": info.last.primal, "gap": info.last.gap, "seconds": info.elapsed.as_secs_f64() });
+        stages.save(&name, &serde_json::json!({ "weights": w.0, "info": info }).to_string())?;
+        pose_report.insert(kind.name().into(), info);
+        pose_weights.insert(kind.name().to_string(), w);
+    }
     let command = std::env::args().collect::<Vec<_>>().join(" ");
     let training = serde_json::json!({
         "data": desc,
         "samples": train.len(),
         "unary_images": for_unary.len(),
         "weight_images": for_weights.len(),
-        "unary": { "rounds": uinfo.rounds, "train_accuracy": uinfo.train_accuracy, "holdout_accuracy": uinfo.holdout_accuracy, "seconds": uinfo.seconds },
+        "unary": uinfo,
+        "detector": { "templates": detector.components.len(), "images": train.len() },
         "bcfw": report,
+        "pose_bcfw": pose_report,
         "seconds": start.elapsed().as_secs_f64(),
     });
-    ModelDir { frame: fp, weights, wireframe: wf, unary, command, training }.save(&out)?;
+    ModelDir {
+        frame: fp,
+        weights,
+        pose_weights,
+        wireframe: wf,
+        unary,
+        detector,
+        command,
+        training,
+    }
+    .save(&out)?;
     eprintln!(
         "train: model written to {} in {:.0} s",
         out.display(),

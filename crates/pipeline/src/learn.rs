@@ -120,17 +120,47 @@ pub fn learn_seg_weights(
     Ok((nonneg(&w).restricted(kind), info))
 }
 
+/// Learns the pose weights (`w3..5`) of the Shape or Volume model in the
+/// pose experiment by BCFW with `w ≥ 0`; the loss-augmented oracle is the
+/// branch-and-bound search of [`PoseExperiment`] (`params`). The weights of
+/// the terms the model does not use are 0.
+///
+/// # Errors
+/// [`crate::Error::InvalidParameter`] for a kind other than Shape or
+/// Volume; the learner's errors.
+pub fn learn_pose_weights(
+    data: &[(PoseExample, geometry::Pose)],
+    kind: ModelKind,
+    search: &crate::pose::PoseParams,
+    params: &ssvm_learn::BcfwParams,
+    progress: impl FnMut(&ssvm_learn::Progress<'_>) -> std::ops::ControlFlow<()>,
+) -> crate::Result<(Weights, ssvm_learn::TrainInfo)> {
+    if !matches!(kind, ModelKind::Shape | ModelKind::Volume) {
+        return Err(crate::error::invalid(
+            "kind",
+            format!("{} (the pose experiment learns Shape or Volume)", kind.name()),
+        ));
+    }
+    let model = PoseExperiment { params: search.clone(), kind };
+    let p = ssvm_learn::BcfwParams { nonneg: true, ..params.clone() };
+    let (w, info) = ssvm_learn::bcfw(&model, data, &p, progress)?;
+    Ok((model.pose_weights(&w), info))
+}
+
 /// One example of the pose experiment: a frame, its car model and the
 /// ground-truth segmentation (superpixel labels), searched over `space`.
 pub struct PoseExample {
     /// The image, prepared.
     pub frame: Frame,
-    /// The wireframe's models for the frame's camera.
-    pub model: crate::shape::CarModel3d,
+    /// The wireframe's models for the frame's camera (shared between the
+    /// examples of one image size).
+    pub model: std::sync::Arc<crate::shape::CarModel3d>,
     /// The true segmentation.
     pub labels: Vec<bool>,
     /// The pose grid.
     pub space: geometry::PoseSpace,
+    /// A part of the grid the oracle searches (a box prior), or `None`.
+    pub restrict: Option<geometry::PoseCell>,
 }
 
 /// Pose given the true segmentation (the paper's second experiment kind)
@@ -143,13 +173,18 @@ pub struct PoseExample {
 pub struct PoseExperiment {
     /// Search settings of the oracle.
     pub params: crate::pose::PoseParams,
+    /// Shape (only `Ψ3`) or Volume (`Ψ3..5`); other kinds count as Volume.
+    pub kind: ModelKind,
 }
 
-/// `S(T) + Δ2(T)`, exact at leaf centres.
+/// `S(T) + Δ2(T)`: exact at leaf centres with
+/// [`crate::LeafValue::CentreScore`], otherwise a leaf is worth the
+/// objective's leaf value plus the loss's bound over the leaf.
 struct LossAugmented<'a> {
     objective: crate::pose::PoseObjective<'a>,
     loss: bnb_pose::AzimuthLoss,
     space: geometry::PoseSpace,
+    exact_leaves: bool,
 }
 
 impl bnb_pose::Objective for LossAugmented<'_> {
@@ -157,7 +192,7 @@ impl bnb_pose::Objective for LossAugmented<'_> {
         self.objective.score(pose) + self.loss.loss(pose.azimuth)
     }
     fn bound(&self, cell: &geometry::PoseCell) -> f64 {
-        if self.space.split_dim(cell).is_none() {
+        if self.exact_leaves && self.space.split_dim(cell).is_none() {
             self.score(&cell.centre())
         } else {
             self.objective.bound(cell) + self.loss.bound(cell)
@@ -166,8 +201,10 @@ impl bnb_pose::Objective for LossAugmented<'_> {
     fn score_cell(&self, cell: &geometry::PoseCell) -> f64 {
         if self.space.split_dim(cell).is_some() {
             f64::NEG_INFINITY
-        } else {
+        } else if self.exact_leaves {
             self.score(&cell.centre())
+        } else {
+            self.bound(cell)
         }
     }
 }
@@ -186,6 +223,19 @@ fn pose_weights(w: &[f64]) -> Weights {
     p
 }
 
+impl PoseExperiment {
+    /// The weights the oracle scores with: `max(0, w3..5)`, the volume
+    /// ones dropped for the Shape model.
+    fn pose_weights(&self, w: &[f64]) -> Weights {
+        let mut p = pose_weights(w);
+        if self.kind == ModelKind::Shape {
+            p.0[3] = 0.0;
+            p.0[4] = 0.0;
+        }
+        p
+    }
+}
+
 impl StructuredModel for PoseExperiment {
     type Input = PoseExample;
     type Output = geometry::Pose;
@@ -200,6 +250,10 @@ impl StructuredModel for PoseExperiment {
             .unwrap_or([0.0; FEATURES]);
         out.fill(0.0);
         out[2..FEATURES].copy_from_slice(&psi[2..FEATURES]);
+        if self.kind == ModelKind::Shape {
+            out[3] = 0.0;
+            out[4] = 0.0;
+        }
     }
 
     fn loss(&self, y_true: &geometry::Pose, y: &geometry::Pose) -> f64 {
@@ -211,7 +265,7 @@ impl StructuredModel for PoseExperiment {
             let objective = crate::pose::PoseObjective::new(
                 &x.frame,
                 &x.model,
-                &pose_weights(w),
+                &self.pose_weights(w),
                 Some(&x.labels),
                 &x.space,
                 &self.params,
@@ -220,8 +274,10 @@ impl StructuredModel for PoseExperiment {
                 objective,
                 loss: bnb_pose::AzimuthLoss { target: y_true.azimuth },
                 space: x.space,
+                exact_leaves: self.params.leaf_value == crate::pose::LeafValue::CentreScore,
             };
-            let (pose, _, _) = crate::pose::best_pose(&la, &x.space, &self.params, None, None)?;
+            let (pose, _, _) =
+                crate::pose::best_pose(&la, &x.space, &self.params, x.restrict, None)?;
             Ok(pose)
         };
         run().unwrap_or(*y_true)

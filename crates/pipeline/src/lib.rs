@@ -61,7 +61,8 @@ pub use estimate::{segment_and_estimate, Estimate, EstimateParams, Model, StageT
 pub use frame::{pairwise, superpixels, train_unaries, Frame, FrameParams, FrameTimings};
 pub use joint::{joint, JointMethod, JointParams, JointResult, Step};
 pub use learn::{
-    learn_seg_weights, Labelling, PoseExample, PoseExperiment, SegExample, SegExperiment,
+    learn_pose_weights, learn_seg_weights, Labelling, PoseExample, PoseExperiment, SegExample,
+    SegExperiment,
 };
 pub use pose::{best_pose, LeafValue, PoseObjective, PoseParams};
 pub use shape::CarModel3d;

@@ -285,9 +285,15 @@ fn the_pose_oracle_is_the_exhaustive_argmin_on_a_coarse_grid() {
     let (scene, frame, model) = own_car_scene(21, (160, 120));
     let space = coarse_space();
     let labels = frame.majority(&scene.mask).unwrap();
-    let x = PoseExample { frame, model, labels, space };
+    let x = PoseExample { frame, model: std::sync::Arc::new(model), labels, space, restrict: None };
     let exp = PoseExperiment {
-        params: PoseParams { max_expansions: None, batch: 1, ..PoseParams::default() },
+        params: PoseParams {
+            max_expansions: None,
+            batch: 1,
+            leaf_value: LeafValue::CentreScore,
+            ..PoseParams::default()
+        },
+        kind: ModelKind::Volume,
     };
     let value = |w: &[f64], t: &geometry::Pose| {
         let mut psi = vec![0.0; FEATURES];
