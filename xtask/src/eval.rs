@@ -30,7 +30,7 @@ use pipeline::metrics::{
 };
 use pipeline::{
     best_pose, box_prior, joint, model_box, segment_given_pose, BoxPriorParams, CarModel3d, Frame,
-    JointMethod, JointParams, ModelKind, PoseObjective, PoseParams, Weights,
+    JointMethod, JointParams, LeafValue, ModelKind, PoseObjective, PoseParams, Weights,
 };
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -70,6 +70,12 @@ pub(crate) struct EvalArgs {
     /// Branch-and-bound budget of each pose search (cells expanded).
     #[arg(long, default_value_t = 3000)]
     pub(crate) max_expansions: u64,
+    /// What a leaf of the pose grid is worth to the search: `bound` (the
+    /// paper's: the search stops at the first leaf), `pooled` (the shape
+    /// term's leaf bound plus the exact volume terms) or `exact` (the exact
+    /// score at the leaf centre: the grid's optimum, far more cells).
+    #[arg(long, default_value = "bound", value_parser = ["bound", "pooled", "exact"])]
+    pub(crate) leaf_value: String,
     /// Alternation steps of the joint inference.
     #[arg(long, default_value_t = 5)]
     pub(crate) joint_iterations: usize,
@@ -237,7 +243,16 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
     let space = PoseSpace::default();
     let kinds = [ModelKind::Unary, ModelKind::UnaryPairwise, ModelKind::Shape, ModelKind::Volume];
     let weights: Vec<_> = kinds.iter().map(|&k| model.weights_of(k)).collect::<Result<_>>()?;
-    let pp = PoseParams { max_expansions: Some(args.max_expansions), ..PoseParams::default() };
+    let leaf_value = match args.leaf_value.as_str() {
+        "pooled" => LeafValue::PooledShape,
+        "exact" => LeafValue::CentreScore,
+        _ => LeafValue::Bound,
+    };
+    let pp = PoseParams {
+        max_expansions: Some(args.max_expansions),
+        leaf_value,
+        ..PoseParams::default()
+    };
     let runs = pose_runs(&model)?;
     let joint_params = JointParams {
         pose: pp.clone(),
@@ -384,7 +399,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         "data": desc, "val": val.len(), "model": model_dir.display().to_string(), "model_command": model.command,
         "pose_images": args.pose_images.min(val.len()), "joint_images": args.joint_images.min(val.len()),
         "azimuth8_images": args.azimuth8_images, "max_expansions": args.max_expansions,
-        "joint_iterations": args.joint_iterations, "overlays": args.overlays,
+        "joint_iterations": args.joint_iterations, "overlays": args.overlays, "leaf_value": args.leaf_value,
     });
     let partial = Partial {
         version: PARTIAL_VERSION,
@@ -446,13 +461,23 @@ fn azimuth8_views(
                 .map_err(|e| format!("{}: {e}", v.image.display()))?;
             let cm = models.get(frame.camera)?;
             let labels = frame.majority(&mask).map_err(|e| e.to_string())?;
+            // Given the segmentation, its box is known: search inside its
+            // box prior.
+            let width = frame.image.width() as usize;
+            let restrict = match pipeline::synth::mask_bbox(&mask, width) {
+                Some(b) => Some(
+                    box_prior(&cm, &space, b.map(f64::from), &BoxPriorParams::default())
+                        .map_err(|e| format!("{}: {e}", v.image.display()))?,
+                ),
+                None => None,
+            };
             let mut found = BTreeMap::new();
             for (name, w, with_seg, _) in &runs {
                 let seg = with_seg.then_some(labels.as_slice());
                 let obj = PoseObjective::new(&frame, &cm, w, seg, &space, pp)
                     .map_err(|e| e.to_string())?;
                 let (pose, _, _) =
-                    best_pose(&obj, &space, pp, None, None).map_err(|e| e.to_string())?;
+                    best_pose(&obj, &space, pp, restrict, None).map_err(|e| e.to_string())?;
                 found.insert(name.clone(), azimuth8(pose.azimuth));
             }
             b.inc(1);
@@ -638,11 +663,14 @@ fn merge(args: &EvalArgs, out: &Path, start: Instant) -> Result<()> {
             .map_err(|e| format!("{}: {e}", p.display()))?;
         ctx.get_or_insert(c);
         // Overlays travel with their shard.
-        for f in &part.overlays {
-            let (src, dst) = (dir.join(f), out.join(f));
-            if src != dst && src.is_file() {
-                let bytes = std::fs::read(&src).map_err(|e| format!("{}: {e}", src.display()))?;
-                write_atomic(&dst, &bytes)?;
+        for jpg in &part.overlays {
+            for f in [jpg.clone(), jpg.replace(".jpg", ".png")] {
+                let (src, dst) = (dir.join(&f), out.join(&f));
+                if src != dst && src.is_file() {
+                    let bytes =
+                        std::fs::read(&src).map_err(|e| format!("{}: {e}", src.display()))?;
+                    write_atomic(&dst, &bytes)?;
+                }
             }
         }
         parts.push((p, part));

@@ -1,7 +1,8 @@
 //! `cargo xtask infer`: one image. With `--pose`, the segmentation given
 //! that pose; with `--mask`, the pose given that segmentation; with
-//! neither, joint inference (alternating minimisation). The Volume model's
-//! weights are used throughout.
+//! neither, joint inference (alternating minimisation) inside the box prior
+//! of the detector's best box (or of `--box`). The Volume model's weights
+//! are used throughout (the pose experiment's for `--mask`).
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -39,6 +40,27 @@ pub(crate) struct InferArgs {
     /// Branch-and-bound budget per pose search (cells expanded).
     #[arg(long, default_value_t = 20_000)]
     pub(crate) max_expansions: u64,
+    /// A car box `x0,y0,x1,y1` (pixels, inclusive): search poses inside its
+    /// box prior. Without it, joint inference uses the model's detector's
+    /// best box.
+    #[arg(long, value_name = "X0,Y0,X1,Y1")]
+    pub(crate) r#box: Option<String>,
+    /// Search the whole pose space (no box prior, no detector).
+    #[arg(long, conflicts_with = "box")]
+    pub(crate) no_box: bool,
+}
+
+/// Parses `x0,y0,x1,y1`.
+fn parse_box(s: &str) -> Result<[f64; 4]> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|t| t.trim().parse::<f64>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|_| format!("--box {s}: expected four numbers x0,y0,x1,y1"))?;
+    match v.as_slice() {
+        &[a, b, c, d] => Ok([a, b, c, d]),
+        _ => Err(format!("--box {s}: expected four numbers x0,y0,x1,y1")),
+    }
 }
 
 /// `pose.json`.
@@ -133,6 +155,25 @@ pub(crate) fn run(args: &InferArgs) -> Result<()> {
     let m = cm.primitives();
     let space = PoseSpace::default();
     let pp = PoseParams { max_expansions: Some(args.max_expansions), ..PoseParams::default() };
+    let user_box = args.r#box.as_deref().map(parse_box).transpose()?;
+    let bbox = match (user_box, args.no_box, &given_pose, &given_mask) {
+        (Some(b), _, _, _) => Some(b),
+        (None, false, None, None) => {
+            model.detector.best(&img).map_err(|e| format!("detector: {e}"))?.map(|d| {
+                eprintln!(
+                    "infer: detector box {:?} (score {:.2})",
+                    d.bbox.map(f64::round),
+                    d.score
+                );
+                d.bbox
+            })
+        }
+        _ => None,
+    };
+    let restrict = bbox
+        .map(|b| pipeline::box_prior(&cm, &space, b, &pipeline::BoxPriorParams::default()))
+        .transpose()
+        .map_err(|e| format!("--box: {e}"))?;
     let (labels, pose, score, energy, iterations) = if let Some(pose) = given_pose {
         let terms = PoseTerms::new(&frame, &cm, &pose).map_err(|e| e.to_string())?;
         let (x, e) =
@@ -140,15 +181,17 @@ pub(crate) fn run(args: &InferArgs) -> Result<()> {
         (x, pose, None, Some(e), 1)
     } else if let Some(mask) = &given_mask {
         let labels = frame.majority(mask).map_err(|e| e.to_string())?;
-        let obj = PoseObjective::new(&frame, &cm, &w_vol, Some(&labels), &space, &pp)
+        // The pose experiment's weights (learnt given true segmentations).
+        let w_pose = model.pose_weights_of(ModelKind::Volume)?;
+        let obj = PoseObjective::new(&frame, &cm, &w_pose, Some(&labels), &space, &pp)
             .map_err(|e| e.to_string())?;
         let (pose, s, info) =
-            best_pose(&obj, &space, &pp, None, None).map_err(|e| e.to_string())?;
+            best_pose(&obj, &space, &pp, restrict, None).map_err(|e| e.to_string())?;
         eprintln!("infer: pose search {:?} after {} cells", info.stop, info.expanded);
         (labels, pose, Some(s), None, 1)
     } else {
         let jp = JointParams { pose: pp, max_iterations: 3, ..JointParams::default() };
-        let r = joint(&frame, &cm, &w_vol, JointMethod::Alternating, &space, None, &jp)
+        let r = joint(&frame, &cm, &w_vol, JointMethod::Alternating, &space, restrict, &jp)
             .map_err(|e| e.to_string())?;
         eprintln!("infer: {} alternation steps, {} cells expanded", r.iterations, r.expanded);
         (r.labels, r.pose, None, Some(r.energy), r.iterations)

@@ -47,10 +47,10 @@ pub(crate) struct TrainArgs {
     #[arg(long, default_value_t = 0.6)]
     pub(crate) unary_fraction: f64,
     /// Examples (of the weight images) of the pose experiment's learning.
-    #[arg(long, default_value_t = 24)]
+    #[arg(long, default_value_t = 120)]
     pub(crate) pose_examples: usize,
     /// BCFW passes of the pose experiment (each oracle call is a search).
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = 4)]
     pub(crate) pose_passes: usize,
     /// Branch-and-bound budget (cells) of each loss-augmented search.
     #[arg(long, default_value_t = 3000)]
@@ -246,13 +246,13 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
                 .collect();
             let dp = DetectorParams { c: args.detector_c, ..DetectorParams::default() };
             let d = Detector::train(&imgs, &dp).map_err(|e| format!("train detector: {e}"))?;
+            crate::modelfile::write_detector(&stages.path("detector.json"), &d)?;
             eprintln!(
                 "train: detector ({} templates) on {} images in {:.1} s",
                 d.components.len(),
                 imgs.len(),
                 t.elapsed().as_secs_f64()
             );
-            crate::modelfile::write_detector(&stages.path("detector.json"), &d)?;
             d
         }
     };
@@ -395,6 +395,8 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
         training,
     }
     .save(&out)?;
+    // The model is complete: the stages are no longer needed.
+    std::fs::remove_dir_all(&stages.dir).map_err(|e| format!("{}: {e}", stages.dir.display()))?;
     eprintln!(
         "train: model written to {} in {:.0} s",
         out.display(),

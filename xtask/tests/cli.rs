@@ -22,7 +22,7 @@ fn committed_model() -> PathBuf {
 }
 
 fn copy_model(to: &Path) {
-    for f in ["model.json", "wireframe.json", "unary.json"] {
+    for f in ["model.json", "wireframe.json", "unary.json", "detector.json"] {
         std::fs::copy(committed_model().join(f), to.join(f)).unwrap();
     }
 }
@@ -51,7 +51,7 @@ fn corrupt_and_other_version_models_are_named() {
     let dir = tmp("bad-model");
     copy_model(&dir);
     let text = std::fs::read_to_string(dir.join("model.json")).unwrap();
-    std::fs::write(dir.join("model.json"), text.replacen("\"version\": 1", "\"version\": 7", 1))
+    std::fs::write(dir.join("model.json"), text.replacen("\"version\": 2", "\"version\": 7", 1))
         .unwrap();
     assert_clean_failure(&["eval", "--model", dir.to_str().unwrap()], "model version 7");
     std::fs::write(dir.join("model.json"), &text[..text.len() / 2]).unwrap();
@@ -59,6 +59,13 @@ fn corrupt_and_other_version_models_are_named() {
     std::fs::write(dir.join("model.json"), &text).unwrap();
     std::fs::write(dir.join("unary.json"), "{\"version\":1,").unwrap();
     assert_clean_failure(&["eval", "--model", dir.to_str().unwrap()], "unary.json");
+    copy_model(&dir);
+    let det = std::fs::read_to_string(dir.join("detector.json")).unwrap();
+    std::fs::write(dir.join("detector.json"), det.replacen("\"version\":1", "\"version\":9", 1))
+        .unwrap();
+    assert_clean_failure(&["eval", "--model", dir.to_str().unwrap()], "detector.json");
+    std::fs::remove_file(dir.join("detector.json")).unwrap();
+    assert_clean_failure(&["eval", "--model", dir.to_str().unwrap()], "detector.json");
 }
 
 #[test]
@@ -111,6 +118,9 @@ fn infer_refuses_bad_images_masks_and_poses() {
         &["infer", "--image", i, "--mask", grey.to_str().unwrap(), "--out", o],
         "not binary",
     );
+    for b in ["1,2,3", "1,2,x,4", "30,2,10,20", "nan,0,10,10"] {
+        assert_clean_failure(&["infer", "--image", i, "--box", b, "--out", o], "--box");
+    }
     let pose = dir.join("pose.json");
     std::fs::write(&pose, "{\"azimuth_deg\": 10}").unwrap();
     assert_clean_failure(
@@ -145,6 +155,12 @@ fn eval_gives_the_same_metrics_on_one_thread_or_two() {
             "--no-turntable",
             "--overlays",
             "1",
+            "--pose-images",
+            "2",
+            "--joint-images",
+            "1",
+            "--max-expansions",
+            "150",
         ];
         let status = Command::new(env!("CARGO_BIN_EXE_xtask"))
             .args(args)
@@ -163,4 +179,172 @@ fn eval_gives_the_same_metrics_on_one_thread_or_two() {
     let b = run("2", &dir.join("two"));
     assert_eq!(a, b);
     assert!(a["seg_given_gt_pose"]["volume"]["car"].as_f64().unwrap() >= 0.0);
+}
+
+/// A tiny evaluation's arguments (the committed model, three images).
+fn tiny_eval() -> Vec<&'static str> {
+    vec![
+        "eval",
+        "--n-train",
+        "2",
+        "--n-val",
+        "3",
+        "--seed",
+        "78",
+        "--no-turntable",
+        "--overlays",
+        "2",
+        "--pose-images",
+        "2",
+        "--joint-images",
+        "1",
+        "--max-expansions",
+        "150",
+    ]
+}
+
+fn run_ok(args: &[&str], data: &Path) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args(args)
+        .env("CARSEG3D_DATA_DIR", data)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "{args:?}: {err}");
+    err
+}
+
+fn metrics_without_timing(dir: &Path) -> serde_json::Value {
+    let mut m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("metrics.json")).unwrap()).unwrap();
+    m.as_object_mut().unwrap().remove("timing");
+    m
+}
+
+/// Two shards merged give the metrics of one run; the overlays come along;
+/// a missing, repeated or foreign shard is refused.
+#[test]
+fn shards_merge_into_the_single_run() {
+    let dir = tmp("shards");
+    let data = dir.join("data");
+    let path = |n: &str| dir.join(n).to_str().unwrap().to_string();
+    let with = |extra: &[&str]| -> Vec<String> {
+        tiny_eval()
+            .iter()
+            .map(|s| s.to_string())
+            .chain(extra.iter().map(|s| s.to_string()))
+            .collect()
+    };
+    let call = |a: Vec<String>| run_ok(&a.iter().map(String::as_str).collect::<Vec<_>>(), &data);
+    call(with(&["--out", &path("one")]));
+    call(with(&["--shard", "1/2", "--out", &path("s1")]));
+    call(with(&["--shard", "2/2", "--out", &path("s2")]));
+    assert!(!dir.join("s1/metrics.json").exists(), "a shard writes only its partial results");
+    call(with(&["--merge", &path("s1"), &path("s2"), "--out", &path("merged")]));
+    let (a, b) =
+        (metrics_without_timing(&dir.join("one")), metrics_without_timing(&dir.join("merged")));
+    assert_eq!(a, b);
+    assert!(a["pose_given_gt_seg"]["volume_box"]["oriented_accuracy"].is_number(), "{a}");
+    assert!(a["joint"]["am_volume"]["car"].is_number(), "{a}");
+    let overlays = |d: &str| {
+        let mut v: Vec<_> = std::fs::read_dir(dir.join(d).join("overlays"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        v.sort();
+        v
+    };
+    assert_eq!(overlays("one"), overlays("merged"));
+    // Refusals.
+    let m = path("bad");
+    assert_clean_failure(&["eval", "--merge", &path("s1"), "--out", &m], "shard 2/2 is missing");
+    assert_clean_failure(
+        &["eval", "--merge", &path("s1"), &path("s1"), "--out", &m],
+        "given twice",
+    );
+    call(with(&["--shard", "2/2", "--joint-iterations", "2", "--out", &path("other")]));
+    assert_clean_failure(
+        &["eval", "--merge", &path("s1"), &path("other"), "--out", &m],
+        "not a shard of the same evaluation",
+    );
+    assert_clean_failure(&["eval", "--merge", &path("nowhere"), "--out", &m], "partial.json");
+    for bad in ["0/2", "3/2", "x", "1/0"] {
+        assert_clean_failure(&["eval", "--shard", bad, "--out", &m], "--shard");
+    }
+    assert!(!dir.join("bad/metrics.json").exists(), "no partial output");
+}
+
+/// `train` killed after its first stages resumes from them and makes the
+/// model an uninterrupted run makes.
+#[test]
+fn a_killed_train_resumes() {
+    use std::io::BufRead;
+    let dir = tmp("resume");
+    let data = dir.join("data");
+    let args = |out: &Path| -> Vec<String> {
+        [
+            "train",
+            "--n-train",
+            "6",
+            "--n-val",
+            "2",
+            "--seed",
+            "79",
+            "--no-turntable",
+            "--rounds",
+            "5",
+            "--passes",
+            "2",
+            "--pose-examples",
+            "1",
+            "--pose-passes",
+            "1",
+            "--pose-budget",
+            "60",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .chain(["--out".to_string(), out.to_str().unwrap().to_string()])
+        .collect()
+    };
+    let whole = dir.join("whole");
+    let a = args(&whole);
+    run_ok(&a.iter().map(String::as_str).collect::<Vec<_>>(), &data);
+    assert!(!whole.join("stages").exists(), "stages are removed once the model is written");
+    // Kill a second run once the detector is trained.
+    let part = dir.join("part");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args(args(&part))
+        .env("CARSEG3D_DATA_DIR", &data)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stderr = child.stderr.take().unwrap();
+    for line in std::io::BufReader::new(stderr).lines() {
+        if line.unwrap().contains("train: detector") {
+            child.kill().unwrap();
+            break;
+        }
+    }
+    let _ = child.wait();
+    assert!(part.join("stages/detector.json").exists() && !part.join("model.json").exists());
+    let b = args(&part);
+    let err = run_ok(&b.iter().map(String::as_str).collect::<Vec<_>>(), &data);
+    assert!(
+        err.contains("resuming: unary.json") && err.contains("resuming: detector.json"),
+        "{err}"
+    );
+    for f in ["unary.json", "detector.json", "wireframe.json"] {
+        assert_eq!(
+            std::fs::read(whole.join(f)).unwrap(),
+            std::fs::read(part.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    let weights = |d: &Path| {
+        let m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("model.json")).unwrap()).unwrap();
+        (m["weights"].clone(), m["pose_weights"].clone())
+    };
+    assert_eq!(weights(&whole), weights(&part));
 }

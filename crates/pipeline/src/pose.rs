@@ -264,7 +264,10 @@ impl Objective for PoseObjective<'_> {
 }
 
 /// The best pose by branch and bound over `space` (optionally restricted
-/// and with the refinement target `stop_above`).
+/// and with the refinement target `stop_above`), with its exact score.
+/// When the node budget stops the search, the pose is the better of the
+/// best leaf seen and the leaf a greedy descent from the best open cell
+/// reaches.
 ///
 /// # Errors
 /// The search's errors.
@@ -287,8 +290,22 @@ pub fn best_pose(
         ..SearchParams::default()
     };
     let (sol, info) = search(objective, space, &sp)?;
-    // With `LeafValue::Bound` the search's score of a leaf is its bound:
+    let mut pose = sol.pose;
+    if info.budget_hit() {
+        // A budget stopped the search, perhaps before any leaf was scored:
+        // descend from the best open cell to a leaf, always into the child
+        // of larger bound (about 21 bisections), and keep that leaf's
+        // centre if it is worth more than the best leaf seen.
+        let mut cell = sol.cell;
+        while let Some((_, a, b)) = space.bisect(&cell) {
+            cell = if objective.bound(&a) >= objective.bound(&b) { a } else { b };
+        }
+        if objective.score_cell(&cell) > sol.score || !sol.score.is_finite() {
+            pose = cell.centre();
+        }
+    }
+    // With `LeafValue::Bound` the search's value of a leaf is its bound:
     // report the exact score of the returned pose.
-    let score = objective.score(&sol.pose);
-    Ok((sol.pose, score, info))
+    let score = objective.score(&pose);
+    Ok((pose, score, info))
 }
