@@ -874,7 +874,7 @@ fn report(out: &Path, parts: &[Partial], ctx: &Context, start: Instant) -> Resul
     let a = &metrics["azimuth8"];
     if a.get("volume").is_some() {
         md += &format!(
-            "{} views spread over the set, each search stopped at {} cells.\n\n",
+            "{} views spread over the set; the pose given the view's mask, searched inside the box prior of the mask's box, at most {} cells.\n\n",
             a["images"], fp["max_expansions"]
         );
         md += "| model | ours | paper |\n| --- | ---: | ---: |\n";

@@ -48,6 +48,12 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         unary: pipeline::appearance::UnaryModel::from_json(&read("unary.json")?)?,
         wireframe: pipeline::hog3d::Wireframe::from_json(&read("wireframe.json")?)?,
         weights: Weights(w),
+        // The model folder's detector, if it has one (its box narrows the
+        // pose searches).
+        detector: match read("detector.json") {
+            Ok(t) => Some(serde_json::from_str(&t).map_err(|e| format!("detector.json: {e}"))?),
+            Err(_) => None,
+        },
     };
     let img = image::open(image).map_err(|e| format!("{image}: {e}"))?.to_rgb8();
     let params = EstimateParams {

@@ -8,6 +8,8 @@ use hog3d::Wireframe;
 use image::RgbImage;
 use serde::{Deserialize, Serialize};
 
+use crate::boxprior::{box_prior, BoxPriorParams};
+use crate::detector::Detector;
 use crate::energy::Weights;
 use crate::error::Result;
 use crate::frame::{Frame, FrameParams};
@@ -26,6 +28,9 @@ pub struct Model {
     pub wireframe: Wireframe,
     /// The energy's weights.
     pub weights: Weights,
+    /// A car detector: its best box restricts the pose searches to the box
+    /// prior (`None`: the whole pose space).
+    pub detector: Option<Detector>,
 }
 
 /// How [`segment_and_estimate`] searches.
@@ -37,6 +42,8 @@ pub struct EstimateParams {
     pub method: JointMethod,
     /// The pose space (the paper's by default).
     pub space: PoseSpace,
+    /// How a detection box restricts the searches.
+    pub box_prior: BoxPriorParams,
 }
 
 impl Default for EstimateParams {
@@ -45,6 +52,7 @@ impl Default for EstimateParams {
             joint: JointParams::default(),
             method: JointMethod::Alternating,
             space: PoseSpace::default(),
+            box_prior: BoxPriorParams::default(),
         }
     }
 }
@@ -58,6 +66,8 @@ pub struct StageTimes {
     pub unaries: f64,
     /// HOG.
     pub hog: f64,
+    /// The detector (0 without one).
+    pub detection: f64,
     /// Segmentation steps.
     pub segmentation: f64,
     /// Pose searches.
@@ -79,12 +89,16 @@ pub struct Estimate {
     pub iterations: usize,
     /// B&B cells expanded in all.
     pub expanded: u64,
+    /// The detector's best box `[x0, y0, x1, y1]` and score, if a detector
+    /// was given and found one.
+    pub detection: Option<([f64; 4], f64)>,
     /// Per-stage timings.
     pub times: StageTimes,
 }
 
-/// Segmentation and pose of the car in `image`: the frame, then joint
-/// inference with `model`'s weights.
+/// Segmentation and pose of the car in `image`: the frame, the detector's
+/// best box (when the model has a detector), then joint inference with
+/// `model`'s weights inside that box's prior.
 ///
 /// # Errors
 /// Every stage's error, wrapped in [`crate::Error`].
@@ -97,7 +111,16 @@ pub fn segment_and_estimate(
     let frame = Frame::new(image.clone(), &model.unary, &model.frame)?;
     let cm =
         CarModel3d::new(&model.wireframe, frame.camera, model.frame.cell_size, Default::default())?;
-    let r = joint(&frame, &cm, &model.weights, params.method, &params.space, None, &params.joint)?;
+    let t_det = Instant::now();
+    let detection = match &model.detector {
+        Some(d) => d.best(image)?.map(|d| (d.bbox, d.score)),
+        None => None,
+    };
+    let restrict =
+        detection.map(|(b, _)| box_prior(&cm, &params.space, b, &params.box_prior)).transpose()?;
+    let detection_s = if model.detector.is_some() { t_det.elapsed().as_secs_f64() } else { 0.0 };
+    let r =
+        joint(&frame, &cm, &model.weights, params.method, &params.space, restrict, &params.joint)?;
     let mask = frame.paint(&r.labels)?;
     let t = frame.timings;
     Ok(Estimate {
@@ -106,10 +129,12 @@ pub fn segment_and_estimate(
         energy: r.energy,
         iterations: r.iterations,
         expanded: r.expanded,
+        detection,
         times: StageTimes {
             superpixels: t.superpixels,
             unaries: t.unaries,
             hog: t.hog,
+            detection: detection_s,
             segmentation: r.seconds[0],
             pose: r.seconds[1],
             total: start.elapsed().as_secs_f64(),
