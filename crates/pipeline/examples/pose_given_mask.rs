@@ -2,7 +2,7 @@
 //! (the model's own car, so the pose is exactly recoverable): prints the
 //! found and the true pose, the cells expanded and the time.
 //!
-//! `cargo run --release -p pipeline --example pose_given_mask -- [--scenes N] [--seed S] [--max-expansions K] [--exact-leaves | --pooled] [--paper-volume] [--explain] [--box] [--w3 A --w4 B --w5 C]`
+//! `cargo run --release -p pipeline --example pose_given_mask -- [--scenes N] [--seed S] [--max-expansions K] [--exact-leaves | --pooled] [--paper-volume] [--explain] [--box] [--fine K] [--w3 A --w4 B --w5 C]`
 //! prints last `azimuth_err_deg=… depth_err_m=… expanded=… seconds=…` (medians).
 
 #![allow(clippy::print_stdout)]
@@ -74,7 +74,16 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     )?;
     let camera = params.camera()?;
     let model = CarModel3d::new(&wf, camera, 8, volume_bounds::AlphaParams::default())?;
-    let space = PoseSpace::default();
+    // `--fine K`: leaves 2^K times finer in azimuth, u and v.
+    let space = {
+        let d = PoseSpace::default();
+        let k = get("--fine", 0) as i32;
+        let mut res = d.resolution();
+        for i in [0usize, 4, 5] {
+            res[i] /= 2f64.powi(k);
+        }
+        PoseSpace::new(d.root(), res)?
+    };
     let (mut az, mut dp, mut ex, mut secs) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for s in &scenes {
         let frame = Frame::new(s.image.clone(), &unary, &fp)?;

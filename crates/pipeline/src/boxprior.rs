@@ -31,10 +31,13 @@ impl Default for BoxPriorParams {
 
 /// The axis-aligned box `[x0, y0, x1, y1]` of the model's points projected
 /// at `pose` (pixels), or `None` if no point is in front of the camera.
+/// Computed from the vertices of the points' 3-D hull (the same box, to
+/// the hull's simplification tolerance of a few millimetres, when the car
+/// is in front of the camera).
 pub fn model_box(model: &CarModel3d, pose: &Pose) -> Option<[f64; 4]> {
     let cam = model.volume.camera();
     let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
-    for &p in model.volume.points() {
+    for &p in model.volume.hull_vertices() {
         if let Some(q) = cam.project(p, pose) {
             b = [b[0].min(q.x), b[1].min(q.y), b[2].max(q.x), b[3].max(q.y)];
         }

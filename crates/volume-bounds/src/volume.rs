@@ -84,6 +84,8 @@ pub struct VolumeModel {
     camera: Camera,
     alpha: AlphaParams,
     projector: IntervalProjector,
+    /// The vertices of the model's (simplified) 3-D convex hull.
+    hull: Vec<DVec3>,
     /// `max |p|` over the model (at least 1 mm), as in `hull3d`.
     radius: f64,
     /// Largest distance of a model point to the hull the bounds project.
@@ -151,6 +153,7 @@ impl VolumeModel {
             camera,
             alpha,
             projector,
+            hull: vertices,
             radius,
             chord,
             cache: Mutex::new(HashMap::new()),
@@ -165,6 +168,14 @@ impl VolumeModel {
     /// The model points.
     pub fn points(&self) -> &[DVec3] {
         &self.points
+    }
+
+    /// The vertices of the 3-D convex hull of the points (after dropping
+    /// points within 0.2 % of the model radius of a chord between kept
+    /// ones): in front of the camera their projections span the same box
+    /// as all points', to within that tolerance.
+    pub fn hull_vertices(&self) -> &[DVec3] {
+        &self.hull
     }
 
     fn check(&self, seg: &Segment) -> Result<()> {

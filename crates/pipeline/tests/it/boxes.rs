@@ -129,3 +129,33 @@ fn the_detector_finds_cars_in_new_scenes() {
     cut.components[0].weights.pop();
     assert!(cut.detect(&test[0].image).is_err());
 }
+
+/// The model box from the hull's vertices is the box of all the model's
+/// points, to a fraction of a pixel.
+#[test]
+fn the_model_box_is_the_box_of_all_points() {
+    let params = scene_params();
+    let model = sedan_model(&params);
+    let cam = params.camera().unwrap();
+    let space = PoseSpace::default();
+    let mut checked = 0;
+    for i in (0..space.leaf_count()).step_by(104_729) {
+        let pose = space.leaf_at(i).centre();
+        let Some(b) = model_box(&model, &pose) else { continue };
+        let pts: Vec<_> =
+            model.volume.points().iter().filter_map(|&p| cam.project(p, &pose)).collect();
+        if pts.len() < model.volume.points().len() {
+            continue; // part of the car behind the camera
+        }
+        let all = pts
+            .iter()
+            .fold([f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY], |a, q| {
+                [a[0].min(q.x), a[1].min(q.y), a[2].max(q.x), a[3].max(q.y)]
+            });
+        for k in 0..4 {
+            assert!((b[k] - all[k]).abs() < 0.5, "{pose:?}: {b:?} vs {all:?}");
+        }
+        checked += 1;
+    }
+    assert!(checked >= 10, "only {checked} poses checked");
+}
