@@ -29,8 +29,8 @@ use pipeline::metrics::{
     voc_overlap, IouCounts,
 };
 use pipeline::{
-    best_pose, box_prior, joint, model_box, segment_given_pose, BoxPriorParams, CarModel3d, Frame,
-    JointMethod, JointParams, LeafValue, ModelKind, PoseObjective, PoseParams, Weights,
+    box_prior, joint, model_box, search_pose, segment_given_pose, BoxPriorParams, CarModel3d,
+    Frame, JointMethod, JointParams, LeafValue, ModelKind, PoseObjective, PoseParams, Weights,
 };
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -76,6 +76,11 @@ pub(crate) struct EvalArgs {
     /// score at the leaf centre: the grid's optimum, far more cells).
     #[arg(long, default_value = "bound", value_parser = ["bound", "pooled", "exact"])]
     pub(crate) leaf_value: String,
+    /// One search per 45° azimuth sector, each answer refined by local
+    /// search on the exact score, the best kept — instead of the paper's
+    /// one search and its leaf centre (see docs/experiments.md).
+    #[arg(long)]
+    pub(crate) refine: bool,
     /// Alternation steps of the joint inference.
     #[arg(long, default_value_t = 5)]
     pub(crate) joint_iterations: usize,
@@ -251,6 +256,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
     let pp = PoseParams {
         max_expansions: Some(args.max_expansions),
         leaf_value,
+        refine: args.refine.then(pipeline::RefineParams::default),
         ..PoseParams::default()
     };
     let runs = pose_runs(&model)?;
@@ -322,8 +328,8 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
                     let obj = PoseObjective::new(frame, &cm, wt, seg, &space, &pp)
                         .map_err(|e| format!("{}: {e}", s.id))?;
                     let r = if *with_box { restrict } else { None };
-                    let (pose, score, info) = best_pose(&obj, &space, &pp, r, None)
-                        .map_err(|e| format!("{}: {e}", s.id))?;
+                    let (pose, score, expanded) =
+                        search_pose(&obj, &space, &pp, r).map_err(|e| format!("{}: {e}", s.id))?;
                     rec.pose.insert(
                         name.clone(),
                         PoseRun {
@@ -331,7 +337,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
                             overlap: pose_overlap(&cm, &pose, s.bbox, w, h),
                             azimuth_error_deg: azimuth_error_deg(pose.azimuth, s.pose.azimuth),
                             score,
-                            expanded: info.expanded,
+                            expanded,
                             seconds: t.elapsed().as_secs_f64(),
                         },
                     );
@@ -399,7 +405,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         "data": desc, "val": val.len(), "model": model_dir.display().to_string(), "model_command": model.command,
         "pose_images": args.pose_images.min(val.len()), "joint_images": args.joint_images.min(val.len()),
         "azimuth8_images": args.azimuth8_images, "max_expansions": args.max_expansions,
-        "joint_iterations": args.joint_iterations, "overlays": args.overlays, "leaf_value": args.leaf_value,
+        "joint_iterations": args.joint_iterations, "overlays": args.overlays, "leaf_value": args.leaf_value, "refine": args.refine,
     });
     let partial = Partial {
         version: PARTIAL_VERSION,
@@ -477,7 +483,7 @@ fn azimuth8_views(
                 let obj = PoseObjective::new(&frame, &cm, w, seg, &space, pp)
                     .map_err(|e| e.to_string())?;
                 let (pose, _, _) =
-                    best_pose(&obj, &space, pp, restrict, None).map_err(|e| e.to_string())?;
+                    search_pose(&obj, &space, pp, restrict).map_err(|e| e.to_string())?;
                 found.insert(name.clone(), azimuth8(pose.azimuth));
             }
             b.inc(1);
@@ -816,7 +822,8 @@ fn report(out: &Path, parts: &[Partial], ctx: &Context, start: Instant) -> Resul
     let pose = &metrics["pose_given_gt_seg"];
     if pose.get("volume").is_some() {
         md += &format!(
-            "First {} validation images; every search is the paper's (a leaf is worth its bound) with at most {} cells expanded. \
+            "First {} validation images; every search is the paper's (a leaf is worth its bound), {} cells at most \
+             (with `--refine`: the best, by exact score after a local refinement, of one such search per 45° azimuth sector). \
              `_box` rows search inside the box prior of the built-in detector's best box (our stand-in for the paper's DPM). \
              Shape and Volume use the pose experiment's learnt weights.\n\n",
             pose["volume"]["images"], fp["max_expansions"]

@@ -11,7 +11,7 @@ use clap::Args;
 use image::{GrayImage, Luma, Rgb};
 use pipeline::geometry::{Pose, PoseSpace};
 use pipeline::{
-    best_pose, joint, segment_given_pose, CarModel3d, Frame, JointMethod, JointParams, ModelKind,
+    joint, search_pose, segment_given_pose, CarModel3d, Frame, JointMethod, JointParams, ModelKind,
     PoseObjective, PoseParams, PoseTerms,
 };
 use serde::{Deserialize, Serialize};
@@ -185,9 +185,9 @@ pub(crate) fn run(args: &InferArgs) -> Result<()> {
         let w_pose = model.pose_weights_of(ModelKind::Volume)?;
         let obj = PoseObjective::new(&frame, &cm, &w_pose, Some(&labels), &space, &pp)
             .map_err(|e| e.to_string())?;
-        let (pose, s, info) =
-            best_pose(&obj, &space, &pp, restrict, None).map_err(|e| e.to_string())?;
-        eprintln!("infer: pose search {:?} after {} cells", info.stop, info.expanded);
+        let (pose, s, expanded) =
+            search_pose(&obj, &space, &pp, restrict).map_err(|e| e.to_string())?;
+        eprintln!("infer: pose search, {expanded} cells expanded");
         (labels, pose, Some(s), None, 1)
     } else {
         let jp = JointParams { pose: pp, max_iterations: 3, ..JointParams::default() };

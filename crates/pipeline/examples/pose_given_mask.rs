@@ -2,7 +2,7 @@
 //! (the model's own car, so the pose is exactly recoverable): prints the
 //! found and the true pose, the cells expanded and the time.
 //!
-//! `cargo run --release -p pipeline --example pose_given_mask -- [--scenes N] [--seed S] [--max-expansions K] [--exact-leaves | --pooled] [--paper-volume] [--explain] [--box] [--fine K] [--w3 A --w4 B --w5 C]`
+//! `cargo run --release -p pipeline --example pose_given_mask -- [--scenes N] [--seed S] [--max-expansions K] [--exact-leaves | --pooled] [--paper-volume] [--explain] [--box] [--fine K] [--profile] [--sectors] [--w3 A --w4 B --w5 C]`
 //! prints last `azimuth_err_deg=… depth_err_m=… expanded=… seconds=…` (medians).
 
 #![allow(clippy::print_stdout)]
@@ -110,7 +110,26 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         } else {
             None
         };
-        let (pose, score, info) = best_pose(&obj, &space, &pp, restrict, None)?;
+        let (pose, score, info) = if args.iter().any(|a| a == "--sectors") {
+            let (p, s, e) = pipeline::best_pose_by_sectors(
+                &obj,
+                &space,
+                &pp,
+                restrict,
+                &pipeline::RefineParams::default(),
+            )?;
+            let (_, _, mut info) = best_pose(
+                &obj,
+                &space,
+                &PoseParams { max_expansions: Some(1), ..pp.clone() },
+                restrict,
+                None,
+            )?;
+            info.expanded = e;
+            (p, s, info)
+        } else {
+            best_pose(&obj, &space, &pp, restrict, None)?
+        };
         let dt = t.elapsed().as_secs_f64();
         let truth = obj.try_score(&s.pose)?;
         let da = geometry::Pose::wrap_angle(pose.azimuth - s.pose.azimuth).to_degrees().abs();
@@ -130,6 +149,25 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             info.expanded,
             info.stop
         );
+        if args.iter().any(|a| a == "--profile") {
+            // The shape term over the azimuth, the other parameters true.
+            let mut ws = Weights([0.0; 5]);
+            ws.0[2] = 1.0;
+            let o = PoseObjective::new(&frame, &model, &ws, Some(&labels), &space, &pp)?;
+            let mut line = String::new();
+            let mut best = (f64::NEG_INFINITY, 0.0);
+            for k in 0..72 {
+                let a = s.pose.azimuth + (k as f64 * 5.0).to_radians();
+                let v = o.try_score(&geometry::Pose { azimuth: a, ..s.pose })?;
+                if v > best.0 {
+                    best = (v, k as f64 * 5.0);
+                }
+                if k % 6 == 0 {
+                    line += &format!(" {:+}°:{v:.3}", k * 5);
+                }
+            }
+            println!("  shape over azimuth offset from the truth:{line}; best at +{:.0}°", best.1);
+        }
         if args.iter().any(|a| a == "--explain") {
             // The bound and exact score of the found leaf and of the true
             // pose's leaf, per term.

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::energy::{energy, segment_given_pose, ModelKind, PoseTerms, Weights};
 use crate::error::Result;
 use crate::frame::Frame;
-use crate::pose::{best_pose, PoseObjective, PoseParams};
+use crate::pose::{best_pose, search_pose, PoseObjective, PoseParams};
 use crate::shape::CarModel3d;
 
 /// Settings of the alternation.
@@ -126,8 +126,17 @@ pub fn joint(
                     secs: &mut f64|
      -> Result<(Pose, f64)> {
         let t = Instant::now();
-        let (p, s, info) = best_pose(obj, space, &params.pose, restrict, stop)?;
-        *exp += info.expanded;
+        let (p, s) = if params.pose.refine.is_some() {
+            // Sector searches with refinement (the refinement target does
+            // not apply: every sector runs to its leaf or budget).
+            let (p, s, e) = search_pose(obj, space, &params.pose, restrict)?;
+            *exp += e;
+            (p, s)
+        } else {
+            let (p, s, info) = best_pose(obj, space, &params.pose, restrict, stop)?;
+            *exp += info.expanded;
+            (p, s)
+        };
         *secs += t.elapsed().as_secs_f64();
         Ok((p, s))
     };

@@ -64,5 +64,8 @@ pub use learn::{
     learn_pose_weights, learn_seg_weights, Labelling, PoseExample, PoseExperiment, SegExample,
     SegExperiment,
 };
-pub use pose::{best_pose, LeafValue, PoseObjective, PoseParams};
+pub use pose::{
+    best_pose, best_pose_by_sectors, refine_pose, search_pose, LeafValue, PoseObjective,
+    PoseParams, RefineParams,
+};
 pub use shape::CarModel3d;

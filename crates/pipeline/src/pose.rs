@@ -29,6 +29,14 @@ pub struct PoseParams {
     pub score_leaves_only: bool,
     /// What a leaf cell is worth to the search.
     pub leaf_value: LeafValue,
+    /// Search each azimuth sector and refine each sector's answer by local
+    /// search on the exact score ([`best_pose_by_sectors`]; [DESIGN], not
+    /// the paper's): used by [`search_pose`] and the joint inference.
+    /// `None` (the default): one search, its leaf centre. On the model's
+    /// own car it finds the azimuth far more often; on other cars it
+    /// lowers the detection accuracy (docs/experiments.md).
+    #[serde(default)]
+    pub refine: Option<RefineParams>,
 }
 
 /// The value branch and bound gives a leaf cell of the pose grid.
@@ -60,6 +68,7 @@ impl Default for PoseParams {
             batch: 8,
             score_leaves_only: true,
             leaf_value: LeafValue::Bound,
+            refine: None,
         }
     }
 }
@@ -308,4 +317,150 @@ pub fn best_pose(
     // report the exact score of the returned pose.
     let score = objective.score(&pose);
     Ok((pose, score, info))
+}
+
+/// Settings of [`refine_pose`] and [`best_pose_by_sectors`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RefineParams {
+    /// Azimuth sectors searched separately (each gives one candidate).
+    pub sectors: usize,
+    /// Halvings of the local steps (the first step is half a leaf).
+    pub rounds: usize,
+}
+
+impl Default for RefineParams {
+    fn default() -> Self {
+        RefineParams { sectors: 8, rounds: 4 }
+    }
+}
+
+/// Local refinement of a pose by pattern search on the exact score: in
+/// each round, every parameter but the tilt is moved by ± its step while
+/// that improves the score; the steps start at half the leaf resolution and
+/// halve every round. Stays inside `within` (the space's root when
+/// `None`; the azimuth may leave it, as it wraps). Returns the refined
+/// pose and its score (never below the start's).
+///
+/// # Errors
+/// The objective's errors.
+pub fn refine_pose(
+    objective: &PoseObjective<'_>,
+    start: &Pose,
+    space: &PoseSpace,
+    within: Option<&PoseCell>,
+    params: &RefineParams,
+) -> Result<(Pose, f64)> {
+    let root = within.copied().unwrap_or_else(|| space.root());
+    let res = space.resolution();
+    let mut pose = *start;
+    let mut best = objective.try_score(&pose)?;
+    let dims = [
+        geometry::Dim::U,
+        geometry::Dim::V,
+        geometry::Dim::Depth,
+        geometry::Dim::Azimuth,
+        geometry::Dim::Elevation,
+    ];
+    let mut step: Vec<f64> = dims.iter().map(|&d| 0.5 * res[d as usize]).collect();
+    for _ in 0..params.rounds {
+        for (k, &d) in dims.iter().enumerate() {
+            for _ in 0..4 {
+                let mut moved = false;
+                for sign in [1.0, -1.0] {
+                    let mut a = pose.to_array();
+                    let i = d as usize;
+                    a[i] += sign * step[k];
+                    let iv = root.get(d);
+                    if d != geometry::Dim::Azimuth && !(a[i] >= iv.lo() && a[i] <= iv.hi()) {
+                        continue;
+                    }
+                    let cand = Pose::from_array(a);
+                    let s = objective.try_score(&cand)?;
+                    if s > best {
+                        best = s;
+                        pose = cand;
+                        moved = true;
+                        break;
+                    }
+                }
+                if !moved {
+                    break;
+                }
+            }
+        }
+        for s in &mut step {
+            *s *= 0.5;
+        }
+    }
+    Ok((pose, best))
+}
+
+/// The pose by one search per azimuth sector (inside `restrict` when
+/// given), each result refined by [`refine_pose`]; the best refined pose
+/// wins. The sectors keep the search from returning only the view its
+/// bound favours; the refinement compares the candidates by their exact
+/// score near their own optimum rather than at a grid point. Returns the
+/// pose, its exact score and the cells expanded in all.
+///
+/// # Errors
+/// The search's and the objective's errors; `sectors == 0`.
+pub fn best_pose_by_sectors(
+    objective: &PoseObjective<'_>,
+    space: &PoseSpace,
+    params: &PoseParams,
+    restrict: Option<PoseCell>,
+    refine: &RefineParams,
+) -> Result<(Pose, f64, u64)> {
+    if refine.sectors == 0 {
+        return Err(invalid("sectors", "0 (at least 1)"));
+    }
+    let base = match restrict {
+        Some(r) => {
+            r.intersect(&space.root()).ok_or_else(|| invalid("restrict", "outside the space"))?
+        }
+        None => space.root(),
+    };
+    let az = base.get(geometry::Dim::Azimuth);
+    let mut best: Option<(Pose, f64)> = None;
+    let mut expanded = 0;
+    // The budget is shared between the sectors.
+    let per = PoseParams {
+        max_expansions: params.max_expansions.map(|m| (m / refine.sectors as u64).max(1)),
+        ..params.clone()
+    };
+    let params = &per;
+    for k in 0..refine.sectors {
+        let lo = az.lo() + az.width() * k as f64 / refine.sectors as f64;
+        let hi = az.lo() + az.width() * (k + 1) as f64 / refine.sectors as f64;
+        let cell = base.with(geometry::Dim::Azimuth, geometry::Interval::new(lo, hi)?);
+        let (p, _, info) = best_pose(objective, space, params, Some(cell), None)?;
+        expanded += info.expanded;
+        let (p, s) = refine_pose(objective, &p, space, Some(&base), refine)?;
+        if best.is_none_or(|b| s > b.1) {
+            best = Some((p, s));
+        }
+    }
+    let (p, s) = best.ok_or_else(|| invalid("sectors", "no candidate"))?;
+    Ok((p, s, expanded))
+}
+
+/// The pose search the pipeline runs: [`best_pose_by_sectors`] when
+/// `params.refine` is set, otherwise [`best_pose`] (its leaf centre).
+/// Returns the pose, its exact score and the cells expanded.
+///
+/// # Errors
+/// The search's and the objective's errors.
+pub fn search_pose(
+    objective: &PoseObjective<'_>,
+    space: &PoseSpace,
+    params: &PoseParams,
+    restrict: Option<PoseCell>,
+) -> Result<(Pose, f64, u64)> {
+    match &params.refine {
+        Some(r) => best_pose_by_sectors(objective, space, params, restrict, r),
+        None => {
+            let (p, s, info) = best_pose(objective, space, params, restrict, None)?;
+            Ok((p, s, info.expanded))
+        }
+    }
 }

@@ -323,3 +323,40 @@ fn the_pose_oracle_is_the_exhaustive_argmin_on_a_coarse_grid() {
     }
     assert_eq!(exp.loss(&scene.pose, &scene.pose), 0.0);
 }
+
+/// The sector search with refinement: the refined pose scores at least as
+/// well as every sector's own answer and stays inside the restriction.
+#[test]
+fn sector_search_refines_without_losing_score() {
+    use pipeline::{best_pose_by_sectors, refine_pose, RefineParams};
+    let (scene, frame, model) = own_car_scene(41, (160, 120));
+    let space = coarse_space();
+    let labels = frame.majority(&scene.mask).unwrap();
+    let w = Weights([0.0, 0.0, 1.0, 3.0, 3.0]);
+    let pp = PoseParams { max_expansions: Some(2000), batch: 1, ..PoseParams::default() };
+    let obj = PoseObjective::new(&frame, &model, &w, Some(&labels), &space, &pp).unwrap();
+    let rp = RefineParams { sectors: 4, rounds: 3 };
+    let (pose, score, _) = best_pose_by_sectors(&obj, &space, &pp, None, &rp).unwrap();
+    assert!((score - obj.try_score(&pose).unwrap()).abs() < 1e-12);
+    // At least as good as each sector's unrefined answer (same budget share).
+    let per = PoseParams { max_expansions: Some(500), ..pp.clone() };
+    let az = space.root().get(Dim::Azimuth);
+    for k in 0..4 {
+        let (lo, hi) =
+            (az.lo() + az.width() * k as f64 / 4.0, az.lo() + az.width() * (k + 1) as f64 / 4.0);
+        let sector = space.root().with(Dim::Azimuth, Interval::new(lo, hi).unwrap());
+        let (p, s, _) = best_pose(&obj, &space, &per, Some(sector), None).unwrap();
+        assert!(score >= s - 1e-12, "sector {k}: {s} at {p:?} beats {score}");
+    }
+    let (plain, plain_score, _) = best_pose(&obj, &space, &pp, None, None).unwrap();
+    // Refinement inside a cell never lowers the score nor leaves the cell
+    // (but for the azimuth, which wraps).
+    let cell = space.leaf_containing(&plain).unwrap();
+    let (p, s) = refine_pose(&obj, &plain, &space, Some(&cell), &rp).unwrap();
+    assert!(s >= plain_score - 1e-12);
+    for d in [Dim::Elevation, Dim::Depth, Dim::U, Dim::V] {
+        assert!(cell.get(d).contains(p.get(d)), "{} left the cell", d.name());
+    }
+    assert!(best_pose_by_sectors(&obj, &space, &pp, None, &RefineParams { sectors: 0, rounds: 1 })
+        .is_err());
+}
