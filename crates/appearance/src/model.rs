@@ -15,7 +15,7 @@ use crate::textons::Textons;
 /// Version of the model file this build writes and reads.
 pub const MODEL_VERSION: u32 = 1;
 
-/// Training settings ([DESIGN] of specs/08 §4; the defaults are ours).
+/// Training settings (\[DESIGN\] of specs/08 §4; the defaults are ours).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct UnaryParams {
     /// Colour textons (k-means on Lab).

@@ -24,7 +24,7 @@ pub struct EdgePrimitive {
     pub n2: DVec3,
 }
 
-/// How primitives are taken from a mesh (specs/01 §1, [DESIGN]).
+/// How primitives are taken from a mesh (specs/01 §1, \[DESIGN\]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ExtractParams {
     /// Keep mesh edges whose two face normals differ by more than this

@@ -22,7 +22,7 @@ pub struct FrameParams {
     /// Quick shift maximum link distance τ.
     pub quickshift_max_dist: f64,
     /// `γ` of the pairwise term `ψ_ij = L_ij / (1 + γ‖I_i − I_j‖)` (LUV,
-    /// 0–100 units; specs/03 §5 leaves it open, [DESIGN]).
+    /// 0–100 units; specs/03 §5 leaves it open, \[DESIGN\]).
     pub gamma: f64,
     /// HOG cell size (the DPM's 8).
     pub cell_size: usize,

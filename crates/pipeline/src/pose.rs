@@ -30,7 +30,7 @@ pub struct PoseParams {
     /// What a leaf cell is worth to the search.
     pub leaf_value: LeafValue,
     /// Search each azimuth sector and refine each sector's answer by local
-    /// search on the exact score ([`best_pose_by_sectors`]; [DESIGN], not
+    /// search on the exact score ([`best_pose_by_sectors`]; \[DESIGN\], not
     /// the paper's): used by [`search_pose`] and the joint inference.
     /// `None` (the default): one search, its leaf centre. On the model's
     /// own car it finds the azimuth far more often; on other cars it
