@@ -187,24 +187,33 @@ struct LossAugmented<'a> {
     exact_leaves: bool,
 }
 
+impl LossAugmented<'_> {
+    /// The loss's share of a cell's value: at the centre for an exact leaf,
+    /// its bound over the cell otherwise.
+    fn loss_term(&self, cell: &geometry::PoseCell) -> f64 {
+        if self.exact_leaves && self.space.split_dim(cell).is_none() {
+            self.loss.loss(cell.centre().azimuth)
+        } else {
+            bnb_pose::Objective::bound(&self.loss, cell)
+        }
+    }
+}
+
 impl bnb_pose::Objective for LossAugmented<'_> {
     fn score(&self, pose: &geometry::Pose) -> f64 {
         self.objective.score(pose) + self.loss.loss(pose.azimuth)
     }
+    /// A leaf's bound is the objective's leaf value (its exact centre
+    /// score for exact leaves) plus the loss's share.
     fn bound(&self, cell: &geometry::PoseCell) -> f64 {
-        if self.exact_leaves && self.space.split_dim(cell).is_none() {
-            self.score(&cell.centre())
-        } else {
-            self.objective.bound(cell) + self.loss.bound(cell)
-        }
+        self.objective.bound(cell) + self.loss_term(cell)
     }
     fn score_cell(&self, cell: &geometry::PoseCell) -> f64 {
         if self.space.split_dim(cell).is_some() {
             f64::NEG_INFINITY
-        } else if self.exact_leaves {
-            self.score(&cell.centre())
         } else {
-            self.bound(cell)
+            // The objective reuses the leaf value its bound just computed.
+            self.objective.score_cell(cell) + self.loss_term(cell)
         }
     }
 }

@@ -189,25 +189,27 @@ impl<'a> PoseObjective<'a> {
     /// The volume model's errors.
     pub fn try_bound(&self, cell: &PoseCell) -> Result<f64> {
         let leaf = self.space.split_dim(cell).is_none();
-        if leaf && self.leaf_value == LeafValue::CentreScore {
-            let s = self.try_score(&cell.centre())?;
-            LAST_LEAF.with(|l| l.set(Some((self.id, *cell, s))));
-            return Ok(s);
-        }
-        if leaf && self.leaf_value == LeafValue::PooledShape {
-            let v = self.pooled_leaf(cell)?;
-            LAST_LEAF.with(|l| l.set(Some((self.id, *cell, v))));
-            return Ok(v);
-        }
-        let b = self.interval_bound(cell)?;
+        let value = match (leaf, self.leaf_value) {
+            (true, LeafValue::CentreScore) => self.try_score(&cell.centre())?,
+            (true, LeafValue::PooledShape) => self
+                .shape_bound_plus(cell, |s| self.model.volume.terms(&s.segment, &cell.centre()))?,
+            _ => self
+                .shape_bound_plus(cell, |s| self.model.volume.bound(&s.segment, cell, self.kind))?,
+        };
         if leaf {
-            LAST_LEAF.with(|l| l.set(Some((self.id, *cell, b))));
+            LAST_LEAF.with(|l| l.set(Some((self.id, *cell, value))));
         }
-        Ok(b)
+        Ok(value)
     }
 
-    /// [`LeafValue::PooledShape`]'s value of a leaf.
-    fn pooled_leaf(&self, cell: &PoseCell) -> Result<f64> {
+    /// `w3·B/M + w4·V.inside/|I| + w5·V.outside/|I|` with `B` the shape
+    /// term's interval bound over the cell and `V = volume(segmentation)`
+    /// (the volume bound over the cell, or the exact terms at a pose).
+    fn shape_bound_plus(
+        &self,
+        cell: &PoseCell,
+        volume: impl Fn(&SegState) -> volume_bounds::Result<volume_bounds::VolumeTerms>,
+    ) -> Result<f64> {
         let (w, m, n) = (&self.w.0, self.m(), self.n());
         Ok(match &self.seg {
             None => w[2] * self.model.shape.bound_det(&self.frame.map, cell) / m,
@@ -215,25 +217,7 @@ impl<'a> PoseObjective<'a> {
                 let shape =
                     if w[2] > 0.0 { self.model.shape.bound_det(&s.masked, cell) } else { 0.0 };
                 let v = if w[3] > 0.0 || w[4] > 0.0 {
-                    self.model.volume.terms(&s.segment, &cell.centre())?
-                } else {
-                    volume_bounds::VolumeTerms { inside: 0.0, outside: 0.0 }
-                };
-                w[2] * shape / m + w[3] * v.inside / n + w[4] * v.outside / n
-            }
-        })
-    }
-
-    /// The sound interval bound of the score over a cell.
-    fn interval_bound(&self, cell: &PoseCell) -> Result<f64> {
-        let (w, m, n) = (&self.w.0, self.m(), self.n());
-        Ok(match &self.seg {
-            None => w[2] * self.model.shape.bound_det(&self.frame.map, cell) / m,
-            Some(s) => {
-                let shape =
-                    if w[2] > 0.0 { self.model.shape.bound_det(&s.masked, cell) } else { 0.0 };
-                let v = if w[3] > 0.0 || w[4] > 0.0 {
-                    self.model.volume.bound(&s.segment, cell, self.kind)?
+                    volume(s)?
                 } else {
                     volume_bounds::VolumeTerms { inside: 0.0, outside: 0.0 }
                 };
