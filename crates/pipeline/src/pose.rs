@@ -245,14 +245,18 @@ impl Objective for PoseObjective<'_> {
         if self.leaves_only && self.space.split_dim(cell).is_some() {
             return f64::NEG_INFINITY;
         }
-        // The search bounds a cell and then scores it on the same thread: a
-        // leaf's bound was its centre's score, so reuse it.
+        if self.space.split_dim(cell).is_some() {
+            return self.score(&cell.centre());
+        }
+        // A leaf is worth its bound (the leaf value of every `LeafValue`).
+        // The search bounds a cell and then scores it on the same thread,
+        // so the value is usually the one just computed.
         if let Some((id, c, s)) = LAST_LEAF.with(|l| l.get()) {
             if id == self.id && c == *cell {
                 return s;
             }
         }
-        self.score(&cell.centre())
+        self.bound(cell)
     }
 }
 
