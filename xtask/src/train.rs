@@ -258,7 +258,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
     };
     let wf = default_wireframe()?;
     let models = CarModels::new(&wf, fp.cell_size);
-    let data = examples(&models, for_weights, &unary, &fp, "frames")?;
+    let mut data = examples(&models, for_weights, &unary, &fp, "frames")?;
     let m = wf.primitives.len();
     let mut weights = BTreeMap::new();
     let mut report = serde_json::Map::new();
@@ -321,17 +321,19 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
             continue;
         }
         if pose_data.is_none() {
+            // The segmentation stage is over: its frames move into the pose
+            // examples rather than being copied.
             let mut v = Vec::new();
-            for ((x, y), s) in data.iter().zip(for_weights).take(n_pose) {
+            for ((x, y), s) in std::mem::take(&mut data).into_iter().zip(for_weights).take(n_pose) {
                 let model = models.get(x.frame.camera)?;
                 let restrict =
                     pipeline::box_prior(&model, &space, s.bbox, &BoxPriorParams::default())
                         .map_err(|e| format!("{}: {e}", s.id))?;
                 v.push((
                     PoseExample {
-                        frame: x.frame.clone(),
+                        frame: x.frame,
                         model,
-                        labels: y.labels.clone(),
+                        labels: y.labels,
                         space,
                         restrict: Some(restrict),
                     },

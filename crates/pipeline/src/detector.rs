@@ -234,12 +234,15 @@ fn train_svm(xs: &[Vec<f32>], ys: &[f64], c: f64, sweeps: usize, seed: u64) -> (
     (w.into_iter().map(|v| v as f32).collect(), bias)
 }
 
-fn p_hard_images(p: &DetectorParams) -> usize {
-    p.hard_negative_images.max(1)
-}
-
-fn flip(img: &RgbImage) -> RgbImage {
-    imageops::flip_horizontal(img)
+/// Higher score first; ties by box and template, so the order (and the
+/// suppression after it) does not depend on how the windows were gathered.
+fn best_first(a: &Detection, b: &Detection) -> std::cmp::Ordering {
+    b.score
+        .total_cmp(&a.score)
+        .then(a.bbox[0].total_cmp(&b.bbox[0]))
+        .then(a.bbox[1].total_cmp(&b.bbox[1]))
+        .then(a.bbox[2].total_cmp(&b.bbox[2]))
+        .then(a.component.cmp(&b.component))
 }
 
 impl Detector {
@@ -300,7 +303,7 @@ impl Detector {
                 let im = images[*i].image;
                 xs.push(window_features(im, *b, w, h, cs)?);
                 ys.push(1.0);
-                let fl = flip(im);
+                let fl = imageops::flip_horizontal(im);
                 let iw = im.width() as f64;
                 xs.push(window_features(
                     &fl,
@@ -345,7 +348,7 @@ impl Detector {
                     components: vec![comp],
                 };
                 let mut added = 0;
-                let step = (images.len() / p_hard_images(params)).max(1);
+                let step = (images.len() / params.hard_negative_images.max(1)).max(1);
                 for im in images.iter().step_by(step) {
                     let mut here = 0;
                     for d in det.windows(im.image)? {
@@ -448,24 +451,10 @@ impl Detector {
         // 200: keep the top few thousand before sorting.
         const KEEP: usize = 4000;
         if dets.len() > KEEP {
-            dets.select_nth_unstable_by(KEEP, |a, b| {
-                b.score
-                    .total_cmp(&a.score)
-                    .then(a.bbox[0].total_cmp(&b.bbox[0]))
-                    .then(a.bbox[1].total_cmp(&b.bbox[1]))
-                    .then(a.bbox[2].total_cmp(&b.bbox[2]))
-                    .then(a.component.cmp(&b.component))
-            });
+            dets.select_nth_unstable_by(KEEP, best_first);
             dets.truncate(KEEP);
         }
-        dets.sort_by(|a, b| {
-            b.score
-                .total_cmp(&a.score)
-                .then(a.bbox[0].total_cmp(&b.bbox[0]))
-                .then(a.bbox[1].total_cmp(&b.bbox[1]))
-                .then(a.bbox[2].total_cmp(&b.bbox[2]))
-                .then(a.component.cmp(&b.component))
-        });
+        dets.sort_by(best_first);
         let mut kept: Vec<Detection> = Vec::new();
         for d in dets {
             if kept.iter().all(|k| voc_overlap(k.bbox, d.bbox) <= p.nms_iou) {
