@@ -38,6 +38,9 @@ pub struct ShapeModel {
     normals: Vec<[PolarXY; 2]>,
     /// `n1 · p` and `n2 · p` of every primitive.
     n_dot_p: Vec<[f64; 2]>,
+    /// How far (pixels) towards the model's projected centre a primitive's
+    /// pixel is moved before its segment label is read.
+    inset: f64,
 }
 
 /// The 9 bin directions `(cos 20k°, sin 20k°)`.
@@ -137,7 +140,45 @@ impl ShapeModel {
             projector,
             dirs,
             normals,
+            inset: 0.0,
         }
+    }
+
+    /// The same model reading a primitive's segment label `px` pixels
+    /// towards the projected centre of the model (the image of its
+    /// origin) instead of at its own pixel; its `H` is still read at its
+    /// own HOG cell. With `px = 0` (the default) this is the paper's
+    /// `f_seg`. A positive inset keeps the silhouette's primitives, which
+    /// lie on the segment's boundary at the true pose, from falling on the
+    /// background side half the time (a bias towards smaller, farther
+    /// poses whose silhouette sits inside the segment). Negative or
+    /// non-finite values are taken as 0.
+    pub fn with_inset(mut self, px: f64) -> ShapeModel {
+        self.inset = if px.is_finite() { px.max(0.0) } else { 0.0 };
+        self
+    }
+
+    /// The inset of [`ShapeModel::with_inset`] (pixels).
+    pub fn inset(&self) -> f64 {
+        self.inset
+    }
+
+    /// The matching map masked by a segmentation so that it bounds `f_seg`
+    /// with this model's inset: a cell is kept if some car pixel lies
+    /// within `⌈inset⌉` pixels (per axis) of it, since a primitive whose
+    /// label is read there may have its own pixel in the cell. With no
+    /// inset, [`MatchMap::masked`].
+    ///
+    /// # Errors
+    /// As [`MatchMap::masked`].
+    pub fn masked_map(&self, map: &MatchMap, mask: &[bool]) -> Result<MatchMap> {
+        let (w, h) = (self.camera.width() as usize, self.camera.height() as usize);
+        let r = self.inset.ceil() as usize;
+        let cell = self.cell_size as usize;
+        if r == 0 || mask.len() != w * h {
+            return map.masked(mask, w, h, cell);
+        }
+        map.masked(&dilate(mask, w, h, r), w, h, cell)
     }
 
     /// The wireframe.
@@ -227,8 +268,16 @@ impl ShapeModel {
             });
         }
         let mut out = vec![0.0; count];
+        let centre = PoseConstants::new(&self.camera, pose).origin;
         for p in self.projected(pose).flatten().filter(|p| p.visible) {
-            let (x, y) = (p.pixel.x.floor(), p.pixel.y.floor());
+            let at = if self.inset > 0.0 {
+                let to = centre - p.pixel;
+                let len = to.length();
+                if len > 0.0 { p.pixel + to * (self.inset.min(len) / len) } else { p.pixel }
+            } else {
+                p.pixel
+            };
+            let (x, y) = (at.x.floor(), at.y.floor());
             if x < 0.0 || y < 0.0 || x >= w as f64 || y >= h as f64 {
                 continue;
             }
@@ -277,6 +326,34 @@ impl ShapeModel {
         }
         total
     }
+}
+
+/// `mask` dilated by a `(2r + 1)²` square: a pixel is set if some set pixel
+/// lies within `r` of it along both axes (two passes of running counts).
+fn dilate(mask: &[bool], w: usize, h: usize, r: usize) -> Vec<bool> {
+    let run = |get: &dyn Fn(usize) -> bool, n: usize, put: &mut dyn FnMut(usize, bool)| {
+        // Sliding count of set entries in [i − r, i + r].
+        let mut count = (0..r.min(n)).filter(|&j| get(j)).count();
+        for i in 0..n {
+            if i + r < n && get(i + r) {
+                count += 1;
+            }
+            if i > r && get(i - r - 1) {
+                count -= 1;
+            }
+            put(i, count > 0);
+        }
+    };
+    let mut rows = vec![false; w * h];
+    for y in 0..h {
+        let line = &mask[y * w..(y + 1) * w];
+        run(&|x| line[x], w, &mut |x, v| rows[y * w + x] = v);
+    }
+    let mut out = vec![false; w * h];
+    for x in 0..w {
+        run(&|y| rows[y * w + x], h, &mut |y, v| out[y * w + x] = v);
+    }
+    out
 }
 
 /// The "diamond angle" of a non-zero vector: in `[0, 4)`, increasing with

@@ -2,7 +2,7 @@
 //! (the model's own car, so the pose is exactly recoverable): prints the
 //! found and the true pose, the cells expanded and the time.
 //!
-//! `cargo run --release -p pipeline --example pose_given_mask -- [--scenes N] [--seed S] [--max-expansions K] [--exact-leaves | --pooled] [--paper-volume] [--explain] [--box] [--fine K] [--profile] [--sectors] [--w3 A --w4 B --w5 C]`
+//! `cargo run --release -p pipeline --example pose_given_mask -- [--scenes N] [--seed S] [--max-expansions K] [--exact-leaves | --pooled] [--paper-volume] [--explain] [--box] [--fine K] [--profile] [--sectors] [--body sedan|hatchback|wagon|suv] [--width W --height H] [--w3 A --w4 B --w5 C]`
 //! prints last `azimuth_err_deg=… depth_err_m=… expanded=… seconds=…` (medians).
 
 #![allow(clippy::print_stdout)]
@@ -45,15 +45,26 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             .unwrap_or(d)
     };
     let (n, seed) = (get("--scenes", 5) as usize, get("--seed", 1));
-    let car = CarParams::mean_sedan().build()?;
+    // `--body NAME`: the mean car of another body type (sedan by default).
+    let body = match args.iter().position(|a| a == "--body").and_then(|i| args.get(i + 1)) {
+        None => synth::BodyType::Sedan,
+        Some(name) => *synth::BodyType::ALL
+            .iter()
+            .find(|b| b.name() == name)
+            .ok_or_else(|| format!("unknown body type {name:?}"))?,
+    };
+    let car = CarParams::mean(body).build()?;
     let wf = Wireframe::from_mesh(&car.mesh, &ExtractParams::default())?;
+    let d = SceneParams::default();
     let params = SceneParams {
+        width: get("--width", u64::from(d.width)) as u32,
+        height: get("--height", u64::from(d.height)) as u32,
         occluder_probability: 0.0,
         truncation_probability: 0.0,
         ..SceneParams::default()
     };
     let fixed = SceneOverrides {
-        car: Some((car.clone(), Some(CarParams::mean_sedan()))),
+        car: Some((car.clone(), Some(CarParams::mean(body)))),
         ..SceneOverrides::default()
     };
     let scenes: Vec<_> = (0..n as u64)
@@ -73,7 +84,8 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         &UnaryParams { rounds: 5, holdout_fraction: 0.0, ..UnaryParams::default() },
     )?;
     let camera = params.camera()?;
-    let model = CarModel3d::new(&wf, camera, 8, volume_bounds::AlphaParams::default())?;
+    let mut model = CarModel3d::new(&wf, camera, 8, volume_bounds::AlphaParams::default())?;
+    model.shape = model.shape.with_inset(get_f("--inset", 0.0));
     // `--fine K`: leaves 2^K times finer in azimuth, u and v.
     let space = {
         let d = PoseSpace::default();
@@ -178,9 +190,10 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                 wk.0[k] = w.0[k];
                 let o = PoseObjective::new(&frame, &model, &wk, Some(&labels), &space, &pp)?;
                 println!(
-                    "  {name:8} found leaf: bound {:.4} centre {:.4} | true leaf: bound {:.4} centre {:.4} truth {:.4}",
+                    "  {name:8} found leaf: bound {:.4} centre {:.4} found {:.4} | true leaf: bound {:.4} centre {:.4} truth {:.4}",
                     o.try_bound(&found_leaf)?,
                     o.try_score(&found_leaf.centre())?,
+                    o.try_score(&pose)?,
                     o.try_bound(&true_leaf)?,
                     o.try_score(&true_leaf.centre())?,
                     o.try_score(&s.pose)?,

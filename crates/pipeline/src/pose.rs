@@ -130,8 +130,7 @@ impl<'a> PoseObjective<'a> {
             Some(l) => {
                 let pixels = frame.paint(l)?;
                 let (wd, ht) = (frame.image.width(), frame.image.height());
-                let masked =
-                    frame.map.masked(&pixels, wd as usize, ht as usize, model.shape_cell_size())?;
+                let masked = model.shape.masked_map(&frame.map, &pixels)?;
                 let segment = Segment::new(Mask::from_bools(wd, ht, &pixels)?);
                 Some(SegState { labels: l.to_vec(), masked, segment })
             }

@@ -360,3 +360,87 @@ fn sector_search_refines_without_losing_score() {
     assert!(best_pose_by_sectors(&obj, &space, &pp, None, &RefineParams { sectors: 0, rounds: 1 })
         .is_err());
 }
+
+/// Pose given the true mask recovers the rendered pose on clean scenes:
+/// the mean hatchback (a car whose front and back differ, unlike the
+/// near-symmetric mean sedan, whose front/back flips the wireframe cannot
+/// tell apart at HOG resolution), its own wireframe, the search inside the
+/// prior of the mask's box with the sector search and local refinement,
+/// and the segment read 3 px inside the silhouette (`with_inset`). The
+/// azimuth must fall in the true leaf or a neighbour of it on at least 6
+/// of 8 scenes; the paper's reading of the segment (no inset) makes the
+/// poses systematically too far and must do worse on depth.
+#[test]
+fn pose_given_the_true_mask_finds_the_rendered_azimuth() {
+    use pipeline::{box_prior, search_pose, BoxPriorParams, RefineParams};
+    let body = CarParams::mean(synth::BodyType::Hatchback);
+    let car = body.build().unwrap();
+    let wf = Wireframe::from_mesh(&car.mesh, &ExtractParams::default()).unwrap();
+    let params = SceneParams {
+        width: 320,
+        height: 240,
+        occluder_probability: 0.0,
+        truncation_probability: 0.0,
+        ..SceneParams::default()
+    };
+    let fixed = SceneOverrides { car: Some((car, Some(body))), ..SceneOverrides::default() };
+    let scenes: Vec<_> =
+        (1..=8u64).map(|s| synth::render_scene_with(&params, s, &fixed).unwrap()).collect();
+    let fp = FrameParams::default();
+    let (seg, graph) = superpixels(&scenes[0].image, &fp).unwrap();
+    let t = TrainingImage {
+        image: &scenes[0].image,
+        segmentation: &seg,
+        graph: &graph,
+        mask: &scenes[0].mask,
+    };
+    // The pose search does not read the unaries.
+    let (unary, _) = UnaryModel::train(
+        &[t],
+        &UnaryParams { rounds: 2, holdout_fraction: 0.0, ..UnaryParams::default() },
+    )
+    .unwrap();
+    let model3d = || {
+        CarModel3d::new(&wf, params.camera().unwrap(), 8, volume_bounds::AlphaParams::default())
+            .unwrap()
+    };
+    let plain = model3d();
+    let mut inset = model3d();
+    inset.shape = inset.shape.with_inset(3.0);
+    let space = PoseSpace::default();
+    let leaf = space.resolution()[Dim::Azimuth as usize];
+    let w = Weights([0.0, 0.0, 1.0, 4.0, 4.0]);
+    let pp = PoseParams { refine: Some(RefineParams::default()), ..PoseParams::default() };
+    let (mut hits, mut depth_err) = (0, [0.0; 2]);
+    for s in &scenes {
+        let frame = Frame::new(s.image.clone(), &unary, &fp).unwrap();
+        let labels = frame.majority(&s.mask).unwrap();
+        // The clean scene's box is the mask's box.
+        let bbox = s.bbox.unwrap().map(f64::from);
+        for (k, model) in [&inset, &plain].into_iter().enumerate() {
+            let prior = box_prior(model, &space, bbox, &BoxPriorParams::default()).unwrap();
+            let obj = PoseObjective::new(&frame, model, &w, Some(&labels), &space, &pp).unwrap();
+            let (pose, score, _) = search_pose(&obj, &space, &pp, Some(prior)).unwrap();
+            assert!((score - obj.try_score(&pose).unwrap()).abs() < 1e-12);
+            depth_err[k] += (pose.depth - s.pose.depth).abs() / scenes.len() as f64;
+            if k == 0 {
+                let err = geometry::Pose::wrap_angle(pose.azimuth - s.pose.azimuth).abs();
+                // Leaf indices at most one apart.
+                let index = |a: f64| ((a + std::f64::consts::PI) / leaf).floor() as i64;
+                let di = (index(pose.azimuth) - index(s.pose.azimuth)).rem_euclid(64);
+                if di <= 1 || di >= 63 {
+                    hits += 1;
+                }
+                eprintln!("seed {}: azimuth error {:.1}°", s.seed, err.to_degrees());
+            }
+        }
+    }
+    assert!(hits >= 6, "{hits} of 8 in the true azimuth leaf or next to it");
+    assert!(
+        depth_err[0] < 0.5 * space.resolution()[Dim::Depth as usize]
+            && depth_err[0] < depth_err[1],
+        "mean depth error {:.2} m with the inset, {:.2} m without",
+        depth_err[0],
+        depth_err[1]
+    );
+}
