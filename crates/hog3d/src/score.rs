@@ -273,7 +273,11 @@ impl ShapeModel {
             let at = if self.inset > 0.0 {
                 let to = centre - p.pixel;
                 let len = to.length();
-                if len > 0.0 { p.pixel + to * (self.inset.min(len) / len) } else { p.pixel }
+                if len > 0.0 {
+                    p.pixel + to * (self.inset.min(len) / len)
+                } else {
+                    p.pixel
+                }
             } else {
                 p.pixel
             };

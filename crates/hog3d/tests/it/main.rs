@@ -340,22 +340,51 @@ fn f_seg_h2_and_the_masked_bound() {
     assert!((h2.iter().sum::<f64>() - det).abs() < 1e-9);
     assert!(model.h2(&map, &pose, &labels[1..], 192).is_err());
     assert!(model.h2(&map, &pose, &labels, 10).is_err(), "labels beyond the count");
-    // The masked map bounds f_seg over cells.
+    // The masked map bounds f_seg over cells, with the segment read at the
+    // primitive's pixel (the paper) or a few pixels inside (`with_inset`,
+    // whose masked map is dilated to match).
     let space = PoseSpace::default();
     let mut r = Rng(5);
-    for round in 0..100 {
-        let car: Vec<bool> = (0..192).map(|_| r.f64() < 0.4).collect();
-        let mask: Vec<bool> = labels.iter().map(|&l| car[l as usize]).collect();
-        let masked = map.masked(&mask, w, h, 8).unwrap();
-        let cell = random_cell(&space, &mut r);
-        let b = model.bound_det(&masked, &cell);
-        assert!(b <= model.bound_det(&map, &cell) + 1e-9, "masking only lowers the bound");
-        for k in 0..8 {
-            let t = std::array::from_fn(|_| if k == 0 { 0.5 } else { r.f64() });
-            let f = model.f_seg(&map, &cell.lerp(t), &labels, &car).unwrap();
-            assert!(f <= b + 1e-9, "round {round}: f_seg {f} above the masked bound {b}");
+    for inset in [0.0, 3.0, 7.5] {
+        let model = model.clone().with_inset(inset);
+        for round in 0..100 {
+            let car: Vec<bool> = (0..192).map(|_| r.f64() < 0.4).collect();
+            let mask: Vec<bool> = labels.iter().map(|&l| car[l as usize]).collect();
+            let masked = model.masked_map(&map, &mask).unwrap();
+            if inset == 0.0 {
+                assert!(masked == map.masked(&mask, w, h, 8).unwrap());
+            }
+            let mut cell = random_cell(&space, &mut r);
+            if round % 2 == 1 {
+                // A single pose: the bound reads one HOG cell per primitive,
+                // where an undilated map would miss labels read inside.
+                let p = cell.lerp(std::array::from_fn(|_| r.f64()));
+                for d in geometry::Dim::ALL {
+                    cell = cell.with(d, geometry::Interval::point(p.get(d)));
+                }
+            }
+            let b = model.bound_det(&masked, &cell);
+            assert!(b <= model.bound_det(&map, &cell) + 1e-9, "masking only lowers the bound");
+            for k in 0..8 {
+                let t = std::array::from_fn(|_| if k == 0 { 0.5 } else { r.f64() });
+                let f = model.f_seg(&map, &cell.lerp(t), &labels, &car).unwrap();
+                assert!(
+                    f <= b + 1e-9,
+                    "inset {inset}, round {round}: f_seg {f} above the masked bound {b}"
+                );
+            }
         }
     }
+    // The inset moves labels across superpixels: another f_seg.
+    let some: Vec<bool> = (0..192).map(|i| i % 3 == 0).collect();
+    let moved = model.clone().with_inset(7.5);
+    assert!(
+        (moved.f_seg(&map, &pose, &labels, &some).unwrap()
+            - model.f_seg(&map, &pose, &labels, &some).unwrap())
+        .abs()
+            > 1e-6
+    );
+    assert_eq!(moved.with_inset(f64::NAN).inset(), 0.0);
     assert!(map.masked(&[true; 10], w, h, 8).is_err());
 }
 

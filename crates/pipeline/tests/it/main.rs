@@ -437,8 +437,7 @@ fn pose_given_the_true_mask_finds_the_rendered_azimuth() {
     }
     assert!(hits >= 6, "{hits} of 8 in the true azimuth leaf or next to it");
     assert!(
-        depth_err[0] < 0.5 * space.resolution()[Dim::Depth as usize]
-            && depth_err[0] < depth_err[1],
+        depth_err[0] < 0.5 * space.resolution()[Dim::Depth as usize] && depth_err[0] < depth_err[1],
         "mean depth error {:.2} m with the inset, {:.2} m without",
         depth_err[0],
         depth_err[1]
