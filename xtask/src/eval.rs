@@ -81,6 +81,11 @@ pub(crate) struct EvalArgs {
     /// one search and its leaf centre (see docs/experiments.md).
     #[arg(long)]
     pub(crate) refine: bool,
+    /// Read a primitive's segment label this many pixels inside the
+    /// model's silhouette instead of the model's own setting (0: the
+    /// paper's `f_seg`).
+    #[arg(long, value_name = "PX")]
+    pub(crate) segment_inset: Option<f64>,
     /// Alternation steps of the joint inference.
     #[arg(long, default_value_t = 5)]
     pub(crate) joint_iterations: usize,
@@ -228,7 +233,13 @@ fn pose_runs(model: &ModelDir) -> Result<Vec<(String, Weights, bool, bool)>> {
 fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
     let start = Instant::now();
     let model_dir = args.model.clone().unwrap_or_else(crate::modelfile::default_model_dir);
-    let model = ModelDir::load(&model_dir)?;
+    let mut model = ModelDir::load(&model_dir)?;
+    if let Some(px) = args.segment_inset {
+        if !(px.is_finite() && px >= 0.0) {
+            return Err(format!("--segment-inset {px} must be a finite number ≥ 0"));
+        }
+        model.frame.segment_inset = px;
+    }
     let (roots, conv, desc) = roots(&args.data)?;
     let (val, counts) = load(&roots, &conv, Split::Val)?;
     let [k, n] = shard;
@@ -240,7 +251,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
     );
     let idx: Vec<usize> = (0..val.len()).filter(|&i| mine(i)).collect();
     let chosen: Vec<&Sample> = idx.iter().map(|&i| &val[i]).collect();
-    let models = CarModels::new(&model.wireframe, model.frame.cell_size);
+    let models = CarModels::new(&model.wireframe, &model.frame);
     let t = Instant::now();
     let data = examples(&models, &chosen, &model.unary, &model.frame, "frames")?;
     let frame_s = t.elapsed().as_secs_f64() / chosen.len().max(1) as f64;
@@ -405,7 +416,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         "data": desc, "val": val.len(), "model": model_dir.display().to_string(), "model_command": model.command,
         "pose_images": args.pose_images.min(val.len()), "joint_images": args.joint_images.min(val.len()),
         "azimuth8_images": args.azimuth8_images, "max_expansions": args.max_expansions,
-        "joint_iterations": args.joint_iterations, "overlays": args.overlays, "leaf_value": args.leaf_value, "refine": args.refine,
+        "joint_iterations": args.joint_iterations, "overlays": args.overlays, "leaf_value": args.leaf_value, "refine": args.refine, "segment_inset": model.frame.segment_inset,
     });
     let partial = Partial {
         version: PARTIAL_VERSION,

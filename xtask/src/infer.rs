@@ -148,9 +148,8 @@ pub(crate) fn run(args: &InferArgs) -> Result<()> {
     let out = args.out.clone().unwrap_or_else(|| workspace_root().join("target").join("infer"));
     let frame = Frame::new(img.clone(), &model.unary, &model.frame)
         .map_err(|e| format!("{}: {e}", args.image.display()))?;
-    let cm =
-        CarModel3d::new(&model.wireframe, frame.camera, model.frame.cell_size, Default::default())
-            .map_err(|e| e.to_string())?;
+    let cm = CarModel3d::for_frames(&model.wireframe, frame.camera, &model.frame)
+        .map_err(|e| e.to_string())?;
     let w_vol = model.weights_of(ModelKind::Volume)?;
     let m = cm.primitives();
     let space = PoseSpace::default();

@@ -58,6 +58,10 @@ pub(crate) struct TrainArgs {
     /// SVM cost C of the detector.
     #[arg(long, default_value_t = 0.1)]
     pub(crate) detector_c: f64,
+    /// Read a primitive's segment label this many pixels inside the
+    /// model's silhouette (0: the paper's `f_seg`); stored in the model.
+    #[arg(long, default_value_t = 0.0)]
+    pub(crate) segment_inset: f64,
 }
 
 /// The default model folder of `train`.
@@ -75,13 +79,13 @@ pub(crate) fn default_wireframe() -> Result<Wireframe> {
 /// (building one computes the model's 3-D hull; a dataset has few sizes).
 pub(crate) struct CarModels<'a> {
     wireframe: &'a Wireframe,
-    cell_size: usize,
+    frame: FrameParams,
     built: std::sync::Mutex<std::collections::HashMap<(u32, u32), std::sync::Arc<CarModel3d>>>,
 }
 
 impl<'a> CarModels<'a> {
-    pub(crate) fn new(wireframe: &'a Wireframe, cell_size: usize) -> CarModels<'a> {
-        CarModels { wireframe, cell_size, built: Default::default() }
+    pub(crate) fn new(wireframe: &'a Wireframe, frame: &FrameParams) -> CarModels<'a> {
+        CarModels { wireframe, frame: frame.clone(), built: Default::default() }
     }
 
     /// The models for a camera.
@@ -95,7 +99,7 @@ impl<'a> CarModels<'a> {
             return Ok(m.clone());
         }
         let m = std::sync::Arc::new(
-            CarModel3d::new(self.wireframe, camera, self.cell_size, Default::default())
+            CarModel3d::for_frames(self.wireframe, camera, &self.frame)
                 .map_err(|e| e.to_string())?,
         );
         built.insert(key, m.clone());
@@ -193,12 +197,16 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
             "lambda": args.lambda, "unary_fraction": args.unary_fraction,
             "pose_examples": args.pose_examples, "pose_passes": args.pose_passes,
             "pose_budget": args.pose_budget, "detector_c": args.detector_c,
+            "segment_inset": args.segment_inset,
         }),
     )?;
     let n_unary =
         ((train.len() as f64 * args.unary_fraction).round() as usize).clamp(1, train.len() - 1);
     let (for_unary, for_weights) = train.split_at(n_unary);
-    let fp = FrameParams::default();
+    if !(args.segment_inset.is_finite() && args.segment_inset >= 0.0) {
+        return Err(format!("--segment-inset {} must be a finite number ≥ 0", args.segment_inset));
+    }
+    let fp = FrameParams { segment_inset: args.segment_inset, ..FrameParams::default() };
     // Stage 1: the unaries.
     let (unary, uinfo) = match stages.done("unary.json") {
         Some(t) => {
@@ -257,7 +265,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
         }
     };
     let wf = default_wireframe()?;
-    let models = CarModels::new(&wf, fp.cell_size);
+    let models = CarModels::new(&wf, &fp);
     let mut data = examples(&models, for_weights, &unary, &fp, "frames")?;
     let m = wf.primitives.len();
     let mut weights = BTreeMap::new();

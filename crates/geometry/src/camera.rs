@@ -234,7 +234,7 @@ impl Camera {
     pub fn direction_interval(&self, p: DVec3, e: DVec3, cell: &PoseCell) -> Option<[Interval; 2]> {
         let c = CellConstants::new(self, cell)?;
         let ci = c.camera_intervals(p, p.x.hypot(p.y), p.y.atan2(p.x))?;
-        Some(c.tangent(&ci, e, &PolarXY::new(e.x, e.y)))
+        Some(c.tangent(&ci, &c.dir_terms(e, &PolarXY::new(e.x, e.y))))
     }
 }
 
@@ -329,7 +329,7 @@ impl AzimuthTrig {
     /// [`AzimuthTrig::ranges`] from the parts of the polar form.
     #[inline(always)]
     fn ranges_of(&self, x: f64, y: f64, r: f64, phi: f64) -> (Interval, Interval) {
-        use std::f64::consts::{FRAC_PI_2, PI};
+        use std::f64::consts::FRAC_PI_2;
         if self.full {
             let iv = Interval::hull_of(-r, r);
             return (iv, iv);
@@ -341,19 +341,27 @@ impl AzimuthTrig {
         let (s0, s1) = (x * self.sl - y * self.cl, x * self.sh - y * self.ch);
         let (mut xlo, mut xhi) = (x0.min(x1) - slack, x0.max(x1) + slack);
         let (mut slo, mut shi) = (s0.min(s1) - slack, s0.max(s1) + slack);
-        // The first is r·cos(a − φ), the second r·sin(a − φ).
+        // The first is r·cos(a − φ), the second r·sin(a − φ): their
+        // extrema are at a = φ + k·π/2 (k mod 4 = 0: max of the first, 1:
+        // max of the second, 2: min of the first, 3: min of the second).
+        // Walk the quarter turns inside [lo, hi] from the first one at or
+        // after lo (erring towards "inside" by a relative 1e-12).
         let (lo, hi) = (self.a.lo(), self.a.hi());
-        if passes(lo, hi, phi) {
-            xhi = r;
-        }
-        if passes(lo, hi, phi + PI) {
-            xlo = -r;
-        }
-        if passes(lo, hi, phi + FRAC_PI_2) {
-            shi = r;
-        }
-        if passes(lo, hi, phi - FRAC_PI_2) {
-            slo = -r;
+        let q = (lo - phi) * (1.0 / FRAC_PI_2) - 4e-12;
+        // ceil without a libm call: |q| is small for angles.
+        let t = q as i64;
+        let first = if (t as f64) < q { t + 1 } else { t };
+        let end = hi + 1e-12 * (1.0 + hi.abs());
+        for k in first..first + 4 {
+            if phi + k as f64 * FRAC_PI_2 > end {
+                break;
+            }
+            match k.rem_euclid(4) {
+                0 => xhi = r,
+                1 => shi = r,
+                2 => xlo = -r,
+                _ => slo = -r,
+            }
         }
         // Never beyond the amplitude (which is itself rounded up).
         let rr = r.next_up();
@@ -463,14 +471,27 @@ impl IntervalProjector {
             out.resize(self.points.len(), None);
             return;
         };
+        // The primitives of one mesh edge share their direction and come
+        // in a row: its terms are computed once per run.
+        let mut last: Option<(DVec3, DirTerms)> = None;
         for (i, (&(p, r, phi), (e, epolar))) in self.points.iter().zip(dirs).enumerate() {
             if !wanted(i) {
                 out.push(None);
                 continue;
             }
-            out.push(
-                c.camera_intervals(p, r, phi).map(|ci| (c.rect(&ci), c.tangent(&ci, *e, epolar))),
-            );
+            let Some(ci) = c.camera_intervals(p, r, phi) else {
+                out.push(None);
+                continue;
+            };
+            let dt = match last {
+                Some((le, dt)) if le == *e => dt,
+                _ => {
+                    let dt = c.dir_terms(*e, epolar);
+                    last = Some((*e, dt));
+                    dt
+                }
+            };
+            out.push(Some((c.rect(&ci), c.tangent(&ci, &dt))));
         }
     }
 }
@@ -487,6 +508,14 @@ struct CellConstants {
     tv: Interval,
     f: f64,
     pp: DVec2,
+}
+
+/// The terms of an edge direction over a cell: `Xe`, `Ye·ρ`, `Ze·ρ`.
+#[derive(Clone, Copy)]
+struct DirTerms {
+    xe: Interval,
+    ye_rho: Interval,
+    ze_rho: Interval,
 }
 
 /// Interval camera quantities of one point.
@@ -535,13 +564,22 @@ impl CellConstants {
         Some(CamIntervals { x, y_rho, z_rho, inv })
     }
 
-    /// The tangent box of edge direction `e` at a point with camera
-    /// intervals `ci`: `t ∝ (ρ·(Xe·Zρ − X·Zeρ), Yeρ·Zρ − Yρ·Zeρ)`, factor ρ² > 0.
+    /// The camera terms of edge direction `e` (a direction: no
+    /// translation).
     #[inline(always)]
-    fn tangent(&self, ci: &CamIntervals, e: DVec3, e_polar: &PolarXY) -> [Interval; 2] {
+    fn dir_terms(&self, e: DVec3, e_polar: &PolarXY) -> DirTerms {
         let (xe, se) = self.trig.ranges(e_polar);
         let ye_rho = self.b.mul_nonneg(se).sub(self.d.scale(e.z));
         let ze_rho = self.d.mul_nonneg(se).add(self.b.scale(e.z)).neg();
+        DirTerms { xe, ye_rho, ze_rho }
+    }
+
+    /// The tangent box of an edge direction with terms `dt` at a point with
+    /// camera intervals `ci`: `t ∝ (ρ·(Xe·Zρ − X·Zeρ), Yeρ·Zρ − Yρ·Zeρ)`,
+    /// factor ρ² > 0.
+    #[inline(always)]
+    fn tangent(&self, ci: &CamIntervals, dt: &DirTerms) -> [Interval; 2] {
+        let DirTerms { xe, ye_rho, ze_rho } = *dt;
         let tx = self.rho.mul_nonneg(xe.mul(ci.z_rho).sub(ci.x.mul(ze_rho)));
         let ty = ye_rho.mul(ci.z_rho).sub(ci.y_rho.mul(ze_rho));
         let (tx, ty) = Camera::tilt_interval(self.tilt, tx, ty);

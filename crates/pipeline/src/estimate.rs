@@ -109,8 +109,7 @@ pub fn segment_and_estimate(
 ) -> Result<Estimate> {
     let start = Instant::now();
     let frame = Frame::new(image.clone(), &model.unary, &model.frame)?;
-    let cm =
-        CarModel3d::new(&model.wireframe, frame.camera, model.frame.cell_size, Default::default())?;
+    let cm = CarModel3d::for_frames(&model.wireframe, frame.camera, &model.frame)?;
     let t_det = Instant::now();
     let detection = match &model.detector {
         Some(d) => d.best(image)?.map(|d| (d.bbox, d.score)),

@@ -28,6 +28,12 @@ pub struct FrameParams {
     pub cell_size: usize,
     /// Horizontal field of view, radians (the paper's 55°).
     pub hfov: f64,
+    /// Pixels towards the model's projected centre at which a primitive's
+    /// segment label is read (`hog3d::ShapeModel::with_inset`; 0, the
+    /// paper's `f_seg`, by default). \[DESIGN\]: 3 px removes the shape
+    /// term's pull towards too-far poses, see docs/experiments.md.
+    #[serde(default)]
+    pub segment_inset: f64,
 }
 
 impl Default for FrameParams {
@@ -40,6 +46,7 @@ impl Default for FrameParams {
             gamma: 0.03,
             cell_size: 8,
             hfov: 55f64.to_radians(),
+            segment_inset: 0.0,
         }
     }
 }

@@ -36,6 +36,21 @@ impl CarModel3d {
         })
     }
 
+    /// The models for frames prepared with `params`: its HOG cell size and
+    /// segment inset, the default alpha shapes.
+    ///
+    /// # Errors
+    /// As [`CarModel3d::new`].
+    pub fn for_frames(
+        wireframe: &Wireframe,
+        camera: Camera,
+        params: &crate::FrameParams,
+    ) -> Result<CarModel3d> {
+        let mut m = CarModel3d::new(wireframe, camera, params.cell_size, AlphaParams::default())?;
+        m.shape = m.shape.with_inset(params.segment_inset);
+        Ok(m)
+    }
+
     /// The HOG cell size the shape model was made for.
     pub fn shape_cell_size(&self) -> usize {
         self.cell_size
