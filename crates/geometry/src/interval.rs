@@ -2,8 +2,9 @@
 //!
 //! Every operation returns an interval that contains the exact real result
 //! for every choice of operands in the input intervals. Basic operations
-//! (`+ − × ÷ √`) are correctly rounded by IEEE 754, so moving each end one ulp
-//! outward is enough. The transcendental functions use exact extremum
+//! (`+ − × ÷ √`) are correctly rounded by IEEE 754, so moving each end at
+//! least one ulp outward is enough (done branch-free, by a relative step of
+//! 2⁻⁵², which moves one to three ulps). The transcendental functions use exact extremum
 //! analysis (where a sine or cosine reaches ±1 inside the interval) and widen
 //! the computed end values by a few ulps, which covers the error of the
 //! platform's `sin`/`cos`/`tan` (below one ulp on every mainstream libm).
@@ -34,16 +35,27 @@ impl From<Interval> for [f64; 2] {
     }
 }
 
-/// Rounds down by one ulp (a no-op on −∞).
-#[inline]
+/// Moves `x` down by at least one ulp (−∞ stays): `x − (|x|·2⁻⁵² + 2⁻¹⁰⁷⁴)`.
+/// `|x|·2⁻⁵²` is at least the gap below `x` (for subnormal `x`, the
+/// smallest subnormal is), and rounding to nearest is monotone, so the
+/// result is at most `x.next_down()` — a branch-free stand-in for it,
+/// which is what the interval operations spend most of their time in.
+#[inline(always)]
 fn dn(x: f64) -> f64 {
-    x.next_down()
+    x - step(x)
 }
 
-/// Rounds up by one ulp (a no-op on +∞).
-#[inline]
+/// Moves `x` up by at least one ulp (+∞ stays); see [`dn`].
+#[inline(always)]
 fn up(x: f64) -> f64 {
-    x.next_up()
+    x + step(x)
+}
+
+/// `|x|·2⁻⁵² + 2⁻¹⁰⁷⁴`, capped at `f64::MAX` so that an infinite end stays
+/// put instead of becoming NaN.
+#[inline(always)]
+fn step(x: f64) -> f64 {
+    (x.abs() * f64::EPSILON).min(f64::MAX) + f64::from_bits(1)
 }
 
 /// Widening used after `sin`, `cos` and `tan`: four ulps of the value (and at
@@ -364,6 +376,34 @@ mod tests {
         }
         // Falls back when the left factor can be negative.
         assert_eq!(iv(-1.0, 2.0).mul_nonneg(iv(-3.0, 1.0)), iv(-1.0, 2.0).mul(iv(-3.0, 1.0)));
+    }
+
+    #[test]
+    fn rounding_steps_are_at_least_one_ulp_and_few() {
+        let mut xs = vec![0.0, -0.0, f64::MIN_POSITIVE, f64::from_bits(1), f64::MAX, 1.0, 3.0];
+        for e in -1074..1024 {
+            let p = 2f64.powi(e);
+            xs.extend([p, p.next_up(), p.next_down(), 1.5 * p]);
+        }
+        let mut seed = 9u64;
+        for _ in 0..20_000 {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            xs.push(f64::from_bits(seed >> 1));
+        }
+        for x in xs.iter().flat_map(|&x| [x, -x]).filter(|x| x.is_finite()) {
+            assert!(up(x) >= x.next_up(), "{x:e}: up {:e}", up(x));
+            assert!(dn(x) <= x.next_down(), "{x:e}: dn {:e}", dn(x));
+            // At most a few ulps (and a few subnormals near 0).
+            let gap = (x.abs() * f64::EPSILON).max(f64::from_bits(1));
+            if x.abs() < f64::MAX {
+                assert!(up(x) - x <= 3.0 * gap && x - dn(x) <= 3.0 * gap, "{x:e}: too far");
+            }
+        }
+        assert_eq!(up(f64::INFINITY), f64::INFINITY);
+        assert_eq!(dn(f64::NEG_INFINITY), f64::NEG_INFINITY);
+        assert_eq!(up(f64::NEG_INFINITY), f64::NEG_INFINITY);
+        assert_eq!(dn(f64::INFINITY), f64::INFINITY);
+        assert!(up(f64::NAN).is_nan());
     }
 
     #[test]
