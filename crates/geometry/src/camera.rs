@@ -560,7 +560,7 @@ impl CellConstants {
             return None;
         }
         // One reciprocal instead of two divisions.
-        let inv = Interval::point(1.0).div(z_rho)?;
+        let inv = z_rho.recip()?;
         Some(CamIntervals { x, y_rho, z_rho, inv })
     }
 
@@ -580,8 +580,9 @@ impl CellConstants {
     #[inline(always)]
     fn tangent(&self, ci: &CamIntervals, dt: &DirTerms) -> [Interval; 2] {
         let DirTerms { xe, ye_rho, ze_rho } = *dt;
-        let tx = self.rho.mul_nonneg(xe.mul(ci.z_rho).sub(ci.x.mul(ze_rho)));
-        let ty = ye_rho.mul(ci.z_rho).sub(ci.y_rho.mul(ze_rho));
+        // Zρ > 0 (checked by `camera_intervals`): two products, not four.
+        let tx = self.rho.mul_nonneg(ci.z_rho.mul_nonneg(xe).sub(ci.x.mul(ze_rho)));
+        let ty = ci.z_rho.mul_nonneg(ye_rho).sub(ci.y_rho.mul(ze_rho));
         let (tx, ty) = Camera::tilt_interval(self.tilt, tx, ty);
         [tx, ty]
     }

@@ -214,10 +214,26 @@ impl Interval {
         Interval { lo: dn(lo), hi: up(hi) }
     }
 
-    /// Product with a constant.
+    /// Product with a constant (two products instead of four).
     #[inline]
     pub fn scale(self, c: f64) -> Interval {
-        self.mul(Interval::point(c))
+        let (a, b) = if c >= 0.0 { (self.lo * c, self.hi * c) } else { (self.hi * c, self.lo * c) };
+        // 0 × ∞ (or a NaN constant): the whole line, as `mul` gives.
+        if a.is_nan() || b.is_nan() {
+            return Interval { lo: f64::NEG_INFINITY, hi: f64::INFINITY };
+        }
+        Interval { lo: dn(a), hi: up(b) }
+    }
+
+    /// `1 / self`, or `None` if the interval contains zero (two divisions
+    /// instead of the four of `div`).
+    #[inline]
+    pub fn recip(self) -> Option<Interval> {
+        if self.lo <= 0.0 && self.hi >= 0.0 || self.lo.is_nan() || self.hi.is_nan() {
+            return None;
+        }
+        // 1/x decreases on each side of 0 (and 1/±∞ = ±0 exactly).
+        Some(Interval { lo: dn(1.0 / self.hi), hi: up(1.0 / self.lo) })
     }
 
     /// Square `x²` (tighter than `x · x`: the two factors are the same
@@ -404,6 +420,36 @@ mod tests {
         assert_eq!(up(f64::NEG_INFINITY), f64::NEG_INFINITY);
         assert_eq!(dn(f64::INFINITY), f64::INFINITY);
         assert!(up(f64::NAN).is_nan());
+    }
+
+    #[test]
+    fn scale_and_recip_match_mul_and_div() {
+        let mut seed = 4u64;
+        let mut r = move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 20.0 - 10.0
+        };
+        for _ in 0..10_000 {
+            let (a, b, c) = (r(), r(), r());
+            let p = iv(a.min(b), a.max(b));
+            let (s, m) = (p.scale(c), p.mul(Interval::point(c)));
+            assert!(s.lo() <= p.lo() * c && s.lo() <= p.hi() * c);
+            assert!(s.hi() >= p.lo() * c && s.hi() >= p.hi() * c);
+            assert!((s.lo() - m.lo()).abs() <= 1e-12 * (1.0 + m.lo().abs()), "{p:?}·{c}");
+            assert!((s.hi() - m.hi()).abs() <= 1e-12 * (1.0 + m.hi().abs()), "{p:?}·{c}");
+            match (p.recip(), Interval::point(1.0).div(p)) {
+                (None, None) => {}
+                (Some(q), Some(d)) => {
+                    assert!(q.lo() <= 1.0 / p.hi() && q.hi() >= 1.0 / p.lo());
+                    assert!((q.lo() - d.lo()).abs() <= 1e-12 * (1.0 + d.lo().abs()));
+                    assert!((q.hi() - d.hi()).abs() <= 1e-12 * (1.0 + d.hi().abs()));
+                }
+                (q, d) => panic!("{p:?}: recip {q:?}, div {d:?}"),
+            }
+        }
+        assert!(iv(0.0, 1.0).recip().is_none() && iv(-1.0, -0.0).recip().is_none());
+        let w = iv(1.0, f64::INFINITY).scale(0.0);
+        assert!(w.lo() == f64::NEG_INFINITY && w.hi() == f64::INFINITY, "0 × ∞");
     }
 
     #[test]

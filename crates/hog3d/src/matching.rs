@@ -210,16 +210,17 @@ impl MatchMap {
         let t = &self.tables[ky][kx];
         let (ua, ub) = (u0, u1 - (1 << kx));
         let (va, vb) = (v0, v1 - (1 << ky));
-        let at = |x: usize, y: usize, b: usize| t[(y * self.width + x) * BINS + b];
+        // The four corners' bins, checked once each; then a branch-free
+        // masked maximum (the values are ≥ 0, so a bin left out counts 0).
+        let at = |x: usize, y: usize| -> &[f32; BINS] {
+            let i = (y * self.width + x) * BINS;
+            t[i..i + BINS].try_into().expect("a cell holds BINS values")
+        };
+        let (a, b, c, d) = (at(ua, va), at(ub, va), at(ua, vb), at(ub, vb));
         let mut best = 0f32;
-        for b in 0..BINS {
-            if bins & (1 << b) != 0 {
-                best = best
-                    .max(at(ua, va, b))
-                    .max(at(ub, va, b))
-                    .max(at(ua, vb, b))
-                    .max(at(ub, vb, b));
-            }
+        for k in 0..BINS {
+            let v = a[k].max(b[k]).max(c[k].max(d[k]));
+            best = best.max(v * ((bins >> k) & 1) as f32);
         }
         best
     }

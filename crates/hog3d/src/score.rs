@@ -430,7 +430,11 @@ fn bins_of(t: [Interval; 2]) -> u16 {
     for (o, &(slo, shi)) in sector_edges().iter().enumerate() {
         // The sector repeats every 180° (2 units): does [slo + 2k, shi + 2k]
         // meet [glo, ghi] for some k?
-        let k = ((glo - shi) / 2.0).ceil();
+        // ceil without a libm call (plain SSE2 has no rounding
+        // instruction): the quotient is small.
+        let q = (glo - shi) / 2.0;
+        let t = q as i64 as f64;
+        let k = if t < q { t + 1.0 } else { t };
         if slo + 2.0 * k <= ghi {
             mask |= 1 << o;
         }
