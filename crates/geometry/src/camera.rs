@@ -467,8 +467,28 @@ impl IntervalProjector {
         out: &mut Vec<Option<(PixelRect, [Interval; 2])>>,
     ) {
         out.clear();
+        out.resize(self.points.len(), None);
+        self.visit_edges(cell, dirs, wanted, |i, e| out[i] = e);
+    }
+
+    /// [`IntervalProjector::project_edges_where`] without a buffer: calls
+    /// `visit(i, rect_and_tangent)` for every point `i` with `wanted(i)`,
+    /// in order (`None` where the point may be on or behind the camera
+    /// plane).
+    ///
+    /// # Panics
+    /// If `dirs` is shorter than the point list.
+    pub fn visit_edges(
+        &self,
+        cell: &PoseCell,
+        dirs: &[(DVec3, PolarXY)],
+        mut wanted: impl FnMut(usize) -> bool,
+        mut visit: impl FnMut(usize, Option<(PixelRect, [Interval; 2])>),
+    ) {
+        assert!(dirs.len() >= self.points.len(), "one direction per point");
         let Some(c) = CellConstants::new(&self.camera, cell) else {
-            out.resize(self.points.len(), None);
+            // No finite rectangle for any point.
+            (0..self.points.len()).filter(|&i| wanted(i)).for_each(|i| visit(i, None));
             return;
         };
         // The primitives of one mesh edge share their direction and come
@@ -476,11 +496,10 @@ impl IntervalProjector {
         let mut last: Option<(DVec3, DirTerms)> = None;
         for (i, (&(p, r, phi), (e, epolar))) in self.points.iter().zip(dirs).enumerate() {
             if !wanted(i) {
-                out.push(None);
                 continue;
             }
             let Some(ci) = c.camera_intervals(p, r, phi) else {
-                out.push(None);
+                visit(i, None);
                 continue;
             };
             let dt = match last {
@@ -491,7 +510,7 @@ impl IntervalProjector {
                     dt
                 }
             };
-            out.push(Some((c.rect(&ci), c.tangent(&ci, &dt))));
+            visit(i, Some((c.rect(&ci), c.tangent(&ci, &dt))));
         }
     }
 }

@@ -55,7 +55,10 @@ fn up(x: f64) -> f64 {
 /// put instead of becoming NaN.
 #[inline(always)]
 fn step(x: f64) -> f64 {
-    (x.abs() * f64::EPSILON).min(f64::MAX) + f64::from_bits(1)
+    let s = x.abs() * f64::EPSILON;
+    // A plain comparison (one `minsd`): a NaN `s` gives `MAX`, and `x`
+    // stays NaN.
+    (if s < f64::MAX { s } else { f64::MAX }) + f64::from_bits(1)
 }
 
 /// Widening used after `sin`, `cos` and `tan`: four ulps of the value (and at

@@ -217,10 +217,12 @@ impl MatchMap {
             t[i..i + BINS].try_into().expect("a cell holds BINS values")
         };
         let (a, b, c, d) = (at(ua, va), at(ub, va), at(ua, vb), at(ub, vb));
+        // Plain comparisons (the values are finite): one `maxss` each.
+        let max = |x: f32, y: f32| if x > y { x } else { y };
         let mut best = 0f32;
         for k in 0..BINS {
-            let v = a[k].max(b[k]).max(c[k].max(d[k]));
-            best = best.max(v * ((bins >> k) & 1) as f32);
+            let v = max(max(a[k], b[k]), max(c[k], d[k]));
+            best = max(best, v * ((bins >> k) & 1) as f32);
         }
         best
     }

@@ -304,30 +304,23 @@ impl ShapeModel {
         let everything = map.max_in(0, 0, map.width() as i64, map.height() as i64, 0x1ff) as f64;
         let trig = AzimuthTrig::new(cell.get(Dim::Azimuth));
         // Visibility first (cheap), then the projection of the primitives
-        // that may be seen.
-        let facing: Vec<bool> = self
-            .wireframe
-            .primitives
-            .iter()
-            .zip(&self.normals)
-            .zip(&self.n_dot_p)
-            .map(|((q, polar), np)| {
-                trig.can_face(q.n1.z, &polar[0], np[0], cell)
-                    || trig.can_face(q.n2.z, &polar[1], np[1], cell)
-            })
-            .collect();
-        let mut edges = Vec::with_capacity(self.dirs.len());
-        self.projector.project_edges_where(cell, &self.dirs, |i| facing[i], &mut edges);
+        // that may be seen, each added as it comes.
+        let prims = &self.wireframe.primitives;
+        let facing = |i: usize| {
+            let (q, polar, np) = (&prims[i], &self.normals[i], &self.n_dot_p[i]);
+            trig.can_face(q.n1.z, &polar[0], np[0], cell)
+                || trig.can_face(q.n2.z, &polar[1], np[1], cell)
+        };
         let mut total = 0.0;
-        for (edge, _) in edges.iter().zip(&facing).filter(|(_, &f)| f) {
+        self.projector.visit_edges(cell, &self.dirs, facing, |_, edge| {
             let Some((r, t)) = edge else {
                 total += everything;
-                continue;
+                return;
             };
             let (u0, u1) = (self.cell_of(r.x.lo()), self.cell_of(r.x.hi()));
             let (v0, v1) = (self.cell_of(r.y.lo()), self.cell_of(r.y.hi()));
-            total += map.max_in(u0, v0, u1 + 1, v1 + 1, bins_of(*t)) as f64;
-        }
+            total += map.max_in(u0, v0, u1 + 1, v1 + 1, bins_of(t)) as f64;
+        });
         total
     }
 }
@@ -425,21 +418,37 @@ fn bins_of(t: [Interval; 2]) -> u16 {
         hi = hi.max(a);
     }
     const MARGIN: f64 = 1e-9;
-    let (glo, ghi) = (base + lo - MARGIN, base + hi + MARGIN);
+    arc_bins(base + lo - MARGIN, base + hi + MARGIN)
+}
+
+/// The bins whose sector meets the arc `[glo, ghi]` of diamond angles
+/// (shorter than 2 units, i.e. 180°).
+fn arc_bins(glo: f64, ghi: f64) -> u16 {
+    // The sectors repeat every 180° (2 units). Move the arc's start into
+    // [0, 2) (floor without a libm call); the arc is shorter than 2 units
+    // and every sector starts in [0, 2) and is shorter than 2, so a sector
+    // meets the arc at most as itself or shifted by ±2.
+    let q = glo * 0.5;
+    let t = q as i64 as f64;
+    let g0 = glo - 2.0 * (if t > q { t - 1.0 } else { t });
+    let g1 = g0 + (ghi - glo);
     let mut mask = 0u16;
-    for (o, &(slo, shi)) in sector_edges().iter().enumerate() {
-        // The sector repeats every 180° (2 units): does [slo + 2k, shi + 2k]
-        // meet [glo, ghi] for some k?
-        // ceil without a libm call (plain SSE2 has no rounding
-        // instruction): the quotient is small.
-        let q = (glo - shi) / 2.0;
-        let t = q as i64 as f64;
-        let k = if t < q { t + 1.0 } else { t };
-        if slo + 2.0 * k <= ghi {
-            mask |= 1 << o;
-        }
+    for (o, &(a, b)) in sectors_mod_half_turn().iter().enumerate() {
+        let hit = (a <= g1 && b >= g0) | (a + 2.0 <= g1) | (a - 2.0 <= g1 && b - 2.0 >= g0);
+        mask |= (hit as u16) << o;
     }
     mask
+}
+
+/// [`sector_edges`] with every start moved into `[0, 2)` (half a turn).
+fn sectors_mod_half_turn() -> &'static [(f64, f64); BINS] {
+    static EDGES: std::sync::OnceLock<[(f64, f64); BINS]> = std::sync::OnceLock::new();
+    EDGES.get_or_init(|| {
+        sector_edges().map(|(lo, hi)| {
+            let k = (lo / 2.0).floor();
+            (lo - 2.0 * k, hi - 2.0 * k)
+        })
+    })
 }
 
 #[cfg(test)]
@@ -478,6 +487,31 @@ mod tests {
             {
                 assert!(mask.count_ones() <= 2, "{t:?}: {mask:09b}");
             }
+        }
+    }
+
+    /// The shifted-sector test equals the direct one: is there a `k` with
+    /// `[slo + 2k, shi + 2k]` meeting the arc?
+    #[test]
+    fn arc_bins_match_the_direct_rule() {
+        let mut seed = 11u64;
+        let mut r = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..200_000 {
+            let glo = -2.0 + 8.0 * r();
+            let ghi = glo + 1.999 * r() * r();
+            let mut direct = 0u16;
+            for (o, &(slo, shi)) in sector_edges().iter().enumerate() {
+                let k = ((glo - shi) / 2.0).ceil();
+                if slo + 2.0 * k <= ghi {
+                    direct |= 1 << o;
+                }
+            }
+            assert_eq!(arc_bins(glo, ghi), direct, "[{glo}, {ghi}]");
         }
     }
 
