@@ -29,8 +29,9 @@ use pipeline::metrics::{
     voc_overlap, IouCounts,
 };
 use pipeline::{
-    box_prior, joint, model_box, search_pose, segment_given_pose, BoxPriorParams, CarModel3d,
-    Frame, JointMethod, JointParams, LeafValue, ModelKind, PoseObjective, PoseParams, Weights,
+    box_prior, joint_from, model_box, no_seg_start, search_pose, segment_given_pose,
+    BoxPriorParams, CarModel3d, Frame, JointMethod, JointParams, LeafValue, ModelKind,
+    PoseObjective, PoseParams, Weights,
 };
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -332,15 +333,34 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
                     );
                 }
             }
+            // No-Seg inside the detector's prior: the `no_seg_box` run of
+            // experiment 2 and T⁰ of every B2 and AM run of experiment 3
+            // (one search for all of them; see `pipeline::no_seg_start`).
+            let start = if i < args.pose_images || i < args.joint_images {
+                Some(
+                    no_seg_start(frame, &cm, &space, restrict, &joint_params)
+                        .map_err(|e| format!("{}: {e}", s.id))?,
+                )
+            } else {
+                None
+            };
             if i < args.pose_images {
                 for (name, wt, with_seg, with_box) in &runs {
                     let seg = with_seg.then_some(y.labels.as_slice());
                     let t = Instant::now();
-                    let obj = PoseObjective::new(frame, &cm, wt, seg, &space, &pp)
-                        .map_err(|e| format!("{}: {e}", s.id))?;
-                    let r = if *with_box { restrict } else { None };
-                    let (pose, score, expanded) =
-                        search_pose(&obj, &space, &pp, r).map_err(|e| format!("{}: {e}", s.id))?;
+                    let (pose, score, expanded, seconds) = match start {
+                        Some(st) if name == "no_seg_box" => {
+                            (st.pose, st.score, st.expanded, st.seconds)
+                        }
+                        _ => {
+                            let obj = PoseObjective::new(frame, &cm, wt, seg, &space, &pp)
+                                .map_err(|e| format!("{}: {e}", s.id))?;
+                            let r = if *with_box { restrict } else { None };
+                            let (pose, score, expanded) = search_pose(&obj, &space, &pp, r)
+                                .map_err(|e| format!("{}: {e}", s.id))?;
+                            (pose, score, expanded, t.elapsed().as_secs_f64())
+                        }
+                    };
                     rec.pose.insert(
                         name.clone(),
                         PoseRun {
@@ -349,7 +369,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
                             azimuth_error_deg: azimuth_error_deg(pose.azimuth, s.pose.azimuth),
                             score,
                             expanded,
-                            seconds: t.elapsed().as_secs_f64(),
+                            seconds,
                         },
                     );
                 }
@@ -357,8 +377,23 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
             if i < args.joint_images {
                 for (name, wt, method) in &joint_runs {
                     let t = Instant::now();
-                    let r = joint(frame, &cm, wt, *method, &space, restrict, &joint_params)
-                        .map_err(|e| format!("{}: {name}: {e}", s.id))?;
+                    let r = joint_from(
+                        frame,
+                        &cm,
+                        wt,
+                        *method,
+                        &space,
+                        restrict,
+                        &joint_params,
+                        start.as_ref(),
+                    )
+                    .map_err(|e| format!("{}: {name}: {e}", s.id))?;
+                    // A run's time includes its T⁰ (searched once, above).
+                    let shared = if *method == JointMethod::B1 {
+                        0.0
+                    } else {
+                        start.map_or(0.0, |st| st.seconds)
+                    };
                     let mut counts = IouCounts::default();
                     counts.add(&frame.paint(&r.labels).map_err(|e| e.to_string())?, &s.mask, None);
                     rec.joint.insert(
@@ -370,7 +405,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
                             energy: r.energy,
                             iterations: r.iterations,
                             expanded: r.expanded,
-                            seconds: t.elapsed().as_secs_f64(),
+                            seconds: t.elapsed().as_secs_f64() + shared,
                         },
                     );
                 }

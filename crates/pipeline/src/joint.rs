@@ -97,8 +97,43 @@ fn iou(a: &[bool], b: &[bool], area: &[u32]) -> f64 {
     }
 }
 
+/// The start `T⁰` of B2 and of the alternation: the No-Seg pose, the
+/// argmax of `f_det` alone.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct JointStart {
+    /// The pose.
+    pub pose: Pose,
+    /// Its score `f_det(T⁰)`.
+    pub score: f64,
+    /// B&B cells its search expanded.
+    pub expanded: u64,
+    /// Seconds of its search.
+    pub seconds: f64,
+}
+
+/// Searches `T⁰` (with `params.pose`, inside `restrict`). Its argmax does
+/// not depend on the No-Seg model's weight, so one search serves B2 and
+/// the alternation of every model on an image ([`joint_from`]); it is also
+/// the No-Seg row of the pose experiment with the same restriction.
+///
+/// # Errors
+/// The search's errors.
+pub fn no_seg_start(
+    frame: &Frame,
+    model: &CarModel3d,
+    space: &PoseSpace,
+    restrict: Option<PoseCell>,
+    params: &JointParams,
+) -> Result<JointStart> {
+    let t = Instant::now();
+    let w = Weights([0.0, 0.0, 1.0, 0.0, 0.0]);
+    let obj = PoseObjective::new(frame, model, &w, None, space, &params.pose)?;
+    let (pose, score, expanded) = search_pose(&obj, space, &params.pose, restrict)?;
+    Ok(JointStart { pose, score, expanded, seconds: t.elapsed().as_secs_f64() })
+}
+
 /// Runs B1, B2 or the alternating minimisation with weights `w` (the
-/// Shape or Volume model's).
+/// Shape or Volume model's); `T⁰` is searched by [`no_seg_start`].
 ///
 /// # Errors
 /// The stages' errors.
@@ -110,6 +145,26 @@ pub fn joint(
     space: &PoseSpace,
     restrict: Option<PoseCell>,
     params: &JointParams,
+) -> Result<JointResult> {
+    joint_from(frame, model, w, method, space, restrict, params, None)
+}
+
+/// [`joint`] with `T⁰` given (from [`no_seg_start`] with the same space,
+/// restriction and parameters, or `None` to search it here); its cells and
+/// seconds are counted in the result's.
+///
+/// # Errors
+/// The stages' errors.
+#[allow(clippy::too_many_arguments)]
+pub fn joint_from(
+    frame: &Frame,
+    model: &CarModel3d,
+    w: &Weights,
+    method: JointMethod,
+    space: &PoseSpace,
+    restrict: Option<PoseCell>,
+    params: &JointParams,
+    start: Option<&JointStart>,
 ) -> Result<JointResult> {
     w.validate()?;
     let m = model.primitives();
@@ -158,6 +213,15 @@ pub fn joint(
         let e = energy(frame, &labels, Some(terms), m, w)?;
         Ok(JointResult { labels, pose, energy: e, iterations: it, steps, expanded, seconds: secs })
     };
+    let t0 = |expanded: &mut u64, secs: &mut f64| -> Result<Pose> {
+        let s = match start {
+            Some(s) => *s,
+            None => no_seg_start(frame, model, space, restrict, params)?,
+        };
+        *expanded += s.expanded;
+        *secs += s.seconds;
+        Ok(s.pose)
+    };
     match method {
         JointMethod::B1 => {
             let (pose, _) = pose_for(&objective(Some(&x0))?, None, &mut expanded, &mut pose_s)?;
@@ -165,12 +229,12 @@ pub fn joint(
             finish(x0, pose, &terms, Vec::new(), 1, expanded, [seg_s, pose_s])
         }
         JointMethod::B2 => {
-            let (t0, _) = pose_for(&objective(None)?, None, &mut expanded, &mut pose_s)?;
+            let t0 = t0(&mut expanded, &mut pose_s)?;
             let (x, terms) = seg_for(&t0, &mut seg_s)?;
             finish(x, t0, &terms, Vec::new(), 1, expanded, [seg_s, pose_s])
         }
         JointMethod::Alternating => {
-            let (mut pose, _) = pose_for(&objective(None)?, None, &mut expanded, &mut pose_s)?;
+            let mut pose = t0(&mut expanded, &mut pose_s)?;
             let mut labels = x0;
             let mut terms = PoseTerms::new(frame, model, &pose)?;
             let mut e = energy(frame, &labels, Some(&terms), m, w)?;

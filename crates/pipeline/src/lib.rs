@@ -59,7 +59,9 @@ pub use energy::{segment_given_pose, ModelKind, PoseTerms, Weights};
 pub use error::{Error, Result};
 pub use estimate::{segment_and_estimate, Estimate, EstimateParams, Model, StageTimes};
 pub use frame::{pairwise, superpixels, train_unaries, Frame, FrameParams, FrameTimings};
-pub use joint::{joint, JointMethod, JointParams, JointResult, Step};
+pub use joint::{
+    joint, joint_from, no_seg_start, JointMethod, JointParams, JointResult, JointStart, Step,
+};
 pub use learn::{
     learn_pose_weights, learn_seg_weights, Labelling, PoseExample, PoseExperiment, SegExample,
     SegExperiment,

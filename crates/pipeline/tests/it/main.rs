@@ -273,6 +273,17 @@ fn alternating_minimisation_never_raises_the_energy() {
         let b = joint(&frame, &model, &w, m, &space, None, &params).unwrap();
         assert!(b.energy.is_finite() && b.iterations == 1);
     }
+    // A T⁰ searched once gives the runs that search it themselves.
+    let start = pipeline::no_seg_start(&frame, &model, &space, None, &params).unwrap();
+    for m in [JointMethod::B2, JointMethod::Alternating] {
+        let a = joint(&frame, &model, &w, m, &space, None, &params).unwrap();
+        let b = pipeline::joint_from(&frame, &model, &w, m, &space, None, &params, Some(&start))
+            .unwrap();
+        assert_eq!(
+            (a.pose, &a.labels, a.energy, a.expanded),
+            (b.pose, &b.labels, b.energy, b.expanded)
+        );
+    }
     let _ = scene;
 }
 
