@@ -5,10 +5,10 @@
 //!    projected wireframe, Shape, Volume), on every validation image.
 //! 2. Pose given the true segmentation (Table 4, Fig. 6): No-Seg, Shape,
 //!    Volume, each also inside the box prior of the detector's best box,
-//!    on the first `--pose-images`; and the 8-way azimuth of Table 3 on
+//!    on every image (or the first `--pose-images`); and the 8-way azimuth of Table 3 on
 //!    `--azimuth8-images` views of the 3DObject-layout set.
 //! 3. Joint inference (Table 5): B1, B2 and the alternation for Shape and
-//!    Volume, on the first `--joint-images`.
+//!    Volume, on every image (or the first `--joint-images`).
 //!
 //! Every image's results are kept as records; the tables are computed from
 //! the records. `--shard K/N` computes the records of the K-th of N slices
@@ -57,12 +57,13 @@ pub(crate) struct EvalArgs {
     #[arg(long, default_value_t = 6)]
     pub(crate) overlays: usize,
     /// Experiment 2 (pose given the true segmentation) on the first N
-    /// validation images (0: not run).
-    #[arg(long, default_value_t = 60)]
-    pub(crate) pose_images: usize,
-    /// Experiment 3 (joint inference) on the first N validation images.
-    #[arg(long, default_value_t = 24)]
-    pub(crate) joint_images: usize,
+    /// validation images only (0: not run; default: every image).
+    #[arg(long, value_name = "N")]
+    pub(crate) pose_images: Option<usize>,
+    /// Experiment 3 (joint inference) on the first N validation images
+    /// only (0: not run; default: every image).
+    #[arg(long, value_name = "N")]
+    pub(crate) joint_images: Option<usize>,
     /// The 8-way azimuth experiment (Table 3) on N views spread over the
     /// 3DObject-layout set found as `3DObject/` beside `VOCdevkit/` (0: not
     /// run; skipped when there is no such set).
@@ -272,6 +273,8 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         ..PoseParams::default()
     };
     let runs = pose_runs(&model)?;
+    let (pose_images, joint_images) =
+        (args.pose_images.unwrap_or(usize::MAX), args.joint_images.unwrap_or(usize::MAX));
     let joint_params = JointParams {
         pose: pp.clone(),
         max_iterations: args.joint_iterations,
@@ -288,7 +291,8 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         }
         v
     };
-    // Experiment 1 on every image of the slice, 2 and 3 on the first ones.
+    // Experiment 1 on every image of the slice, 2 and 3 on every one too
+    // unless limited to the first ones.
     let b = bar(data.len(), "images");
     /// An image's record, its Volume mask and the projected volume.
     type Done = (ImageRecord, Vec<bool>, Vec<bool>);
@@ -322,7 +326,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
             // The detector's best box and its prior, for the `_box` runs of
             // experiment 2 and for every run of experiment 3.
             let mut restrict: Option<PoseCell> = None;
-            if i < args.pose_images.max(args.joint_images) {
+            if i < pose_images.max(joint_images) {
                 let det =
                     model.detector.best(&frame.image).map_err(|e| format!("{}: {e}", s.id))?;
                 if let Some(d) = det {
@@ -336,7 +340,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
             // No-Seg inside the detector's prior: the `no_seg_box` run of
             // experiment 2 and T⁰ of every B2 and AM run of experiment 3
             // (one search for all of them; see `pipeline::no_seg_start`).
-            let start = if i < args.pose_images || i < args.joint_images {
+            let start = if i < pose_images || i < joint_images {
                 Some(
                     no_seg_start(frame, &cm, &space, restrict, &joint_params)
                         .map_err(|e| format!("{}: {e}", s.id))?,
@@ -344,7 +348,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
             } else {
                 None
             };
-            if i < args.pose_images {
+            if i < pose_images {
                 for (name, wt, with_seg, with_box) in &runs {
                     let seg = with_seg.then_some(y.labels.as_slice());
                     let t = Instant::now();
@@ -374,7 +378,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
                     );
                 }
             }
-            if i < args.joint_images {
+            if i < joint_images {
                 for (name, wt, method) in &joint_runs {
                     let t = Instant::now();
                     let r = joint_from(
@@ -449,7 +453,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
     };
     let fingerprint = json!({
         "data": desc, "val": val.len(), "model": model_dir.display().to_string(), "model_command": model.command,
-        "pose_images": args.pose_images.min(val.len()), "joint_images": args.joint_images.min(val.len()),
+        "pose_images": pose_images.min(val.len()), "joint_images": joint_images.min(val.len()),
         "azimuth8_images": args.azimuth8_images, "max_expansions": args.max_expansions,
         "joint_iterations": args.joint_iterations, "overlays": args.overlays, "leaf_value": args.leaf_value, "refine": args.refine, "segment_inset": model.frame.segment_inset,
     });
