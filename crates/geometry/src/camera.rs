@@ -515,6 +515,48 @@ impl IntervalProjector {
     }
 }
 
+impl IntervalProjector {
+    /// As [`IntervalProjector::visit_edges`], but handing out each point's
+    /// normalised coordinates `(xn, yn)` (before the cell's translation:
+    /// [`CellShift::rect`] of them is the rectangle `visit_edges` gives) —
+    /// everything here depends on the azimuth, elevation, tilt and depth of
+    /// the cell only, so it may be reused for every cell that differs in
+    /// `u`, `v` alone. `None` where the point may be on or behind the
+    /// camera plane.
+    ///
+    /// # Panics
+    /// If `dirs` is shorter than the point list.
+    pub fn visit_edges_normalised(
+        &self,
+        cell: &PoseCell,
+        dirs: &[(DVec3, PolarXY)],
+        mut wanted: impl FnMut(usize) -> bool,
+        mut visit: impl FnMut(usize, Option<((Interval, Interval), [Interval; 2])>),
+    ) {
+        assert!(dirs.len() >= self.points.len(), "one direction per point");
+        let c = CellConstants::unshifted(&self.camera, cell);
+        let mut last: Option<(DVec3, DirTerms)> = None;
+        for (i, (&(p, r, phi), (e, epolar))) in self.points.iter().zip(dirs).enumerate() {
+            if !wanted(i) {
+                continue;
+            }
+            let Some(ci) = c.camera_intervals(p, r, phi) else {
+                visit(i, None);
+                continue;
+            };
+            let dt = match last {
+                Some((le, dt)) if le == *e => dt,
+                _ => {
+                    let dt = c.dir_terms(*e, epolar);
+                    last = Some((*e, dt));
+                    dt
+                }
+            };
+            visit(i, Some((c.normalised(&ci), c.tangent(&ci, &dt))));
+        }
+    }
+}
+
 /// The per-cell constants of a batch projection.
 struct CellConstants {
     trig: AzimuthTrig,
@@ -523,10 +565,44 @@ struct CellConstants {
     tilt: Interval,
     rho2: Interval,
     rho: Interval,
+    /// `None` where `tan u` or `tan v` has no finite range.
+    shift: Option<CellShift>,
+}
+
+/// The image translation of a cell, `f·tan u` and `f·tan v` over it, and
+/// the principal point: what turns a point's normalised coordinates
+/// (`X/Z`, `Y/Z` after the tilt, which do not depend on `u`, `v`) into its
+/// pixel rectangle. Cells that differ only in `u`, `v` share everything
+/// else of the projection (see [`IntervalProjector::visit_edges_normalised`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CellShift {
     tu: Interval,
     tv: Interval,
     f: f64,
     pp: DVec2,
+}
+
+impl CellShift {
+    /// The shift of `cell` for `camera`, or `None` if `tan u` or `tan v`
+    /// has no finite range over it.
+    pub fn new(camera: &Camera, cell: &PoseCell) -> Option<CellShift> {
+        Some(CellShift {
+            tu: cell.get(Dim::U).tan()?,
+            tv: cell.get(Dim::V).tan()?,
+            f: camera.focal,
+            pp: camera.principal_point(),
+        })
+    }
+
+    /// The pixel rectangle of normalised coordinates `(xn, yn)` (the same
+    /// outward-rounded operations as every projection of this module).
+    #[inline(always)]
+    pub fn rect(&self, xn: Interval, yn: Interval) -> PixelRect {
+        PixelRect {
+            x: xn.add(self.tu).scale(self.f).add_scalar(self.pp.x),
+            y: yn.add(self.tv).scale(self.f).add_scalar(self.pp.y),
+        }
+    }
 }
 
 /// The terms of an edge direction over a cell: `Xe`, `Ye·ρ`, `Ze·ρ`.
@@ -546,22 +622,25 @@ struct CamIntervals {
 }
 
 impl CellConstants {
+    /// The constants, or `None` where the cell has no finite shift.
     fn new(camera: &Camera, cell: &PoseCell) -> Option<CellConstants> {
-        let (tu, tv) = (cell.get(Dim::U).tan()?, cell.get(Dim::V).tan()?);
+        let c = CellConstants::unshifted(camera, cell);
+        c.shift.is_some().then_some(c)
+    }
+
+    /// The constants, with the shift only if it is finite.
+    fn unshifted(camera: &Camera, cell: &PoseCell) -> CellConstants {
         let (b, d) = (cell.get(Dim::Elevation), cell.get(Dim::Depth));
         let rho2 = d.sqr().add(b.sqr());
-        Some(CellConstants {
+        CellConstants {
             trig: AzimuthTrig::new(cell.get(Dim::Azimuth)),
             b,
             d,
             tilt: cell.get(Dim::Tilt),
             rho2,
             rho: rho2.sqrt(),
-            tu,
-            tv,
-            f: camera.focal,
-            pp: camera.principal_point(),
-        })
+            shift: CellShift::new(camera, cell),
+        }
     }
 
     /// `X`, `Y·ρ`, `Z·ρ` and `1/(Z·ρ)` over the cell, or `None` if the
@@ -606,13 +685,25 @@ impl CellConstants {
         [tx, ty]
     }
 
+    /// The normalised image coordinates `(X/Z, Y/Z)` after the tilt.
+    #[inline(always)]
+    fn normalised(&self, c: &CamIntervals) -> (Interval, Interval) {
+        let (xn, yn) = (c.inv.mul_nonneg(self.rho.mul_nonneg(c.x)), c.inv.mul_nonneg(c.y_rho));
+        Camera::tilt_interval(self.tilt, xn, yn)
+    }
+
+    /// The pixel rectangle (only for constants made by
+    /// [`CellConstants::new`], which have a shift; an unshifted one gives
+    /// the whole plane).
     #[inline(always)]
     fn rect(&self, c: &CamIntervals) -> PixelRect {
-        let (xn, yn) = (c.inv.mul_nonneg(self.rho.mul_nonneg(c.x)), c.inv.mul_nonneg(c.y_rho));
-        let (xn, yn) = Camera::tilt_interval(self.tilt, xn, yn);
-        PixelRect {
-            x: xn.add(self.tu).scale(self.f).add_scalar(self.pp.x),
-            y: yn.add(self.tv).scale(self.f).add_scalar(self.pp.y),
+        let (xn, yn) = self.normalised(c);
+        match &self.shift {
+            Some(s) => s.rect(xn, yn),
+            None => {
+                let all = Interval::hull_of(f64::NEG_INFINITY, f64::INFINITY);
+                PixelRect { x: all, y: all }
+            }
         }
     }
 }

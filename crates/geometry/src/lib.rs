@@ -48,7 +48,7 @@ mod interval;
 mod mesh;
 mod pose;
 
-pub use camera::{AzimuthTrig, Camera, IntervalProjector, PixelRect, PolarXY};
+pub use camera::{AzimuthTrig, Camera, CellShift, IntervalProjector, PixelRect, PolarXY};
 pub use error::{Error, Result};
 pub use interval::Interval;
 pub use mesh::{MeshFormat, NormalizeParams, Origin, SignedAxis, TriMesh};

@@ -45,5 +45,5 @@ mod wireframe;
 pub use error::{Error, Result};
 pub use hog::{hog, HogFeatures, HogParams, HOG_DIMS, INSENSITIVE};
 pub use matching::{MatchMap, BINS};
-pub use score::{ProjectedPrimitive, ShapeModel};
+pub use score::{BoundCache, ProjectedPrimitive, ShapeModel};
 pub use wireframe::{EdgePrimitive, ExtractParams, Wireframe};

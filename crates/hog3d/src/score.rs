@@ -2,7 +2,9 @@
 //! `f_det(T) = Σ_m ν_m(T)·H(u_m(T), v_m(T), w_m(T))` (specs/01 §6) and its
 //! sound upper bound over a pose cell (specs/01 §8).
 
-use geometry::{AzimuthTrig, Camera, Dim, Interval, IntervalProjector, PolarXY, Pose, PoseCell};
+use geometry::{
+    AzimuthTrig, Camera, CellShift, Dim, Interval, IntervalProjector, PolarXY, Pose, PoseCell,
+};
 use glam::DVec2;
 
 use crate::error::{Error, Result};
@@ -302,6 +304,54 @@ impl ShapeModel {
     /// masked by a segmentation ([`MatchMap::masked`]) it bounds `f_seg`.
     pub fn bound_det(&self, map: &MatchMap, cell: &PoseCell) -> f64 {
         let everything = map.max_in(0, 0, map.width() as i64, map.height() as i64, 0x1ff) as f64;
+        self.sum_parts(
+            map,
+            CellShift::new(&self.camera, cell).as_ref(),
+            &self.facing_parts(cell),
+            everything,
+        )
+    }
+
+    /// [`ShapeModel::bound_det`] with the part of the work that does not
+    /// depend on the cell's `u`, `v` (visibility, normalised rectangles,
+    /// orientation bins) kept in `cache`, keyed by the cell's azimuth,
+    /// elevation, tilt and depth — a search splits `u` and `v` under each
+    /// of those boxes, so most cells find it there. The same value as
+    /// `bound_det`, to the bit.
+    pub fn bound_det_cached(&self, map: &MatchMap, cell: &PoseCell, cache: &BoundCache) -> f64 {
+        let everything = map.max_in(0, 0, map.width() as i64, map.height() as i64, 0x1ff) as f64;
+        let parts = cache.get_or_insert(cell, || self.facing_parts(cell));
+        self.sum_parts(map, CellShift::new(&self.camera, cell).as_ref(), &parts, everything)
+    }
+
+    /// `Σ` over the facing primitives' parts, in order: `everything` for
+    /// one that may be behind the camera (or for all, without a finite
+    /// shift), else the best `H` over its rectangle's cells and bins.
+    fn sum_parts(
+        &self,
+        map: &MatchMap,
+        shift: Option<&CellShift>,
+        parts: &[Part],
+        everything: f64,
+    ) -> f64 {
+        let mut total = 0.0;
+        for part in parts {
+            let (Some(shift), Some((xn, yn, bins))) = (shift, *part) else {
+                total += everything;
+                continue;
+            };
+            let r = shift.rect(xn, yn);
+            let (u0, u1) = (self.cell_of(r.x.lo()), self.cell_of(r.x.hi()));
+            let (v0, v1) = (self.cell_of(r.y.lo()), self.cell_of(r.y.hi()));
+            total += map.max_in(u0, v0, u1 + 1, v1 + 1, bins) as f64;
+        }
+        total
+    }
+
+    /// The facing primitives of the cell, in order, each with its
+    /// normalised rectangle and reachable bins (`None`: may be behind the
+    /// camera).
+    fn facing_parts(&self, cell: &PoseCell) -> Vec<Part> {
         let trig = AzimuthTrig::new(cell.get(Dim::Azimuth));
         // Visibility first (cheap), then the projection of the primitives
         // that may be seen, each added as it comes.
@@ -311,17 +361,77 @@ impl ShapeModel {
             trig.can_face(q.n1.z, &polar[0], np[0], cell)
                 || trig.can_face(q.n2.z, &polar[1], np[1], cell)
         };
-        let mut total = 0.0;
-        self.projector.visit_edges(cell, &self.dirs, facing, |_, edge| {
-            let Some((r, t)) = edge else {
-                total += everything;
-                return;
-            };
-            let (u0, u1) = (self.cell_of(r.x.lo()), self.cell_of(r.x.hi()));
-            let (v0, v1) = (self.cell_of(r.y.lo()), self.cell_of(r.y.hi()));
-            total += map.max_in(u0, v0, u1 + 1, v1 + 1, bins_of(t)) as f64;
+        let mut parts = Vec::with_capacity(prims.len());
+        self.projector.visit_edges_normalised(cell, &self.dirs, facing, |_, edge| {
+            parts.push(edge.map(|((xn, yn), t)| (xn, yn, bins_of(t))));
         });
-        total
+        parts
+    }
+}
+
+/// A facing primitive's share of the bound that does not depend on the
+/// cell's translation: normalised rectangle and bins, or `None` if it may
+/// be behind the camera.
+type Part = Option<(Interval, Interval, u16)>;
+
+/// The `u`, `v`-independent parts of [`ShapeModel::bound_det`] for the
+/// cells of one search (see [`ShapeModel::bound_det_cached`]): safe to
+/// share between threads, and between objectives of the same model and
+/// camera (the parts do not depend on the matching map). Holds at most
+/// `capacity` boxes; beyond that, parts are computed and not kept.
+#[derive(Debug)]
+pub struct BoundCache {
+    parts: std::sync::Mutex<std::collections::HashMap<[u64; 8], std::sync::Arc<Vec<Part>>>>,
+    capacity: usize,
+}
+
+impl Default for BoundCache {
+    /// Room for 2 048 boxes (about 40 kB each for a 1 500-primitive model).
+    fn default() -> Self {
+        BoundCache::new(2048)
+    }
+}
+
+impl BoundCache {
+    /// An empty cache for at most `capacity` boxes.
+    pub fn new(capacity: usize) -> BoundCache {
+        BoundCache { parts: Default::default(), capacity }
+    }
+
+    /// Boxes held.
+    pub fn len(&self) -> usize {
+        self.parts.lock().map_or(0, |m| m.len())
+    }
+
+    /// Whether no box is held.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    fn get_or_insert(
+        &self,
+        cell: &PoseCell,
+        make: impl FnOnce() -> Vec<Part>,
+    ) -> std::sync::Arc<Vec<Part>> {
+        let mut key = [0u64; 8];
+        for (k, d) in [Dim::Azimuth, Dim::Elevation, Dim::Tilt, Dim::Depth].into_iter().enumerate()
+        {
+            let iv = cell.get(d);
+            key[2 * k] = iv.lo().to_bits();
+            key[2 * k + 1] = iv.hi().to_bits();
+        }
+        if let Some(p) = self.parts.lock().ok().and_then(|m| m.get(&key).cloned()) {
+            return p;
+        }
+        // Computed outside the lock (two threads may both compute a box;
+        // they get the same parts).
+        let p = std::sync::Arc::new(make());
+        if let Ok(mut m) = self.parts.lock() {
+            if m.len() < self.capacity {
+                m.insert(key, p.clone());
+            }
+        }
+        p
     }
 }
 

@@ -105,6 +105,9 @@ pub struct PoseObjective<'a> {
     /// A number no other objective of this process has (the leaf cache's
     /// key; an address could be reused by the next objective).
     id: u64,
+    /// The shape bound's work that does not depend on a cell's `u`, `v`,
+    /// shared by the cells of this objective's searches.
+    parts: hog3d::BoundCache,
 }
 
 /// The source of [`PoseObjective`] identities.
@@ -146,6 +149,7 @@ impl<'a> PoseObjective<'a> {
             leaves_only: params.score_leaves_only,
             leaf_value: params.leaf_value,
             id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
+            parts: hog3d::BoundCache::default(),
         })
     }
 
@@ -211,10 +215,15 @@ impl<'a> PoseObjective<'a> {
     ) -> Result<f64> {
         let (w, m, n) = (&self.w.0, self.m(), self.n());
         Ok(match &self.seg {
-            None => w[2] * self.model.shape.bound_det(&self.frame.map, cell) / m,
+            None => {
+                w[2] * self.model.shape.bound_det_cached(&self.frame.map, cell, &self.parts) / m
+            }
             Some(s) => {
-                let shape =
-                    if w[2] > 0.0 { self.model.shape.bound_det(&s.masked, cell) } else { 0.0 };
+                let shape = if w[2] > 0.0 {
+                    self.model.shape.bound_det_cached(&s.masked, cell, &self.parts)
+                } else {
+                    0.0
+                };
                 let v = if w[3] > 0.0 || w[4] > 0.0 {
                     volume(s)?
                 } else {

@@ -296,6 +296,45 @@ fn detection_bound_is_never_below_the_score() {
     println!("mean bound − sampled max over {n} cells: {:.2}", slack / n as f64);
 }
 
+/// The cached bound is the bound, to the bit, for cells that share their
+/// azimuth, elevation, tilt and depth and differ in `u`, `v` (the cache's
+/// hits), across matching maps, and with a cache too small to keep
+/// anything.
+#[test]
+fn the_cached_bound_is_the_bound() {
+    use geometry::{Camera, Dim, Interval, PoseSpace};
+    use hog3d::{BoundCache, MatchMap, ShapeModel};
+    let (w, h) = (320usize, 240usize);
+    let img = textured(w as u32, h as u32);
+    let map = MatchMap::new(&hog(&img, &HogParams::default()).unwrap(), None);
+    let mask: Vec<bool> = (0..w * h).map(|i| (i % w) > 100 && (i / w) > 60).collect();
+    let masked = map.masked(&mask, w, h, 8).unwrap();
+    let model = ShapeModel::new(car_box(), Camera::new(w as u32, h as u32).unwrap(), 8);
+    let space = PoseSpace::default();
+    let (cache, none) = (BoundCache::default(), BoundCache::new(0));
+    let mut r = Rng(41);
+    let mut calls = 0;
+    for _ in 0..60 {
+        let cell = random_cell(&space, &mut r);
+        for _ in 0..4 {
+            // Another (u, v) box under the same (a, b, c, d).
+            let mut c = cell;
+            for d in [Dim::U, Dim::V] {
+                let lo = -0.4 + 0.6 * r.f64();
+                c = c.with(d, Interval::new(lo, lo + 0.2 * r.f64()).unwrap());
+            }
+            for m in [&map, &masked] {
+                let exact = model.bound_det(m, &c);
+                assert_eq!(model.bound_det_cached(m, &c, &cache).to_bits(), exact.to_bits());
+                assert_eq!(model.bound_det_cached(m, &c, &none).to_bits(), exact.to_bits());
+                calls += 1;
+            }
+        }
+    }
+    assert_eq!(cache.len(), 60, "one entry per (a, b, c, d) box, {calls} calls");
+    assert!(none.is_empty());
+}
+
 #[test]
 fn visibility_and_bins_of_a_side_view() {
     use geometry::{Camera, Pose};
