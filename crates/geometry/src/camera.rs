@@ -485,33 +485,15 @@ impl IntervalProjector {
         mut wanted: impl FnMut(usize) -> bool,
         mut visit: impl FnMut(usize, Option<(PixelRect, [Interval; 2])>),
     ) {
-        assert!(dirs.len() >= self.points.len(), "one direction per point");
-        let Some(c) = CellConstants::new(&self.camera, cell) else {
+        let Some(shift) = CellShift::new(&self.camera, cell) else {
             // No finite rectangle for any point.
+            assert!(dirs.len() >= self.points.len(), "one direction per point");
             (0..self.points.len()).filter(|&i| wanted(i)).for_each(|i| visit(i, None));
             return;
         };
-        // The primitives of one mesh edge share their direction and come
-        // in a row: its terms are computed once per run.
-        let mut last: Option<(DVec3, DirTerms)> = None;
-        for (i, (&(p, r, phi), (e, epolar))) in self.points.iter().zip(dirs).enumerate() {
-            if !wanted(i) {
-                continue;
-            }
-            let Some(ci) = c.camera_intervals(p, r, phi) else {
-                visit(i, None);
-                continue;
-            };
-            let dt = match last {
-                Some((le, dt)) if le == *e => dt,
-                _ => {
-                    let dt = c.dir_terms(*e, epolar);
-                    last = Some((*e, dt));
-                    dt
-                }
-            };
-            visit(i, Some((c.rect(&ci), c.tangent(&ci, &dt))));
-        }
+        self.visit_edges_normalised(cell, dirs, wanted, |i, e| {
+            visit(i, e.map(|((xn, yn), t)| (shift.rect(xn, yn), t)));
+        });
     }
 }
 
