@@ -222,8 +222,8 @@ impl Camera {
     /// plane somewhere in the cell, where no finite rectangle exists. (The
     /// same computation as [`IntervalProjector`], for one point.)
     pub fn project_interval(&self, p: DVec3, cell: &PoseCell) -> Option<PixelRect> {
-        let c = CellConstants::new(self, cell)?;
-        c.camera_intervals(p, p.x.hypot(p.y), p.y.atan2(p.x)).map(|ci| c.rect(&ci))
+        let (c, shift) = CellConstants::with_shift(self, cell)?;
+        c.camera_intervals(p, p.x.hypot(p.y), p.y.atan2(p.x)).map(|ci| c.rect(&shift, &ci))
     }
 
     /// Sound intervals of the image tangent of edge direction `e` at `p`
@@ -232,7 +232,7 @@ impl Camera {
     /// a positive multiple of a vector inside the returned box). `None` if
     /// the point may be on or behind the camera plane.
     pub fn direction_interval(&self, p: DVec3, e: DVec3, cell: &PoseCell) -> Option<[Interval; 2]> {
-        let c = CellConstants::new(self, cell)?;
+        let (c, _) = CellConstants::with_shift(self, cell)?;
         let ci = c.camera_intervals(p, p.x.hypot(p.y), p.y.atan2(p.x))?;
         Some(c.tangent(&ci, &c.dir_terms(e, &PolarXY::new(e.x, e.y))))
     }
@@ -426,12 +426,12 @@ impl IntervalProjector {
     /// behind the camera plane).
     pub fn project(&self, cell: &PoseCell, out: &mut Vec<Option<PixelRect>>) {
         out.clear();
-        let Some(c) = CellConstants::new(&self.camera, cell) else {
+        let Some((c, shift)) = CellConstants::with_shift(&self.camera, cell) else {
             out.resize(self.points.len(), None);
             return;
         };
         for &(p, r, phi) in &self.points {
-            out.push(c.camera_intervals(p, r, phi).map(|ci| c.rect(&ci)));
+            out.push(c.camera_intervals(p, r, phi).map(|ci| c.rect(&shift, &ci)));
         }
     }
 
@@ -468,39 +468,21 @@ impl IntervalProjector {
     ) {
         out.clear();
         out.resize(self.points.len(), None);
-        self.visit_edges(cell, dirs, wanted, |i, e| out[i] = e);
-    }
-
-    /// [`IntervalProjector::project_edges_where`] without a buffer: calls
-    /// `visit(i, rect_and_tangent)` for every point `i` with `wanted(i)`,
-    /// in order (`None` where the point may be on or behind the camera
-    /// plane).
-    ///
-    /// # Panics
-    /// If `dirs` is shorter than the point list.
-    pub fn visit_edges(
-        &self,
-        cell: &PoseCell,
-        dirs: &[(DVec3, PolarXY)],
-        mut wanted: impl FnMut(usize) -> bool,
-        mut visit: impl FnMut(usize, Option<(PixelRect, [Interval; 2])>),
-    ) {
         let Some(shift) = CellShift::new(&self.camera, cell) else {
             // No finite rectangle for any point.
             assert!(dirs.len() >= self.points.len(), "one direction per point");
-            (0..self.points.len()).filter(|&i| wanted(i)).for_each(|i| visit(i, None));
             return;
         };
         self.visit_edges_normalised(cell, dirs, wanted, |i, e| {
-            visit(i, e.map(|((xn, yn), t)| (shift.rect(xn, yn), t)));
+            out[i] = e.map(|((xn, yn), t)| (shift.rect(xn, yn), t));
         });
     }
-}
 
-impl IntervalProjector {
-    /// As [`IntervalProjector::visit_edges`], but handing out each point's
-    /// normalised coordinates `(xn, yn)` (before the cell's translation:
-    /// [`CellShift::rect`] of them is the rectangle `visit_edges` gives) —
+    /// [`IntervalProjector::project_edges_where`] without a buffer and
+    /// before the cell's translation: calls `visit(i, ((xn, yn), tangent))`
+    /// for every point `i` with `wanted(i)`, in order, with the point's
+    /// normalised coordinates ([`CellShift::rect`] of them is the
+    /// rectangle `project_edges_where` gives) —
     /// everything here depends on the azimuth, elevation, tilt and depth of
     /// the cell only, so it may be reused for every cell that differs in
     /// `u`, `v` alone. `None` where the point may be on or behind the
@@ -516,7 +498,7 @@ impl IntervalProjector {
         mut visit: impl FnMut(usize, Option<((Interval, Interval), [Interval; 2])>),
     ) {
         assert!(dirs.len() >= self.points.len(), "one direction per point");
-        let c = CellConstants::unshifted(&self.camera, cell);
+        let c = CellConstants::new(cell);
         let mut last: Option<(DVec3, DirTerms)> = None;
         for (i, (&(p, r, phi), (e, epolar))) in self.points.iter().zip(dirs).enumerate() {
             if !wanted(i) {
@@ -547,8 +529,6 @@ struct CellConstants {
     tilt: Interval,
     rho2: Interval,
     rho: Interval,
-    /// `None` where `tan u` or `tan v` has no finite range.
-    shift: Option<CellShift>,
 }
 
 /// The image translation of a cell, `f·tan u` and `f·tan v` over it, and
@@ -604,14 +584,15 @@ struct CamIntervals {
 }
 
 impl CellConstants {
-    /// The constants, or `None` where the cell has no finite shift.
-    fn new(camera: &Camera, cell: &PoseCell) -> Option<CellConstants> {
-        let c = CellConstants::unshifted(camera, cell);
-        c.shift.is_some().then_some(c)
+    /// The constants and the cell's shift, or `None` where the shift is
+    /// not finite (no finite rectangle exists then).
+    fn with_shift(camera: &Camera, cell: &PoseCell) -> Option<(CellConstants, CellShift)> {
+        let shift = CellShift::new(camera, cell)?;
+        Some((CellConstants::new(cell), shift))
     }
 
-    /// The constants, with the shift only if it is finite.
-    fn unshifted(camera: &Camera, cell: &PoseCell) -> CellConstants {
+    /// The constants of everything but the translation.
+    fn new(cell: &PoseCell) -> CellConstants {
         let (b, d) = (cell.get(Dim::Elevation), cell.get(Dim::Depth));
         let rho2 = d.sqr().add(b.sqr());
         CellConstants {
@@ -621,7 +602,6 @@ impl CellConstants {
             tilt: cell.get(Dim::Tilt),
             rho2,
             rho: rho2.sqrt(),
-            shift: CellShift::new(camera, cell),
         }
     }
 
@@ -674,19 +654,11 @@ impl CellConstants {
         Camera::tilt_interval(self.tilt, xn, yn)
     }
 
-    /// The pixel rectangle (only for constants made by
-    /// [`CellConstants::new`], which have a shift; an unshifted one gives
-    /// the whole plane).
+    /// The pixel rectangle, translated by the cell's `shift`.
     #[inline(always)]
-    fn rect(&self, c: &CamIntervals) -> PixelRect {
+    fn rect(&self, shift: &CellShift, c: &CamIntervals) -> PixelRect {
         let (xn, yn) = self.normalised(c);
-        match &self.shift {
-            Some(s) => s.rect(xn, yn),
-            None => {
-                let all = Interval::hull_of(f64::NEG_INFINITY, f64::INFINITY);
-                PixelRect { x: all, y: all }
-            }
-        }
+        shift.rect(xn, yn)
     }
 }
 
