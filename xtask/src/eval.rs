@@ -86,7 +86,7 @@ pub(crate) struct EvalArgs {
     /// Read a primitive's segment label this many pixels inside the
     /// model's silhouette instead of the model's own setting (0: the
     /// paper's `f_seg`).
-    #[arg(long, value_name = "PX")]
+    #[arg(long, value_name = "PX", value_parser = crate::train::parse_inset)]
     pub(crate) segment_inset: Option<f64>,
     /// Alternation steps of the joint inference.
     #[arg(long, default_value_t = 5)]
@@ -237,9 +237,6 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
     let model_dir = args.model.clone().unwrap_or_else(crate::modelfile::default_model_dir);
     let mut model = ModelDir::load(&model_dir)?;
     if let Some(px) = args.segment_inset {
-        if !(px.is_finite() && px >= 0.0) {
-            return Err(format!("--segment-inset {px} must be a finite number ≥ 0"));
-        }
         model.frame.segment_inset = px;
     }
     let (roots, conv, desc) = roots(&args.data)?;

@@ -60,8 +60,16 @@ pub(crate) struct TrainArgs {
     pub(crate) detector_c: f64,
     /// Read a primitive's segment label this many pixels inside the
     /// model's silhouette (0: the paper's `f_seg`); stored in the model.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = parse_inset)]
     pub(crate) segment_inset: f64,
+}
+
+/// `--segment-inset PX`: a finite number of pixels ≥ 0.
+pub(crate) fn parse_inset(s: &str) -> std::result::Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(px) if px.is_finite() && px >= 0.0 => Ok(px),
+        _ => Err(format!("{s:?} is not a finite number of pixels ≥ 0")),
+    }
 }
 
 /// The default model folder of `train`.
@@ -203,9 +211,6 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
     let n_unary =
         ((train.len() as f64 * args.unary_fraction).round() as usize).clamp(1, train.len() - 1);
     let (for_unary, for_weights) = train.split_at(n_unary);
-    if !(args.segment_inset.is_finite() && args.segment_inset >= 0.0) {
-        return Err(format!("--segment-inset {} must be a finite number ≥ 0", args.segment_inset));
-    }
     let fp = FrameParams { segment_inset: args.segment_inset, ..FrameParams::default() };
     // Stage 1: the unaries.
     let (unary, uinfo) = match stages.done("unary.json") {

@@ -82,6 +82,10 @@ fn bad_arguments_are_refused() {
     assert_clean_failure(&["train", "--unary-fraction", "1.5"], "--unary-fraction");
     let (ok, err) = xtask(&["eval", "--n-train", "many"]);
     assert!(!ok && err.contains("invalid value"), "{err}");
+    for (cmd, v) in [("eval", "--segment-inset=-1"), ("train", "--segment-inset=nan")] {
+        let (ok, err) = xtask(&[cmd, v]);
+        assert!(!ok && err.contains("--segment-inset") && err.contains("≥ 0"), "{err}");
+    }
 }
 
 #[test]

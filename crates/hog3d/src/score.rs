@@ -153,11 +153,19 @@ impl ShapeModel {
     /// `f_seg`. A positive inset keeps the silhouette's primitives, which
     /// lie on the segment's boundary at the true pose, from falling on the
     /// background side half the time (a bias towards smaller, farther
-    /// poses whose silhouette sits inside the segment). Negative or
-    /// non-finite values are taken as 0.
-    pub fn with_inset(mut self, px: f64) -> ShapeModel {
-        self.inset = if px.is_finite() { px.max(0.0) } else { 0.0 };
-        self
+    /// poses whose silhouette sits inside the segment).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] if `px` is negative or not finite.
+    pub fn with_inset(mut self, px: f64) -> Result<ShapeModel> {
+        if !(px.is_finite() && px >= 0.0) {
+            return Err(Error::InvalidParameter {
+                what: "inset",
+                message: format!("{px} pixels (need a finite number ≥ 0)"),
+            });
+        }
+        self.inset = px;
+        Ok(self)
     }
 
     /// The inset of [`ShapeModel::with_inset`] (pixels).

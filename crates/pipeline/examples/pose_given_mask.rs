@@ -85,7 +85,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     )?;
     let camera = params.camera()?;
     let mut model = CarModel3d::new(&wf, camera, 8, volume_bounds::AlphaParams::default())?;
-    model.shape = model.shape.with_inset(get_f("--inset", 0.0));
+    model.shape = model.shape.with_inset(get_f("--inset", 0.0))?;
     // `--fine K`: leaves 2^K times finer in azimuth, u and v.
     let space = {
         let d = PoseSpace::default();

@@ -40,14 +40,15 @@ impl CarModel3d {
     /// segment inset, the default alpha shapes.
     ///
     /// # Errors
-    /// As [`CarModel3d::new`].
+    /// As [`CarModel3d::new`]; [`crate::Error::Hog`] for a negative or
+    /// non-finite `segment_inset`.
     pub fn for_frames(
         wireframe: &Wireframe,
         camera: Camera,
         params: &crate::FrameParams,
     ) -> Result<CarModel3d> {
         let mut m = CarModel3d::new(wireframe, camera, params.cell_size, AlphaParams::default())?;
-        m.shape = m.shape.with_inset(params.segment_inset);
+        m.shape = m.shape.with_inset(params.segment_inset)?;
         Ok(m)
     }
 

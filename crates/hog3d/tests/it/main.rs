@@ -385,7 +385,7 @@ fn f_seg_h2_and_the_masked_bound() {
     let space = PoseSpace::default();
     let mut r = Rng(5);
     for inset in [0.0, 3.0, 7.5] {
-        let model = model.clone().with_inset(inset);
+        let model = model.clone().with_inset(inset).unwrap();
         for round in 0..100 {
             let car: Vec<bool> = (0..192).map(|_| r.f64() < 0.4).collect();
             let mask: Vec<bool> = labels.iter().map(|&l| car[l as usize]).collect();
@@ -416,14 +416,18 @@ fn f_seg_h2_and_the_masked_bound() {
     }
     // The inset moves labels across superpixels: another f_seg.
     let some: Vec<bool> = (0..192).map(|i| i % 3 == 0).collect();
-    let moved = model.clone().with_inset(7.5);
+    let moved = model.clone().with_inset(7.5).unwrap();
     assert!(
         (moved.f_seg(&map, &pose, &labels, &some).unwrap()
             - model.f_seg(&map, &pose, &labels, &some).unwrap())
         .abs()
             > 1e-6
     );
-    assert_eq!(moved.with_inset(f64::NAN).inset(), 0.0);
+    assert_eq!(moved.inset(), 7.5);
+    for bad in [f64::NAN, -1.0, f64::INFINITY] {
+        let e = model.clone().with_inset(bad).unwrap_err().to_string();
+        assert!(e.contains("inset"), "{e}");
+    }
     assert!(map.masked(&[true; 10], w, h, 8).is_err());
 }
 

@@ -417,7 +417,7 @@ fn pose_given_the_true_mask_finds_the_rendered_azimuth() {
     };
     let plain = model3d();
     let mut inset = model3d();
-    inset.shape = inset.shape.with_inset(3.0);
+    inset.shape = inset.shape.with_inset(3.0).unwrap();
     let space = PoseSpace::default();
     let leaf = space.resolution()[Dim::Azimuth as usize];
     let w = Weights([0.0, 0.0, 1.0, 4.0, 4.0]);
