@@ -216,7 +216,7 @@ fn pose_runs(model: &ModelDir) -> Result<Vec<(String, Weights, bool, bool)>> {
     let sw = model.pose_weights_of(ModelKind::Shape)?;
     let vw = model.pose_weights_of(ModelKind::Volume)?;
     let base = [
-        ("no_seg", Weights([0.0, 0.0, 1.0, 0.0, 0.0]), false),
+        ("no_seg", Weights::NO_SEG, false),
         ("shape", Weights([0.0, 0.0, sw.0[2].max(1e-6), 0.0, 0.0]), true),
         ("volume", Weights([0.0, 0.0, vw.0[2], vw.0[3], vw.0[4]]), true),
     ];
@@ -348,12 +348,12 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
             if i < pose_images {
                 for (name, wt, with_seg, with_box) in &runs {
                     let seg = with_seg.then_some(y.labels.as_slice());
-                    let t = Instant::now();
+                    // No-Seg inside the prior is exactly the search of T⁰.
+                    let is_start = *wt == Weights::NO_SEG && seg.is_none() && *with_box;
                     let (pose, score, expanded, seconds) = match start {
-                        Some(st) if name == "no_seg_box" => {
-                            (st.pose, st.score, st.expanded, st.seconds)
-                        }
+                        Some(st) if is_start => (st.pose, st.score, st.expanded, st.seconds),
                         _ => {
+                            let t = Instant::now();
                             let obj = PoseObjective::new(frame, &cm, wt, seg, &space, &pp)
                                 .map_err(|e| format!("{}: {e}", s.id))?;
                             let r = if *with_box { restrict } else { None };
@@ -869,11 +869,21 @@ fn report(out: &Path, parts: &[Partial], ctx: &Context, start: Instant) -> Resul
     let pose = &metrics["pose_given_gt_seg"];
     if pose.get("volume").is_some() {
         md += &format!(
-            "First {} validation images; every search is the paper's (a leaf is worth its bound), {} cells at most \
-             (with `--refine`: the best, by exact score after a local refinement, of one such search per 45° azimuth sector). \
+            "First {} validation images; every search is {}, {} cells at most{}. \
              `_box` rows search inside the box prior of the built-in detector's best box (our stand-in for the paper's DPM). \
              Shape and Volume use the pose experiment's learnt weights.\n\n",
-            pose["volume"]["images"], fp["max_expansions"]
+            pose["volume"]["images"],
+            match fp["leaf_value"].as_str() {
+                Some("pooled") => "a branch and bound whose leaves are worth their shape bound plus their exact volume terms",
+                Some("exact") => "a branch and bound whose leaves are worth their centre's exact score (the grid's optimum)",
+                _ => "the paper's (a leaf is worth its bound)",
+            },
+            fp["max_expansions"],
+            if fp["refine"].as_bool() == Some(true) {
+                ", run once per 45° azimuth sector, the best answer by exact score after a local refinement kept"
+            } else {
+                ""
+            }
         );
         md += "| model | det. acc. @0.5 | AP @0.5 | oriented acc. | median azimuth error (°) | median cells | paper oriented acc. |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: |\n";
         for (name, paper) in PAPER_TABLE4 {

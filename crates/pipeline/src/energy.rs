@@ -66,6 +66,10 @@ impl ModelKind {
 pub struct Weights(pub [f64; FEATURES]);
 
 impl Weights {
+    /// The No-Seg model: `f_det` alone, weight 1 (its argmax does not
+    /// depend on the weight).
+    pub const NO_SEG: Weights = Weights([0.0, 0.0, 1.0, 0.0, 0.0]);
+
     /// Checks `w ≥ 0` and finite.
     ///
     /// # Errors

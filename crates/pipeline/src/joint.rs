@@ -126,8 +126,7 @@ pub fn no_seg_start(
     params: &JointParams,
 ) -> Result<JointStart> {
     let t = Instant::now();
-    let w = Weights([0.0, 0.0, 1.0, 0.0, 0.0]);
-    let obj = PoseObjective::new(frame, model, &w, None, space, &params.pose)?;
+    let obj = PoseObjective::new(frame, model, &Weights::NO_SEG, None, space, &params.pose)?;
     let (pose, score, expanded) = search_pose(&obj, space, &params.pose, restrict)?;
     Ok(JointStart { pose, score, expanded, seconds: t.elapsed().as_secs_f64() })
 }
