@@ -146,28 +146,9 @@ fn eval_gives_the_same_metrics_on_one_thread_or_two() {
     let dir = tmp("threads");
     let data = dir.join("data");
     let run = |threads: &str, out: &Path| -> serde_json::Value {
-        let args = [
-            "--threads",
-            threads,
-            "eval",
-            "--n-train",
-            "2",
-            "--n-val",
-            "3",
-            "--seed",
-            "77",
-            "--no-turntable",
-            "--overlays",
-            "1",
-            "--pose-images",
-            "2",
-            "--joint-images",
-            "1",
-            "--max-expansions",
-            "150",
-        ];
         let status = Command::new(env!("CARGO_BIN_EXE_xtask"))
-            .args(args)
+            .args(["--threads", threads])
+            .args(tiny_eval_with("77", "1"))
             .args(["--out", out.to_str().unwrap()])
             .env("CARSEG3D_DATA_DIR", &data)
             .output()
@@ -187,6 +168,11 @@ fn eval_gives_the_same_metrics_on_one_thread_or_two() {
 
 /// A tiny evaluation's arguments (the committed model, three images).
 fn tiny_eval() -> Vec<&'static str> {
+    tiny_eval_with("78", "2")
+}
+
+/// [`tiny_eval`] on the data of `seed`, drawing `overlays` overlays.
+fn tiny_eval_with(seed: &'static str, overlays: &'static str) -> Vec<&'static str> {
     vec![
         "eval",
         "--n-train",
@@ -194,10 +180,10 @@ fn tiny_eval() -> Vec<&'static str> {
         "--n-val",
         "3",
         "--seed",
-        "78",
+        seed,
         "--no-turntable",
         "--overlays",
-        "2",
+        overlays,
         "--pose-images",
         "2",
         "--joint-images",

@@ -331,6 +331,19 @@ fn trig_range(x: Interval, f: fn(f64) -> f64, at_max: f64, at_min: f64) -> Inter
 mod tests {
     use super::*;
 
+    /// Knuth's MMIX linear congruential generator: the next state each call.
+    fn lcg(mut seed: u64) -> impl FnMut() -> u64 {
+        move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed
+        }
+    }
+
+    /// The top 53 bits of a state as a number in `[0, 1)`.
+    fn unit(state: u64) -> f64 {
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    }
+
     fn iv(a: f64, b: f64) -> Interval {
         Interval::new(a, b).unwrap()
     }
@@ -357,12 +370,10 @@ mod tests {
 
     #[test]
     fn trig_contains_samples() {
-        let mut seed = 12345u64;
+        let mut next = lcg(12345);
         for _ in 0..20_000 {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            let a = ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 20.0;
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            let w = (seed >> 11) as f64 / (1u64 << 53) as f64 * 4.0;
+            let a = (unit(next()) - 0.5) * 20.0;
+            let w = unit(next()) * 4.0;
             let x = iv(a, a + w);
             let (s, c) = (x.sin(), x.cos());
             for k in 0..=16 {
@@ -375,11 +386,8 @@ mod tests {
 
     #[test]
     fn mul_nonneg_matches_mul() {
-        let mut seed = 7u64;
-        let mut r = move || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 20.0 - 10.0
-        };
+        let mut next = lcg(7);
+        let mut r = move || unit(next()) * 20.0 - 10.0;
         for _ in 0..10_000 {
             let (a, b) = (r().abs(), r().abs());
             let p = iv(a.min(b), a.max(b));
@@ -404,10 +412,9 @@ mod tests {
             let p = 2f64.powi(e);
             xs.extend([p, p.next_up(), p.next_down(), 1.5 * p]);
         }
-        let mut seed = 9u64;
+        let mut next = lcg(9);
         for _ in 0..20_000 {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            xs.push(f64::from_bits(seed >> 1));
+            xs.push(f64::from_bits(next() >> 1));
         }
         for x in xs.iter().flat_map(|&x| [x, -x]).filter(|x| x.is_finite()) {
             assert!(up(x) >= x.next_up(), "{x:e}: up {:e}", up(x));
@@ -427,11 +434,8 @@ mod tests {
 
     #[test]
     fn scale_and_recip_match_mul_and_div() {
-        let mut seed = 4u64;
-        let mut r = move || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 20.0 - 10.0
-        };
+        let mut next = lcg(4);
+        let mut r = move || unit(next()) * 20.0 - 10.0;
         for _ in 0..10_000 {
             let (a, b, c) = (r(), r(), r());
             let p = iv(a.min(b), a.max(b));

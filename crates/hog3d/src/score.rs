@@ -573,16 +573,21 @@ fn sectors_mod_half_turn() -> &'static [(f64, f64); BINS] {
 mod tests {
     use super::*;
 
-    /// The reachable bins contain the bin of every tangent in the box.
-    #[test]
-    fn bins_of_a_box_contain_every_tangents_bin() {
-        let mut seed = 3u64;
-        let mut r = move || {
+    /// Marsaglia's xorshift64: numbers in `[0, 1)`.
+    fn xorshift(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
             seed ^= seed << 13;
             seed ^= seed >> 7;
             seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// The reachable bins contain the bin of every tangent in the box.
+    #[test]
+    fn bins_of_a_box_contain_every_tangents_bin() {
+        let mut u = xorshift(3);
+        let mut r = move || u() * 2.0 - 1.0;
         for _ in 0..20_000 {
             let (x0, y0) = (r() * 3.0, r() * 3.0);
             let (w, h) = (r().abs() * r().abs(), r().abs() * r().abs());
@@ -612,13 +617,7 @@ mod tests {
     /// `[slo + 2k, shi + 2k]` meeting the arc?
     #[test]
     fn arc_bins_match_the_direct_rule() {
-        let mut seed = 11u64;
-        let mut r = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut r = xorshift(11);
         for _ in 0..200_000 {
             let glo = -2.0 + 8.0 * r();
             let ghi = glo + 1.999 * r() * r();

@@ -108,8 +108,17 @@ fn the_graph_cut_energy_equals_the_feature_energy() {
     );
 }
 
-/// A scene of the model's own car, its frame (weak unaries trained on it)
-/// and the 3-D model.
+/// A weak unary model: `rounds` of boosting on one scene.
+fn unary_from(scene: &synth::Scene, rounds: usize) -> UnaryModel {
+    let (seg, graph) = superpixels(&scene.image, &FrameParams::default()).unwrap();
+    let t =
+        TrainingImage { image: &scene.image, segmentation: &seg, graph: &graph, mask: &scene.mask };
+    let params = UnaryParams { rounds, holdout_fraction: 0.0, ..UnaryParams::default() };
+    UnaryModel::train(&[t], &params).unwrap().0
+}
+
+/// A scene of the model's own car, its frame (weak unaries trained on
+/// another scene) and the 3-D model.
 fn own_car_scene(seed: u64, size: (u32, u32)) -> (synth::Scene, Frame, CarModel3d) {
     let car = CarParams::mean_sedan().build().unwrap();
     let wf = Wireframe::from_mesh(
@@ -131,16 +140,8 @@ fn own_car_scene(seed: u64, size: (u32, u32)) -> (synth::Scene, Frame, CarModel3
     };
     let scene = synth::render_scene_with(&params, seed, &fixed).unwrap();
     let other = synth::render_scene_with(&params, seed + 100, &fixed).unwrap();
-    let fp = FrameParams::default();
-    let (seg, graph) = superpixels(&other.image, &fp).unwrap();
-    let t =
-        TrainingImage { image: &other.image, segmentation: &seg, graph: &graph, mask: &other.mask };
-    let (unary, _) = UnaryModel::train(
-        &[t],
-        &UnaryParams { rounds: 10, holdout_fraction: 0.0, ..UnaryParams::default() },
-    )
-    .unwrap();
-    let frame = Frame::new(scene.image.clone(), &unary, &fp).unwrap();
+    let unary = unary_from(&other, 10);
+    let frame = Frame::new(scene.image.clone(), &unary, &FrameParams::default()).unwrap();
     let model =
         CarModel3d::new(&wf, params.camera().unwrap(), 8, volume_bounds::AlphaParams::default())
             .unwrap();
@@ -398,19 +399,8 @@ fn pose_given_the_true_mask_finds_the_rendered_azimuth() {
     let scenes: Vec<_> =
         (1..=8u64).map(|s| synth::render_scene_with(&params, s, &fixed).unwrap()).collect();
     let fp = FrameParams::default();
-    let (seg, graph) = superpixels(&scenes[0].image, &fp).unwrap();
-    let t = TrainingImage {
-        image: &scenes[0].image,
-        segmentation: &seg,
-        graph: &graph,
-        mask: &scenes[0].mask,
-    };
     // The pose search does not read the unaries.
-    let (unary, _) = UnaryModel::train(
-        &[t],
-        &UnaryParams { rounds: 2, holdout_fraction: 0.0, ..UnaryParams::default() },
-    )
-    .unwrap();
+    let unary = unary_from(&scenes[0], 2);
     let model3d = || {
         CarModel3d::new(&wf, params.camera().unwrap(), 8, volume_bounds::AlphaParams::default())
             .unwrap()
@@ -420,6 +410,7 @@ fn pose_given_the_true_mask_finds_the_rendered_azimuth() {
     inset.shape = inset.shape.with_inset(3.0).unwrap();
     let space = PoseSpace::default();
     let leaf = space.resolution()[Dim::Azimuth as usize];
+    let leaves = (space.root().get(Dim::Azimuth).width() / leaf).round() as i64;
     let w = Weights([0.0, 0.0, 1.0, 4.0, 4.0]);
     let pp = PoseParams { refine: Some(RefineParams::default()), ..PoseParams::default() };
     let (mut hits, mut depth_err) = (0, [0.0; 2]);
@@ -438,8 +429,8 @@ fn pose_given_the_true_mask_finds_the_rendered_azimuth() {
                 let err = geometry::Pose::wrap_angle(pose.azimuth - s.pose.azimuth).abs();
                 // Leaf indices at most one apart.
                 let index = |a: f64| ((a + std::f64::consts::PI) / leaf).floor() as i64;
-                let di = (index(pose.azimuth) - index(s.pose.azimuth)).rem_euclid(64);
-                if di <= 1 || di >= 63 {
+                let di = (index(pose.azimuth) - index(s.pose.azimuth)).rem_euclid(leaves);
+                if di <= 1 || di >= leaves - 1 {
                     hits += 1;
                 }
                 eprintln!("seed {}: azimuth error {:.1}°", s.seed, err.to_degrees());
