@@ -217,8 +217,8 @@ fn pose_runs(model: &ModelDir) -> Result<Vec<(String, Weights, bool, bool)>> {
     let vw = model.pose_weights_of(ModelKind::Volume)?;
     let base = [
         ("no_seg", Weights::NO_SEG, false),
-        ("shape", Weights([0.0, 0.0, sw.0[2].max(1e-6), 0.0, 0.0]), true),
-        ("volume", Weights([0.0, 0.0, vw.0[2], vw.0[3], vw.0[4]]), true),
+        ("shape", Weights { shape: sw.shape.max(1e-6), ..Weights::default() }, true),
+        ("volume", vw.pose_part(), true),
     ];
     let mut out = Vec::new();
     for with_box in [false, true] {
@@ -310,7 +310,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
             let mut volume_mask = Vec::new();
             for (kind, wt) in kinds.iter().zip(&weights) {
                 let terms = if wt.uses_pose() { x.terms.as_ref() } else { None };
-                let (l, _) = segment_given_pose(frame, terms, m, wt, None)
+                let (l, _) = segment_given_pose(frame, terms, wt, None)
                     .map_err(|e| format!("{}: {e}", s.id))?;
                 let mask = frame.paint(&l).map_err(|e| e.to_string())?;
                 rec.seg.entry(kind.name().into()).or_default().add(&mask, &s.mask, None);
@@ -354,7 +354,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
                         Some(st) if is_start => (st.pose, st.score, st.expanded, st.seconds),
                         _ => {
                             let t = Instant::now();
-                            let obj = PoseObjective::new(frame, &cm, wt, seg, &space, &pp)
+                            let obj = PoseObjective::new(frame, &cm, wt, seg, &pp)
                                 .map_err(|e| format!("{}: {e}", s.id))?;
                             let r = if *with_box { restrict } else { None };
                             let (pose, score, expanded) = search_pose(&obj, &space, &pp, r)
@@ -468,8 +468,8 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         counts: json!({ "val": val.len(), "listed": counts.listed, "with_record": counts.with_record, "one_car": counts.one_car,
                         "fine_viewpoint": counts.fine_viewpoint, "in_sbd": counts.in_sbd }),
         model: json!({ "folder": model_dir.display().to_string(), "command": model.command, "primitives": m,
-                       "weights": model.weights.iter().map(|(k, w)| (k.clone(), json!(w.0))).collect::<serde_json::Map<_, _>>(),
-                       "pose_weights": model.pose_weights.iter().map(|(k, w)| (k.clone(), json!(w.0))).collect::<serde_json::Map<_, _>>() }),
+                       "weights": model.weights.iter().map(|(k, w)| (k.clone(), json!(w))).collect::<serde_json::Map<_, _>>(),
+                       "pose_weights": model.pose_weights.iter().map(|(k, w)| (k.clone(), json!(w))).collect::<serde_json::Map<_, _>>() }),
     };
     Ok((partial, ctx))
 }
@@ -527,8 +527,7 @@ fn azimuth8_views(
             let mut found = BTreeMap::new();
             for (name, w, with_seg, _) in &runs {
                 let seg = with_seg.then_some(labels.as_slice());
-                let obj = PoseObjective::new(&frame, &cm, w, seg, &space, pp)
-                    .map_err(|e| e.to_string())?;
+                let obj = PoseObjective::new(&frame, &cm, w, seg, pp).map_err(|e| e.to_string())?;
                 let (pose, _, _) =
                     search_pose(&obj, &space, pp, restrict).map_err(|e| e.to_string())?;
                 found.insert(name.clone(), azimuth8(pose.azimuth));

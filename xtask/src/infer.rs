@@ -151,7 +151,6 @@ pub(crate) fn run(args: &InferArgs) -> Result<()> {
     let cm = CarModel3d::for_frames(&model.wireframe, frame.camera, &model.frame)
         .map_err(|e| e.to_string())?;
     let w_vol = model.weights_of(ModelKind::Volume)?;
-    let m = cm.primitives();
     let space = PoseSpace::default();
     let pp = PoseParams { max_expansions: Some(args.max_expansions), ..PoseParams::default() };
     let user_box = args.r#box.as_deref().map(parse_box).transpose()?;
@@ -176,13 +175,13 @@ pub(crate) fn run(args: &InferArgs) -> Result<()> {
     let (labels, pose, score, energy, iterations) = if let Some(pose) = given_pose {
         let terms = PoseTerms::new(&frame, &cm, &pose).map_err(|e| e.to_string())?;
         let (x, e) =
-            segment_given_pose(&frame, Some(&terms), m, &w_vol, None).map_err(|e| e.to_string())?;
+            segment_given_pose(&frame, Some(&terms), &w_vol, None).map_err(|e| e.to_string())?;
         (x, pose, None, Some(e), 1)
     } else if let Some(mask) = &given_mask {
         let labels = frame.majority(mask).map_err(|e| e.to_string())?;
         // The pose experiment's weights (learnt given true segmentations).
         let w_pose = model.pose_weights_of(ModelKind::Volume)?;
-        let obj = PoseObjective::new(&frame, &cm, &w_pose, Some(&labels), &space, &pp)
+        let obj = PoseObjective::new(&frame, &cm, &w_pose, Some(&labels), &pp)
             .map_err(|e| e.to_string())?;
         let (pose, s, expanded) =
             search_pose(&obj, &space, &pp, restrict).map_err(|e| e.to_string())?;

@@ -20,10 +20,10 @@ struct ModelJson {
     version: u32,
     frame: FrameParams,
     /// Weights by model name (`unary`, `unary_pairwise`, `shape`, `volume`).
-    weights: BTreeMap<String, [f64; 5]>,
+    weights: BTreeMap<String, Weights>,
     /// Weights of the pose experiment (`shape`, `volume`), learnt with the
     /// true segmentation.
-    pose_weights: BTreeMap<String, [f64; 5]>,
+    pose_weights: BTreeMap<String, Weights>,
     /// The command that made the folder.
     command: String,
     /// What training reported.
@@ -68,8 +68,8 @@ impl ModelDir {
         let m = ModelJson {
             version: VERSION,
             frame: self.frame.clone(),
-            weights: self.weights.iter().map(|(k, w)| (k.clone(), w.0)).collect(),
-            pose_weights: self.pose_weights.iter().map(|(k, w)| (k.clone(), w.0)).collect(),
+            weights: self.weights.clone(),
+            pose_weights: self.pose_weights.clone(),
             command: self.command.clone(),
             training: self.training.clone(),
         };
@@ -102,10 +102,9 @@ impl ModelDir {
         let m: ModelJson =
             serde_json::from_str(&text).map_err(|e| format!("{}: {e}", mp.display()))?;
         let check =
-            |map: BTreeMap<String, [f64; 5]>, what: &str| -> Result<BTreeMap<String, Weights>> {
+            |map: BTreeMap<String, Weights>, what: &str| -> Result<BTreeMap<String, Weights>> {
                 let mut out = BTreeMap::new();
                 for (k, w) in map {
-                    let w = Weights(w);
                     w.validate().map_err(|e| format!("{}: {what} of {k}: {e}", mp.display()))?;
                     out.insert(k, w);
                 }

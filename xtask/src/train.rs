@@ -272,7 +272,6 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
     let wf = default_wireframe()?;
     let models = CarModels::new(&wf, &fp);
     let mut data = examples(&models, for_weights, &unary, &fp, "frames")?;
-    let m = wf.primitives.len();
     let mut weights = BTreeMap::new();
     let mut report = serde_json::Map::new();
     // Stage 3: the segmentation experiment's weights, model by model.
@@ -281,9 +280,9 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
         if let Some(t) = stages.done(&name) {
             let v: serde_json::Value =
                 serde_json::from_str(&t).map_err(|e| format!("stages/{name}: {e}"))?;
-            let w: [f64; 5] = serde_json::from_value(v["weights"].clone())
+            let w: Weights = serde_json::from_value(v["weights"].clone())
                 .map_err(|e| format!("stages/{name}: {e}"))?;
-            weights.insert(kind.name().to_string(), Weights(w));
+            weights.insert(kind.name().to_string(), w);
             report.insert(kind.name().into(), v["info"].clone());
             continue;
         }
@@ -295,7 +294,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
             gap_threshold: 1e-4,
             ..Default::default()
         };
-        let (w, info) = learn_seg_weights(&data, kind, m, &params, |p| {
+        let (w, info) = learn_seg_weights(&data, kind, &params, |p| {
             b.set_position(p.pass as u64);
             std::ops::ControlFlow::Continue(())
         })
@@ -304,13 +303,13 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
         eprintln!(
             "train: {} weights {:?} ({} passes, primal {:.4}, gap {:.2e})",
             kind.name(),
-            w.0,
+            w,
             info.passes,
             info.last.primal,
             info.last.gap
         );
         let info = serde_json::json!({ "passes": info.passes, "primal": info.last.primal, "gap": info.last.gap, "seconds": info.elapsed.as_secs_f64() });
-        stages.save(&name, &serde_json::json!({ "weights": w.0, "info": info }).to_string())?;
+        stages.save(&name, &serde_json::json!({ "weights": w, "info": info }).to_string())?;
         report.insert(kind.name().into(), info);
         weights.insert(kind.name().to_string(), w);
     }
@@ -327,9 +326,9 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
         if let Some(t) = stages.done(&name) {
             let v: serde_json::Value =
                 serde_json::from_str(&t).map_err(|e| format!("stages/{name}: {e}"))?;
-            let w: [f64; 5] = serde_json::from_value(v["weights"].clone())
+            let w: Weights = serde_json::from_value(v["weights"].clone())
                 .map_err(|e| format!("stages/{name}: {e}"))?;
-            pose_weights.insert(kind.name().to_string(), Weights(w));
+            pose_weights.insert(kind.name().to_string(), w);
             pose_report.insert(kind.name().into(), v["info"].clone());
             continue;
         }
@@ -376,14 +375,14 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
         eprintln!(
             "train: pose {} weights {:?} ({} passes, primal {:.4}, gap {:.2e}, {:.0} s)",
             kind.name(),
-            w.0,
+            w,
             info.passes,
             info.last.primal,
             info.last.gap,
             info.elapsed.as_secs_f64()
         );
         let info = serde_json::json!({ "examples": pd.len(), "passes": info.passes, "primal": info.last.primal, "gap": info.last.gap, "seconds": info.elapsed.as_secs_f64() });
-        stages.save(&name, &serde_json::json!({ "weights": w.0, "info": info }).to_string())?;
+        stages.save(&name, &serde_json::json!({ "weights": w, "info": info }).to_string())?;
         pose_report.insert(kind.name().into(), info);
         pose_weights.insert(kind.name().to_string(), w);
     }

@@ -59,28 +59,30 @@ impl Best {
     }
 }
 
-/// Evaluates [`Objective::bound`] and the centre [`Objective::score`] on
-/// every leaf of `space` (in parallel with the `parallel` feature) and
+/// Evaluates every leaf of `space` ([`Objective::evaluate`] with
+/// `leaf = true` for its bound — a leaf value where the objective has
+/// one — and [`Objective::score`] at its centre) (in parallel with the `parallel` feature) and
 /// returns the leaf of largest bound and the best centre. This is the
 /// oracle branch and bound is tested against; it is practical for spaces of
 /// up to a few million leaves with a cheap objective.
 ///
 /// # Errors
+/// The objective's own errors, and, converted into its error type:
 /// [`Error::TooManyLeaves`] if the space has more than `max_leaves` leaves,
 /// [`Error::NotANumber`] for a NaN score or bound.
 pub fn exhaustive<O: Objective + ?Sized>(
     objective: &O,
     space: &PoseSpace,
     max_leaves: u64,
-) -> Result<ExhaustiveResult> {
+) -> Result<ExhaustiveResult, O::Error> {
     let leaves = space.leaf_count();
     if leaves > max_leaves {
-        return Err(Error::TooManyLeaves { leaves, limit: max_leaves });
+        return Err(Error::TooManyLeaves { leaves, limit: max_leaves }.into());
     }
     let depths = space.leaf_depths().map(|d| d as u8);
     let counts = space.leaf_counts();
     let root = space.root();
-    let visit = |i: u64| -> Result<Best> {
+    let visit = |i: u64| -> Result<Best, O::Error> {
         let mut idx = [0u32; 6];
         let mut r = i;
         for k in (0..6).rev() {
@@ -89,13 +91,13 @@ pub fn exhaustive<O: Objective + ?Sized>(
         }
         let code = CellCode::from_parts(depths, idx);
         let cell = code.decode(&root);
-        let bound = objective.bound(&cell);
+        let bound = objective.evaluate(&cell, true)?.bound;
         if bound.is_nan() {
-            return Err(Error::NotANumber { what: "bound", cell: Box::new(cell) });
+            return Err(Error::NotANumber { what: "bound", cell: Box::new(cell) }.into());
         }
-        let score = objective.score(&cell.centre());
+        let score = objective.score(&cell.centre())?;
         if score.is_nan() {
-            return Err(Error::NotANumber { what: "score", cell: Box::new(cell) });
+            return Err(Error::NotANumber { what: "score", cell: Box::new(cell) }.into());
         }
         Ok(Best {
             bound,

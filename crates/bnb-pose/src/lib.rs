@@ -26,9 +26,12 @@
 //! /// −|x − c| is largest at the point of the interval closest to c.
 //! fn best(iv: Interval, c: f64) -> f64 { -(c.clamp(iv.lo(), iv.hi()) - c).abs() }
 //! impl Objective for Peak {
-//!     fn score(&self, p: &Pose) -> f64 { -(p.azimuth - 1.0).abs() - (p.depth - 10.0).abs() }
-//!     fn bound(&self, c: &PoseCell) -> f64 {
-//!         best(c.get(Dim::Azimuth), 1.0) + best(c.get(Dim::Depth), 10.0)
+//!     type Error = bnb_pose::Error;
+//!     fn score(&self, p: &Pose) -> bnb_pose::Result<f64> {
+//!         Ok(-(p.azimuth - 1.0).abs() - (p.depth - 10.0).abs())
+//!     }
+//!     fn bound(&self, c: &PoseCell) -> bnb_pose::Result<f64> {
+//!         Ok(best(c.get(Dim::Azimuth), 1.0) + best(c.get(Dim::Depth), 10.0))
 //!     }
 //! }
 //!
@@ -49,5 +52,5 @@ mod search;
 
 pub use error::{Error, Result};
 pub use exhaustive::{exhaustive, ExhaustiveResult};
-pub use objective::{AzimuthLoss, Objective, WeightedSum};
+pub use objective::{AzimuthLoss, CellValue, Objective, WeightedSum};
 pub use search::{search, BoundViolation, SearchInfo, SearchParams, Solution, StopReason};

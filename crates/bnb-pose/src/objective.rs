@@ -6,7 +6,27 @@ use std::f64::consts::{PI, TAU};
 
 use crate::error::{Error, Result};
 
+/// What the search records for a cell: its upper bound and the value of
+/// its centre.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CellValue {
+    /// An upper bound of the score over every pose of the cell.
+    pub bound: f64,
+    /// The value the search records for the cell's centre: its score, or
+    /// `−∞` for a cell the objective does not want scored (then the search
+    /// tracks its best pose among the scored cells only, which weakens
+    /// pruning and the refinement target but never the result when the
+    /// search runs to the optimal leaf).
+    pub score: f64,
+}
+
 /// A function of the pose to maximise, with an upper bound over cells.
+///
+/// Every method is fallible: an objective whose evaluation fails (a model
+/// that cannot be projected, a mask of the wrong size) returns its own
+/// error, and [`search`](crate::search) stops and returns it. The error
+/// type must hold the search's own errors too (`From<bnb_pose::Error>`),
+/// so that one `Result` type comes back.
 ///
 /// # Contract
 /// For every cell `C` and every pose `T ∈ C`: `bound(C) ≥ score(T)`. For
@@ -14,54 +34,76 @@ use crate::error::{Error, Result};
 /// also be monotone (`bound(child) ≤ bound(parent)`), which interval
 /// arithmetic gives. NaN is reported as an error by the search.
 pub trait Objective: Sync {
+    /// What an evaluation can fail with (and what the search returns).
+    type Error: From<Error> + Send;
+
     /// The score at one pose (higher is better).
-    fn score(&self, pose: &Pose) -> f64;
+    ///
+    /// # Errors
+    /// The objective's own.
+    fn score(&self, pose: &Pose) -> Result<f64, Self::Error>;
+
     /// An upper bound of [`Objective::score`] over every pose of the cell.
-    fn bound(&self, cell: &PoseCell) -> f64;
-    /// The score [`search`](crate::search) records for a new cell: by
-    /// default the score of its centre. An objective whose scores are
-    /// costly may return `−∞` for cells it does not want scored (all but
-    /// the leaves, say): the search then tracks its best pose among the
-    /// scored cells only, which weakens pruning and the refinement target
-    /// but never the result when the search runs to the optimal leaf.
-    fn score_cell(&self, cell: &PoseCell) -> f64 {
-        self.score(&cell.centre())
+    ///
+    /// # Errors
+    /// The objective's own.
+    fn bound(&self, cell: &PoseCell) -> Result<f64, Self::Error>;
+
+    /// The bound and centre value the search records for a new cell;
+    /// `leaf` says whether the cell is a leaf of the search's space. By
+    /// default the bound and the centre's score. An objective may give a
+    /// leaf a *leaf value* as both (what branch and bound then maximises
+    /// over the leaves), or skip scoring the centres of larger cells
+    /// (`score = −∞`) when scores are costly.
+    ///
+    /// # Errors
+    /// The objective's own.
+    fn evaluate(&self, cell: &PoseCell, leaf: bool) -> Result<CellValue, Self::Error> {
+        let _ = leaf;
+        Ok(CellValue { bound: self.bound(cell)?, score: self.score(&cell.centre())? })
     }
 }
 
 impl<O: Objective + ?Sized> Objective for &O {
-    fn score(&self, pose: &Pose) -> f64 {
+    type Error = O::Error;
+    fn score(&self, pose: &Pose) -> Result<f64, O::Error> {
         (**self).score(pose)
     }
-    fn bound(&self, cell: &PoseCell) -> f64 {
+    fn bound(&self, cell: &PoseCell) -> Result<f64, O::Error> {
         (**self).bound(cell)
     }
-    fn score_cell(&self, cell: &PoseCell) -> f64 {
-        (**self).score_cell(cell)
+    fn evaluate(&self, cell: &PoseCell, leaf: bool) -> Result<CellValue, O::Error> {
+        (**self).evaluate(cell, leaf)
     }
 }
 
 impl<O: Objective + ?Sized> Objective for Box<O> {
-    fn score(&self, pose: &Pose) -> f64 {
+    type Error = O::Error;
+    fn score(&self, pose: &Pose) -> Result<f64, O::Error> {
         (**self).score(pose)
     }
-    fn bound(&self, cell: &PoseCell) -> f64 {
+    fn bound(&self, cell: &PoseCell) -> Result<f64, O::Error> {
         (**self).bound(cell)
     }
-    fn score_cell(&self, cell: &PoseCell) -> f64 {
-        (**self).score_cell(cell)
+    fn evaluate(&self, cell: &PoseCell, leaf: bool) -> Result<CellValue, O::Error> {
+        (**self).evaluate(cell, leaf)
     }
 }
 
 /// `Σ_k w_k · f_k` with weights `w_k ≥ 0`; its bound is `Σ_k w_k · bound_k`,
 /// sound because every weight is non-negative. The pipeline uses it for
 /// `w3·f_seg + w4·|X∩π| + w5·|Xᶜ∩πᶜ|` (+ the azimuth loss).
-#[derive(Default)]
-pub struct WeightedSum<'a> {
-    terms: Vec<(f64, &'a dyn Objective)>,
+pub struct WeightedSum<'a, E = Error> {
+    terms: Vec<(f64, &'a dyn Objective<Error = E>)>,
 }
 
-impl<'a> WeightedSum<'a> {
+impl<E> Default for WeightedSum<'_, E> {
+    fn default() -> Self {
+        WeightedSum { terms: Vec::new() }
+    }
+}
+
+impl<'a, E> WeightedSum<'a, E> {
     /// An empty sum (score and bound 0).
     pub fn new() -> Self {
         WeightedSum { terms: Vec::new() }
@@ -71,7 +113,7 @@ impl<'a> WeightedSum<'a> {
     ///
     /// # Errors
     /// [`Error::BadWeight`] if the weight is negative, NaN or infinite.
-    pub fn with(mut self, weight: f64, objective: &'a dyn Objective) -> Result<Self> {
+    pub fn with(mut self, weight: f64, objective: &'a dyn Objective<Error = E>) -> Result<Self> {
         if !(weight.is_finite() && weight >= 0.0) {
             return Err(Error::BadWeight { term: self.terms.len(), weight });
         }
@@ -90,15 +132,30 @@ impl<'a> WeightedSum<'a> {
     }
 }
 
-impl Objective for WeightedSum<'_> {
-    fn score(&self, pose: &Pose) -> f64 {
-        self.terms.iter().filter(|t| t.0 != 0.0).map(|(w, f)| w * f.score(pose)).sum()
+impl<E: From<Error> + Send> Objective for WeightedSum<'_, E> {
+    type Error = E;
+    fn score(&self, pose: &Pose) -> Result<f64, E> {
+        let mut s = 0.0;
+        for (w, f) in self.terms.iter().filter(|t| t.0 != 0.0) {
+            s += w * f.score(pose)?;
+        }
+        Ok(s)
     }
-    fn bound(&self, cell: &PoseCell) -> f64 {
-        self.terms.iter().filter(|t| t.0 != 0.0).map(|(w, f)| w * f.bound(cell)).sum()
+    fn bound(&self, cell: &PoseCell) -> Result<f64, E> {
+        let mut s = 0.0;
+        for (w, f) in self.terms.iter().filter(|t| t.0 != 0.0) {
+            s += w * f.bound(cell)?;
+        }
+        Ok(s)
     }
-    fn score_cell(&self, cell: &PoseCell) -> f64 {
-        self.terms.iter().filter(|t| t.0 != 0.0).map(|(w, f)| w * f.score_cell(cell)).sum()
+    fn evaluate(&self, cell: &PoseCell, leaf: bool) -> Result<CellValue, E> {
+        let mut v = CellValue { bound: 0.0, score: 0.0 };
+        for (w, f) in self.terms.iter().filter(|t| t.0 != 0.0) {
+            let c = f.evaluate(cell, leaf)?;
+            v.bound += w * c.bound;
+            v.score += w * c.score;
+        }
+        Ok(v)
     }
 }
 
@@ -123,11 +180,19 @@ impl AzimuthLoss {
 }
 
 impl Objective for AzimuthLoss {
-    fn score(&self, pose: &Pose) -> f64 {
-        self.loss(pose.azimuth)
+    type Error = Error;
+    fn score(&self, pose: &Pose) -> Result<f64> {
+        Ok(self.loss(pose.azimuth))
     }
 
-    fn bound(&self, cell: &PoseCell) -> f64 {
+    fn bound(&self, cell: &PoseCell) -> Result<f64> {
+        Ok(self.max_over(cell))
+    }
+}
+
+impl AzimuthLoss {
+    /// The largest loss over the cell's azimuth interval (exact).
+    pub fn max_over(&self, cell: &PoseCell) -> f64 {
         let iv = cell.get(Dim::Azimuth);
         if iv.width() >= TAU {
             return 0.5;

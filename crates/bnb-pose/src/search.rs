@@ -173,17 +173,21 @@ struct Evaluated {
     score: f64,
 }
 
-fn evaluate<O: Objective + ?Sized>(obj: &O, code: CellCode, cell: PoseCell) -> Result<Evaluated> {
-    let bound = obj.bound(&cell);
-    if bound.is_nan() {
-        return Err(Error::NotANumber { what: "bound", cell: Box::new(cell) });
+fn evaluate<O: Objective + ?Sized>(
+    obj: &O,
+    space: &PoseSpace,
+    code: CellCode,
+    cell: PoseCell,
+) -> Result<Evaluated, O::Error> {
+    let leaf = !can_split(space, &cell, &code);
+    let v = obj.evaluate(&cell, leaf)?;
+    if v.bound.is_nan() {
+        return Err(Error::NotANumber { what: "bound", cell: Box::new(cell) }.into());
     }
-    let centre = cell.centre();
-    let score = obj.score_cell(&cell);
-    if score.is_nan() {
-        return Err(Error::NotANumber { what: "score", cell: Box::new(cell) });
+    if v.score.is_nan() {
+        return Err(Error::NotANumber { what: "score", cell: Box::new(cell) }.into());
     }
-    Ok(Evaluated { code, cell, bound, centre, score })
+    Ok(Evaluated { code, cell, bound: v.bound, centre: cell.centre(), score: v.score })
 }
 
 /// Splits each cell and evaluates both children, the cells in parallel when
@@ -193,8 +197,8 @@ fn expand_all<O: Objective + ?Sized>(
     space: &PoseSpace,
     root: &PoseCell,
     cells: &[CellCode],
-) -> Result<Vec<[Evaluated; 2]>> {
-    let one = |code: &CellCode| -> Result<[Evaluated; 2]> {
+) -> Result<Vec<[Evaluated; 2]>, O::Error> {
+    let one = |code: &CellCode| -> Result<[Evaluated; 2], O::Error> {
         let cell = code.decode(root);
         let dim = space.split_dim(&cell).expect("only non-leaf cells are expanded");
         let (ca, cb) = code.split(dim);
@@ -202,7 +206,7 @@ fn expand_all<O: Objective + ?Sized>(
         // The two children of one cell are evaluated in turn: handing them to
         // the pool costs microseconds, more than a cheap objective. Batches
         // of several cells are what runs in parallel.
-        Ok([evaluate(obj, ca, a)?, evaluate(obj, cb, b)?])
+        Ok([evaluate(obj, space, ca, a)?, evaluate(obj, space, cb, b)?])
     };
     #[cfg(feature = "parallel")]
     {
@@ -229,9 +233,11 @@ fn expand_all<O: Objective + ?Sized>(
 /// of largest bound — the same leaf [`exhaustive`](crate::exhaustive) finds.
 ///
 /// # Errors
-/// [`Error::EmptyRestriction`], [`Error::InvalidParams`] (`batch == 0`),
-/// [`Error::NotANumber`] for a NaN score or bound, [`Error::UnsoundBound`]
-/// when [`SearchParams::fail_on_unsound_bound`] is set and a centre score
+/// The objective's own errors (the first one met stops the search), and,
+/// converted into the objective's error type: [`Error::EmptyRestriction`],
+/// [`Error::InvalidParams`] (`batch == 0`), [`Error::NotANumber`] for a NaN
+/// score or bound, [`Error::UnsoundBound`] when
+/// [`SearchParams::fail_on_unsound_bound`] is set and a centre score
 /// exceeds its cell's bound.
 ///
 /// # Complexity
@@ -241,17 +247,19 @@ pub fn search<O: Objective + ?Sized>(
     objective: &O,
     space: &PoseSpace,
     params: &SearchParams,
-) -> Result<(Solution, SearchInfo)> {
+) -> Result<(Solution, SearchInfo), O::Error> {
     let start = Instant::now();
     if params.batch == 0 {
-        return Err(Error::InvalidParams { what: "batch", message: "must be at least 1".into() });
+        return Err(
+            Error::InvalidParams { what: "batch", message: "must be at least 1".into() }.into()
+        );
     }
     let root = match &params.restrict {
         None => space.root(),
         Some(r) => space
             .root()
             .intersect(r)
-            .ok_or_else(|| Error::EmptyRestriction { restrict: Box::new(*r) })?,
+            .ok_or_else(|| Error::EmptyRestriction { restrict: Box::new(*r) }.into())?,
     };
     let mut info = SearchInfo {
         expanded: 0,
@@ -266,7 +274,7 @@ pub fn search<O: Objective + ?Sized>(
         bound_violations: 0,
         first_violation: None,
     };
-    let first = evaluate(objective, CellCode::ROOT, root)?;
+    let first = evaluate(objective, space, CellCode::ROOT, root)?;
     let mut best_pose = first.centre;
     let mut best_score = first.score;
     check_violation(&first, params, &mut info)?;
@@ -364,6 +372,7 @@ fn can_split(space: &PoseSpace, cell: &PoseCell, code: &CellCode) -> bool {
 }
 
 fn check_violation(e: &Evaluated, params: &SearchParams, info: &mut SearchInfo) -> Result<()> {
+    // A centre the objective did not score (−∞) cannot break a bound.
     if violates(e.score, e.bound) {
         if params.fail_on_unsound_bound {
             return Err(Error::UnsoundBound {

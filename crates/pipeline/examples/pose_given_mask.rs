@@ -100,7 +100,13 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     for s in &scenes {
         let frame = Frame::new(s.image.clone(), &unary, &fp)?;
         let labels = frame.majority(&s.mask)?;
-        let w = Weights([0.0, 0.0, get_f("--w3", 1.0), get_f("--w4", 4.0), get_f("--w5", 4.0)]);
+        let w = Weights::from_array([
+            0.0,
+            0.0,
+            get_f("--w3", 1.0),
+            get_f("--w4", 4.0),
+            get_f("--w5", 4.0),
+        ]);
         let leaf_value = if args.iter().any(|a| a == "--exact-leaves") {
             pipeline::LeafValue::CentreScore
         } else if args.iter().any(|a| a == "--pooled") {
@@ -114,7 +120,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             paper_volume_bound: args.iter().any(|a| a == "--paper-volume"),
             ..PoseParams::default()
         };
-        let obj = PoseObjective::new(&frame, &model, &w, Some(&labels), &space, &pp)?;
+        let obj = PoseObjective::new(&frame, &model, &w, Some(&labels), &pp)?;
         let t = Instant::now();
         let restrict = if args.iter().any(|a| a == "--box") {
             let b = s.bbox.ok_or("scene without a box")?.map(f64::from);
@@ -143,7 +149,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             best_pose(&obj, &space, &pp, restrict, None)?
         };
         let dt = t.elapsed().as_secs_f64();
-        let truth = obj.try_score(&s.pose)?;
+        let truth = obj.score(&s.pose)?;
         let da = geometry::Pose::wrap_angle(pose.azimuth - s.pose.azimuth).to_degrees().abs();
         println!(
             "seed {}: found a {:.1}° b {:.2} d {:.2} u {:.1}° v {:.1}° (score {score:.4}); true a {:.1}° b {:.2} d {:.2} u {:.1}° v {:.1}° (score {truth:.4}); {} expanded, {:?}, {dt:.2} s",
@@ -163,14 +169,13 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         );
         if args.iter().any(|a| a == "--profile") {
             // The shape term over the azimuth, the other parameters true.
-            let mut ws = Weights([0.0; 5]);
-            ws.0[2] = 1.0;
-            let o = PoseObjective::new(&frame, &model, &ws, Some(&labels), &space, &pp)?;
+            let ws = Weights { shape: 1.0, ..Weights::default() };
+            let o = PoseObjective::new(&frame, &model, &ws, Some(&labels), &pp)?;
             let mut line = String::new();
             let mut best = (f64::NEG_INFINITY, 0.0);
             for k in 0..72 {
                 let a = s.pose.azimuth + (k as f64 * 5.0).to_radians();
-                let v = o.try_score(&geometry::Pose { azimuth: a, ..s.pose })?;
+                let v = o.score(&geometry::Pose { azimuth: a, ..s.pose })?;
                 if v > best.0 {
                     best = (v, k as f64 * 5.0);
                 }
@@ -185,18 +190,21 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             // pose's leaf, per term.
             let found_leaf = space.leaf_containing(&pose).ok_or("found pose off the grid")?;
             let true_leaf = space.leaf_containing(&s.pose).ok_or("true pose off the grid")?;
-            for (k, name) in [(2usize, "shape"), (3, "inside"), (4, "outside")] {
-                let mut wk = Weights([0.0; 5]);
-                wk.0[k] = w.0[k];
-                let o = PoseObjective::new(&frame, &model, &wk, Some(&labels), &space, &pp)?;
+            let parts = [
+                ("shape", Weights { shape: w.shape, ..Weights::default() }),
+                ("inside", Weights { volume_in: w.volume_in, ..Weights::default() }),
+                ("outside", Weights { volume_out: w.volume_out, ..Weights::default() }),
+            ];
+            for (name, wk) in parts {
+                let o = PoseObjective::new(&frame, &model, &wk, Some(&labels), &pp)?;
                 println!(
                     "  {name:8} found leaf: bound {:.4} centre {:.4} found {:.4} | true leaf: bound {:.4} centre {:.4} truth {:.4}",
-                    o.try_bound(&found_leaf)?,
-                    o.try_score(&found_leaf.centre())?,
-                    o.try_score(&pose)?,
-                    o.try_bound(&true_leaf)?,
-                    o.try_score(&true_leaf.centre())?,
-                    o.try_score(&s.pose)?,
+                    o.leaf_value(&found_leaf)?,
+                    o.score(&found_leaf.centre())?,
+                    o.score(&pose)?,
+                    o.leaf_value(&true_leaf)?,
+                    o.score(&true_leaf.centre())?,
+                    o.score(&s.pose)?,
                 );
             }
         }

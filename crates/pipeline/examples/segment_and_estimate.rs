@@ -47,7 +47,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         frame,
         unary: pipeline::appearance::UnaryModel::from_json(&read("unary.json")?)?,
         wireframe: pipeline::hog3d::Wireframe::from_json(&read("wireframe.json")?)?,
-        weights: Weights(w),
+        weights: Weights::from_array(w),
         // The model folder's detector, if it has one (its box narrows the
         // pose searches).
         detector: match read("detector.json") {

@@ -3,17 +3,19 @@
 //! `E(X, T) = w · Ψ(X, T)` with the joint features (each normalised so the
 //! weights have comparable scales, specs/05 §1):
 //!
-//! | k | `Ψ_k` | normalised by |
+//! | term | `Ψ` | normalised by |
 //! | --- | --- | --- |
-//! | 1 | `Σ_i φ_i(x_i)` (unaries) | `|I|` |
-//! | 2 | `Σ_(i,j) ψ_ij [x_i ≠ x_j]` (pairwise) | `|I|` |
-//! | 3 | `−f_seg(X, T)` (shape) | `M`, the primitives |
-//! | 4 | `−|X ∩ π(T)|` (volume, inside) | `|I|` |
-//! | 5 | `−|Xᶜ ∩ πᶜ(T)|` (volume, outside) | `|I|` |
+//! | `unary` | `Σ_i φ_i(x_i)` | `|I|` |
+//! | `pairwise` | `Σ_(i,j) ψ_ij [x_i ≠ x_j]` | `|I|` |
+//! | `shape` | `−f_seg(X, T)` | `M`, the primitives |
+//! | `volume_in` | `−|X ∩ π(T)|` | `|I|` |
+//! | `volume_out` | `−|Xᶜ ∩ πᶜ(T)|` | `|I|` |
 //!
-//! The models are the weight patterns: Unary `(w1, 0, 0, 0, 0)`,
-//! Unary+Pairwise `(w1, w2, 0, 0, 0)`, Shape `(w1, w2, w3, 0, 0)`, Volume
-//! `(w1, …, w5)`; every weight is ≥ 0.
+//! The models are the weight patterns: Unary (`unary`), Unary+Pairwise
+//! (`+ pairwise`), Shape (`+ shape`), Volume (every term); every weight is
+//! ≥ 0. The normalisation lives in [`Scale`] and the per-superpixel
+//! contribution in [`Features::site`], once: the features, the graph cut's
+//! unaries and the pose objective's score all go through them.
 
 use crf_core::BinaryEnergy;
 use geometry::Pose;
@@ -27,7 +29,8 @@ use crate::shape::CarModel3d;
 pub const FEATURES: usize = 5;
 
 /// Which of the paper's models.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum ModelKind {
     /// Unaries only.
     Unary,
@@ -40,15 +43,9 @@ pub enum ModelKind {
 }
 
 impl ModelKind {
-    /// Which features the model uses.
-    pub fn mask(self) -> [bool; FEATURES] {
-        match self {
-            ModelKind::Unary => [true, false, false, false, false],
-            ModelKind::UnaryPairwise => [true, true, false, false, false],
-            ModelKind::Shape => [true, true, true, false, false],
-            ModelKind::Volume => [true; FEATURES],
-        }
-    }
+    /// The four models, in the paper's order.
+    pub const ALL: [ModelKind; 4] =
+        [ModelKind::Unary, ModelKind::UnaryPairwise, ModelKind::Shape, ModelKind::Volume];
 
     /// Lower-case name (`unary`, `unary_pairwise`, `shape`, `volume`).
     pub fn name(self) -> &'static str {
@@ -59,38 +56,193 @@ impl ModelKind {
             ModelKind::Volume => "volume",
         }
     }
+
+    /// The model of a name (as [`ModelKind::name`] gives).
+    pub fn from_name(name: &str) -> Option<ModelKind> {
+        ModelKind::ALL.into_iter().find(|k| k.name() == name)
+    }
+}
+
+/// One value per term of the energy: the weights `w`, or the joint
+/// features `Ψ` of a labelling and pose.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Terms {
+    /// The unaries' term.
+    pub unary: f64,
+    /// The contrast-sensitive pairwise term.
+    pub pairwise: f64,
+    /// The shape term (projected wireframe against HOG inside the car).
+    pub shape: f64,
+    /// The volume term inside the car: the projected hull against the car.
+    pub volume_in: f64,
+    /// The volume term outside: the hull's complement against the background.
+    pub volume_out: f64,
 }
 
 /// The weights `w ≥ 0` of the joint features.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Weights(pub [f64; FEATURES]);
+pub type Weights = Terms;
 
-impl Weights {
+/// The joint features `Ψ(X, T)`, normalised.
+pub type Features = Terms;
+
+/// The two serde forms of [`Terms`]: the named one (what is written) and
+/// the positional array of models written before the terms had names.
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum TermsForm {
+    Named { unary: f64, pairwise: f64, shape: f64, volume_in: f64, volume_out: f64 },
+    Array([f64; FEATURES]),
+}
+
+impl<'de> Deserialize<'de> for Terms {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        Ok(match TermsForm::deserialize(d)? {
+            TermsForm::Named { unary, pairwise, shape, volume_in, volume_out } => {
+                Terms { unary, pairwise, shape, volume_in, volume_out }
+            }
+            TermsForm::Array(a) => Terms::from_array(a),
+        })
+    }
+}
+
+impl Terms {
     /// The No-Seg model: `f_det` alone, weight 1 (its argmax does not
     /// depend on the weight).
-    pub const NO_SEG: Weights = Weights([0.0, 0.0, 1.0, 0.0, 0.0]);
+    pub const NO_SEG: Weights =
+        Terms { unary: 0.0, pairwise: 0.0, shape: 1.0, volume_in: 0.0, volume_out: 0.0 };
+
+    /// The terms in the order of the paper's `Ψ` (the learner's vectors).
+    pub fn to_array(&self) -> [f64; FEATURES] {
+        [self.unary, self.pairwise, self.shape, self.volume_in, self.volume_out]
+    }
+
+    /// The terms from the paper's order.
+    pub fn from_array(a: [f64; FEATURES]) -> Terms {
+        Terms { unary: a[0], pairwise: a[1], shape: a[2], volume_in: a[3], volume_out: a[4] }
+    }
+
+    /// The terms of a learner's vector, missing entries 0.
+    pub fn from_slice(w: &[f64]) -> Terms {
+        Terms::from_array(std::array::from_fn(|k| w.get(k).copied().unwrap_or(0.0)))
+    }
+
+    /// `Σ_k a_k · b_k`.
+    pub fn dot(&self, o: &Terms) -> f64 {
+        self.unary * o.unary
+            + self.pairwise * o.pairwise
+            + self.shape * o.shape
+            + self.volume_in * o.volume_in
+            + self.volume_out * o.volume_out
+    }
+
+    /// Every term through `f`.
+    pub fn map(&self, f: impl Fn(f64) -> f64) -> Terms {
+        Terms::from_array(self.to_array().map(f))
+    }
 
     /// Checks `w ≥ 0` and finite.
     ///
     /// # Errors
     /// [`crate::Error::InvalidParameter`].
     pub fn validate(&self) -> Result<()> {
-        if self.0.iter().all(|w| w.is_finite() && *w >= 0.0) {
+        if self.to_array().iter().all(|w| w.is_finite() && *w >= 0.0) {
             Ok(())
         } else {
-            Err(invalid("weights", format!("{:?} (every weight finite and ≥ 0)", self.0)))
+            Err(invalid("weights", format!("{self:?} (every weight finite and ≥ 0)")))
         }
     }
 
-    /// The weights with the features the model does not use set to 0.
-    pub fn restricted(&self, kind: ModelKind) -> Weights {
-        let m = kind.mask();
-        Weights(std::array::from_fn(|k| if m[k] { self.0[k] } else { 0.0 }))
+    /// The terms with those the model does not use set to 0.
+    pub fn restricted(&self, kind: ModelKind) -> Terms {
+        let (p, s, v) = match kind {
+            ModelKind::Unary => (false, false, false),
+            ModelKind::UnaryPairwise => (true, false, false),
+            ModelKind::Shape => (true, true, false),
+            ModelKind::Volume => (true, true, true),
+        };
+        let keep = |on: bool, x: f64| if on { x } else { 0.0 };
+        Terms {
+            unary: self.unary,
+            pairwise: keep(p, self.pairwise),
+            shape: keep(s, self.shape),
+            volume_in: keep(v, self.volume_in),
+            volume_out: keep(v, self.volume_out),
+        }
+    }
+
+    /// Only the pose-dependent terms (shape and volume; the others are
+    /// constant in `T`).
+    pub fn pose_part(&self) -> Terms {
+        Terms { unary: 0.0, pairwise: 0.0, ..*self }
     }
 
     /// Whether the energy depends on the pose.
     pub fn uses_pose(&self) -> bool {
-        self.0[2] > 0.0 || self.0[3] > 0.0 || self.0[4] > 0.0
+        self.shape > 0.0 || self.volume_in > 0.0 || self.volume_out > 0.0
+    }
+
+    /// The features of the pose terms alone: `f/M`, `v_in/|I|`,
+    /// `v_out/|I|` (with the signs of a score: larger is better).
+    pub fn pose_score(scale: &Scale, shape: f64, volume_in: f64, volume_out: f64) -> Terms {
+        Terms {
+            unary: 0.0,
+            pairwise: 0.0,
+            shape: shape / scale.primitives,
+            volume_in: volume_in / scale.pixels,
+            volume_out: volume_out / scale.pixels,
+        }
+    }
+
+    /// The features one superpixel contributes with label `car`: its unary
+    /// cost, and (with the pose's terms) `−H2(i)/M` and `−|S_i ∩ π|/|I|`
+    /// when it is car, `−|S_i ∩ πᶜ|/|I|` when it is background.
+    pub fn site(
+        scale: &Scale,
+        unary: [f64; 2],
+        terms: Option<&PoseTerms>,
+        i: usize,
+        car: bool,
+    ) -> Terms {
+        let mut f = Terms { unary: unary[usize::from(car)] / scale.pixels, ..Terms::default() };
+        if let Some(t) = terms {
+            if car {
+                f.shape = -t.h2[i] / scale.primitives;
+                f.volume_in = -f64::from(t.inside[i]) / scale.pixels;
+            } else {
+                f.volume_out = -f64::from(t.outside[i]) / scale.pixels;
+            }
+        }
+        f
+    }
+}
+
+impl std::ops::Add for Terms {
+    type Output = Terms;
+    fn add(self, o: Terms) -> Terms {
+        Terms {
+            unary: self.unary + o.unary,
+            pairwise: self.pairwise + o.pairwise,
+            shape: self.shape + o.shape,
+            volume_in: self.volume_in + o.volume_in,
+            volume_out: self.volume_out + o.volume_out,
+        }
+    }
+}
+
+/// The normalisers of the terms: `|I|` (pixels) for the unary, pairwise and
+/// volume terms, `M` (the wireframe's primitives) for the shape term.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Scale {
+    /// `|I|`.
+    pub pixels: f64,
+    /// `M` (at least 1).
+    pub primitives: f64,
+}
+
+impl Scale {
+    /// The normalisers of a frame with a model of `primitives` primitives.
+    pub fn new(frame: &Frame, primitives: usize) -> Scale {
+        Scale { pixels: frame.pixels() as f64, primitives: primitives.max(1) as f64 }
     }
 }
 
@@ -106,6 +258,8 @@ pub struct PoseTerms {
     pub outside: Vec<u32>,
     /// The projected volume `π(T)` as a pixel mask.
     pub hull: Vec<bool>,
+    /// `M`, the primitives of the model (the shape term's normaliser).
+    pub primitives: usize,
 }
 
 impl PoseTerms {
@@ -118,48 +272,40 @@ impl PoseTerms {
         let hull = model.volume.hull(pose)?.mask.to_bools();
         let inside = frame.segmentation.counts_in_mask(&hull)?;
         let outside = inside.iter().zip(&frame.graph.area).map(|(&i, &a)| a - i).collect();
-        Ok(PoseTerms { h2, inside, outside, hull })
+        Ok(PoseTerms { h2, inside, outside, hull, primitives: model.primitives() })
     }
 }
 
+/// The normalisers for a frame and (optional) pose terms.
+fn scale_of(frame: &Frame, terms: Option<&PoseTerms>) -> Scale {
+    Scale::new(frame, terms.map_or(1, |t| t.primitives))
+}
+
 /// The joint features `Ψ(X, T)` of a superpixel labelling (`terms` for the
-/// pose; `None` when the weights do not use it — then `Ψ3..5 = 0`).
+/// pose; `None` when the weights do not use it — then the pose terms are 0).
 ///
 /// # Errors
 /// [`crate::Error::InvalidParameter`] for a labelling of the wrong length.
-pub fn features(
-    frame: &Frame,
-    labels: &[bool],
-    terms: Option<&PoseTerms>,
-    primitives: usize,
-) -> Result<[f64; FEATURES]> {
+pub fn features(frame: &Frame, labels: &[bool], terms: Option<&PoseTerms>) -> Result<Features> {
     if labels.len() != frame.len() {
         return Err(invalid(
             "labelling",
             format!("{} labels for {} superpixels", labels.len(), frame.len()),
         ));
     }
-    let n = frame.pixels() as f64;
-    let m = primitives.max(1) as f64;
-    let mut psi = [0.0; FEATURES];
+    let scale = scale_of(frame, terms);
+    let mut psi = Features::default();
     for (i, &x) in labels.iter().enumerate() {
-        psi[0] += frame.unaries[i][usize::from(x)];
-        if let Some(t) = terms {
-            if x {
-                psi[2] -= t.h2[i];
-                psi[3] -= t.inside[i] as f64;
-            } else {
-                psi[4] -= t.outside[i] as f64;
-            }
-        }
+        psi = psi + Features::site(&scale, frame.unaries[i], terms, i, x);
     }
-    psi[1] = frame
+    psi.pairwise = frame
         .pairs
         .iter()
         .filter(|(a, b, _)| labels[*a as usize] != labels[*b as usize])
         .map(|p| p.2)
-        .sum();
-    Ok([psi[0] / n, psi[1] / n, psi[2] / m, psi[3] / n, psi[4] / n])
+        .sum::<f64>()
+        / scale.pixels;
+    Ok(psi)
 }
 
 /// `E = w · Ψ`.
@@ -170,11 +316,9 @@ pub fn energy(
     frame: &Frame,
     labels: &[bool],
     terms: Option<&PoseTerms>,
-    primitives: usize,
     w: &Weights,
 ) -> Result<f64> {
-    let psi = features(frame, labels, terms, primitives)?;
-    Ok(psi.iter().zip(&w.0).map(|(p, w)| p * w).sum())
+    Ok(w.dot(&features(frame, labels, terms)?))
 }
 
 /// The binary energy of the segmentation given a pose (the pose's terms
@@ -186,30 +330,24 @@ pub fn energy(
 pub fn seg_energy(
     frame: &Frame,
     terms: Option<&PoseTerms>,
-    primitives: usize,
     w: &Weights,
     extra: Option<&[[f64; 2]]>,
 ) -> Result<BinaryEnergy> {
     w.validate()?;
-    let n = frame.pixels() as f64;
-    let m = primitives.max(1) as f64;
+    let scale = scale_of(frame, terms);
     let mut e = BinaryEnergy::new(frame.len());
     for i in 0..frame.len() {
-        let mut bg = w.0[0] * frame.unaries[i][0] / n;
-        let mut car = w.0[0] * frame.unaries[i][1] / n;
-        if let Some(t) = terms {
-            car -= w.0[2] * t.h2[i] / m + w.0[3] * t.inside[i] as f64 / n;
-            bg -= w.0[4] * t.outside[i] as f64 / n;
-        }
+        let site = |car| w.dot(&Features::site(&scale, frame.unaries[i], terms, i, car));
+        let (mut bg, mut car) = (site(false), site(true));
         if let Some(x) = extra {
             bg += x[i][0];
             car += x[i][1];
         }
         e.add_unary(i, bg, car)?;
     }
-    if w.0[1] > 0.0 {
+    if w.pairwise > 0.0 {
         for &(a, b, psi) in &frame.pairs {
-            e.add_potts(a as usize, b as usize, w.0[1] * psi / n)?;
+            e.add_potts(a as usize, b as usize, w.pairwise * psi / scale.pixels)?;
         }
     }
     Ok(e)
@@ -223,11 +361,10 @@ pub fn seg_energy(
 pub fn segment_given_pose(
     frame: &Frame,
     terms: Option<&PoseTerms>,
-    primitives: usize,
     w: &Weights,
     extra: Option<&[[f64; 2]]>,
 ) -> Result<(Vec<bool>, f64)> {
-    let e = seg_energy(frame, terms, primitives, w, extra)?;
+    let e = seg_energy(frame, terms, w, extra)?;
     let mut g = maxflow::Graph::<f64>::new();
     let min = e.minimize(&mut g)?;
     Ok((min.labeling.into_vec(), min.energy))

@@ -126,7 +126,7 @@ pub fn no_seg_start(
     params: &JointParams,
 ) -> Result<JointStart> {
     let t = Instant::now();
-    let obj = PoseObjective::new(frame, model, &Weights::NO_SEG, None, space, &params.pose)?;
+    let obj = PoseObjective::new(frame, model, &Weights::NO_SEG, None, &params.pose)?;
     let (pose, score, expanded) = search_pose(&obj, space, &params.pose, restrict)?;
     Ok(JointStart { pose, score, expanded, seconds: t.elapsed().as_secs_f64() })
 }
@@ -166,14 +166,13 @@ pub fn joint_from(
     start: Option<&JointStart>,
 ) -> Result<JointResult> {
     w.validate()?;
-    let m = model.primitives();
     let (mut seg_s, mut pose_s, mut expanded) = (0.0, 0.0, 0u64);
     let t = Instant::now();
     let up = w.restricted(ModelKind::UnaryPairwise);
-    let (x0, _) = segment_given_pose(frame, None, m, &up, None)?;
+    let (x0, _) = segment_given_pose(frame, None, &up, None)?;
     seg_s += t.elapsed().as_secs_f64();
     let objective =
-        |labels: Option<&[bool]>| PoseObjective::new(frame, model, w, labels, space, &params.pose);
+        |labels: Option<&[bool]>| PoseObjective::new(frame, model, w, labels, &params.pose);
     let pose_for = |obj: &PoseObjective<'_>,
                     stop: Option<f64>,
                     exp: &mut u64,
@@ -197,7 +196,7 @@ pub fn joint_from(
     let seg_for = |pose: &Pose, secs: &mut f64| -> Result<(Vec<bool>, PoseTerms)> {
         let t = Instant::now();
         let terms = PoseTerms::new(frame, model, pose)?;
-        let (x, _) = segment_given_pose(frame, Some(&terms), m, w, None)?;
+        let (x, _) = segment_given_pose(frame, Some(&terms), w, None)?;
         *secs += t.elapsed().as_secs_f64();
         Ok((x, terms))
     };
@@ -209,7 +208,7 @@ pub fn joint_from(
                   expanded: u64,
                   secs: [f64; 2]|
      -> Result<JointResult> {
-        let e = energy(frame, &labels, Some(terms), m, w)?;
+        let e = energy(frame, &labels, Some(terms), w)?;
         Ok(JointResult { labels, pose, energy: e, iterations: it, steps, expanded, seconds: secs })
     };
     let t0 = |expanded: &mut u64, secs: &mut f64| -> Result<Pose> {
@@ -236,7 +235,7 @@ pub fn joint_from(
             let mut pose = t0(&mut expanded, &mut pose_s)?;
             let mut labels = x0;
             let mut terms = PoseTerms::new(frame, model, &pose)?;
-            let mut e = energy(frame, &labels, Some(&terms), m, w)?;
+            let mut e = energy(frame, &labels, Some(&terms), w)?;
             let mut steps = Vec::new();
             let mut it = 0;
             while it < params.max_iterations {
@@ -249,7 +248,7 @@ pub fn joint_from(
                 // Pose given the segmentation: keep the current pose unless
                 // the search finds a better one (refinement: E never rises).
                 let obj = objective(Some(&labels))?;
-                let current = obj.try_score(&pose)?;
+                let current = obj.score(&pose)?;
                 let stop = (params.tau > 0.0).then(|| current + params.tau * (1.0 + current.abs()));
                 let before = expanded;
                 let (p, s) = pose_for(&obj, stop, &mut expanded, &mut pose_s)?;
@@ -257,7 +256,7 @@ pub fn joint_from(
                     pose = p;
                     terms = PoseTerms::new(frame, model, &pose)?;
                 }
-                let e_new = energy(frame, &labels, Some(&terms), m, w)?;
+                let e_new = energy(frame, &labels, Some(&terms), w)?;
                 debug_assert!(
                     e_new <= e + 1e-9 * (1.0 + e.abs()),
                     "energy rose from {e} to {e_new}"

@@ -8,6 +8,7 @@ use std::sync::Arc;
 use ssvm_learn::StructuredModel;
 
 use crate::energy::{features, segment_given_pose, ModelKind, PoseTerms, Weights, FEATURES};
+use crate::error::Error;
 use crate::frame::Frame;
 
 /// One training example: a frame and the terms of its ground-truth pose
@@ -45,11 +46,10 @@ impl Labelling {
 pub struct SegExperiment {
     /// Which model.
     pub kind: ModelKind,
-    /// Primitives `M` of the wireframe (the shape feature's scale).
-    pub primitives: usize,
 }
 
 impl StructuredModel for SegExperiment {
+    type Error = Error;
     type Input = SegExample;
     type Output = Labelling;
 
@@ -57,13 +57,10 @@ impl StructuredModel for SegExperiment {
         FEATURES
     }
 
-    fn joint_feature(&self, x: &SegExample, y: &Labelling, out: &mut [f64]) {
-        let mask = self.kind.mask();
-        let psi = features(&x.frame, &y.labels, x.terms.as_ref(), self.primitives)
-            .unwrap_or([0.0; FEATURES]);
-        for k in 0..FEATURES {
-            out[k] = if mask[k] { psi[k] } else { 0.0 };
-        }
+    fn joint_feature(&self, x: &SegExample, y: &Labelling, out: &mut [f64]) -> crate::Result<()> {
+        let psi = features(&x.frame, &y.labels, x.terms.as_ref())?.restricted(self.kind);
+        out.copy_from_slice(&psi.to_array());
+        Ok(())
     }
 
     /// `Δ(y, ŷ) = Σ_i (|S_i|/|I|)·[y_i ≠ ŷ_i]` (specs/05 §4).
@@ -78,7 +75,7 @@ impl StructuredModel for SegExperiment {
             .sum()
     }
 
-    fn oracle(&self, w: &[f64], x: &SegExample, y_true: &Labelling) -> Labelling {
+    fn oracle(&self, w: &[f64], x: &SegExample, y_true: &Labelling) -> crate::Result<Labelling> {
         let ww = nonneg(w).restricted(self.kind);
         // −Δ as unaries: the label that differs from the truth gets
         // −|S_i|/|I|; exact, since the loss is a sum over superpixels.
@@ -95,9 +92,8 @@ impl StructuredModel for SegExperiment {
                 }
             })
             .collect();
-        segment_given_pose(&x.frame, x.terms.as_ref(), self.primitives, &ww, Some(&extra))
-            .map(|(l, _)| Labelling { labels: l, area: y_true.area.clone() })
-            .unwrap_or_else(|_| y_true.clone())
+        let (labels, _) = segment_given_pose(&x.frame, x.terms.as_ref(), &ww, Some(&extra))?;
+        Ok(Labelling { labels, area: y_true.area.clone() })
     }
 }
 
@@ -110,11 +106,10 @@ impl StructuredModel for SegExperiment {
 pub fn learn_seg_weights(
     data: &[(SegExample, Labelling)],
     kind: ModelKind,
-    primitives: usize,
     params: &ssvm_learn::BcfwParams,
     progress: impl FnMut(&ssvm_learn::Progress<'_>) -> std::ops::ControlFlow<()>,
 ) -> crate::Result<(Weights, ssvm_learn::TrainInfo)> {
-    let model = SegExperiment { kind, primitives };
+    let model = SegExperiment { kind };
     let p = ssvm_learn::BcfwParams { nonneg: true, ..params.clone() };
     let (w, info) = ssvm_learn::bcfw(&model, data, &p, progress)?;
     Ok((nonneg(&w).restricted(kind), info))
@@ -173,79 +168,65 @@ pub struct PoseExample {
 pub struct PoseExperiment {
     /// Search settings of the oracle.
     pub params: crate::pose::PoseParams,
-    /// Shape (only `Ψ3`) or Volume (`Ψ3..5`); other kinds count as Volume.
+    /// Shape (only the shape term) or Volume (shape and volume terms).
     pub kind: ModelKind,
 }
 
 /// `S(T) + Δ2(T)`: exact at leaf centres with
 /// [`crate::LeafValue::CentreScore`], otherwise a leaf is worth the
-/// objective's leaf value plus the loss's bound over the leaf.
+/// objective's leaf value plus the loss's maximum over the leaf.
 struct LossAugmented<'a> {
     objective: crate::pose::PoseObjective<'a>,
     loss: bnb_pose::AzimuthLoss,
-    space: geometry::PoseSpace,
     exact_leaves: bool,
 }
 
-impl LossAugmented<'_> {
-    /// The loss's share of a cell's value: at the centre for an exact leaf,
-    /// its bound over the cell otherwise.
-    fn loss_term(&self, cell: &geometry::PoseCell) -> f64 {
-        if self.exact_leaves && self.space.split_dim(cell).is_none() {
+impl bnb_pose::Objective for LossAugmented<'_> {
+    type Error = crate::Error;
+    fn score(&self, pose: &geometry::Pose) -> crate::Result<f64> {
+        Ok(self.objective.score(pose)? + self.loss.loss(pose.azimuth))
+    }
+    fn bound(&self, cell: &geometry::PoseCell) -> crate::Result<f64> {
+        Ok(self.objective.bound(cell)? + self.loss.max_over(cell))
+    }
+    /// Only leaves are scored; a leaf is worth the objective's leaf value
+    /// plus the loss at its centre (exact leaves) or the loss's maximum
+    /// over it.
+    fn evaluate(
+        &self,
+        cell: &geometry::PoseCell,
+        leaf: bool,
+    ) -> crate::Result<bnb_pose::CellValue> {
+        if !leaf {
+            let bound = self.bound(cell)?;
+            return Ok(bnb_pose::CellValue { bound, score: f64::NEG_INFINITY });
+        }
+        let loss = if self.exact_leaves {
             self.loss.loss(cell.centre().azimuth)
         } else {
-            bnb_pose::Objective::bound(&self.loss, cell)
-        }
-    }
-}
-
-impl bnb_pose::Objective for LossAugmented<'_> {
-    fn score(&self, pose: &geometry::Pose) -> f64 {
-        self.objective.score(pose) + self.loss.loss(pose.azimuth)
-    }
-    /// A leaf's bound is the objective's leaf value (its exact centre
-    /// score for exact leaves) plus the loss's share.
-    fn bound(&self, cell: &geometry::PoseCell) -> f64 {
-        self.objective.bound(cell) + self.loss_term(cell)
-    }
-    fn score_cell(&self, cell: &geometry::PoseCell) -> f64 {
-        if self.space.split_dim(cell).is_some() {
-            f64::NEG_INFINITY
-        } else {
-            // The objective reuses the leaf value its bound just computed.
-            self.objective.score_cell(cell) + self.loss_term(cell)
-        }
+            self.loss.max_over(cell)
+        };
+        let v = self.objective.leaf_value(cell)? + loss;
+        Ok(bnb_pose::CellValue { bound: v, score: v })
     }
 }
 
 /// `max(0, w)` as [`Weights`] (the learner's raw weights, the model the
 /// oracle uses).
 fn nonneg(w: &[f64]) -> Weights {
-    Weights(std::array::from_fn(|k| w.get(k).copied().unwrap_or(0.0).max(0.0)))
-}
-
-/// The pose part of the weights (`w3..5`; the others do not depend on `T`).
-fn pose_weights(w: &[f64]) -> Weights {
-    let mut p = nonneg(w);
-    p.0[0] = 0.0;
-    p.0[1] = 0.0;
-    p
+    Weights::from_slice(w).map(|x| x.max(0.0))
 }
 
 impl PoseExperiment {
-    /// The weights the oracle scores with: `max(0, w3..5)`, the volume
-    /// ones dropped for the Shape model.
+    /// The weights the oracle scores with: the pose part of `max(0, w)`,
+    /// the volume terms dropped for the Shape model.
     fn pose_weights(&self, w: &[f64]) -> Weights {
-        let mut p = pose_weights(w);
-        if self.kind == ModelKind::Shape {
-            p.0[3] = 0.0;
-            p.0[4] = 0.0;
-        }
-        p
+        nonneg(w).restricted(self.kind).pose_part()
     }
 }
 
 impl StructuredModel for PoseExperiment {
+    type Error = Error;
     type Input = PoseExample;
     type Output = geometry::Pose;
 
@@ -253,42 +234,45 @@ impl StructuredModel for PoseExperiment {
         FEATURES
     }
 
-    fn joint_feature(&self, x: &PoseExample, y: &geometry::Pose, out: &mut [f64]) {
-        let psi = PoseTerms::new(&x.frame, &x.model, y)
-            .and_then(|t| features(&x.frame, &x.labels, Some(&t), x.model.primitives()))
-            .unwrap_or([0.0; FEATURES]);
-        out.fill(0.0);
-        out[2..FEATURES].copy_from_slice(&psi[2..FEATURES]);
-        if self.kind == ModelKind::Shape {
-            out[3] = 0.0;
-            out[4] = 0.0;
-        }
+    /// The pose part of `Ψ` (the other terms are constant in `T`).
+    fn joint_feature(
+        &self,
+        x: &PoseExample,
+        y: &geometry::Pose,
+        out: &mut [f64],
+    ) -> crate::Result<()> {
+        let terms = PoseTerms::new(&x.frame, &x.model, y)?;
+        let psi = features(&x.frame, &x.labels, Some(&terms))?;
+        out.copy_from_slice(&psi.restricted(self.kind).pose_part().to_array());
+        Ok(())
     }
 
     fn loss(&self, y_true: &geometry::Pose, y: &geometry::Pose) -> f64 {
         bnb_pose::AzimuthLoss { target: y_true.azimuth }.loss(y.azimuth)
     }
 
-    fn oracle(&self, w: &[f64], x: &PoseExample, y_true: &geometry::Pose) -> geometry::Pose {
-        let run = || -> crate::Result<geometry::Pose> {
+    fn oracle(
+        &self,
+        w: &[f64],
+        x: &PoseExample,
+        y_true: &geometry::Pose,
+    ) -> crate::Result<geometry::Pose> {
+        {
             let objective = crate::pose::PoseObjective::new(
                 &x.frame,
                 &x.model,
                 &self.pose_weights(w),
                 Some(&x.labels),
-                &x.space,
                 &self.params,
             )?;
             let la = LossAugmented {
                 objective,
                 loss: bnb_pose::AzimuthLoss { target: y_true.azimuth },
-                space: x.space,
                 exact_leaves: self.params.leaf_value == crate::pose::LeafValue::CentreScore,
             };
             let (pose, _, _) =
                 crate::pose::best_pose(&la, &x.space, &self.params, x.restrict, None)?;
             Ok(pose)
-        };
-        run().unwrap_or(*y_true)
+        }
     }
 }

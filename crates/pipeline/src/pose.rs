@@ -2,13 +2,13 @@
 //! `bnb_pose::Objective` (its score is `−E` up to terms without the pose)
 //! and its search.
 
-use bnb_pose::{search, Objective, SearchInfo, SearchParams};
+use bnb_pose::{search, CellValue, Objective, SearchInfo, SearchParams};
 use geometry::{Pose, PoseCell, PoseSpace};
 use hog3d::MatchMap;
 use serde::{Deserialize, Serialize};
 use volume_bounds::{BoundKind, Mask, Segment};
 
-use crate::energy::Weights;
+use crate::energy::{Features, Scale, Weights};
 use crate::error::{invalid, Result};
 use crate::frame::Frame;
 use crate::shape::CarModel3d;
@@ -83,35 +83,28 @@ struct SegState {
     segment: Segment,
 }
 
-/// `S(T) = w3·f(X, T)/M + w4·|X ∩ π(T)|/|I| + w5·|Xᶜ ∩ πᶜ(T)|/|I|`, where
-/// `f` is `f_seg` for a given segmentation and `f_det` without one (the
-/// No-Seg model; then only `w3` counts). Minimising `E(X, ·)` is maximising
+/// `S(T) = w_shape·f(X, T)/M + w_in·|X ∩ π(T)|/|I| + w_out·|Xᶜ ∩ πᶜ(T)|/|I|`,
+/// where `f` is `f_seg` for a given segmentation and `f_det` without one
+/// (the No-Seg model; then only `w_shape` counts). Minimising `E(X, ·)` is maximising
 /// `S`.
 ///
-/// The search is over the leaf centres of a [`PoseSpace`] (the paper's
-/// discrete pose grid): a leaf cell's bound is the exact score at its
-/// centre, every larger cell's the sound interval bound, so branch and
-/// bound returns the best leaf centre — what exhaustive search over the
-/// grid would.
+/// The search is over the leaves of the search's [`PoseSpace`] (the
+/// paper's discrete pose grid; the search tells the objective which cells
+/// are leaves): a leaf cell is worth its [`LeafValue`], every larger cell's
+/// bound is the sound interval bound, so branch and bound returns the leaf
+/// of largest value — what exhaustive search over the grid would.
 pub struct PoseObjective<'a> {
     frame: &'a Frame,
     model: &'a CarModel3d,
     w: Weights,
     seg: Option<SegState>,
     kind: BoundKind,
-    space: PoseSpace,
     leaves_only: bool,
     leaf_value: LeafValue,
-    /// A number no other objective of this process has (the leaf cache's
-    /// key; an address could be reused by the next objective).
-    id: u64,
     /// The shape bound's work that does not depend on a cell's `u`, `v`,
     /// shared by the cells of this objective's searches.
     parts: hog3d::BoundCache,
 }
-
-/// The source of [`PoseObjective`] identities.
-static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
 impl<'a> PoseObjective<'a> {
     /// The objective for a superpixel labelling (`None`: No-Seg).
@@ -124,7 +117,6 @@ impl<'a> PoseObjective<'a> {
         model: &'a CarModel3d,
         w: &Weights,
         labels: Option<&[bool]>,
-        space: &PoseSpace,
         params: &PoseParams,
     ) -> Result<PoseObjective<'a>> {
         w.validate()?;
@@ -145,30 +137,27 @@ impl<'a> PoseObjective<'a> {
             w: *w,
             seg,
             kind,
-            space: *space,
             leaves_only: params.score_leaves_only,
             leaf_value: params.leaf_value,
-            id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             parts: hog3d::BoundCache::default(),
         })
     }
 
-    fn m(&self) -> f64 {
-        self.model.primitives().max(1) as f64
+    fn scale(&self) -> Scale {
+        Scale::new(self.frame, self.model.primitives())
     }
 
-    fn n(&self) -> f64 {
-        self.frame.pixels() as f64
-    }
-
-    /// The score, with errors (the trait's `score` maps them to −∞).
+    /// The exact score `S(T)` at a pose.
     ///
     /// # Errors
     /// The shape and volume models' errors.
-    pub fn try_score(&self, pose: &Pose) -> Result<f64> {
-        let (w, m, n) = (&self.w.0, self.m(), self.n());
+    pub fn score(&self, pose: &Pose) -> Result<f64> {
+        let scale = self.scale();
         Ok(match &self.seg {
-            None => w[2] * self.model.shape.f_det(&self.frame.map, pose) / m,
+            None => {
+                let f = self.model.shape.f_det(&self.frame.map, pose);
+                self.w.dot(&Features::pose_score(&scale, f, 0.0, 0.0))
+            }
             Some(s) => {
                 let f = self.model.shape.f_seg(
                     &self.frame.map,
@@ -176,36 +165,43 @@ impl<'a> PoseObjective<'a> {
                     self.frame.segmentation.labels(),
                     &s.labels,
                 )?;
-                let v = if w[3] > 0.0 || w[4] > 0.0 {
+                let v = if self.uses_volume() {
                     self.model.volume.terms(&s.segment, pose)?
                 } else {
                     volume_bounds::VolumeTerms { inside: 0.0, outside: 0.0 }
                 };
-                w[2] * f / m + w[3] * v.inside / n + w[4] * v.outside / n
+                self.w.dot(&Features::pose_score(&scale, f, v.inside, v.outside))
             }
         })
     }
 
-    /// The bound, with errors.
+    fn uses_volume(&self) -> bool {
+        self.w.volume_in > 0.0 || self.w.volume_out > 0.0
+    }
+
+    /// The sound interval bound of `S` over a cell.
     ///
     /// # Errors
     /// The volume model's errors.
-    pub fn try_bound(&self, cell: &PoseCell) -> Result<f64> {
-        let leaf = self.space.split_dim(cell).is_none();
-        let value = match (leaf, self.leaf_value) {
-            (true, LeafValue::CentreScore) => self.try_score(&cell.centre())?,
-            (true, LeafValue::PooledShape) => self
-                .shape_bound_plus(cell, |s| self.model.volume.terms(&s.segment, &cell.centre()))?,
-            _ => self
-                .shape_bound_plus(cell, |s| self.model.volume.bound(&s.segment, cell, self.kind))?,
-        };
-        if leaf {
-            LAST_LEAF.with(|l| l.set(Some((self.id, *cell, value))));
-        }
-        Ok(value)
+    pub fn bound(&self, cell: &PoseCell) -> Result<f64> {
+        self.shape_bound_plus(cell, |s| self.model.volume.bound(&s.segment, cell, self.kind))
     }
 
-    /// `w3·B/M + w4·V.inside/|I| + w5·V.outside/|I|` with `B` the shape
+    /// What a leaf cell of the pose grid is worth ([`PoseParams::leaf_value`]).
+    ///
+    /// # Errors
+    /// The shape and volume models' errors.
+    pub fn leaf_value(&self, cell: &PoseCell) -> Result<f64> {
+        match self.leaf_value {
+            LeafValue::Bound => self.bound(cell),
+            LeafValue::CentreScore => self.score(&cell.centre()),
+            LeafValue::PooledShape => {
+                self.shape_bound_plus(cell, |s| self.model.volume.terms(&s.segment, &cell.centre()))
+            }
+        }
+    }
+
+    /// `w_shape·B/M + w_in·V.inside/|I| + w_out·V.outside/|I|` with `B` the shape
     /// term's interval bound over the cell and `V = volume(segmentation)`
     /// (the volume bound over the cell, or the exact terms at a pose).
     fn shape_bound_plus(
@@ -213,58 +209,51 @@ impl<'a> PoseObjective<'a> {
         cell: &PoseCell,
         volume: impl Fn(&SegState) -> volume_bounds::Result<volume_bounds::VolumeTerms>,
     ) -> Result<f64> {
-        let (w, m, n) = (&self.w.0, self.m(), self.n());
+        let scale = self.scale();
         Ok(match &self.seg {
             None => {
-                w[2] * self.model.shape.bound_det_cached(&self.frame.map, cell, &self.parts) / m
+                let b = self.model.shape.bound_det_cached(&self.frame.map, cell, &self.parts);
+                self.w.dot(&Features::pose_score(&scale, b, 0.0, 0.0))
             }
             Some(s) => {
-                let shape = if w[2] > 0.0 {
+                let shape = if self.w.shape > 0.0 {
                     self.model.shape.bound_det_cached(&s.masked, cell, &self.parts)
                 } else {
                     0.0
                 };
-                let v = if w[3] > 0.0 || w[4] > 0.0 {
+                let v = if self.uses_volume() {
                     volume(s)?
                 } else {
                     volume_bounds::VolumeTerms { inside: 0.0, outside: 0.0 }
                 };
-                w[2] * shape / m + w[3] * v.inside / n + w[4] * v.outside / n
+                self.w.dot(&Features::pose_score(&scale, shape, v.inside, v.outside))
             }
         })
     }
 }
 
-thread_local! {
-    /// The last leaf bounded on this thread: (objective, cell, score).
-    static LAST_LEAF: std::cell::Cell<Option<(u64, PoseCell, f64)>> = const { std::cell::Cell::new(None) };
-}
-
 impl Objective for PoseObjective<'_> {
-    fn score(&self, pose: &Pose) -> f64 {
-        self.try_score(pose).unwrap_or(f64::NEG_INFINITY)
+    type Error = crate::Error;
+
+    fn score(&self, pose: &Pose) -> Result<f64> {
+        PoseObjective::score(self, pose)
     }
 
-    fn bound(&self, cell: &PoseCell) -> f64 {
-        self.try_bound(cell).unwrap_or(f64::INFINITY)
+    fn bound(&self, cell: &PoseCell) -> Result<f64> {
+        PoseObjective::bound(self, cell)
     }
 
-    fn score_cell(&self, cell: &PoseCell) -> f64 {
-        if self.leaves_only && self.space.split_dim(cell).is_some() {
-            return f64::NEG_INFINITY;
+    /// A leaf is worth its leaf value (as bound and as centre value); a
+    /// larger cell has its interval bound and, unless only leaves are
+    /// scored, its centre's exact score.
+    fn evaluate(&self, cell: &PoseCell, leaf: bool) -> Result<CellValue> {
+        if leaf {
+            let v = self.leaf_value(cell)?;
+            return Ok(CellValue { bound: v, score: v });
         }
-        if self.space.split_dim(cell).is_some() {
-            return self.score(&cell.centre());
-        }
-        // A leaf is worth its bound (the leaf value of every `LeafValue`).
-        // The search bounds a cell and then scores it on the same thread,
-        // so the value is usually the one just computed.
-        if let Some((id, c, s)) = LAST_LEAF.with(|l| l.get()) {
-            if id == self.id && c == *cell {
-                return s;
-            }
-        }
-        self.bound(cell)
+        let bound = PoseObjective::bound(self, cell)?;
+        let score = if self.leaves_only { f64::NEG_INFINITY } else { self.score(&cell.centre())? };
+        Ok(CellValue { bound, score })
     }
 }
 
@@ -276,8 +265,8 @@ impl Objective for PoseObjective<'_> {
 ///
 /// # Errors
 /// The search's errors.
-pub fn best_pose(
-    objective: &dyn Objective,
+pub fn best_pose<O: Objective<Error = crate::Error> + ?Sized>(
+    objective: &O,
     space: &PoseSpace,
     params: &PoseParams,
     restrict: Option<PoseCell>,
@@ -302,16 +291,18 @@ pub fn best_pose(
         // of larger bound (about 21 bisections), and keep that leaf's
         // centre if it is worth more than the best leaf seen.
         let mut cell = sol.cell;
+        let leaf = |c: &PoseCell| space.split_dim(c).is_none();
         while let Some((_, a, b)) = space.bisect(&cell) {
-            cell = if objective.bound(&a) >= objective.bound(&b) { a } else { b };
+            let (va, vb) = (objective.evaluate(&a, leaf(&a))?, objective.evaluate(&b, leaf(&b))?);
+            cell = if va.bound >= vb.bound { a } else { b };
         }
-        if objective.score_cell(&cell) > sol.score || !sol.score.is_finite() {
+        if objective.evaluate(&cell, true)?.score > sol.score || !sol.score.is_finite() {
             pose = cell.centre();
         }
     }
     // With `LeafValue::Bound` the search's value of a leaf is its bound:
     // report the exact score of the returned pose.
-    let score = objective.score(&pose);
+    let score = objective.score(&pose)?;
     Ok((pose, score, info))
 }
 
@@ -349,7 +340,7 @@ pub fn refine_pose(
     let root = within.copied().unwrap_or_else(|| space.root());
     let res = space.resolution();
     let mut pose = *start;
-    let mut best = objective.try_score(&pose)?;
+    let mut best = objective.score(&pose)?;
     let dims = [
         geometry::Dim::U,
         geometry::Dim::V,
@@ -371,7 +362,7 @@ pub fn refine_pose(
                         continue;
                     }
                     let cand = Pose::from_array(a);
-                    let s = objective.try_score(&cand)?;
+                    let s = objective.score(&cand)?;
                     if s > best {
                         best = s;
                         pose = cand;

@@ -220,11 +220,11 @@ fn block_oracle_into<M: StructuredModel>(
     psi: &mut [f64],
     psi_mask: &mut [u64],
     truth: &mut [f64],
-) -> Result<f64> {
+) -> Result<f64, M::Error> {
     let (x, y) = &data[i];
-    let y_star = model.oracle(wm, x, y);
-    model.joint_feature(x, &y_star, psi);
-    model.joint_feature(x, y, truth);
+    let y_star = model.oracle(wm, x, y)?;
+    model.joint_feature(x, &y_star, psi)?;
+    model.joint_feature(x, y, truth)?;
     let mut finite = true;
     for (p, t) in psi.iter_mut().zip(truth.iter()) {
         *p -= t;
@@ -234,7 +234,7 @@ fn block_oracle_into<M: StructuredModel>(
     let wpsi = dot_masked(wm, psi, psi_mask);
     if !finite {
         let v = psi.iter().copied().find(|v| !v.is_finite()).unwrap_or(f64::NAN);
-        return Err(Error::NotFinite { what: "joint feature".into(), example: i, value: v });
+        return Err(Error::NotFinite { what: "joint feature".into(), example: i, value: v }.into());
     }
     let loss = model.loss(y, &y_star);
     if !loss.is_finite() || loss < 0.0 {
@@ -242,7 +242,8 @@ fn block_oracle_into<M: StructuredModel>(
             what: "loss (finite, ≥ 0)".into(),
             example: i,
             value: loss,
-        });
+        }
+        .into());
     }
     // The ground truth has ψ = 0 and Δ = 0: keep it if it is more violated.
     if loss - wpsi < 0.0 {
@@ -259,7 +260,7 @@ fn block_oracle<M: StructuredModel>(
     data: &[(M::Input, M::Output)],
     i: usize,
     wm: &[f64],
-) -> Result<(Vec<f64>, Vec<u64>, f64)> {
+) -> Result<(Vec<f64>, Vec<u64>, f64), M::Error> {
     let mut psi = vec![0.0; wm.len()];
     let mut mask = vec![0u64; support::words(wm.len())];
     let mut truth = vec![0.0; wm.len()];
@@ -269,7 +270,10 @@ fn block_oracle<M: StructuredModel>(
 
 /// Runs `f(i)` for every index, in parallel when the feature is on; the
 /// results keep the order of `idx`.
-fn map_blocks<T: Send>(idx: &[usize], f: impl Fn(usize) -> Result<T> + Sync) -> Result<Vec<T>> {
+fn map_blocks<T: Send, E: Send>(
+    idx: &[usize],
+    f: impl Fn(usize) -> Result<T, E> + Sync,
+) -> Result<Vec<T>, E> {
     #[cfg(feature = "parallel")]
     {
         use rayon::prelude::*;
@@ -289,7 +293,7 @@ fn gap_report<M: StructuredModel>(
     w_tilde: &[f64],
     ell: f64,
     nonneg: bool,
-) -> Result<GapReport> {
+) -> Result<GapReport, M::Error> {
     let n = data.len();
     let wm = model_of(w_tilde, nonneg);
     let all: Vec<usize> = (0..n).collect();
@@ -370,7 +374,7 @@ pub fn bcfw<M: StructuredModel>(
     data: &[(M::Input, M::Output)],
     params: &BcfwParams,
     progress: impl FnMut(&Progress<'_>) -> ControlFlow<()>,
-) -> Result<(Vec<f64>, TrainInfo)> {
+) -> Result<(Vec<f64>, TrainInfo), M::Error> {
     let state = initial_state(model, data, params)?;
     bcfw_resume(model, data, params, state, progress)
 }
@@ -429,6 +433,8 @@ pub fn initial_state<M: StructuredModel>(
 /// `ControlFlow::Break(())` stops training there.
 ///
 /// # Errors
+/// The model's own errors (the first failing oracle or joint feature stops
+/// training with it), and, converted into the model's error type:
 /// [`Error::BadCheckpoint`] if the state does not fit the data or model,
 /// [`Error::NotFinite`] if the model produces a NaN/∞ feature or loss.
 pub fn bcfw_resume<M: StructuredModel>(
@@ -437,7 +443,7 @@ pub fn bcfw_resume<M: StructuredModel>(
     params: &BcfwParams,
     mut st: BcfwState,
     mut progress: impl FnMut(&Progress<'_>) -> ControlFlow<()>,
-) -> Result<(Vec<f64>, TrainInfo)> {
+) -> Result<(Vec<f64>, TrainInfo), M::Error> {
     let fresh = initial_state(model, data, params)?;
     if st.version != STATE_VERSION
         || st.n != fresh.n
@@ -449,7 +455,8 @@ pub fn bcfw_resume<M: StructuredModel>(
                 "checkpoint v{} with n={}, dim={}, lambda={}; expected v{} with n={}, dim={}, lambda={}",
                 st.version, st.n, st.dim, st.lambda, STATE_VERSION, fresh.n, fresh.dim, fresh.lambda
             ),
-        });
+        }
+        .into());
     }
     if st.w.len() != st.dim
         || st.w_blocks.len() != st.n * st.dim
@@ -458,7 +465,8 @@ pub fn bcfw_resume<M: StructuredModel>(
     {
         return Err(Error::BadCheckpoint {
             message: "vector lengths do not match n and dim".into(),
-        });
+        }
+        .into());
     }
     let started = Instant::now();
     let base = Duration::from_secs_f64(st.elapsed_secs.max(0.0));
@@ -590,7 +598,7 @@ fn report_at<M: StructuredModel>(
     data: &[(M::Input, M::Output)],
     st: &BcfwState,
     params: &BcfwParams,
-) -> Result<GapReport> {
+) -> Result<GapReport, M::Error> {
     if params.weighted_averaging {
         let (w, ell) = st.averaged();
         gap_report(model, data, st.lambda, &w, ell, params.nonneg)

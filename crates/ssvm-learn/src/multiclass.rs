@@ -146,6 +146,7 @@ fn argmax(it: impl Iterator<Item = f64>) -> usize {
 }
 
 impl StructuredModel for Multiclass {
+    type Error = crate::Error;
     type Input = Vec<f64>;
     type Output = usize;
 
@@ -153,12 +154,19 @@ impl StructuredModel for Multiclass {
         self.classes * self.features
     }
 
-    fn joint_feature(&self, x: &Vec<f64>, y: &usize, out: &mut [f64]) {
+    fn joint_feature(&self, x: &Vec<f64>, y: &usize, out: &mut [f64]) -> crate::Result<()> {
         out.fill(0.0);
+        if *y >= self.classes {
+            return Err(crate::Error::InvalidParams {
+                what: "class",
+                message: format!("{y} (the model has {} classes)", self.classes),
+            });
+        }
         let row = &mut out[y * self.features..(y + 1) * self.features];
         for (o, v) in row.iter_mut().zip(x) {
             *o = -v;
         }
+        Ok(())
     }
 
     fn loss(&self, y_true: &usize, y: &usize) -> f64 {
@@ -170,7 +178,9 @@ impl StructuredModel for Multiclass {
     }
 
     /// Exhaustive: `argmin_y −W_y·x − Δ(y*, y)`.
-    fn oracle(&self, w: &[f64], x: &Vec<f64>, y_true: &usize) -> usize {
-        argmax(self.scores(w, x).enumerate().map(|(c, s)| s + if c == *y_true { 0.0 } else { 1.0 }))
+    fn oracle(&self, w: &[f64], x: &Vec<f64>, y_true: &usize) -> crate::Result<usize> {
+        Ok(argmax(
+            self.scores(w, x).enumerate().map(|(c, s)| s + if c == *y_true { 0.0 } else { 1.0 }),
+        ))
     }
 }

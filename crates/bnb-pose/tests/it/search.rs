@@ -2,8 +2,8 @@
 
 use crate::toys::{circ, space_1d, space_6d, Bumps1d, Coupled, Lipschitz, Rng, Separable, Unsound};
 use bnb_pose::{
-    exhaustive, search, AzimuthLoss, Error, Objective, SearchInfo, SearchParams, Solution,
-    StopReason, WeightedSum,
+    exhaustive, search, AzimuthLoss, CellValue, Error, Objective, SearchInfo, SearchParams,
+    Solution, StopReason, WeightedSum,
 };
 use geometry::{Dim, Interval, PoseSpace};
 use std::f64::consts::{PI, TAU};
@@ -14,7 +14,7 @@ fn strict() -> SearchParams {
 
 /// Runs the search and checks it against the exhaustive oracle.
 fn agree(
-    obj: &dyn Objective,
+    obj: &dyn Objective<Error = Error>,
     space: &PoseSpace,
     params: &SearchParams,
     what: &str,
@@ -155,11 +155,12 @@ fn budgets_targets_and_restrictions() {
 fn nan_objectives_are_errors() {
     struct Nan;
     impl Objective for Nan {
-        fn score(&self, _: &geometry::Pose) -> f64 {
-            f64::NAN
+        type Error = Error;
+        fn score(&self, _: &geometry::Pose) -> bnb_pose::Result<f64> {
+            Ok(f64::NAN)
         }
-        fn bound(&self, _: &geometry::PoseCell) -> f64 {
-            1.0
+        fn bound(&self, _: &geometry::PoseCell) -> bnb_pose::Result<f64> {
+            Ok(1.0)
         }
     }
     let r = search(&Nan, &space_1d(), &strict());
@@ -176,7 +177,8 @@ fn azimuth_loss_bound_is_exact() {
         let lo = rng.range(-PI, PI);
         let w = rng.range(0.0, 1.5) * rng.f64();
         let cell = space_1d().root().with(Dim::Azimuth, Interval::new(lo, lo + w).unwrap());
-        let b = loss.bound(&cell);
+        let b = loss.bound(&cell).unwrap();
+        assert_eq!(b, loss.max_over(&cell));
         let mut max = 0.0f64;
         for k in 0..=2000 {
             let a = lo + w * k as f64 / 2000.0;
@@ -188,7 +190,7 @@ fn azimuth_loss_bound_is_exact() {
         assert!(b - max <= w / TAU / 2000.0 + 1e-12, "bound {b} not exact (sampled max {max})");
     }
     let loss = AzimuthLoss { target: 0.0 };
-    assert_eq!(loss.bound(&space_1d().root()), 0.5);
+    assert_eq!(loss.max_over(&space_1d().root()), 0.5);
     assert!((loss.loss(PI / 2.0) - 0.25).abs() < 1e-15);
 }
 
@@ -215,32 +217,76 @@ fn loss_augmented_sum_equals_exhaustive() {
     assert!(matches!(WeightedSum::new().with(f64::NAN, &a), Err(Error::BadWeight { .. })));
 }
 
-/// An objective that scores only the leaves (`score_cell` is −∞ elsewhere)
-/// finds the same leaf as exhaustive search, and its best pose is a leaf
-/// centre.
+/// An objective that scores only the leaves (the centre value is −∞
+/// elsewhere) finds the same leaf as exhaustive search, and its best pose is
+/// a leaf centre. The search tells the objective which cells are leaves.
 #[test]
 fn scoring_only_the_leaves_finds_the_same_leaf() {
-    struct LeavesOnly<'a>(Coupled, &'a PoseSpace);
-    impl Objective for LeavesOnly<'_> {
-        fn score(&self, p: &geometry::Pose) -> f64 {
-            self.0.score(p)
+    struct LeavesOnly(Coupled);
+    impl Objective for LeavesOnly {
+        type Error = Error;
+        fn score(&self, p: &geometry::Pose) -> bnb_pose::Result<f64> {
+            Ok(self.0.s(p))
         }
-        fn bound(&self, c: &geometry::PoseCell) -> f64 {
-            self.0.bound(c)
+        fn bound(&self, c: &geometry::PoseCell) -> bnb_pose::Result<f64> {
+            Ok(self.0.b(c))
         }
-        fn score_cell(&self, c: &geometry::PoseCell) -> f64 {
-            if self.1.split_dim(c).is_none() {
-                self.0.score(&c.centre())
-            } else {
-                f64::NEG_INFINITY
-            }
+        fn evaluate(&self, c: &geometry::PoseCell, leaf: bool) -> bnb_pose::Result<CellValue> {
+            let score = if leaf { self.0.s(&c.centre()) } else { f64::NEG_INFINITY };
+            Ok(CellValue { bound: self.0.b(c), score })
         }
     }
     let space = space_6d();
     for seed in 1..=30u64 {
-        let obj = LeavesOnly(Coupled::random(&mut Rng(seed), &space), &space);
+        let obj = LeavesOnly(Coupled::random(&mut Rng(seed), &space));
         let (sol, _) = agree(&obj, &space, &strict(), &format!("leaves only, seed {seed}"));
         assert!(space.split_dim(&sol.cell).is_none());
         assert!(sol.score.is_finite(), "seed {seed}: the best pose is a scored leaf centre");
     }
+}
+
+/// An objective whose evaluation fails part-way through a search: the
+/// search stops and returns that very error (not a bound of ±∞), for batch
+/// 1 and for parallel batches, and so does the exhaustive oracle.
+#[test]
+fn an_objective_error_stops_the_search_with_that_error() {
+    #[derive(Debug, PartialEq)]
+    enum ToyError {
+        Search(Error),
+        Broken { width: f64 },
+    }
+    impl From<Error> for ToyError {
+        fn from(e: Error) -> Self {
+            ToyError::Search(e)
+        }
+    }
+    /// `Coupled`, but its bound fails on cells at most a quarter turn wide
+    /// in azimuth — met only after a few splits.
+    struct Failing(Coupled);
+    impl Objective for Failing {
+        type Error = ToyError;
+        fn score(&self, p: &geometry::Pose) -> Result<f64, ToyError> {
+            Ok(self.0.s(p))
+        }
+        fn bound(&self, c: &geometry::PoseCell) -> Result<f64, ToyError> {
+            let a = c.get(Dim::Azimuth);
+            if a.width() <= std::f64::consts::FRAC_PI_2 + 1e-12 {
+                return Err(ToyError::Broken { width: a.width() });
+            }
+            Ok(self.0.b(c))
+        }
+    }
+    let space = space_6d();
+    let obj = Failing(Coupled::random(&mut Rng(7), &space));
+    for batch in [1, 4] {
+        let p = SearchParams { batch, prune: false, ..strict() };
+        match search(&obj, &space, &p) {
+            Err(ToyError::Broken { width }) => assert!(width < 2.0),
+            other => panic!("batch {batch}: expected the objective's error, got {other:?}"),
+        }
+    }
+    assert!(matches!(exhaustive(&obj, &space, 1 << 22), Err(ToyError::Broken { .. })));
+    // The search's own errors arrive converted into the objective's type.
+    let p = SearchParams { batch: 0, ..strict() };
+    assert!(matches!(search(&obj, &space, &p), Err(ToyError::Search(Error::InvalidParams { .. }))));
 }

@@ -4,6 +4,22 @@ use bnb_pose::Objective;
 use geometry::{Dim, Interval, Pose, PoseCell, PoseSpace};
 use std::f64::consts::{PI, TAU};
 
+/// Implements [`Objective`] for a toy with infallible `s` (score) and `b`
+/// (bound) methods.
+macro_rules! toy_objective {
+    ($t:ty) => {
+        impl Objective for $t {
+            type Error = bnb_pose::Error;
+            fn score(&self, p: &Pose) -> bnb_pose::Result<f64> {
+                Ok(self.s(p))
+            }
+            fn bound(&self, cell: &PoseCell) -> bnb_pose::Result<f64> {
+                Ok(self.b(cell))
+            }
+        }
+    };
+}
+
 /// xorshift64*.
 pub(crate) struct Rng(pub(crate) u64);
 impl Rng {
@@ -83,14 +99,16 @@ impl Bumps1d {
     }
 }
 
-impl Objective for Bumps1d {
-    fn score(&self, p: &Pose) -> f64 {
+toy_objective!(Bumps1d);
+
+impl Bumps1d {
+    pub(crate) fn s(&self, p: &Pose) -> f64 {
         self.bumps
             .iter()
             .map(|&(h, c, s)| h * (-(circ(p.azimuth, c) / s).powi(2)).exp())
             .fold(f64::NEG_INFINITY, f64::max)
     }
-    fn bound(&self, cell: &PoseCell) -> f64 {
+    pub(crate) fn b(&self, cell: &PoseCell) -> f64 {
         let a = cell.get(Dim::Azimuth);
         self.bumps
             .iter()
@@ -117,8 +135,10 @@ impl Separable {
     }
 }
 
-impl Objective for Separable {
-    fn score(&self, p: &Pose) -> f64 {
+toy_objective!(Separable);
+
+impl Separable {
+    pub(crate) fn s(&self, p: &Pose) -> f64 {
         Dim::ALL
             .iter()
             .map(|&d| {
@@ -129,7 +149,7 @@ impl Objective for Separable {
             })
             .sum()
     }
-    fn bound(&self, cell: &PoseCell) -> f64 {
+    pub(crate) fn b(&self, cell: &PoseCell) -> f64 {
         Dim::ALL
             .iter()
             .map(|&d| {
@@ -167,8 +187,10 @@ impl Coupled {
     }
 }
 
-impl Objective for Coupled {
-    fn score(&self, p: &Pose) -> f64 {
+toy_objective!(Coupled);
+
+impl Coupled {
+    pub(crate) fn s(&self, p: &Pose) -> f64 {
         let x = p.to_array();
         let z: Vec<f64> = (0..6).map(|k| (x[k] - self.centre[k]) * self.scale[k]).collect();
         let q: f64 = self
@@ -178,7 +200,7 @@ impl Objective for Coupled {
             .sum();
         -q + self.gamma * (3.0 * p.azimuth).cos()
     }
-    fn bound(&self, cell: &PoseCell) -> f64 {
+    pub(crate) fn b(&self, cell: &PoseCell) -> f64 {
         let z: Vec<Interval> =
             (0..6).map(|k| cell.dims[k].add_scalar(-self.centre[k]).scale(self.scale[k])).collect();
         let mut q = Interval::point(0.0);
@@ -197,17 +219,14 @@ impl Objective for Coupled {
 /// A bound that is too low on part of the space (wrong on purpose).
 pub(crate) struct Unsound<O>(pub(crate) O);
 
-impl<O: Objective> Objective for Unsound<O> {
-    fn score(&self, p: &Pose) -> f64 {
+impl<O: Objective<Error = bnb_pose::Error>> Objective for Unsound<O> {
+    type Error = bnb_pose::Error;
+    fn score(&self, p: &Pose) -> bnb_pose::Result<f64> {
         self.0.score(p)
     }
-    fn bound(&self, cell: &PoseCell) -> f64 {
-        let b = self.0.bound(cell);
-        if cell.get(Dim::Azimuth).lo() >= 0.0 {
-            b - 10.0
-        } else {
-            b
-        }
+    fn bound(&self, cell: &PoseCell) -> bnb_pose::Result<f64> {
+        let b = self.0.bound(cell)?;
+        Ok(if cell.get(Dim::Azimuth).lo() >= 0.0 { b - 10.0 } else { b })
     }
 }
 
@@ -219,13 +238,15 @@ pub(crate) struct Lipschitz {
     pub(crate) l: [f64; 6],
 }
 
-impl Objective for Lipschitz {
-    fn score(&self, p: &Pose) -> f64 {
+toy_objective!(Lipschitz);
+
+impl Lipschitz {
+    pub(crate) fn s(&self, p: &Pose) -> f64 {
         let x = p.to_array();
         -(0..6).map(|k| self.l[k] * (x[k] - self.c[k]).abs()).sum::<f64>()
     }
-    fn bound(&self, cell: &PoseCell) -> f64 {
+    pub(crate) fn b(&self, cell: &PoseCell) -> f64 {
         let w = cell.widths();
-        self.score(&cell.centre()) + (0..6).map(|k| self.l[k] * w[k] / 2.0).sum::<f64>()
+        self.s(&cell.centre()) + (0..6).map(|k| self.l[k] * w[k] / 2.0).sum::<f64>()
     }
 }

@@ -63,19 +63,20 @@ fn the_loss_augmented_oracle_is_the_brute_force_argmin() {
             inside: (0..12).map(|_| (144.0 * r.f64()) as u32).collect(),
             outside: vec![0; 12],
             hull: vec![false; 48 * 36],
+            primitives: 10,
         };
         let terms = PoseTerms { outside: terms.inside.iter().map(|&i| 144 - i).collect(), ..terms };
         let x = SegExample { frame, terms: Some(terms) };
         let kind =
             [ModelKind::Unary, ModelKind::UnaryPairwise, ModelKind::Shape, ModelKind::Volume]
                 [round % 4];
-        let model = SegExperiment { kind, primitives: 10 };
+        let model = SegExperiment { kind };
         let w: Vec<f64> = (0..FEATURES).map(|_| 3.0 * r.f64()).collect();
         let truth = Labelling::new(&x.frame, (0..12).map(|_| r.f64() < 0.5).collect());
-        let got = model.oracle(&w, &x, &truth);
+        let got = model.oracle(&w, &x, &truth).unwrap();
         let value = |y: &Labelling| {
             let mut psi = vec![0.0; FEATURES];
-            model.joint_feature(&x, y, &mut psi);
+            model.joint_feature(&x, y, &mut psi).unwrap();
             psi.iter().zip(&w).map(|(p, w)| p * w).sum::<f64>() - model.loss(&truth, y)
         };
         let best = (0..1u32 << 12)
@@ -94,18 +95,22 @@ fn the_loss_augmented_oracle_is_the_brute_force_argmin() {
 fn the_graph_cut_energy_equals_the_feature_energy() {
     let mut r = Rng(5);
     let frame = tiny_frame(&mut r);
-    let w = Weights([1.0, 2.0, 0.0, 0.0, 0.0]);
-    let (x, e) = segment_given_pose(&frame, None, 1, &w, None).unwrap();
-    assert!((energy(&frame, &x, None, 1, &w).unwrap() - e).abs() < 1e-9);
+    let w = Weights::from_array([1.0, 2.0, 0.0, 0.0, 0.0]);
+    let (x, e) = segment_given_pose(&frame, None, &w, None).unwrap();
+    assert!((energy(&frame, &x, None, &w).unwrap() - e).abs() < 1e-9);
     // Every other labelling costs at least as much.
     for m in 0..1u32 << 12 {
         let y: Vec<bool> = (0..12).map(|i| m >> i & 1 == 1).collect();
-        assert!(energy(&frame, &y, None, 1, &w).unwrap() >= e - 1e-9);
+        assert!(energy(&frame, &y, None, &w).unwrap() >= e - 1e-9);
     }
-    assert!(features(&frame, &x[1..], None, 1).is_err());
-    assert!(
-        segment_given_pose(&frame, None, 1, &Weights([1.0, -1.0, 0.0, 0.0, 0.0]), None).is_err()
-    );
+    assert!(features(&frame, &x[1..], None).is_err());
+    assert!(segment_given_pose(
+        &frame,
+        None,
+        &Weights::from_array([1.0, -1.0, 0.0, 0.0, 0.0]),
+        None
+    )
+    .is_err());
 }
 
 /// A weak unary model: `rounds` of boosting on one scene.
@@ -156,28 +161,28 @@ fn segmentation_given_the_true_pose_beats_the_unaries() {
         let (scene, frame, model) = own_car_scene(seed, (200, 150));
         let terms = PoseTerms::new(&frame, &model, &scene.pose).unwrap();
         let truth = Labelling::new(&frame, frame.majority(&scene.mask).unwrap());
-        (SegExample { frame, terms: Some(terms) }, truth, scene, model.primitives())
+        (SegExample { frame, terms: Some(terms) }, truth, scene)
     };
     let train: Vec<_> = [13u64, 14, 15].into_iter().map(example).collect();
-    let m = train[0].3;
-    let data: Vec<(SegExample, Labelling)> = train.into_iter().map(|(x, y, _, _)| (x, y)).collect();
+    let data: Vec<(SegExample, Labelling)> = train.into_iter().map(|(x, y, _)| (x, y)).collect();
     let params = ssvm_learn::BcfwParams {
         lambda: Some(1e-3),
         max_passes: 30,
         ..ssvm_learn::BcfwParams::default()
     };
-    let (w, _) = pipeline::learn_seg_weights(&data, ModelKind::Volume, m, &params, |_| {
+    let (w, _) = pipeline::learn_seg_weights(&data, ModelKind::Volume, &params, |_| {
         std::ops::ControlFlow::Continue(())
     })
     .unwrap();
-    assert!(w.0.iter().all(|&x| x >= 0.0) && w.uses_pose(), "{w:?}");
+    assert!(w.to_array().iter().all(|&x| x >= 0.0) && w.uses_pose(), "{w:?}");
     let (mut u, mut v) = (IouCounts::default(), IouCounts::default());
     for seed in [3u64, 4, 5] {
-        let (x, _, scene, _) = example(seed);
+        let (x, _, scene) = example(seed);
         let (frame, terms) = (&x.frame, x.terms.as_ref().unwrap());
         let (xu, _) =
-            segment_given_pose(frame, None, m, &Weights([1.0, 0.0, 0.0, 0.0, 0.0]), None).unwrap();
-        let (xv, _) = segment_given_pose(frame, Some(terms), m, &w, None).unwrap();
+            segment_given_pose(frame, None, &Weights::from_array([1.0, 0.0, 0.0, 0.0, 0.0]), None)
+                .unwrap();
+        let (xv, _) = segment_given_pose(frame, Some(terms), &w, None).unwrap();
         u.add(&frame.paint(&xu).unwrap(), &scene.mask, None);
         v.add(&frame.paint(&xv).unwrap(), &scene.mask, None);
     }
@@ -204,7 +209,10 @@ fn branch_and_bound_equals_exhaustive_search_on_a_coarse_grid() {
     let (scene, frame, model) = own_car_scene(7, (160, 120));
     let space = coarse_space();
     let labels = frame.majority(&scene.mask).unwrap();
-    for w in [Weights([0.0, 0.0, 1.0, 0.0, 0.0]), Weights([0.0, 0.0, 1.0, 3.0, 3.0])] {
+    for w in [
+        Weights::from_array([0.0, 0.0, 1.0, 0.0, 0.0]),
+        Weights::from_array([0.0, 0.0, 1.0, 3.0, 3.0]),
+    ] {
         for seg in [None, Some(labels.as_slice())] {
             let pp = PoseParams {
                 max_expansions: None,
@@ -212,7 +220,7 @@ fn branch_and_bound_equals_exhaustive_search_on_a_coarse_grid() {
                 leaf_value: LeafValue::CentreScore,
                 ..PoseParams::default()
             };
-            let obj = PoseObjective::new(&frame, &model, &w, seg, &space, &pp).unwrap();
+            let obj = PoseObjective::new(&frame, &model, &w, seg, &pp).unwrap();
             let (pose, score, _) = best_pose(&obj, &space, &pp, None, None).unwrap();
             let ex = bnb_pose::exhaustive(&obj, &space, 1 << 20).unwrap();
             assert!(
@@ -228,18 +236,18 @@ fn branch_and_bound_equals_exhaustive_search_on_a_coarse_grid() {
             // the exact score of its centre.
             for lv in [LeafValue::Bound, LeafValue::PooledShape] {
                 let pb = PoseParams { leaf_value: lv, ..pp.clone() };
-                let obj = PoseObjective::new(&frame, &model, &w, seg, &space, &pb).unwrap();
+                let obj = PoseObjective::new(&frame, &model, &w, seg, &pb).unwrap();
                 let (pose, score, _) = best_pose(&obj, &space, &pb, None, None).unwrap();
                 let ex = bnb_pose::exhaustive(&obj, &space, 1 << 20).unwrap();
                 let leaf = space.leaf_containing(&pose).unwrap();
                 assert!(
-                    (obj.try_bound(&leaf).unwrap() - ex.bound).abs() < 1e-9,
+                    (obj.leaf_value(&leaf).unwrap() - ex.bound).abs() < 1e-9,
                     "{w:?} {lv:?}: B&B leaf value {} at {pose:?}, exhaustive {} at {:?}",
-                    obj.try_bound(&leaf).unwrap(),
+                    obj.leaf_value(&leaf).unwrap(),
                     ex.bound,
                     ex.cell
                 );
-                assert!((score - obj.try_score(&pose).unwrap()).abs() < 1e-12);
+                assert!((score - obj.score(&pose).unwrap()).abs() < 1e-12);
             }
         }
     }
@@ -249,7 +257,7 @@ fn branch_and_bound_equals_exhaustive_search_on_a_coarse_grid() {
 fn alternating_minimisation_never_raises_the_energy() {
     let (scene, frame, model) = own_car_scene(9, (160, 120));
     let space = coarse_space();
-    let w = Weights([1.0, 1.0, 0.5, 3.0, 3.0]);
+    let w = Weights::from_array([1.0, 1.0, 0.5, 3.0, 3.0]);
     let params = JointParams {
         max_iterations: 4,
         pose: PoseParams { max_expansions: Some(400), batch: 4, ..PoseParams::default() },
@@ -260,14 +268,9 @@ fn alternating_minimisation_never_raises_the_energy() {
     for s in am.steps.windows(2) {
         assert!(s[1].energy <= s[0].energy + 1e-9, "{:?}", am.steps);
     }
-    let e = energy(
-        &frame,
-        &am.labels,
-        Some(&PoseTerms::new(&frame, &model, &am.pose).unwrap()),
-        model.primitives(),
-        &w,
-    )
-    .unwrap();
+    let e =
+        energy(&frame, &am.labels, Some(&PoseTerms::new(&frame, &model, &am.pose).unwrap()), &w)
+            .unwrap();
     assert!((e - am.energy).abs() < 1e-9);
     // The baselines run and are no better than the alternation's start.
     for m in [JointMethod::B1, JointMethod::B2] {
@@ -309,11 +312,11 @@ fn the_pose_oracle_is_the_exhaustive_argmin_on_a_coarse_grid() {
     };
     let value = |w: &[f64], t: &geometry::Pose| {
         let mut psi = vec![0.0; FEATURES];
-        exp.joint_feature(&x, t, &mut psi);
+        exp.joint_feature(&x, t, &mut psi).unwrap();
         psi.iter().zip(w).map(|(p, w)| p * w).sum::<f64>() - exp.loss(&scene.pose, t)
     };
     for w in [[0.0, 0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.5, 2.0, 2.0], [0.0; 5]] {
-        let got = exp.oracle(&w, &x, &scene.pose);
+        let got = exp.oracle(&w, &x, &scene.pose).unwrap();
         // Every leaf centre of the grid.
         let mut best = f64::INFINITY;
         let mut stack = vec![space.root()];
@@ -344,12 +347,12 @@ fn sector_search_refines_without_losing_score() {
     let (scene, frame, model) = own_car_scene(41, (160, 120));
     let space = coarse_space();
     let labels = frame.majority(&scene.mask).unwrap();
-    let w = Weights([0.0, 0.0, 1.0, 3.0, 3.0]);
+    let w = Weights::from_array([0.0, 0.0, 1.0, 3.0, 3.0]);
     let pp = PoseParams { max_expansions: Some(2000), batch: 1, ..PoseParams::default() };
-    let obj = PoseObjective::new(&frame, &model, &w, Some(&labels), &space, &pp).unwrap();
+    let obj = PoseObjective::new(&frame, &model, &w, Some(&labels), &pp).unwrap();
     let rp = RefineParams { sectors: 4, rounds: 3 };
     let (pose, score, _) = best_pose_by_sectors(&obj, &space, &pp, None, &rp).unwrap();
-    assert!((score - obj.try_score(&pose).unwrap()).abs() < 1e-12);
+    assert!((score - obj.score(&pose).unwrap()).abs() < 1e-12);
     // At least as good as each sector's unrefined answer (same budget share).
     let per = PoseParams { max_expansions: Some(500), ..pp.clone() };
     let az = space.root().get(Dim::Azimuth);
@@ -411,7 +414,7 @@ fn pose_given_the_true_mask_finds_the_rendered_azimuth() {
     let space = PoseSpace::default();
     let leaf = space.resolution()[Dim::Azimuth as usize];
     let leaves = (space.root().get(Dim::Azimuth).width() / leaf).round() as i64;
-    let w = Weights([0.0, 0.0, 1.0, 4.0, 4.0]);
+    let w = Weights::from_array([0.0, 0.0, 1.0, 4.0, 4.0]);
     let pp = PoseParams { refine: Some(RefineParams::default()), ..PoseParams::default() };
     let (mut hits, mut depth_err) = (0, [0.0; 2]);
     for s in &scenes {
@@ -421,9 +424,9 @@ fn pose_given_the_true_mask_finds_the_rendered_azimuth() {
         let bbox = s.bbox.unwrap().map(f64::from);
         for (k, model) in [&inset, &plain].into_iter().enumerate() {
             let prior = box_prior(model, &space, bbox, &BoxPriorParams::default()).unwrap();
-            let obj = PoseObjective::new(&frame, model, &w, Some(&labels), &space, &pp).unwrap();
+            let obj = PoseObjective::new(&frame, model, &w, Some(&labels), &pp).unwrap();
             let (pose, score, _) = search_pose(&obj, &space, &pp, Some(prior)).unwrap();
-            assert!((score - obj.try_score(&pose).unwrap()).abs() < 1e-12);
+            assert!((score - obj.score(&pose).unwrap()).abs() < 1e-12);
             depth_err[k] += (pose.depth - s.pose.depth).abs() / scenes.len() as f64;
             if k == 0 {
                 let err = geometry::Pose::wrap_angle(pose.azimuth - s.pose.azimuth).abs();

@@ -296,19 +296,20 @@ fn read_text_parses_labels_and_features() {
 fn approximate_oracles_do_not_corrupt_learning() {
     struct Sloppy(Multiclass);
     impl StructuredModel for Sloppy {
+        type Error = ssvm_learn::Error;
         type Input = Vec<f64>;
         type Output = usize;
         fn dim(&self) -> usize {
             self.0.dim()
         }
-        fn joint_feature(&self, x: &Vec<f64>, y: &usize, out: &mut [f64]) {
+        fn joint_feature(&self, x: &Vec<f64>, y: &usize, out: &mut [f64]) -> Result<(), Error> {
             self.0.joint_feature(x, y, out)
         }
         fn loss(&self, a: &usize, b: &usize) -> f64 {
             self.0.loss(a, b)
         }
-        fn oracle(&self, _: &[f64], _: &Vec<f64>, y: &usize) -> usize {
-            (y + 1) % self.0.classes()
+        fn oracle(&self, _: &[f64], _: &Vec<f64>, y: &usize) -> Result<usize, Error> {
+            Ok((y + 1) % self.0.classes())
         }
     }
     let data = blobs(8, 100, 4, 3, 1.0);
@@ -332,4 +333,62 @@ fn approximate_oracles_do_not_corrupt_learning() {
         "dual {} above a primal value {upper}",
         info.last.dual
     );
+}
+
+/// A model whose oracle fails on one example stops training with that
+/// error, serial and in mini-batches (not a zero feature, not the truth).
+#[test]
+fn a_failing_oracle_stops_training_with_its_error() {
+    #[derive(Debug, PartialEq)]
+    enum ModelError {
+        Learner(Error),
+        Oracle { example: usize },
+    }
+    impl From<Error> for ModelError {
+        fn from(e: Error) -> Self {
+            ModelError::Learner(e)
+        }
+    }
+    /// The multiclass model, except that the oracle fails on the input
+    /// whose first feature is exactly `bad`.
+    struct Failing(Multiclass, f64);
+    impl StructuredModel for Failing {
+        type Error = ModelError;
+        type Input = Vec<f64>;
+        type Output = usize;
+        fn dim(&self) -> usize {
+            self.0.dim()
+        }
+        fn joint_feature(
+            &self,
+            x: &Vec<f64>,
+            y: &usize,
+            out: &mut [f64],
+        ) -> Result<(), ModelError> {
+            Ok(self.0.joint_feature(x, y, out)?)
+        }
+        fn loss(&self, a: &usize, b: &usize) -> f64 {
+            self.0.loss(a, b)
+        }
+        fn oracle(&self, w: &[f64], x: &Vec<f64>, y: &usize) -> Result<usize, ModelError> {
+            if x[0] == self.1 {
+                return Err(ModelError::Oracle { example: 17 });
+            }
+            Ok(self.0.oracle(w, x, y)?)
+        }
+    }
+    let data = blobs(8, 60, 4, 3, 1.0);
+    let m = Failing(Multiclass::new(3, 4).unwrap(), data[17].0[0]);
+    for minibatch in [1, 4] {
+        let p = BcfwParams { max_passes: 5, minibatch, ..BcfwParams::default() };
+        let r = bcfw(&m, &data, &p, go());
+        assert_eq!(r.err(), Some(ModelError::Oracle { example: 17 }), "minibatch {minibatch}");
+    }
+    // The learner's own errors come back in the model's type.
+    let p = BcfwParams { lambda: Some(-1.0), ..BcfwParams::default() };
+    assert!(matches!(bcfw(&m, &data, &p, go()), Err(ModelError::Learner(Error::BadLambda { .. }))));
+    // A joint feature that fails is an error too.
+    let bad = vec![(vec![0.0; 4], 7usize)];
+    let r = bcfw(&m.0, &bad, &BcfwParams::default(), go());
+    assert!(matches!(r, Err(Error::InvalidParams { what: "class", .. })), "{r:?}");
 }
