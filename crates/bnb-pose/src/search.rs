@@ -259,7 +259,7 @@ pub fn search<O: Objective + ?Sized>(
         Some(r) => space
             .root()
             .intersect(r)
-            .ok_or_else(|| Error::EmptyRestriction { restrict: Box::new(*r) }.into())?,
+            .ok_or(Error::EmptyRestriction { restrict: Box::new(*r) })?,
     };
     let mut info = SearchInfo {
         expanded: 0,
