@@ -3,10 +3,10 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use pipeline::datasets::{self, DatasetRoots, PoseConversion, Sample, Split, WriteParams};
-use pipeline::synth::{self, SceneParams, TurntableParams};
+use datasets::{self, DatasetRoots, PoseConversion, Sample, Split, WriteParams};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use synth::{self, SceneParams, TurntableParams};
 
 use crate::common::{bar, workspace_root, write_atomic, Result};
 
@@ -92,9 +92,9 @@ fn to_sample(id: String, s: synth::Scene) -> Sample {
 }
 
 fn load_meshes(dir: &Path) -> Result<Vec<synth::CarModel>> {
-    let norm = pipeline::geometry::NormalizeParams {
-        front: pipeline::geometry::SignedAxis::PosZ,
-        up: pipeline::geometry::SignedAxis::NegY,
+    let norm = geometry::NormalizeParams {
+        front: geometry::SignedAxis::PosZ,
+        up: geometry::SignedAxis::NegY,
         target_length: Some(4.5),
         ..Default::default()
     };
@@ -152,13 +152,13 @@ pub(crate) fn synth(args: &SynthArgs) -> Result<PathBuf> {
         out
     };
     let train = render(d.n_train, 0, "train scenes", "2011")?;
-    let val = render(d.n_val, 1_000_000, "val scenes", "2012")?;
+    let val = render(d.n_val, synth::VAL_SEED_BASE, "val scenes", "2012")?;
     let cad = synth::CarParams::mean_sedan().build().map_err(|e| e.to_string())?;
     // The CAD model of the records, in PASCAL3D+'s axes (front −y).
     let verts: Vec<_> =
         cad.mesh.vertices().iter().map(|v| pipeline::glam::DVec3::new(v.y, -v.x, v.z)).collect();
-    let cad_mesh = pipeline::geometry::TriMesh::new(verts, cad.mesh.triangles().to_vec())
-        .map_err(|e| e.to_string())?;
+    let cad_mesh =
+        geometry::TriMesh::new(verts, cad.mesh.triangles().to_vec()).map_err(|e| e.to_string())?;
     eprintln!("synth: writing {} + {} samples under {}", train.len(), val.len(), dir.display());
     datasets::write_dataset(&dir, &train, &val, Some(&cad_mesh), &WriteParams::default())
         .map_err(|e| e.to_string())?;

@@ -21,9 +21,9 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::Args;
+use datasets::{object3d, Sample, Split};
+use geometry::{Pose, PoseCell, PoseSpace};
 use image::{Rgb, RgbImage};
-use pipeline::datasets::{object3d, Sample, Split};
-use pipeline::geometry::{Pose, PoseCell, PoseSpace};
 use pipeline::metrics::{
     average_precision, azimuth8, azimuth_error_deg, detection_accuracy, oriented_accuracy,
     voc_overlap, IouCounts,
@@ -517,7 +517,7 @@ fn azimuth8_views(
             // Given the segmentation, its box is known: search inside its
             // box prior.
             let width = frame.image.width() as usize;
-            let restrict = match pipeline::synth::mask_bbox(&mask, width) {
+            let restrict = match synth::mask_bbox(&mask, width) {
                 Some(b) => Some(
                     box_prior(&cm, &space, b.map(f64::from), &BoxPriorParams::default())
                         .map_err(|e| format!("{}: {e}", v.image.display()))?,

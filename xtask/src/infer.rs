@@ -8,8 +8,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::Args;
+use geometry::{Pose, PoseSpace};
 use image::{GrayImage, Luma, Rgb};
-use pipeline::geometry::{Pose, PoseSpace};
 use pipeline::{
     joint, search_pose, segment_given_pose, CarModel3d, Frame, JointMethod, JointParams, ModelKind,
     PoseObjective, PoseParams, PoseTerms,

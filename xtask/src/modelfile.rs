@@ -5,9 +5,10 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
+use detector::Detector;
 use pipeline::appearance::UnaryModel;
 use pipeline::hog3d::Wireframe;
-use pipeline::{Detector, FrameParams, ModelKind, Weights};
+use pipeline::{FrameParams, ModelKind, Weights};
 use serde::{Deserialize, Serialize};
 
 use crate::common::{read_text, write_atomic, Result};

@@ -1,72 +1,60 @@
 //! Tidy checks on the workspace layout: every crate's dependencies must be
-//! allowed by the dependency table of `docs/architecture.md` (which follows
-//! the design card), versions live only in the root manifest, and every
-//! crate opts into the workspace lints.
+//! allowed by the dependency table of `docs/architecture.md` (read from
+//! that file: it is the one source of truth), versions live only in the
+//! root manifest, every crate opts into the workspace lints, and every
+//! source file opens with a `//!` line.
 
 use std::fs;
 use std::path::{Path, PathBuf};
 
-/// Allowed dependencies of one crate.
+/// Allowed dependencies of one crate, as a row of the table in
+/// `docs/architecture.md`.
+#[derive(Clone, Debug, Default, PartialEq)]
 struct Rule {
-    name: &'static str,
-    workspace: &'static [&'static str],
-    external: &'static [&'static str],
+    name: String,
+    workspace: Vec<String>,
+    external: Vec<String>,
+    dev_only: Vec<String>,
 }
 
-/// The dependency table. Keep it in step with `docs/architecture.md`; an
-/// edge not listed there fails the tidy test.
-const RULES: &[Rule] = &[
-    Rule { name: "geometry", workspace: &[], external: &["glam", "serde", "serde_json"] },
-    Rule { name: "crf-core", workspace: &[], external: &[] },
-    Rule { name: "maxflow", workspace: &["crf-core"], external: &[] },
-    Rule { name: "superpixel", workspace: &[], external: &["image", "rayon"] },
-    Rule {
-        name: "hog3d",
-        workspace: &["geometry"],
-        external: &["image", "glam", "serde", "serde_json", "rayon"],
-    },
-    Rule { name: "volume-bounds", workspace: &["geometry"], external: &["spade", "glam"] },
-    Rule { name: "bnb-pose", workspace: &["geometry"], external: &["rayon"] },
-    Rule { name: "ssvm-learn", workspace: &[], external: &["faer", "serde", "rayon"] },
-    Rule {
-        name: "appearance",
-        workspace: &["superpixel"],
-        external: &["image", "faer", "rayon", "serde", "serde_json"],
-    },
-    Rule { name: "synth", workspace: &["geometry"], external: &["image", "rayon", "glam"] },
-    Rule {
-        name: "datasets",
-        workspace: &["geometry"],
-        external: &["image", "serde", "serde_json", "flate2", "glam"],
-    },
-    Rule {
-        name: "pipeline",
-        workspace: &[
-            "geometry",
-            "crf-core",
-            "maxflow",
-            "superpixel",
-            "hog3d",
-            "volume-bounds",
-            "bnb-pose",
-            "ssvm-learn",
-            "appearance",
-            "synth",
-            "datasets",
-        ],
-        external: &["image", "glam", "rayon", "serde", "serde_json"],
-    },
-    Rule {
-        name: "xtask",
-        workspace: &["pipeline", "datasets", "synth", "geometry"],
-        external: &["clap", "indicatif", "plotters", "serde", "serde_json", "rayon", "image"],
-    },
-];
+/// The file whose table is the dependency rules.
+const ARCHITECTURE: &str = "docs/architecture.md";
 
-/// Allowed in every library crate: the error derive (design.md §6).
-const EVERYWHERE: &[&str] = &["thiserror"];
-/// Allowed as dev-dependencies of any crate, besides its normal ones.
-const DEV_ONLY: &[&str] = &["criterion", "proptest", "serde_json"];
+/// The rows of the dependency table: every Markdown table row whose first
+/// cell is a crate name in backticks (or `*`, the rules of every crate).
+/// The last three cells are the workspace, external and dev-only
+/// dependencies, comma-separated (`—` for none); the cells are read from
+/// the right, so the description may hold `|` itself.
+fn parse_rules(text: &str) -> Result<Vec<Rule>, String> {
+    let mut rules = Vec::new();
+    for (k, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if !line.starts_with("| `") {
+            continue;
+        }
+        let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
+        if cells.len() < 5 {
+            return Err(format!("{ARCHITECTURE}:{}: a crate row needs 5 cells", k + 1));
+        }
+        let list = |c: &str| -> Vec<String> {
+            c.split(',')
+                .map(|x| x.trim().trim_matches('`').to_owned())
+                .filter(|x| !x.is_empty() && x != "—" && x != "-")
+                .collect()
+        };
+        let n = cells.len();
+        rules.push(Rule {
+            name: cells[0].trim_matches('`').to_owned(),
+            workspace: list(cells[n - 3]),
+            external: list(cells[n - 2]),
+            dev_only: list(cells[n - 1]),
+        });
+    }
+    if rules.is_empty() {
+        return Err(format!("{ARCHITECTURE}: no dependency table"));
+    }
+    Ok(rules)
+}
 
 /// One dependency as written in a manifest.
 #[derive(Debug)]
@@ -151,6 +139,15 @@ pub(crate) fn workspace_root() -> PathBuf {
 /// Every problem found, as human-readable lines (empty = tidy).
 pub(crate) fn check(root: &Path) -> Vec<String> {
     let mut problems = Vec::new();
+    let rules = match fs::read_to_string(root.join(ARCHITECTURE)) {
+        Ok(t) => match parse_rules(&t) {
+            Ok(r) => r,
+            Err(e) => return vec![e],
+        },
+        Err(e) => return vec![format!("{}: {e}", root.join(ARCHITECTURE).display())],
+    };
+    let every = rules.iter().find(|r| r.name == "*").cloned().unwrap_or_default();
+    problems.extend(module_docs(root));
     let mut manifests = Vec::new();
     match fs::read_dir(root.join("crates")) {
         Ok(rd) => {
@@ -165,7 +162,8 @@ pub(crate) fn check(root: &Path) -> Vec<String> {
     }
     manifests.push(("xtask".to_owned(), root.join("xtask/Cargo.toml")));
     manifests.sort();
-    let workspace_crates: Vec<&str> = RULES.iter().map(|r| r.name).collect();
+    let workspace_crates: Vec<&str> =
+        rules.iter().map(|r| r.name.as_str()).filter(|n| *n != "*").collect();
     for (dir, path) in manifests {
         let text = match fs::read_to_string(&path) {
             Ok(t) => t,
@@ -174,9 +172,9 @@ pub(crate) fn check(root: &Path) -> Vec<String> {
                 continue;
             }
         };
-        let Some(rule) = RULES.iter().find(|r| r.name == dir) else {
+        let Some(rule) = rules.iter().find(|r| r.name == dir) else {
             problems.push(format!(
-                "{}: crate `{dir}` is not in the dependency table (xtask/src/tidy.rs, docs/architecture.md)",
+                "{}: crate `{dir}` is not in the dependency table of {ARCHITECTURE}",
                 path.display()
             ));
             continue;
@@ -196,13 +194,12 @@ pub(crate) fn check(root: &Path) -> Vec<String> {
         for dep in parse_deps(&text) {
             let where_ = format!("{}:{}", path.display(), dep.line);
             let is_ws = workspace_crates.contains(&dep.name.as_str());
-            let allowed = if is_ws {
-                rule.workspace.contains(&dep.name.as_str())
-            } else {
-                rule.external.contains(&dep.name.as_str())
-                    || EVERYWHERE.contains(&dep.name.as_str())
-                    || (dep.section == "dev-dependencies" && DEV_ONLY.contains(&dep.name.as_str()))
-            };
+            let has = |v: &[String]| v.iter().any(|x| *x == dep.name);
+            let dev = dep.section == "dev-dependencies";
+            let allowed = has(&rule.workspace)
+                || has(&rule.external)
+                || has(&every.external)
+                || (dev && (has(&rule.dev_only) || has(&every.dev_only)));
             if !allowed {
                 let kind = if is_ws { "dependency edge" } else { "external crate" };
                 problems.push(format!(
@@ -218,6 +215,37 @@ pub(crate) fn check(root: &Path) -> Vec<String> {
             }
         }
     }
+    problems
+}
+
+/// Every Rust source file of the workspace (crates, xtask, fuzz targets)
+/// opens with a `//!` line saying what it is.
+fn module_docs(root: &Path) -> Vec<String> {
+    let mut problems = Vec::new();
+    let mut stack: Vec<PathBuf> =
+        ["crates", "xtask", "fuzz/fuzz_targets"].iter().map(|d| root.join(d)).collect();
+    while let Some(dir) = stack.pop() {
+        let Ok(rd) = fs::read_dir(&dir) else { continue };
+        for e in rd.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                if p.file_name().is_some_and(|n| n != "target") {
+                    stack.push(p);
+                }
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                let first = fs::read_to_string(&p)
+                    .ok()
+                    .and_then(|t| t.lines().find(|l| !l.trim().is_empty()).map(str::to_owned));
+                if !first.is_some_and(|l| l.starts_with("//!")) {
+                    problems.push(format!(
+                        "{}: the file must open with a `//!` line saying what it is",
+                        p.display()
+                    ));
+                }
+            }
+        }
+    }
+    problems.sort();
     problems
 }
 
@@ -252,6 +280,17 @@ mod tests {
         fs::create_dir_all(dir.join("crates/geometry")).unwrap();
         fs::create_dir_all(dir.join("xtask")).unwrap();
         fs::write(dir.join("crates/geometry/Cargo.toml"), text).unwrap();
+        fs::create_dir_all(dir.join("docs")).unwrap();
+        fs::write(
+            dir.join(ARCHITECTURE),
+            "| crate | owns | ws | ext | dev |\n| --- | --- | --- | --- | --- |\n\
+             | `*` | all | — | thiserror | proptest |\n\
+             | `geometry` | poses, \\|X ∩ π\\| | — | glam | — |\n\
+             | `maxflow` | flows | — | — | — |\n| `xtask` | commands | — | — | — |\n",
+        )
+        .unwrap();
+        fs::create_dir_all(dir.join("xtask/src")).unwrap();
+        fs::write(dir.join("xtask/src/main.rs"), "fn main() {}\n").unwrap();
         fs::write(
             dir.join("xtask/Cargo.toml"),
             "[package]\nname = \"xtask\"\n[lints]\nworkspace = true\n",
@@ -265,5 +304,6 @@ mod tests {
         assert!(joined.contains("`rayon` must use `.workspace = true`"), "{joined}");
         assert!(joined.contains("geometry/Cargo.toml: missing `[lints]"), "{joined}");
         assert!(!joined.contains("proptest"), "{joined}");
+        assert!(joined.contains("main.rs: the file must open with a `//!` line"), "{joined}");
     }
 }

@@ -9,14 +9,14 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
+use datasets::{Sample, Split};
+use detector::{Detector, DetectorImage, DetectorParams};
+use geometry::PoseSpace;
 use pipeline::appearance::{UnaryModel, UnaryParams};
-use pipeline::datasets::{Sample, Split};
-use pipeline::geometry::PoseSpace;
 use pipeline::hog3d::{ExtractParams, Wireframe};
 use pipeline::{
-    learn_pose_weights, learn_seg_weights, train_unaries, BoxPriorParams, CarModel3d, Detector,
-    DetectorImage, DetectorParams, Frame, FrameParams, Labelling, ModelKind, PoseExample,
-    PoseParams, PoseTerms, SegExample, Weights,
+    learn_pose_weights, learn_seg_weights, train_unaries, BoxPriorParams, CarModel3d, Frame,
+    FrameParams, Labelling, ModelKind, PoseExample, PoseParams, PoseTerms, SegExample, Weights,
 };
 use rayon::prelude::*;
 
@@ -79,7 +79,7 @@ pub(crate) fn default_out() -> PathBuf {
 
 /// The model's car: the mean sedan's wireframe.
 pub(crate) fn default_wireframe() -> Result<Wireframe> {
-    let car = pipeline::synth::CarParams::mean_sedan().build().map_err(|e| e.to_string())?;
+    let car = synth::CarParams::mean_sedan().build().map_err(|e| e.to_string())?;
     Wireframe::from_mesh(&car.mesh, &ExtractParams::default()).map_err(|e| e.to_string())
 }
 
@@ -97,10 +97,7 @@ impl<'a> CarModels<'a> {
     }
 
     /// The models for a camera.
-    pub(crate) fn get(
-        &self,
-        camera: pipeline::geometry::Camera,
-    ) -> Result<std::sync::Arc<CarModel3d>> {
+    pub(crate) fn get(&self, camera: geometry::Camera) -> Result<std::sync::Arc<CarModel3d>> {
         let key = (camera.width(), camera.height());
         let mut built = self.built.lock().map_err(|_| "car model cache poisoned".to_string())?;
         if let Some(m) = built.get(&key) {
@@ -320,7 +317,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
     let n_pose = args.pose_examples.min(data.len());
     let mut pose_weights = BTreeMap::new();
     let mut pose_report = serde_json::Map::new();
-    let mut pose_data: Option<Vec<(PoseExample, pipeline::geometry::Pose)>> = None;
+    let mut pose_data: Option<Vec<(PoseExample, geometry::Pose)>> = None;
     for kind in [ModelKind::Shape, ModelKind::Volume] {
         let name = format!("pose_{}.json", kind.name());
         if let Some(t) = stages.done(&name) {

@@ -256,10 +256,9 @@ pub fn search<O: Objective + ?Sized>(
     }
     let root = match &params.restrict {
         None => space.root(),
-        Some(r) => space
-            .root()
-            .intersect(r)
-            .ok_or(Error::EmptyRestriction { restrict: Box::new(*r) })?,
+        Some(r) => {
+            space.root().intersect(r).ok_or(Error::EmptyRestriction { restrict: Box::new(*r) })?
+        }
     };
     let mut info = SearchInfo {
         expanded: 0,

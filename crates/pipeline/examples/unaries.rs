@@ -49,7 +49,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     let rounds = arg(&args, "--rounds", 200)?;
     let fp = FrameParams::default();
     let t = Instant::now();
-    let (train, val) = pipeline::synthetic::split(n_train, n_val, &synth::SceneParams::default())?;
+    let (train, val) = synth::split(n_train, n_val, &synth::SceneParams::default())?;
     eprintln!(
         "rendered {} + {} scenes in {:.1} s",
         train.len(),

@@ -28,12 +28,9 @@ pub enum Error {
     /// Learning.
     #[error("learning: {0}")]
     Learn(#[from] ssvm_learn::Error),
-    /// Synthetic data.
-    #[error("synthetic data: {0}")]
-    Synth(#[from] synth::Error),
-    /// Datasets.
-    #[error("dataset: {0}")]
-    Datasets(#[from] datasets::Error),
+    /// The car detector.
+    #[error("detector: {0}")]
+    Detector(#[from] detector::Error),
     /// A parameter out of range, or inputs that disagree.
     #[error("invalid {what}: {message}")]
     InvalidParameter {

@@ -21,7 +21,6 @@
 //!   the true segmentation), azimuth loss, branch-and-bound oracle exact on
 //!   the leaf grid.
 //! - [`metrics`]: dataset-level I/U.
-//! - [`synthetic`]: the default synthetic data (train/val scenes).
 //!
 //! - [`segment_and_estimate`]: the one call on an image (frame, then joint
 //!   inference), with per-stage timings.
@@ -29,17 +28,14 @@
 //!   accuracy, VOCap, oriented accuracy, 8-way azimuth).
 //!
 //! - [`box_prior`]: the pose cell a detection box restricts the search to
-//!   (the paper's "-DPM" rows), and [`Detector`], a HOG sliding-window
-//!   linear detector standing in for the paper's DPM.
+//!   (the paper's "-DPM" rows), from the boxes of a
+//!   [`detector::Detector`] (its own crate).
 
 /// The crates this one wires together, re-exported so that a user (and
 /// the `xtask` commands) can name their types through one dependency.
-pub use {
-    appearance, datasets, geometry, glam, hog3d, ssvm_learn, superpixel, synth, volume_bounds,
-};
+pub use {appearance, detector, geometry, glam, hog3d, ssvm_learn, superpixel, volume_bounds};
 
 mod boxprior;
-mod detector;
 pub mod energy;
 mod error;
 mod estimate;
@@ -49,12 +45,8 @@ mod learn;
 pub mod metrics;
 mod pose;
 mod shape;
-pub mod synthetic;
 
 pub use boxprior::{box_prior, model_box, BoxPriorParams};
-pub use detector::{
-    Component, Detection, Detector, DetectorImage, DetectorParams, DETECTOR_VERSION,
-};
 pub use energy::{segment_given_pose, ModelKind, PoseTerms, Weights};
 pub use error::{Error, Result};
 pub use estimate::{segment_and_estimate, Estimate, EstimateParams, Model, StageTimes};

@@ -74,19 +74,7 @@ impl IouCounts {
     }
 }
 
-/// VOC overlap of two boxes `[x1, y1, x2, y2]` in inclusive pixel
-/// coordinates (`VOCevaldet`: widths with the +1 convention); 0 when they
-/// do not meet.
-pub fn voc_overlap(a: [f64; 4], b: [f64; 4]) -> f64 {
-    let iw = a[2].min(b[2]) - a[0].max(b[0]) + 1.0;
-    let ih = a[3].min(b[3]) - a[1].max(b[1]) + 1.0;
-    if iw <= 0.0 || ih <= 0.0 {
-        return 0.0;
-    }
-    let area = |r: [f64; 4]| (r[2] - r[0] + 1.0) * (r[3] - r[1] + 1.0);
-    let inter = iw * ih;
-    inter / (area(a) + area(b) - inter)
-}
+pub use detector::voc_overlap;
 
 /// Per cent of images whose estimate overlaps the truth by at least `t`
 /// (the paper's detection accuracy; one car and one estimate per image).

@@ -45,6 +45,7 @@ pub mod fixtures;
 pub mod raster;
 mod rng;
 mod scene;
+mod split;
 mod turntable;
 
 pub use blueprint::{BodyType, CarModel, CarParams, Part};
@@ -54,4 +55,5 @@ pub use scene::{
     mask_bbox, render_scene, render_scene_with, render_scenes, scene_geometry, CarSource, Scene,
     SceneGeometry, SceneOverrides, SceneParams, ViewpointTable, CAR_OBJECT,
 };
+pub use split::{split, VAL_SEED_BASE};
 pub use turntable::{TurntableParams, ViewIndex};

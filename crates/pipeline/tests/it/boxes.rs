@@ -1,11 +1,9 @@
-//! The box prior and the sliding-window detector.
+//! The box prior.
 
 use geometry::{Dim, PoseSpace};
 use hog3d::{ExtractParams, Wireframe};
 use pipeline::metrics::voc_overlap;
-use pipeline::{
-    box_prior, model_box, BoxPriorParams, CarModel3d, Detector, DetectorImage, DetectorParams,
-};
+use pipeline::{box_prior, model_box, BoxPriorParams, CarModel3d};
 use synth::{CarParams, SceneOverrides, SceneParams};
 
 fn scene_params() -> SceneParams {
@@ -83,51 +81,6 @@ fn bad_boxes_are_errors() {
     ] {
         assert!(box_prior(&model, &space, [10.0, 10.0, 60.0, 40.0], &bad).is_err());
     }
-}
-
-/// Trained on synthetic scenes, the detector's best box overlaps the car on
-/// new scenes far more often than chance, survives a JSON round trip, and
-/// rejects a file of another version.
-#[test]
-fn the_detector_finds_cars_in_new_scenes() {
-    let params = scene_params();
-    let scenes: Vec<_> =
-        (0..30u64).map(|k| synth::render_scene(&params, 500 + k).unwrap()).collect();
-    let (train, test) = scenes.split_at(22);
-    let imgs: Vec<DetectorImage<'_>> = train
-        .iter()
-        .map(|s| DetectorImage {
-            image: &s.image,
-            boxes: s.bbox.map(|b| b.map(f64::from)).into_iter().collect(),
-        })
-        .collect();
-    let dp = DetectorParams {
-        components: 2,
-        hard_negative_images: 8,
-        levels_per_octave: 3,
-        ..DetectorParams::default()
-    };
-    let det = Detector::train(&imgs, &dp).unwrap();
-    let mut hits = 0;
-    for s in test {
-        let best = det.best(&s.image).unwrap().unwrap();
-        if s.bbox.map_or(0.0, |b| voc_overlap(best.bbox, b.map(f64::from))) > 0.5 {
-            hits += 1;
-        }
-    }
-    assert!(hits >= test.len() / 2, "{hits} of {} test cars found", test.len());
-    // JSON round trip, same detections.
-    let json = serde_json::to_string(&det).unwrap();
-    let back: Detector = serde_json::from_str(&json).unwrap();
-    assert_eq!(back, det);
-    assert_eq!(back.detect(&test[0].image).unwrap(), det.detect(&test[0].image).unwrap());
-    // Another version, a malformed template.
-    let mut old = det.clone();
-    old.version += 1;
-    assert!(old.detect(&test[0].image).unwrap_err().to_string().contains("version"));
-    let mut cut = det.clone();
-    cut.components[0].weights.pop();
-    assert!(cut.detect(&test[0].image).is_err());
 }
 
 /// The model box from the hull's vertices is the box of all the model's

@@ -1,7 +1,7 @@
 //! Trains the sliding-window detector on synthetic scenes and reports how
 //! often its best box overlaps the car on new ones.
 //!
-//! `cargo run --release -p pipeline --example detector -- [--train N] [--test M] [--c C] [--components K]`
+//! `cargo run --release -p detector --example detector -- [--train N] [--test M] [--c C] [--components K]`
 //! prints last `hit_rate=… mean_iou=… train_seconds=… seconds=…` (seconds: detection per image).
 
 #![allow(clippy::print_stdout)]
@@ -9,8 +9,7 @@
 use std::process::ExitCode;
 use std::time::Instant;
 
-use pipeline::metrics::voc_overlap;
-use pipeline::{Detector, DetectorImage, DetectorParams};
+use detector::{voc_overlap, Detector, DetectorImage, DetectorParams};
 use synth::SceneParams;
 
 fn main() -> ExitCode {

@@ -1,10 +1,9 @@
-//! The default synthetic data: scenes of the `synth` crate split into
+//! The default synthetic split: scenes into
 //! train and val by seed (train seeds `0..n`, val seeds from 1 000 000), so
 //! the two never share a scene.
 
-use synth::{render_scenes, Scene, SceneParams};
-
 use crate::error::Result;
+use crate::scene::{render_scenes, Scene, SceneParams};
 
 /// First seed of the validation scenes.
 pub const VAL_SEED_BASE: u64 = 1_000_000;
@@ -13,7 +12,7 @@ pub const VAL_SEED_BASE: u64 = 1_000_000;
 /// the same bytes on any thread count).
 ///
 /// # Errors
-/// [`crate::Error::Synth`].
+/// The renderer's errors.
 pub fn split(
     n_train: usize,
     n_val: usize,

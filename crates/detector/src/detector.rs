@@ -17,8 +17,8 @@
 use image::{imageops, RgbImage};
 use serde::{Deserialize, Serialize};
 
+use crate::boxes::voc_overlap;
 use crate::error::{invalid, Result};
-use crate::metrics::voc_overlap;
 use hog3d::{hog, HogParams, HOG_DIMS};
 
 /// The detector file's format version.
