@@ -194,7 +194,7 @@ pub(crate) fn check(root: &Path) -> Vec<String> {
         for dep in parse_deps(&text) {
             let where_ = format!("{}:{}", path.display(), dep.line);
             let is_ws = workspace_crates.contains(&dep.name.as_str());
-            let has = |v: &[String]| v.iter().any(|x| *x == dep.name);
+            let has = |v: &[String]| v.contains(&dep.name);
             let dev = dep.section == "dev-dependencies";
             let allowed = has(&rule.workspace)
                 || has(&rule.external)

@@ -2,7 +2,6 @@
 
 use geometry::{Dim, PoseSpace};
 use hog3d::{ExtractParams, Wireframe};
-use pipeline::metrics::voc_overlap;
 use pipeline::{box_prior, model_box, BoxPriorParams, CarModel3d};
 use synth::{CarParams, SceneOverrides, SceneParams};
 
