@@ -1,6 +1,7 @@
 //! Benchmarks of the detector: `detector/detect/320x240` (the whole
 //! pyramid of one image with a detector trained on a few synthetic scenes).
 
+#![allow(missing_docs)]
 use criterion::{criterion_group, criterion_main, Criterion};
 use detector::{Detector, DetectorImage, DetectorParams};
 use synth::SceneParams;
