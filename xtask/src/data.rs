@@ -92,7 +92,7 @@ fn to_sample(id: String, s: synth::Scene) -> Sample {
 }
 
 fn load_meshes(dir: &Path) -> Result<Vec<synth::CarModel>> {
-    let norm = geometry::NormalizeParams {
+    let norm = geometry::NormaliseParams {
         front: geometry::SignedAxis::PosZ,
         up: geometry::SignedAxis::NegY,
         target_length: Some(4.5),

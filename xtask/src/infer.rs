@@ -1,19 +1,19 @@
-//! `cargo xtask infer`: one image. With `--pose`, the segmentation given
-//! that pose; with `--mask`, the pose given that segmentation; with
-//! neither, joint inference (alternating minimisation) inside the box prior
-//! of the detector's best box (or of `--box`). The Volume model's weights
-//! are used throughout (the pose experiment's for `--mask`).
+//! `cargo xtask infer`: one image through `pipeline::Estimator` (the
+//! library's one entry point, with its defaults). With `--pose`, the
+//! segmentation given that pose; with `--mask`, the pose given that
+//! segmentation (inside the box prior of the mask's box); with neither,
+//! joint inference (alternating minimisation, at most 5 steps) inside the
+//! box prior of the detector's best box (or of `--box`; `--no-box`: the
+//! whole pose space). The Volume model's weights are used throughout (the
+//! pose experiment's for `--mask`).
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::Args;
-use geometry::{Pose, PoseSpace};
-use image::{GrayImage, Luma, Rgb};
-use pipeline::{
-    joint, search_pose, segment_given_pose, CarModel3d, Frame, JointMethod, JointParams, ModelKind,
-    PoseObjective, PoseParams, PoseTerms,
-};
+use geometry::Pose;
+use image::{GrayImage, Luma};
+use pipeline::{Estimator, EstimatorParams, Given};
 use serde::{Deserialize, Serialize};
 
 use crate::common::{read_text, workspace_root, write_atomic, write_png, Result};
@@ -37,9 +37,10 @@ pub(crate) struct InferArgs {
     /// Output folder (default target/infer).
     #[arg(long)]
     pub(crate) out: Option<PathBuf>,
-    /// Branch-and-bound budget per pose search (cells expanded).
-    #[arg(long, default_value_t = 20_000)]
-    pub(crate) max_expansions: u64,
+    /// Branch-and-bound budget per pose search (cells expanded; default:
+    /// the estimator's, 3 000, as in the evaluation).
+    #[arg(long)]
+    pub(crate) max_expansions: Option<u64>,
     /// A car box `x0,y0,x1,y1` (pixels, inclusive): search poses inside its
     /// box prior. Without it, joint inference uses the model's detector's
     /// best box.
@@ -131,7 +132,7 @@ fn read_mask(path: &Path, w: u32, h: u32) -> Result<Vec<bool>> {
 pub(crate) fn run(args: &InferArgs) -> Result<()> {
     let start = Instant::now();
     let model_dir = args.model.clone().unwrap_or_else(crate::modelfile::default_model_dir);
-    let model = ModelDir::load(&model_dir)?;
+    let ModelDir { model, .. } = ModelDir::load(&model_dir)?;
     let img = read_image(&args.image)?;
     let (w, h) = img.dimensions();
     let given_mask = args.mask.as_ref().map(|p| read_mask(p, w, h)).transpose()?;
@@ -146,57 +147,39 @@ pub(crate) fn run(args: &InferArgs) -> Result<()> {
         None => None,
     };
     let out = args.out.clone().unwrap_or_else(|| workspace_root().join("target").join("infer"));
-    let frame = Frame::new(img.clone(), &model.unary, &model.frame)
-        .map_err(|e| format!("{}: {e}", args.image.display()))?;
-    let cm = CarModel3d::for_frames(&model.wireframe, frame.camera, &model.frame)
-        .map_err(|e| e.to_string())?;
-    let w_vol = model.weights_of(ModelKind::Volume)?;
-    let space = PoseSpace::default();
-    let pp = PoseParams { max_expansions: Some(args.max_expansions), ..PoseParams::default() };
+    let mut params = EstimatorParams { use_detector: !args.no_box, ..EstimatorParams::default() };
+    if let Some(n) = args.max_expansions {
+        params.joint.pose.max_expansions = Some(n);
+    }
+    let est = Estimator::new(model, params).map_err(|e| e.to_string())?;
     let user_box = args.r#box.as_deref().map(parse_box).transpose()?;
-    let bbox = match (user_box, args.no_box, &given_pose, &given_mask) {
-        (Some(b), _, _, _) => Some(b),
-        (None, false, None, None) => {
-            model.detector.best(&img).map_err(|e| format!("detector: {e}"))?.map(|d| {
-                eprintln!(
-                    "infer: detector box {:?} (score {:.2})",
-                    d.bbox.map(f64::round),
-                    d.score
-                );
-                d.bbox
-            })
-        }
-        _ => None,
+    let given = match (&given_pose, &given_mask, user_box) {
+        (Some(p), _, _) => Given::Pose(*p),
+        (None, Some(m), _) => Given::Mask(m),
+        (None, None, Some(b)) => Given::Box(b),
+        (None, None, None) => Given::Nothing,
     };
-    let restrict = bbox
-        .map(|b| pipeline::box_prior(&cm, &space, b, &pipeline::BoxPriorParams::default()))
-        .transpose()
-        .map_err(|e| format!("--box: {e}"))?;
-    let (labels, pose, score, energy, iterations) = if let Some(pose) = given_pose {
-        let terms = PoseTerms::new(&frame, &cm, &pose).map_err(|e| e.to_string())?;
-        let (x, e) =
-            segment_given_pose(&frame, Some(&terms), &w_vol, None).map_err(|e| e.to_string())?;
-        (x, pose, None, Some(e), 1)
-    } else if let Some(mask) = &given_mask {
-        let labels = frame.majority(mask).map_err(|e| e.to_string())?;
-        // The pose experiment's weights (learnt given true segmentations).
-        let w_pose = model.pose_weights_of(ModelKind::Volume)?;
-        let obj = PoseObjective::new(&frame, &cm, &w_pose, Some(&labels), &pp)
-            .map_err(|e| e.to_string())?;
-        let (pose, s, expanded) =
-            search_pose(&obj, &space, &pp, restrict).map_err(|e| e.to_string())?;
-        eprintln!("infer: pose search, {expanded} cells expanded");
-        (labels, pose, Some(s), None, 1)
-    } else {
-        let jp = JointParams { pose: pp, max_iterations: 3, ..JointParams::default() };
-        let r = joint(&frame, &cm, &w_vol, JointMethod::Alternating, &space, restrict, &jp)
-            .map_err(|e| e.to_string())?;
-        eprintln!("infer: {} alternation steps, {} cells expanded", r.iterations, r.expanded);
-        (r.labels, r.pose, None, Some(r.energy), r.iterations)
-    };
-    let mask = frame.paint(&labels).map_err(|e| e.to_string())?;
+    let e = est.estimate(&img, given).map_err(|e| {
+        let what = match given {
+            Given::Box(_) => "--box",
+            Given::Mask(_) => "--mask",
+            Given::Pose(_) => "--pose",
+            Given::Nothing => "infer",
+        };
+        format!("{}: {what}: {e}", args.image.display())
+    })?;
+    if let Some((b, score)) = e.bbox {
+        let from = match (given, score) {
+            (Given::Nothing, Some(s)) => format!("the detector's box (score {s:.2})"),
+            (Given::Mask(_), _) => "the mask's box".to_string(),
+            _ => "the given box".to_string(),
+        };
+        eprintln!("infer: searching inside the box prior of {from} {:?}", b.map(f64::round));
+    }
+    eprintln!("infer: {} step(s), {} cells expanded", e.iterations, e.expanded);
     let seconds = start.elapsed().as_secs_f64();
-    let car_pixels = mask.iter().filter(|&&c| c).count();
+    let car_pixels = e.mask.iter().filter(|&&c| c).count();
+    let pose = e.pose;
     let pf = PoseFile {
         azimuth_deg: pose.azimuth.to_degrees(),
         elevation_m: pose.elevation,
@@ -204,38 +187,16 @@ pub(crate) fn run(args: &InferArgs) -> Result<()> {
         depth_m: pose.depth,
         u_deg: pose.u.to_degrees(),
         v_deg: pose.v.to_degrees(),
-        score,
-        energy,
-        iterations: Some(iterations),
+        score: e.score,
+        energy: e.energy,
+        iterations: Some(e.iterations),
         seconds: Some(seconds),
     };
     let m_img =
-        GrayImage::from_fn(w, h, |x, y| Luma([if mask[(y * w + x) as usize] { 255 } else { 0 }]));
-    let wire: Vec<(u32, u32)> = cm
-        .shape
-        .project(&pose)
-        .into_iter()
-        .flatten()
-        .filter(|p| {
-            p.visible
-                && p.pixel.x >= 0.0
-                && p.pixel.y >= 0.0
-                && p.pixel.x < w as f64
-                && p.pixel.y < h as f64
-        })
-        .map(|p| (p.pixel.x as u32, p.pixel.y as u32))
-        .collect();
-    let mut ov = image::RgbImage::from_fn(w, h, |x, y| {
-        let o = img.get_pixel(x, y).0;
-        if mask[(y * w + x) as usize] {
-            Rgb([o[0] / 2, o[1] / 2 + 127, o[2] / 2])
-        } else {
-            Rgb(o)
-        }
-    });
-    for (x, y) in wire {
-        ov.put_pixel(x, y, Rgb([255, 255, 0]));
-    }
+        GrayImage::from_fn(w, h, |x, y| Luma([if e.mask[(y * w + x) as usize] { 255 } else { 0 }]));
+    let cm = est.car_model(e.camera).map_err(|e| e.to_string())?;
+    let ov =
+        pipeline::overlay::result_overlay(&img, &e.mask, &cm, &pose).map_err(|e| e.to_string())?;
     write_png(&out.join("mask.png"), &m_img)?;
     write_png(&out.join("overlay.png"), &ov)?;
     write_atomic(

@@ -21,6 +21,7 @@ mod eval;
 mod infer;
 mod modelfile;
 mod plot;
+mod report;
 mod tidy;
 mod train;
 

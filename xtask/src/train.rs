@@ -15,10 +15,9 @@ use geometry::PoseSpace;
 use pipeline::appearance::{UnaryModel, UnaryParams};
 use pipeline::hog3d::{ExtractParams, Wireframe};
 use pipeline::{
-    learn_pose_weights, learn_seg_weights, train_unaries, BoxPriorParams, CarModel3d, Frame,
-    FrameParams, Labelling, ModelKind, PoseExample, PoseParams, PoseTerms, SegExample, Weights,
+    learn_pose_weights, learn_seg_weights, train_unaries, BoxPriorParams, CarModels, FrameParams,
+    Labelling, Model, ModelInfo, ModelKind, PoseExample, PoseParams, SegExample, Weights,
 };
-use rayon::prelude::*;
 
 use crate::common::{bar, workspace_root, Result};
 use crate::data::{load, roots, DataArgs};
@@ -83,63 +82,19 @@ pub(crate) fn default_wireframe() -> Result<Wireframe> {
     Wireframe::from_mesh(&car.mesh, &ExtractParams::default()).map_err(|e| e.to_string())
 }
 
-/// The wireframe's shape and volume models, built once per image size
-/// (building one computes the model's 3-D hull; a dataset has few sizes).
-pub(crate) struct CarModels<'a> {
-    wireframe: &'a Wireframe,
-    frame: FrameParams,
-    built: std::sync::Mutex<std::collections::HashMap<(u32, u32), std::sync::Arc<CarModel3d>>>,
-}
-
-impl<'a> CarModels<'a> {
-    pub(crate) fn new(wireframe: &'a Wireframe, frame: &FrameParams) -> CarModels<'a> {
-        CarModels { wireframe, frame: frame.clone(), built: Default::default() }
-    }
-
-    /// The models for a camera.
-    pub(crate) fn get(&self, camera: geometry::Camera) -> Result<std::sync::Arc<CarModel3d>> {
-        let key = (camera.width(), camera.height());
-        let mut built = self.built.lock().map_err(|_| "car model cache poisoned".to_string())?;
-        if let Some(m) = built.get(&key) {
-            return Ok(m.clone());
-        }
-        let m = std::sync::Arc::new(
-            CarModel3d::for_frames(self.wireframe, camera, &self.frame)
-                .map_err(|e| e.to_string())?,
-        );
-        built.insert(key, m.clone());
-        Ok(m)
-    }
-}
-
-/// Frames of samples with the terms of their true poses, in parallel.
-pub(crate) fn examples<S: std::borrow::Borrow<Sample> + Sync>(
-    models: &CarModels<'_>,
-    samples: &[S],
+/// Frames of samples with the terms of their true poses, in parallel,
+/// with a progress bar.
+fn examples(
+    models: &CarModels,
+    samples: &[Sample],
     unary: &UnaryModel,
     fp: &FrameParams,
     what: &str,
 ) -> Result<Vec<(SegExample, Labelling)>> {
     let b = bar(samples.len(), what);
-    let out: std::result::Result<Vec<_>, String> = samples
-        .par_iter()
-        .map(|s| {
-            let s: &Sample = s.borrow();
-            let frame =
-                Frame::new(s.image.clone(), unary, fp).map_err(|e| format!("{}: {e}", s.id))?;
-            let model = models.get(frame.camera)?;
-            let terms =
-                PoseTerms::new(&frame, &model, &s.pose).map_err(|e| format!("{}: {e}", s.id))?;
-            let truth = Labelling::new(
-                &frame,
-                frame.majority(&s.mask).map_err(|e| format!("{}: {e}", s.id))?,
-            );
-            b.inc(1);
-            Ok((SegExample { frame, terms: Some(terms) }, truth))
-        })
-        .collect();
+    let out = experiments::prepare(models, samples, unary, fp, || b.inc(1));
     b.finish_and_clear();
-    out
+    out.map_err(|e| e.to_string())
 }
 
 /// The stages a killed `train` resumes from: each writes one file under
@@ -247,7 +202,12 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
     };
     // Stage 2: the detector, on every training image.
     let detector = match stages.done("detector.json") {
-        Some(_) => crate::modelfile::read_detector(&stages.path("detector.json"))?,
+        Some(t) => {
+            let d: Detector =
+                serde_json::from_str(&t).map_err(|e| format!("stages/detector.json: {e}"))?;
+            d.validate().map_err(|e| format!("stages/detector.json: {e}"))?;
+            d
+        }
         None => {
             let t = Instant::now();
             let imgs: Vec<DetectorImage<'_>> = train
@@ -256,7 +216,10 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
                 .collect();
             let dp = DetectorParams { c: args.detector_c, ..DetectorParams::default() };
             let d = Detector::train(&imgs, &dp).map_err(|e| format!("train detector: {e}"))?;
-            crate::modelfile::write_detector(&stages.path("detector.json"), &d)?;
+            stages.save(
+                "detector.json",
+                &serde_json::to_string(&d).map_err(|e| format!("detector.json: {e}"))?,
+            )?;
             eprintln!(
                 "train: detector ({} templates) on {} images in {:.1} s",
                 d.components.len(),
@@ -279,7 +242,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
                 serde_json::from_str(&t).map_err(|e| format!("stages/{name}: {e}"))?;
             let w: Weights = serde_json::from_value(v["weights"].clone())
                 .map_err(|e| format!("stages/{name}: {e}"))?;
-            weights.insert(kind.name().to_string(), w);
+            weights.insert(kind, w);
             report.insert(kind.name().into(), v["info"].clone());
             continue;
         }
@@ -308,7 +271,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
         let info = serde_json::json!({ "passes": info.passes, "primal": info.last.primal, "gap": info.last.gap, "seconds": info.elapsed.as_secs_f64() });
         stages.save(&name, &serde_json::json!({ "weights": w, "info": info }).to_string())?;
         report.insert(kind.name().into(), info);
-        weights.insert(kind.name().to_string(), w);
+        weights.insert(kind, w);
     }
     // Stage 4: the pose experiment's weights (pose given the true
     // segmentation, azimuth loss, branch-and-bound oracle inside the box
@@ -325,7 +288,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
                 serde_json::from_str(&t).map_err(|e| format!("stages/{name}: {e}"))?;
             let w: Weights = serde_json::from_value(v["weights"].clone())
                 .map_err(|e| format!("stages/{name}: {e}"))?;
-            pose_weights.insert(kind.name().to_string(), w);
+            pose_weights.insert(kind, w);
             pose_report.insert(kind.name().into(), v["info"].clone());
             continue;
         }
@@ -334,7 +297,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
             // examples rather than being copied.
             let mut v = Vec::new();
             for ((x, y), s) in std::mem::take(&mut data).into_iter().zip(for_weights).take(n_pose) {
-                let model = models.get(x.frame.camera)?;
+                let model = models.get(x.frame.camera).map_err(|e| e.to_string())?;
                 let restrict =
                     pipeline::box_prior(&model, &space, s.bbox, &BoxPriorParams::default())
                         .map_err(|e| format!("{}: {e}", s.id))?;
@@ -381,7 +344,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
         let info = serde_json::json!({ "examples": pd.len(), "passes": info.passes, "primal": info.last.primal, "gap": info.last.gap, "seconds": info.elapsed.as_secs_f64() });
         stages.save(&name, &serde_json::json!({ "weights": w, "info": info }).to_string())?;
         pose_report.insert(kind.name().into(), info);
-        pose_weights.insert(kind.name().to_string(), w);
+        pose_weights.insert(kind, w);
     }
     let command = std::env::args().collect::<Vec<_>>().join(" ");
     let training = serde_json::json!({
@@ -395,17 +358,9 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
         "pose_bcfw": pose_report,
         "seconds": start.elapsed().as_secs_f64(),
     });
-    ModelDir {
-        frame: fp,
-        weights,
-        pose_weights,
-        wireframe: wf,
-        unary,
-        detector,
-        command,
-        training,
-    }
-    .save(&out)?;
+    let model =
+        Model { frame: fp, unary, wireframe: wf, detector: Some(detector), weights, pose_weights };
+    ModelDir { model, info: ModelInfo { command, training } }.save(&out)?;
     // The model is complete: the stages are no longer needed.
     std::fs::remove_dir_all(&stages.dir).map_err(|e| format!("{}: {e}", stages.dir.display()))?;
     eprintln!(

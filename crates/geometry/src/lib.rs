@@ -51,5 +51,5 @@ mod pose;
 pub use camera::{AzimuthTrig, Camera, CellShift, IntervalProjector, PixelRect, PolarXY};
 pub use error::{Error, Result};
 pub use interval::Interval;
-pub use mesh::{MeshFormat, NormalizeParams, Origin, SignedAxis, TriMesh};
+pub use mesh::{MeshFormat, NormaliseParams, Origin, SignedAxis, TriMesh};
 pub use pose::{Dim, Pose, PoseCell, PoseSpace};

@@ -113,7 +113,7 @@ impl Wireframe {
     }
 
     /// Primitives from the feature edges of a mesh (already in the object
-    /// frame, metres: see `geometry::TriMesh::normalized`): every edge
+    /// frame, metres: see `geometry::TriMesh::normalised`): every edge
     /// shared by two faces whose normals differ by more than the feature
     /// angle, or used by one face only, sampled every `spacing` along its
     /// length (at least once, at its midpoint).

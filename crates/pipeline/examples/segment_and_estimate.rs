@@ -10,9 +10,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use pipeline::{
-    segment_and_estimate, EstimateParams, FrameParams, JointParams, Model, PoseParams, Weights,
-};
+use pipeline::{Estimator, EstimatorParams, Given, Model, MODEL_FILES};
 
 fn main() -> ExitCode {
     match run() {
@@ -33,38 +31,25 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     let dir = opt("--model").map(PathBuf::from).unwrap_or_else(|| {
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/models/default")
     });
-    let budget: u64 = opt("--max-expansions").map(|v| v.parse()).transpose()?.unwrap_or(20_000);
+    let budget: Option<u64> = opt("--max-expansions")
+        .map(|v| v.parse().map_err(|_| format!("--max-expansions {v}: not a count")))
+        .transpose()?;
     let read = |name: &str| {
         std::fs::read_to_string(dir.join(name))
             .map_err(|e| format!("{}: {e}", dir.join(name).display()))
     };
-    let meta: serde_json::Value = serde_json::from_str(&read("model.json")?)?;
-    let w: [f64; 5] = serde_json::from_value(meta["weights"]["volume"].clone())
-        .map_err(|e| format!("model.json: weights.volume: {e}"))?;
-    let frame: FrameParams = serde_json::from_value(meta["frame"].clone())
-        .map_err(|e| format!("model.json: frame: {e}"))?;
-    let model = Model {
-        frame,
-        unary: pipeline::appearance::UnaryModel::from_json(&read("unary.json")?)?,
-        wireframe: pipeline::hog3d::Wireframe::from_json(&read("wireframe.json")?)?,
-        weights: Weights::from_array(w),
-        // The model folder's detector, if it has one (its box narrows the
-        // pose searches).
-        detector: match read("detector.json") {
-            Ok(t) => Some(serde_json::from_str(&t).map_err(|e| format!("detector.json: {e}"))?),
-            Err(_) => None,
-        },
-    };
+    let [m, w, u, d] = MODEL_FILES;
+    // The model folder's detector, if it has one (its box narrows the pose
+    // searches).
+    let detector = read(d).ok();
+    let (model, _) = Model::from_files(&read(m)?, &read(w)?, &read(u)?, detector.as_deref())?;
     let img = image::open(image).map_err(|e| format!("{image}: {e}"))?.to_rgb8();
-    let params = EstimateParams {
-        joint: JointParams {
-            pose: PoseParams { max_expansions: Some(budget), ..PoseParams::default() },
-            max_iterations: 3,
-            ..JointParams::default()
-        },
-        ..EstimateParams::default()
-    };
-    let e = segment_and_estimate(&img, &model, &params)?;
+    let mut params = EstimatorParams::default();
+    if budget.is_some() {
+        params.joint.pose.max_expansions = budget;
+    }
+    let est = Estimator::new(model, params)?;
+    let e = est.estimate(&img, Given::Nothing)?;
     eprintln!("times: {:?}; {} cells expanded", e.times, e.expanded);
     println!(
         "azimuth_deg={:.1} depth_m={:.2} car_pixels={} iterations={} seconds={:.2}",

@@ -31,6 +31,15 @@ pub enum Error {
     /// The car detector.
     #[error("detector: {0}")]
     Detector(#[from] detector::Error),
+    /// A file of a trained model that does not parse or does not fit this
+    /// build.
+    #[error("{file}: {message}")]
+    ModelFile {
+        /// `model.json`, `wireframe.json`, `unary.json` or `detector.json`.
+        file: &'static str,
+        /// What is wrong.
+        message: String,
+    },
     /// A parameter out of range, or inputs that disagree.
     #[error("invalid {what}: {message}")]
     InvalidParameter {

@@ -1,23 +1,28 @@
-//! The one call a user makes on an image: `segment_and_estimate`.
+//! The one entry point a user calls on an image: [`Estimator`], with one
+//! set of defaults ([`EstimatorParams`]) shared by `infer`, `eval`'s joint
+//! runs and the example.
 
+use std::collections::{BTreeMap, HashMap};
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use appearance::UnaryModel;
-use geometry::{Pose, PoseSpace};
+use detector::Detector;
+use geometry::{Camera, Pose, PoseCell, PoseSpace};
 use hog3d::Wireframe;
 use image::RgbImage;
 use serde::{Deserialize, Serialize};
 
 use crate::boxprior::{box_prior, BoxPriorParams};
-use crate::detector::Detector;
-use crate::energy::Weights;
-use crate::error::Result;
+use crate::energy::{segment_given_pose, ModelKind, PoseTerms, Weights};
+use crate::error::{invalid, Result};
 use crate::frame::{Frame, FrameParams};
-use crate::joint::{joint, JointMethod, JointParams};
+use crate::joint::{joint_from, JointMethod, JointParams, JointResult, JointStart};
+use crate::pose::{search_pose, PoseObjective, PoseParams};
 use crate::shape::CarModel3d;
 
-/// What inference needs: the frame settings, the unary model, the
-/// wireframe and the weights of the model to use (the Volume model's, say).
+/// A trained model: how frames are prepared, the unaries, the 3-D car
+/// model, the detector and the learnt weights of every model kind.
 #[derive(Clone, Debug)]
 pub struct Model {
     /// How frames are prepared.
@@ -26,35 +31,130 @@ pub struct Model {
     pub unary: UnaryModel,
     /// The 3-D car model.
     pub wireframe: Wireframe,
-    /// The energy's weights.
-    pub weights: Weights,
     /// A car detector: its best box restricts the pose searches to the box
     /// prior (`None`: the whole pose space).
     pub detector: Option<Detector>,
+    /// The weights of each model, learnt given the true pose (the
+    /// segmentation experiment; also what joint inference uses).
+    pub weights: BTreeMap<ModelKind, Weights>,
+    /// The pose terms' weights of the Shape and Volume models, learnt
+    /// given the true segmentation (the pose experiment).
+    pub pose_weights: BTreeMap<ModelKind, Weights>,
 }
 
-/// How [`segment_and_estimate`] searches.
+impl Model {
+    /// The weights of a model kind.
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] when the model has none.
+    pub fn weights(&self, kind: ModelKind) -> Result<Weights> {
+        self.weights
+            .get(&kind)
+            .copied()
+            .ok_or_else(|| invalid("model", format!("no weights for {}", kind.name())))
+    }
+
+    /// The pose experiment's weights of a model kind (Shape or Volume).
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] when the model has none.
+    pub fn pose_weights(&self, kind: ModelKind) -> Result<Weights> {
+        self.pose_weights
+            .get(&kind)
+            .copied()
+            .ok_or_else(|| invalid("model", format!("no pose weights for {}", kind.name())))
+    }
+}
+
+/// The wireframe's shape and volume models, built once per image size
+/// (building one computes the model's 3-D hull; a dataset has few sizes).
+/// Shared between threads.
+#[derive(Debug)]
+pub struct CarModels {
+    wireframe: Wireframe,
+    frame: FrameParams,
+    built: Mutex<HashMap<(u32, u32), Arc<CarModel3d>>>,
+}
+
+impl CarModels {
+    /// An empty cache for a wireframe and the frame settings.
+    pub fn new(wireframe: &Wireframe, frame: &FrameParams) -> CarModels {
+        CarModels { wireframe: wireframe.clone(), frame: frame.clone(), built: Mutex::default() }
+    }
+
+    /// The models for a camera (built on first use).
+    ///
+    /// # Errors
+    /// The shape and volume models' errors.
+    pub fn get(&self, camera: Camera) -> Result<Arc<CarModel3d>> {
+        let key = (camera.width(), camera.height());
+        // A poisoned lock only means another thread panicked while
+        // inserting; the map itself is still valid.
+        let mut built = self.built.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some(m) = built.get(&key) {
+            return Ok(m.clone());
+        }
+        let m = Arc::new(CarModel3d::for_frames(&self.wireframe, camera, &self.frame)?);
+        built.insert(key, m.clone());
+        Ok(m)
+    }
+}
+
+/// How the [`Estimator`] searches: the one set of defaults of `infer`,
+/// `eval`'s joint runs and the example.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct EstimateParams {
+pub struct EstimatorParams {
     /// The alternation and its pose searches.
     pub joint: JointParams,
     /// B1, B2 or the alternating minimisation.
     pub method: JointMethod,
+    /// The model whose weights are used (Volume by default).
+    pub kind: ModelKind,
     /// The pose space (the paper's by default).
     pub space: PoseSpace,
     /// How a detection box restricts the searches.
     pub box_prior: BoxPriorParams,
+    /// With [`Given::Nothing`], search inside the box prior of the
+    /// detector's best box (when the model has a detector); otherwise the
+    /// whole pose space.
+    pub use_detector: bool,
 }
 
-impl Default for EstimateParams {
+impl Default for EstimatorParams {
+    /// Alternating minimisation with the Volume model, at most 5 steps,
+    /// each pose search stopped at 3 000 cells, inside the detector's box
+    /// prior: the settings of the evaluation's tables.
     fn default() -> Self {
-        EstimateParams {
-            joint: JointParams::default(),
+        EstimatorParams {
+            joint: JointParams {
+                pose: PoseParams { max_expansions: Some(3000), ..PoseParams::default() },
+                max_iterations: 5,
+                ..JointParams::default()
+            },
             method: JointMethod::Alternating,
+            kind: ModelKind::Volume,
             space: PoseSpace::default(),
             box_prior: BoxPriorParams::default(),
+            use_detector: true,
         }
     }
+}
+
+/// What is known about the image besides its pixels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Given<'a> {
+    /// Nothing: joint inference (inside the detector's box prior, when
+    /// [`EstimatorParams::use_detector`] and the model has a detector).
+    Nothing,
+    /// A car box `[x0, y0, x1, y1]` (pixels, inclusive): joint inference
+    /// inside its box prior.
+    Box([f64; 4]),
+    /// The car's pixel mask (row-major, the image's size): the pose given
+    /// the segmentation, with the pose experiment's weights, inside the
+    /// box prior of the mask's box.
+    Mask(&'a [bool]),
+    /// The pose: the segmentation given it (one graph cut).
+    Pose(Pose),
 }
 
 /// Wall time of each stage, seconds.
@@ -76,67 +176,244 @@ pub struct StageTimes {
     pub total: f64,
 }
 
-/// The result of [`segment_and_estimate`].
+/// The result of [`Estimator::estimate`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct Estimate {
+    /// Car superpixels of the frame.
+    pub labels: Vec<bool>,
     /// Car pixels (row-major, the image's size).
     pub mask: Vec<bool>,
     /// The pose.
     pub pose: Pose,
-    /// `E(X, T)`.
-    pub energy: f64,
-    /// Alternation steps.
+    /// The pose's score `S(T)` given the mask ([`Given::Mask`] only).
+    pub score: Option<f64>,
+    /// `E(X, T)` (not for [`Given::Mask`]).
+    pub energy: Option<f64>,
+    /// Alternation steps (1 for the single-step cases).
     pub iterations: usize,
     /// B&B cells expanded in all.
     pub expanded: u64,
-    /// The detector's best box `[x0, y0, x1, y1]` and score, if a detector
-    /// was given and found one.
-    pub detection: Option<([f64; 4], f64)>,
+    /// The box the searches were restricted by (the detector's best box,
+    /// or the given box, or the mask's box) and the detector's score when
+    /// the detector gave it.
+    pub bbox: Option<([f64; 4], Option<f64>)>,
+    /// The pose cell searched (`None`: the whole space).
+    pub restrict: Option<PoseCell>,
+    /// The frame's camera.
+    pub camera: Camera,
     /// Per-stage timings.
     pub times: StageTimes,
 }
 
-/// Segmentation and pose of the car in `image`: the frame, the detector's
-/// best box (when the model has a detector), then joint inference with
-/// `model`'s weights inside that box's prior.
+/// Segmentation and pose of a car in an image with a trained [`Model`].
 ///
-/// # Errors
-/// Every stage's error, wrapped in [`crate::Error`].
-pub fn segment_and_estimate(
-    image: &RgbImage,
-    model: &Model,
-    params: &EstimateParams,
-) -> Result<Estimate> {
-    let start = Instant::now();
-    let frame = Frame::new(image.clone(), &model.unary, &model.frame)?;
-    let cm = CarModel3d::for_frames(&model.wireframe, frame.camera, &model.frame)?;
-    let t_det = Instant::now();
-    let detection = match &model.detector {
-        Some(d) => d.best(image)?.map(|d| (d.bbox, d.score)),
-        None => None,
-    };
-    let restrict =
-        detection.map(|(b, _)| box_prior(&cm, &params.space, b, &params.box_prior)).transpose()?;
-    let detection_s = if model.detector.is_some() { t_det.elapsed().as_secs_f64() } else { 0.0 };
-    let r =
-        joint(&frame, &cm, &model.weights, params.method, &params.space, restrict, &params.joint)?;
-    let mask = frame.paint(&r.labels)?;
-    let t = frame.timings;
-    Ok(Estimate {
-        mask,
-        pose: r.pose,
-        energy: r.energy,
-        iterations: r.iterations,
-        expanded: r.expanded,
-        detection,
-        times: StageTimes {
+/// # Example
+/// ```no_run
+/// # fn load_model() -> pipeline::Model { unimplemented!() }
+/// use pipeline::{Estimator, EstimatorParams, Given};
+/// let est = Estimator::new(load_model(), EstimatorParams::default())?;
+/// let image = image::RgbImage::new(500, 375);
+/// let e = est.estimate(&image, Given::Nothing)?;
+/// println!("azimuth {:.1}°", e.pose.azimuth.to_degrees());
+/// # Ok::<(), pipeline::Error>(())
+/// ```
+#[derive(Debug)]
+pub struct Estimator {
+    model: Model,
+    params: EstimatorParams,
+    models: CarModels,
+}
+
+impl Estimator {
+    /// An estimator of a model with settings.
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] when the model lacks the weights
+    /// of `params.kind` or has negative ones.
+    pub fn new(model: Model, params: EstimatorParams) -> Result<Estimator> {
+        model.weights(params.kind)?.validate()?;
+        let models = CarModels::new(&model.wireframe, &model.frame);
+        Ok(Estimator { model, params, models })
+    }
+
+    /// The model.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The settings.
+    pub fn params(&self) -> &EstimatorParams {
+        &self.params
+    }
+
+    /// The cache of 3-D car models per camera.
+    pub fn car_models(&self) -> &CarModels {
+        &self.models
+    }
+
+    /// The 3-D car models for a camera (cached).
+    ///
+    /// # Errors
+    /// The shape and volume models' errors.
+    pub fn car_model(&self, camera: Camera) -> Result<Arc<CarModel3d>> {
+        self.models.get(camera)
+    }
+
+    /// Prepares an image (superpixels, unaries, HOG).
+    ///
+    /// # Errors
+    /// The frame's errors.
+    pub fn frame(&self, image: RgbImage) -> Result<Frame> {
+        Frame::new(image, &self.model.unary, &self.model.frame)
+    }
+
+    /// The detector's best box and its score (`None` without a detector
+    /// or without a detection).
+    ///
+    /// # Errors
+    /// The detector's errors.
+    pub fn detect(&self, image: &RgbImage) -> Result<Option<([f64; 4], f64)>> {
+        match &self.model.detector {
+            Some(d) => Ok(d.best(image)?.map(|d| (d.bbox, d.score))),
+            None => Ok(None),
+        }
+    }
+
+    /// The box prior of a box in a frame.
+    ///
+    /// # Errors
+    /// [`box_prior`]'s errors.
+    pub fn prior(&self, frame: &Frame, bbox: [f64; 4]) -> Result<PoseCell> {
+        let cm = self.car_model(frame.camera)?;
+        box_prior(&cm, &self.params.space, bbox, &self.params.box_prior)
+    }
+
+    /// Joint inference on a prepared frame with the weights of `kind` by
+    /// `method` inside `restrict`, reusing `start` as `T⁰` when given (see
+    /// [`crate::no_seg_start`]). The experiments' joint runs call this.
+    ///
+    /// # Errors
+    /// The stages' errors.
+    pub fn joint_on(
+        &self,
+        frame: &Frame,
+        kind: ModelKind,
+        method: JointMethod,
+        restrict: Option<PoseCell>,
+        start: Option<&JointStart>,
+    ) -> Result<JointResult> {
+        let cm = self.car_model(frame.camera)?;
+        let w = self.model.weights(kind)?;
+        joint_from(frame, &cm, &w, method, &self.params.space, restrict, &self.params.joint, start)
+    }
+
+    /// `T⁰` on a prepared frame inside `restrict`: the No-Seg search that
+    /// B2 and the alternation start from.
+    ///
+    /// # Errors
+    /// The search's errors.
+    pub fn start_on(&self, frame: &Frame, restrict: Option<PoseCell>) -> Result<JointStart> {
+        let cm = self.car_model(frame.camera)?;
+        crate::joint::no_seg_start(frame, &cm, &self.params.space, restrict, &self.params.joint)
+    }
+
+    /// Segmentation and pose of the car in `image`, given what is known.
+    ///
+    /// # Errors
+    /// Every stage's error; [`crate::Error::InvalidParameter`] for a mask
+    /// of the wrong size or an empty one, or an invalid pose.
+    pub fn estimate(&self, image: &RgbImage, given: Given<'_>) -> Result<Estimate> {
+        let start = Instant::now();
+        let (w, h) = image.dimensions();
+        if let Given::Mask(m) = given {
+            if m.len() != (w as usize) * (h as usize) {
+                return Err(invalid("mask", format!("{} pixels for a {w}×{h} image", m.len())));
+            }
+        }
+        if let Given::Pose(p) = given {
+            p.validate()?;
+        }
+        let frame = self.frame(image.clone())?;
+        let cm = self.car_model(frame.camera)?;
+        let t_det = Instant::now();
+        let mut det_s = 0.0;
+        let bbox: Option<([f64; 4], Option<f64>)> = match given {
+            Given::Box(b) => Some((b, None)),
+            Given::Nothing if self.params.use_detector && self.model.detector.is_some() => {
+                let d = self.detect(image)?.map(|(b, s)| (b, Some(s)));
+                det_s = t_det.elapsed().as_secs_f64();
+                d
+            }
+            Given::Mask(m) => mask_box(m, w as usize).map(|b| (b, None)),
+            _ => None,
+        };
+        let restrict = bbox.map(|(b, _)| self.prior(&frame, b)).transpose()?;
+        let t = frame.timings;
+        let mut times = StageTimes {
             superpixels: t.superpixels,
             unaries: t.unaries,
             hog: t.hog,
-            detection: detection_s,
-            segmentation: r.seconds[0],
-            pose: r.seconds[1],
-            total: start.elapsed().as_secs_f64(),
-        },
-    })
+            detection: det_s,
+            ..StageTimes::default()
+        };
+        let kind = self.params.kind;
+        let (labels, pose, score, energy, iterations, expanded) = match given {
+            Given::Pose(pose) => {
+                let ts = Instant::now();
+                let terms = PoseTerms::new(&frame, &cm, &pose)?;
+                let (x, e) =
+                    segment_given_pose(&frame, Some(&terms), &self.model.weights(kind)?, None)?;
+                times.segmentation = ts.elapsed().as_secs_f64();
+                (x, pose, None, Some(e), 1, 0)
+            }
+            Given::Mask(m) => {
+                let tp = Instant::now();
+                let labels = frame.majority(m)?;
+                if !labels.iter().any(|&l| l) {
+                    return Err(invalid("mask", "no car pixels"));
+                }
+                let wp = self.model.pose_weights(kind)?;
+                let pp = &self.params.joint.pose;
+                let obj = PoseObjective::new(&frame, &cm, &wp, Some(&labels), pp)?;
+                let (pose, s, expanded) = search_pose(&obj, &self.params.space, pp, restrict)?;
+                times.pose = tp.elapsed().as_secs_f64();
+                (labels, pose, Some(s), None, 1, expanded)
+            }
+            Given::Nothing | Given::Box(_) => {
+                let r = self.joint_on(&frame, kind, self.params.method, restrict, None)?;
+                times.segmentation = r.seconds[0];
+                times.pose = r.seconds[1];
+                (r.labels, r.pose, None, Some(r.energy), r.iterations, r.expanded)
+            }
+        };
+        let mask = frame.paint(&labels)?;
+        times.total = start.elapsed().as_secs_f64();
+        Ok(Estimate {
+            labels,
+            mask,
+            pose,
+            score,
+            energy,
+            iterations,
+            expanded,
+            bbox,
+            restrict,
+            camera: frame.camera,
+            times,
+        })
+    }
+}
+
+/// The inclusive box `[x0, y0, x1, y1]` of a row-major mask `width` pixels
+/// wide (`None` when it is empty).
+pub fn mask_box(mask: &[bool], width: usize) -> Option<[f64; 4]> {
+    let mut b: Option<[usize; 4]> = None;
+    for (i, _) in mask.iter().enumerate().filter(|(_, &m)| m) {
+        let (x, y) = (i % width, i / width);
+        b = Some(match b {
+            None => [x, y, x, y],
+            Some([x0, y0, x1, y1]) => [x0.min(x), y0.min(y), x1.max(x), y1.max(y)],
+        });
+    }
+    b.map(|b| b.map(|v| v as f64))
 }

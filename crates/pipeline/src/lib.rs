@@ -22,8 +22,9 @@
 //!   the leaf grid.
 //! - [`metrics`]: dataset-level I/U.
 //!
-//! - [`segment_and_estimate`]: the one call on an image (frame, then joint
-//!   inference), with per-stage timings.
+//! - [`Estimator`]: the one entry point on an image, `estimate(image,
+//!   Given::Nothing | Box | Mask | Pose)`, with one set of defaults
+//!   ([`EstimatorParams`]) and per-stage timings; [`overlay`] draws results.
 //! - [`metrics`] also holds the pose measures (VOC overlap, detection
 //!   accuracy, VOCap, oriented accuracy, 8-way azimuth).
 //!
@@ -43,13 +44,17 @@ mod frame;
 mod joint;
 mod learn;
 pub mod metrics;
+mod modelfile;
+pub mod overlay;
 mod pose;
 mod shape;
 
 pub use boxprior::{box_prior, model_box, BoxPriorParams};
 pub use energy::{segment_given_pose, ModelKind, PoseTerms, Weights};
 pub use error::{Error, Result};
-pub use estimate::{segment_and_estimate, Estimate, EstimateParams, Model, StageTimes};
+pub use estimate::{
+    mask_box, CarModels, Estimate, Estimator, EstimatorParams, Given, Model, StageTimes,
+};
 pub use frame::{pairwise, superpixels, train_unaries, Frame, FrameParams, FrameTimings};
 pub use joint::{
     joint, joint_from, no_seg_start, JointMethod, JointParams, JointResult, JointStart, Step,
@@ -58,6 +63,7 @@ pub use learn::{
     learn_pose_weights, learn_seg_weights, Labelling, PoseExample, PoseExperiment, SegExample,
     SegExperiment,
 };
+pub use modelfile::{ModelInfo, MODEL_FILES, MODEL_VERSION};
 pub use pose::{
     best_pose, best_pose_by_sectors, refine_pose, search_pose, LeafValue, PoseObjective,
     PoseParams, RefineParams,

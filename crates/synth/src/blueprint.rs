@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use geometry::{MeshFormat, NormalizeParams, Origin, TriMesh};
+use geometry::{MeshFormat, NormaliseParams, Origin, TriMesh};
 use glam::{DVec2, DVec3};
 
 use crate::error::{check_range, Error, Result};
@@ -307,14 +307,14 @@ impl CarModel {
     }
 
     /// Reads an OBJ / OFF / three.js JSON mesh (by extension), brings it
-    /// into the car frame with `normalize` (give a `target_length` for
+    /// into the car frame with `normalise` (give a `target_length` for
     /// meshes not in metres) and makes it a [`CarModel`].
     ///
     /// # Errors
     /// [`Error::Io`] if the file cannot be read, [`Error::Mesh`] if it does
     /// not parse or normalise, [`Error::InvalidParameter`] for an unknown
     /// extension.
-    pub fn load(path: &Path, normalize: &NormalizeParams) -> Result<CarModel> {
+    pub fn load(path: &Path, normalise: &NormaliseParams) -> Result<CarModel> {
         let name = path.display().to_string();
         let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
         let format = MeshFormat::from_extension(ext).ok_or_else(|| Error::InvalidParameter {
@@ -324,7 +324,7 @@ impl CarModel {
         let text = std::fs::read_to_string(path)
             .map_err(|source| Error::Io { path: name.clone(), source })?;
         let mesh = TriMesh::parse(format, &text)
-            .and_then(|m| m.normalized(normalize))
+            .and_then(|m| m.normalised(normalise))
             .map_err(|source| Error::Mesh { path: name, source })?;
         CarModel::from_mesh(mesh)
     }
@@ -528,7 +528,7 @@ fn build(p: &CarParams) -> Result<CarModel> {
     }
     let mesh = TriMesh::new(b.vertices, b.triangles)
         .and_then(|m| {
-            m.normalized(&NormalizeParams { origin: Origin::SurfaceCentroid, ..Default::default() })
+            m.normalised(&NormaliseParams { origin: Origin::SurfaceCentroid, ..Default::default() })
         })
         .map_err(|e| Error::InvalidParameter { what: "car mesh", message: e.to_string() })?;
     let ground_z = mesh.bounding_box().0.z;

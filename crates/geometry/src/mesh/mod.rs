@@ -108,7 +108,7 @@ pub enum Origin {
 /// How to bring a mesh into the object frame of `docs/conventions.md`
 /// (x = length with the front at +x, y = left, z = up, metres).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct NormalizeParams {
+pub struct NormaliseParams {
     /// The input axis pointing to the car's front; becomes +x.
     pub front: SignedAxis,
     /// The input axis pointing up; becomes +z. (+y is then z × x.)
@@ -119,10 +119,10 @@ pub struct NormalizeParams {
     pub origin: Origin,
 }
 
-impl Default for NormalizeParams {
+impl Default for NormaliseParams {
     /// Axes unchanged, scale unchanged, origin at the surface centroid.
     fn default() -> Self {
-        NormalizeParams {
+        NormaliseParams {
             front: SignedAxis::PosX,
             up: SignedAxis::PosZ,
             target_length: None,
@@ -277,7 +277,7 @@ impl TriMesh {
     /// [`Error::InvalidParameter`] if `front` and `up` share an axis, the
     /// target length is not positive and finite, or the mesh has no extent
     /// along its length.
-    pub fn normalized(&self, params: &NormalizeParams) -> Result<TriMesh> {
+    pub fn normalised(&self, params: &NormaliseParams) -> Result<TriMesh> {
         if params.front.base() == params.up.base() {
             return Err(Error::InvalidParameter {
                 what: "normalisation axes".into(),

@@ -1,7 +1,7 @@
 //! Mesh parsers: valid documents, round trips, typed errors, and no panic on
 //! mangled input.
 
-use geometry::{Error, MeshFormat, NormalizeParams, Origin, SignedAxis, TriMesh};
+use geometry::{Error, MeshFormat, NormaliseParams, Origin, SignedAxis, TriMesh};
 use glam::DVec3;
 
 const CUBE_OBJ: &str = "\
@@ -164,13 +164,13 @@ fn normalisation_of_a_y_down_z_length_mesh() {
         [1, 7, 3],
     ];
     let m = TriMesh::new(v, faces.to_vec()).unwrap();
-    let p = NormalizeParams {
+    let p = NormaliseParams {
         front: SignedAxis::NegZ,
         up: SignedAxis::NegY,
         target_length: Some(4.6),
         origin: Origin::BoxCentre,
     };
-    let n = m.normalized(&p).unwrap();
+    let n = m.normalised(&p).unwrap();
     let (lo, hi) = n.bounding_box();
     let ext = hi - lo;
     assert!((ext.x - 4.6).abs() < 1e-12 && (ext.y - 2.3).abs() < 1e-12);
@@ -179,10 +179,10 @@ fn normalisation_of_a_y_down_z_length_mesh() {
     // The input's front (z = −2) is now at +x; the input's top (y = 4) at +z.
     let front = n.vertices()[0];
     assert!(front.x > 0.0 && front.z < 0.0, "vertex 0 is at the front bottom: {front}");
-    let bad = NormalizeParams { front: SignedAxis::PosX, up: SignedAxis::NegX, ..p };
-    assert!(m.normalized(&bad).is_err());
-    let bad = NormalizeParams { target_length: Some(f64::NAN), ..p };
-    assert!(m.normalized(&bad).is_err());
+    let bad = NormaliseParams { front: SignedAxis::PosX, up: SignedAxis::NegX, ..p };
+    assert!(m.normalised(&bad).is_err());
+    let bad = NormaliseParams { target_length: Some(f64::NAN), ..p };
+    assert!(m.normalised(&bad).is_err());
 }
 
 /// A tiny deterministic generator for the mutation test.

@@ -2,7 +2,7 @@
 //! loaders and errors.
 #![allow(clippy::unwrap_used)]
 
-use geometry::{Camera, NormalizeParams, Pose, SignedAxis};
+use geometry::{Camera, NormaliseParams, Pose, SignedAxis};
 use glam::{DVec2, DVec3};
 use synth::raster::{Tri, NO_OWNER};
 use synth::{
@@ -254,11 +254,11 @@ fn meshes_load_normalised_and_render() {
     let m = geometry::TriMesh::new(verts, car.mesh.triangles().to_vec()).unwrap();
     let path = dir.join("car.obj");
     std::fs::write(&path, m.to_obj_string()).unwrap();
-    let norm = NormalizeParams {
+    let norm = NormaliseParams {
         front: SignedAxis::PosZ,
         up: SignedAxis::NegY,
         target_length: Some(4.6),
-        ..NormalizeParams::default()
+        ..NormaliseParams::default()
     };
     let loaded = CarModel::load(&path, &norm).unwrap();
     let (lo, hi) = loaded.mesh.bounding_box();

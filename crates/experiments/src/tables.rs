@@ -1,0 +1,318 @@
+//! The tables of the paper's experiments, computed from per-image records.
+//! Their serde form is the `metrics.json` layout (the keys users and the
+//! report read).
+
+use std::collections::BTreeMap;
+
+use pipeline::metrics::{average_precision, detection_accuracy, oriented_accuracy, Iou, IouCounts};
+use serde::Serialize;
+
+use crate::run::{ImageRecord, JointRecord, PoseRecord, ViewRecord};
+use crate::spec::{azimuth8_key, AZIMUTH8_RUNS};
+
+/// The IoU thresholds of the detection tables.
+pub const THRESHOLDS: [f64; 5] = [0.1, 0.3, 0.5, 0.7, 0.9];
+
+/// Points of the curves over the IoU threshold (0, 0.05, …, 1).
+pub const CURVE_POINTS: usize = 21;
+
+/// A value at each of [`THRESHOLDS`], keyed `"0.1"`, `"0.3"`, ….
+pub type AtThresholds = BTreeMap<String, f64>;
+
+fn at_thresholds(f: impl Fn(f64) -> f64) -> AtThresholds {
+    THRESHOLDS.iter().map(|&t| (format!("{t}"), f(t))).collect()
+}
+
+/// The value at threshold `t` of a table made by [`THRESHOLDS`].
+pub fn at(values: &AtThresholds, t: f64) -> Option<f64> {
+    values.get(&format!("{t}")).copied()
+}
+
+fn curve(f: impl Fn(f64) -> f64) -> Vec<f64> {
+    (0..CURVE_POINTS).map(|k| f(k as f64 / (CURVE_POINTS - 1) as f64)).collect()
+}
+
+/// The median (upper median for even counts: the element at `n / 2` of
+/// the sorted values); NaN for none.
+pub fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v[v.len() / 2]
+    }
+}
+
+/// Table 1: I/U of each run, by key.
+pub type SegTable = BTreeMap<String, Iou>;
+
+/// A row of Table 4 (and the curves of Fig. 6).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PoseRow {
+    /// Images.
+    pub images: usize,
+    /// Per cent with box overlap ≥ 0.5 and azimuth error < 20°.
+    pub oriented_accuracy: f64,
+    /// Median azimuth error, degrees.
+    pub azimuth_median_error_deg: f64,
+    /// Detection accuracy (%) at each threshold.
+    pub detection_accuracy: AtThresholds,
+    /// VOC AP (%) at each threshold.
+    pub ap: AtThresholds,
+    /// Detection accuracy over thresholds 0, 0.05, …, 1.
+    pub detection_accuracy_curve: Vec<f64>,
+    /// AP over thresholds 0, 0.05, …, 1.
+    pub ap_curve: Vec<f64>,
+    /// Median cells expanded.
+    pub expanded_median: f64,
+}
+
+/// The detector's own best box, as a row beside Table 4.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct DetectorRow {
+    /// Images.
+    pub images: usize,
+    /// Detection accuracy (%) at each threshold.
+    pub detection_accuracy: AtThresholds,
+    /// VOC AP (%) at each threshold.
+    pub ap: AtThresholds,
+}
+
+/// Table 4: each pose run by key, and the detector's row (`status` says
+/// why the experiment did not run, if it did not).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct PoseTable {
+    /// The runs.
+    #[serde(flatten)]
+    pub runs: BTreeMap<String, PoseRow>,
+    /// The detector's best box.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub detector: Option<DetectorRow>,
+    /// Why there are no rows.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub status: Option<String>,
+}
+
+/// Table 3: per cent of views whose 8-way azimuth class is right, by key.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Azimuth8Table {
+    /// The runs.
+    #[serde(flatten)]
+    pub runs: BTreeMap<String, f64>,
+    /// Views evaluated.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub images: Option<usize>,
+    /// Views chosen in all (over every shard).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub chosen: Option<usize>,
+    /// Why there are no rows.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub status: Option<String>,
+}
+
+/// A row of Table 5.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct JointRow {
+    /// Images.
+    pub images: usize,
+    /// Background I/U (%).
+    pub bg: f64,
+    /// Car I/U (%).
+    pub car: f64,
+    /// Their mean.
+    pub mean: f64,
+    /// Detection accuracy at 0.5 (%).
+    pub detection: f64,
+    /// Oriented accuracy (%).
+    pub oriented: f64,
+    /// Mean alternation steps.
+    pub iterations_mean: f64,
+    /// Median cells expanded.
+    pub expanded_median: f64,
+}
+
+/// Table 5: each joint run by key.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct JointTable {
+    /// The runs.
+    #[serde(flatten)]
+    pub runs: BTreeMap<String, JointRow>,
+    /// Why there are no rows.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub status: Option<String>,
+}
+
+/// Every table of an evaluation.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Tables {
+    /// Table 1.
+    pub seg_given_gt_pose: SegTable,
+    /// Table 4 and Fig. 6.
+    pub pose_given_gt_seg: PoseTable,
+    /// Table 3.
+    pub azimuth8: Azimuth8Table,
+    /// Table 5.
+    pub joint: JointTable,
+}
+
+/// The runs of `key` across images, in image order.
+fn runs_of<'a, T>(
+    images: &[&'a ImageRecord],
+    key: &str,
+    get: impl Fn(&'a ImageRecord) -> &'a BTreeMap<String, T>,
+) -> Vec<&'a T> {
+    images.iter().filter_map(|r| get(r).get(key)).collect()
+}
+
+fn pose_row(runs: &[&PoseRecord]) -> PoseRow {
+    let ovs: Vec<f64> = runs.iter().map(|p| p.overlap).collect();
+    let dets: Vec<(f64, f64, bool)> = runs.iter().map(|p| (p.score, p.overlap, false)).collect();
+    let n = runs.len();
+    PoseRow {
+        images: n,
+        oriented_accuracy: oriented_accuracy(
+            &runs.iter().map(|p| (p.overlap, p.azimuth_error_deg)).collect::<Vec<_>>(),
+        ),
+        azimuth_median_error_deg: median(runs.iter().map(|p| p.azimuth_error_deg).collect()),
+        detection_accuracy: at_thresholds(|t| detection_accuracy(&ovs, t)),
+        ap: at_thresholds(|t| average_precision(&dets, n, t)),
+        detection_accuracy_curve: curve(|t| detection_accuracy(&ovs, t)),
+        ap_curve: curve(|t| average_precision(&dets, n, t)),
+        expanded_median: median(runs.iter().map(|p| p.expanded as f64).collect()),
+    }
+}
+
+fn joint_row(runs: &[&JointRecord]) -> JointRow {
+    let mut c = IouCounts::default();
+    for r in runs {
+        c.merge(&r.counts);
+    }
+    let iou = c.iou();
+    let ovs: Vec<f64> = runs.iter().map(|p| p.overlap).collect();
+    JointRow {
+        images: runs.len(),
+        bg: iou.bg,
+        car: iou.car,
+        mean: iou.mean,
+        detection: detection_accuracy(&ovs, 0.5),
+        oriented: oriented_accuracy(
+            &runs.iter().map(|p| (p.overlap, p.azimuth_error_deg)).collect::<Vec<_>>(),
+        ),
+        iterations_mean: runs.iter().map(|p| p.iterations as f64).sum::<f64>() / runs.len() as f64,
+        expanded_median: median(runs.iter().map(|p| p.expanded as f64).collect()),
+    }
+}
+
+/// The tables from the records (in any order; they are sorted by index).
+/// `views_total` is the number of Table 3 views chosen over all shards.
+pub fn summarize(images: &[ImageRecord], views: &[ViewRecord], views_total: usize) -> Tables {
+    let mut sorted: Vec<&ImageRecord> = images.iter().collect();
+    sorted.sort_by_key(|r| r.index);
+    let mut seg: BTreeMap<String, IouCounts> = BTreeMap::new();
+    for r in &sorted {
+        for (k, c) in &r.seg {
+            seg.entry(k.clone()).or_default().merge(c);
+        }
+    }
+    let seg_given_gt_pose = seg.iter().map(|(k, c)| (k.clone(), c.iou())).collect();
+    // Experiment 2.
+    let pose_images: Vec<&ImageRecord> =
+        sorted.iter().copied().filter(|r| !r.pose.is_empty()).collect();
+    let mut pose = PoseTable::default();
+    if let Some(first) = pose_images.first() {
+        for key in first.pose.keys() {
+            pose.runs.insert(key.clone(), pose_row(&runs_of(&pose_images, key, |r| &r.pose)));
+        }
+        let dets: Vec<(f64, f64, bool)> = pose_images
+            .iter()
+            .filter_map(|r| r.detection.map(|d| (d.score, d.overlap, false)))
+            .collect();
+        let ovs: Vec<f64> =
+            pose_images.iter().map(|r| r.detection.map_or(0.0, |d| d.overlap)).collect();
+        let n = pose_images.len();
+        pose.detector = Some(DetectorRow {
+            images: n,
+            detection_accuracy: at_thresholds(|t| detection_accuracy(&ovs, t)),
+            ap: at_thresholds(|t| average_precision(&dets, n, t)),
+        });
+    } else {
+        pose.status = Some("not run (--pose-images 0)".into());
+    }
+    // Experiment 3.
+    let joint_images: Vec<&ImageRecord> =
+        sorted.iter().copied().filter(|r| !r.joint.is_empty()).collect();
+    let mut joint = JointTable::default();
+    if let Some(first) = joint_images.first() {
+        for key in first.joint.keys() {
+            joint.runs.insert(key.clone(), joint_row(&runs_of(&joint_images, key, |r| &r.joint)));
+        }
+    } else {
+        joint.status = Some("not run (--joint-images 0)".into());
+    }
+    // Table 3.
+    let mut azimuth8 = Azimuth8Table::default();
+    if views.is_empty() {
+        azimuth8.status = Some("not run (no 3DObject-layout set, or --azimuth8-images 0)".into());
+    } else {
+        for model in AZIMUTH8_RUNS {
+            let key = azimuth8_key(model);
+            let ok = views.iter().filter(|v| v.found.get(&key) == Some(&v.label)).count();
+            azimuth8.runs.insert(key, 100.0 * ok as f64 / views.len() as f64);
+        }
+        azimuth8.images = Some(views.len());
+        azimuth8.chosen = Some(views_total);
+    }
+    Tables { seg_given_gt_pose, pose_given_gt_seg: pose, azimuth8, joint }
+}
+
+/// Medians of the records' times, for the report.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Timing {
+    /// Median seconds of each pose run (`pose_<key>_s_median`) and joint
+    /// run (`joint_<key>_s_median`).
+    pub runs: BTreeMap<String, f64>,
+    /// Seconds to prepare a frame.
+    pub per_image_frame_s: f64,
+    /// Median seconds of a pose search (all runs).
+    pub pose_search_s_median: f64,
+    /// Median cells of a pose search (all runs).
+    pub pose_search_expanded_median: f64,
+    /// Median seconds of a joint run (all runs).
+    pub joint_run_s_median: f64,
+    /// Shards merged.
+    pub shards: usize,
+    /// Seconds of each shard.
+    pub shard_seconds: Vec<f64>,
+    /// Seconds in all.
+    pub total_s: f64,
+}
+
+impl Timing {
+    /// The medians of the records (shards and totals left to the caller).
+    pub fn of(images: &[ImageRecord]) -> Timing {
+        let mut runs = BTreeMap::new();
+        if let Some(first) = images.iter().find(|r| !r.pose.is_empty()) {
+            for name in first.pose.keys() {
+                let v = images.iter().filter_map(|r| r.pose.get(name)).map(|p| p.seconds);
+                runs.insert(format!("pose_{name}_s_median"), median(v.collect()));
+            }
+        }
+        if let Some(first) = images.iter().find(|r| !r.joint.is_empty()) {
+            for name in first.joint.keys() {
+                let v = images.iter().filter_map(|r| r.joint.get(name)).map(|p| p.seconds);
+                runs.insert(format!("joint_{name}_s_median"), median(v.collect()));
+            }
+        }
+        let pose = || images.iter().flat_map(|r| r.pose.values());
+        Timing {
+            runs,
+            per_image_frame_s: median(images.iter().map(|r| r.frame_seconds).collect()),
+            pose_search_s_median: median(pose().map(|p| p.seconds).collect()),
+            pose_search_expanded_median: median(pose().map(|p| p.expanded as f64).collect()),
+            joint_run_s_median: median(
+                images.iter().flat_map(|r| r.joint.values().map(|p| p.seconds)).collect(),
+            ),
+            ..Timing::default()
+        }
+    }
+}

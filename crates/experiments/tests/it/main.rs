@@ -1,0 +1,147 @@
+//! Integration tests of the experiments: the tables of hand-built records
+//! with known answers, the run specs' keys, and the three experiments on a
+//! small rendered scene end to end.
+#![allow(clippy::unwrap_used)]
+
+use std::collections::BTreeMap;
+
+use experiments::{
+    at, median, summarize, DetectionRecord, ImageRecord, JointRecord, PoseRecord, ViewRecord,
+    JOINT_RUNS, POSE_RUNS, SEG_RUNS,
+};
+use pipeline::metrics::IouCounts;
+
+fn pose_record(overlap: f64, azimuth_error_deg: f64, score: f64, expanded: u64) -> PoseRecord {
+    PoseRecord { azimuth_deg: 0.0, overlap, azimuth_error_deg, score, expanded, seconds: 0.1 }
+}
+
+/// Four images whose Table 4 and Table 5 figures are worked out by hand.
+fn records() -> Vec<ImageRecord> {
+    let runs = [
+        (0.6, 10.0, 4.0, 10u64),
+        (0.4, 5.0, 3.0, 20),
+        (0.8, 25.0, 2.0, 30),
+        (0.55, 19.99, 1.0, 40),
+    ];
+    runs.iter()
+        .enumerate()
+        .map(|(i, &(ov, err, score, cells))| {
+            let mut r = ImageRecord { index: i, id: format!("img{i}"), ..ImageRecord::default() };
+            r.seg.insert(
+                "volume".into(),
+                IouCounts { intersection: [100, 10 * i as u64], union: [110, 20 * i as u64 + 5] },
+            );
+            r.pose.insert("volume".into(), pose_record(ov, err, score, cells));
+            r.detection = Some(DetectionRecord { bbox: [0.0; 4], score, overlap: ov });
+            r.joint.insert(
+                "am_volume".into(),
+                JointRecord {
+                    counts: IouCounts { intersection: [50, 5], union: [60, 10] },
+                    overlap: ov,
+                    azimuth_error_deg: err,
+                    energy: -1.0,
+                    iterations: i + 1,
+                    expanded: cells,
+                    seconds: 1.0,
+                },
+            );
+            r
+        })
+        .collect()
+}
+
+#[test]
+fn the_tables_of_hand_built_records_are_the_worked_answers() {
+    let mut images = records();
+    // The order of the records does not matter.
+    images.reverse();
+    let views = vec![
+        ViewRecord { index: 0, label: 2, found: BTreeMap::from([("volume".into(), 2)]) },
+        ViewRecord { index: 1, label: 3, found: BTreeMap::from([("volume".into(), 4)]) },
+    ];
+    let t = summarize(&images, &views, 5);
+    // Table 1: pooled counts, 0+10+20+30 over 5+25+45+65.
+    let car = t.seg_given_gt_pose["volume"].car;
+    assert!((car - 100.0 * 60.0 / 140.0).abs() < 1e-12, "{car}");
+    // Table 4: detection accuracy @0.5 counts overlaps ≥ 0.5 (3 of 4);
+    // oriented needs overlap > 0.5 and an error < 20° (images 0 and 3).
+    let v = &t.pose_given_gt_seg.runs["volume"];
+    assert_eq!(v.images, 4);
+    assert_eq!(at(&v.detection_accuracy, 0.5), Some(75.0));
+    assert_eq!(v.oriented_accuracy, 50.0);
+    // AP @0.5 by confidence 4 (TP), 3 (FP), 2 (TP), 1 (TP) of 4 cars:
+    // 0.25·1 + 0.25·0.75 + 0.25·0.75 = 0.625.
+    assert!((at(&v.ap, 0.5).unwrap() - 62.5).abs() < 1e-9);
+    // Medians of even counts are upper medians.
+    assert_eq!(v.azimuth_median_error_deg, 19.99);
+    assert_eq!(v.expanded_median, 30.0);
+    assert_eq!(v.detection_accuracy_curve.len(), experiments::CURVE_POINTS);
+    assert_eq!(v.detection_accuracy_curve[0], 100.0);
+    let d = t.pose_given_gt_seg.detector.as_ref().unwrap();
+    assert_eq!(at(&d.detection_accuracy, 0.5), Some(75.0));
+    // Table 5.
+    let j = &t.joint.runs["am_volume"];
+    assert_eq!((j.images, j.car, j.detection, j.oriented), (4, 50.0, 75.0, 50.0));
+    assert_eq!(j.iterations_mean, 2.5);
+    // Table 3: one of two views in the right class.
+    assert_eq!(t.azimuth8.runs["volume"], 50.0);
+    assert_eq!((t.azimuth8.images, t.azimuth8.chosen), (Some(2), Some(5)));
+    assert!(median(vec![]).is_nan());
+}
+
+#[test]
+fn tables_of_experiments_that_did_not_run_say_so() {
+    let mut images = records();
+    for r in &mut images {
+        r.pose.clear();
+        r.joint.clear();
+    }
+    let t = summarize(&images, &[], 0);
+    assert!(t.pose_given_gt_seg.runs.is_empty() && t.pose_given_gt_seg.status.is_some());
+    assert!(t.joint.runs.is_empty() && t.joint.status.is_some());
+    assert!(t.azimuth8.status.is_some());
+    // The serde form is the metrics.json layout: a status key, no rows.
+    let v = serde_json::to_value(&t).unwrap();
+    assert!(v["pose_given_gt_seg"]["status"].is_string());
+    assert!(v["pose_given_gt_seg"].get("detector").is_none());
+}
+
+#[test]
+fn the_metrics_layout_keeps_its_keys() {
+    let t = summarize(&records(), &[], 0);
+    let v = serde_json::to_value(&t).unwrap();
+    let volume = &v["pose_given_gt_seg"]["volume"];
+    for k in [
+        "images",
+        "oriented_accuracy",
+        "azimuth_median_error_deg",
+        "detection_accuracy",
+        "ap",
+        "detection_accuracy_curve",
+        "ap_curve",
+        "expanded_median",
+    ] {
+        assert!(volume.get(k).is_some(), "pose row lacks {k}");
+    }
+    assert_eq!(volume["detection_accuracy"]["0.5"], 75.0);
+    assert!(v["pose_given_gt_seg"]["detector"]["ap"]["0.9"].is_number());
+    assert!(v["seg_given_gt_pose"]["volume"]["mean"].is_number());
+    assert!(v["joint"]["am_volume"]["iterations_mean"].is_number());
+}
+
+#[test]
+fn run_keys_are_the_paper_tables_rows() {
+    let keys: Vec<String> = POSE_RUNS.iter().map(|r| r.key()).collect();
+    assert_eq!(keys, ["no_seg", "shape", "volume", "no_seg_box", "shape_box", "volume_box"]);
+    let keys: Vec<String> = JOINT_RUNS.iter().map(|r| r.key()).collect();
+    assert_eq!(keys, ["b1_shape", "b1_volume", "b2_shape", "b2_volume", "am_shape", "am_volume"]);
+    let keys: Vec<&str> = SEG_RUNS.iter().map(|r| r.key()).collect();
+    assert_eq!(keys, ["unary", "unary_pairwise", "projected_wireframe", "shape", "volume"]);
+    let exact =
+        experiments::PoseRunSpec { leaf: Some(pipeline::LeafValue::CentreScore), ..POSE_RUNS[5] };
+    assert_eq!(exact.key(), "volume_box_exact");
+    assert_eq!(exact.paper_oriented(), None);
+    assert_eq!(POSE_RUNS[5].paper_oriented(), Some(28.31));
+}
+
+mod end_to_end;

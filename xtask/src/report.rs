@@ -1,0 +1,289 @@
+//! Rendering of an evaluation from its typed tables: `metrics.json`,
+//! `report.md` (the paper's tables with its numbers beside ours), the
+//! curves of Fig. 6 as PNG, `index.html` (the report through a Markdown
+//! renderer) and the overlays.
+
+use std::path::Path;
+use std::time::Instant;
+
+use datasets::Sample;
+use experiments::{
+    at, paper_table1, paper_table3, summarize, BoxPrior, ImageRecord, PoseModel, PoseRunSpec,
+    SegRun, Tables, Timing, ViewRecord, AZIMUTH8_RUNS, JOINT_RUNS, PAPER_UP_CAR, POSE_RUNS,
+    SEG_RUNS,
+};
+use image::RgbImage;
+use pipeline::overlay::{
+    draw_pixels, side_by_side, tinted, wireframe_pixels, BLUE, GREEN, RED, YELLOW,
+};
+use pipeline::Estimator;
+use serde::Serialize;
+
+use crate::common::{write_atomic, write_png, Result};
+use crate::eval::{Context, Counts, LeafArg, ModelSummary, Partial, Settings};
+
+/// `metrics.json`.
+#[derive(Serialize)]
+struct Metrics<'a> {
+    #[serde(flatten)]
+    tables: &'a Tables,
+    timing: Timing,
+    counts: &'a Counts,
+    data: &'a str,
+    model: &'a ModelSummary,
+    settings: &'a Settings,
+}
+
+/// The four-panel overlay of a validation image: the image, the true
+/// mask, the Volume model's segmentation given the true pose, and the
+/// projected volume with the visible wireframe at the true pose.
+pub(crate) fn overlay(
+    est: &Estimator,
+    s: &Sample,
+    camera: geometry::Camera,
+    volume_mask: &[bool],
+    hull: &[bool],
+) -> Result<RgbImage> {
+    let (w, h) = s.image.dimensions();
+    let e = |e: pipeline::Error| format!("{}: overlay: {e}", s.id);
+    let cm = est.car_model(camera).map_err(e)?;
+    let mut volume = tinted(&s.image, hull, BLUE, true).map_err(e)?;
+    draw_pixels(&mut volume, &wireframe_pixels(&cm, &s.pose, w, h), YELLOW);
+    side_by_side(&[
+        s.image.clone(),
+        tinted(&s.image, &s.mask, RED, true).map_err(e)?,
+        tinted(&s.image, volume_mask, GREEN, true).map_err(e)?,
+        volume,
+    ])
+    .map_err(e)
+}
+
+/// The colour of a pose run in the plots: grey No-Seg, blue Shape, red
+/// Volume; paler inside the box prior.
+fn colour(run: &PoseRunSpec) -> [u8; 3] {
+    match (run.model, run.prior) {
+        (PoseModel::NoSeg, BoxPrior::Whole) => [140, 140, 140],
+        (PoseModel::Shape, BoxPrior::Whole) => [40, 90, 220],
+        (PoseModel::Volume, BoxPrior::Whole) => [220, 40, 40],
+        (PoseModel::NoSeg, BoxPrior::Detector) => [200, 200, 200],
+        (PoseModel::Shape, BoxPrior::Detector) => [140, 180, 250],
+        (PoseModel::Volume, BoxPrior::Detector) => [250, 150, 150],
+    }
+}
+
+fn or_dash(v: Option<f64>, digits: usize) -> String {
+    match v {
+        Some(x) if x.is_finite() => format!("{x:.digits$}"),
+        _ => "—".into(),
+    }
+}
+
+/// `report.md` from the tables.
+fn markdown(
+    t: &Tables,
+    timing: &Timing,
+    images: usize,
+    fp: &Settings,
+    overlays: &[String],
+) -> String {
+    let mut md = String::from("# Evaluation report\n\n");
+    md += &format!("Data: {}, {images} validation images. Model: `{}`.\n\n", fp.data, fp.model);
+    md += "## Table 1 — segmentation given the ground-truth pose (I/U, %)\n\n";
+    md += "| model | Bg. | Car | Mean | paper Bg. | paper Car | paper Mean |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: |\n";
+    for run in SEG_RUNS {
+        let ours = match t.seg_given_gt_pose.get(run.key()) {
+            Some(r) => format!("{:.1} | {:.1} | {:.1}", r.bg, r.car, r.mean),
+            None => "— | — | —".into(),
+        };
+        let theirs = match (paper_table1(run), run) {
+            (Some(p), _) => format!("{:.2} | {:.2} | {:.2}", p[0], p[1], p[2]),
+            (None, SegRun::Model(pipeline::ModelKind::UnaryPairwise)) => {
+                format!("— | {PAPER_UP_CAR:.1} | —")
+            }
+            (None, _) => "— | — | —".into(),
+        };
+        md += &format!("| {} | {ours} | {theirs} |\n", run.key());
+    }
+    md += "\nThe paper's values are on VOC 2011 with SBD masks; ours on the data above, so only the orderings compare. \
+           Paper values shown as — are not in the sources this project has.\n\n";
+    md += "## Table 4 / Fig. 6 — pose given the ground-truth segmentation\n\n";
+    let pose = &t.pose_given_gt_seg;
+    if pose.status.is_none() {
+        let leaf = match fp.leaf_value {
+            LeafArg::Pooled => "a branch and bound whose leaves are worth their shape bound plus their exact volume terms",
+            LeafArg::Exact => "a branch and bound whose leaves are worth their centre's exact score (the grid's optimum)",
+            LeafArg::Bound => "the paper's (a leaf is worth its bound)",
+        };
+        let n = pose.runs.values().next().map_or(0, |r| r.images);
+        md += &format!(
+            "First {n} validation images; every search is {leaf}, {} cells at most{}. \
+             `_box` rows search inside the box prior of the built-in detector's best box (our stand-in for the paper's DPM). \
+             Shape and Volume use the pose experiment's learnt weights.\n\n",
+            fp.max_expansions,
+            if fp.refine {
+                ", run once per 45° azimuth sector, the best answer by exact score after a local refinement kept"
+            } else {
+                ""
+            }
+        );
+        md += "| model | det. acc. @0.5 | AP @0.5 | oriented acc. | median azimuth error (°) | median cells | paper oriented acc. |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: |\n";
+        for run in POSE_RUNS {
+            let key = run.key();
+            let Some(r) = pose.runs.get(&key) else { continue };
+            md += &format!(
+                "| {key} | {} | {} | {:.1} | {:.1} | {:.0} | {} |\n",
+                or_dash(at(&r.detection_accuracy, 0.5), 1),
+                or_dash(at(&r.ap, 0.5), 1),
+                r.oriented_accuracy,
+                r.azimuth_median_error_deg,
+                r.expanded_median,
+                or_dash(run.paper_oriented(), 2),
+            );
+        }
+        if let Some(d) = &pose.detector {
+            md += &format!(
+                "\nThe detector's own best box: detection accuracy @0.5 {}, AP @0.5 {}.\n\n",
+                or_dash(at(&d.detection_accuracy, 0.5), 1),
+                or_dash(at(&d.ap, 0.5), 1)
+            );
+        }
+        md += "![detection accuracy over IoU thresholds](detection_accuracy.png) ![AP over IoU thresholds](ap.png)\n\n\
+               *Left: detection accuracy, right: AP (%, y, 0–100) over the IoU threshold (x, 0–1): grey No-Seg, blue Shape, red Volume; \
+               the paler colour of each is its box-prior variant (the paper's Fig. 6).*\n\n";
+    } else {
+        md += "Not run (`--pose-images N`).\n\n";
+    }
+    md += "## Table 3 — 8-way azimuth on the 3DObject-layout set (%)\n\n";
+    let a = &t.azimuth8;
+    if let Some(views) = a.images {
+        md += &format!(
+            "{views} views spread over the set; the pose given the view's mask, searched inside the box prior of the mask's box, at most {} cells.\n\n",
+            fp.max_expansions
+        );
+        md += "| model | ours | paper |\n| --- | ---: | ---: |\n";
+        for model in AZIMUTH8_RUNS {
+            let key = experiments::azimuth8_key(model);
+            md += &format!(
+                "| {key} | {} | {:.2} |\n",
+                or_dash(a.runs.get(&key).copied(), 1),
+                paper_table3(model)
+            );
+        }
+        md += "\n";
+    } else {
+        md += "Not run (no 3DObject-layout set beside the data, or `--azimuth8-images 0`).\n\n";
+    }
+    md += "## Table 5 — joint inference\n\n";
+    let j = &t.joint;
+    if j.status.is_none() {
+        let n = j.runs.values().next().map_or(0, |r| r.images);
+        md += &format!(
+            "First {n} validation images; B1: the pose given the Unary+Pairwise segmentation; B2: the segmentation given the No-Seg pose; \
+             AM: alternating minimisation from both (at most {} steps); every search inside the box prior of the detector's best box. Detection: projected box I/U ≥ 0.5; oriented: and azimuth error < 20°.\n\n",
+            fp.joint_iterations
+        );
+        md += "| run | Bg. | Car | Mean | detection | oriented | steps | median s |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n";
+        for run in JOINT_RUNS {
+            let key = run.key();
+            let Some(r) = j.runs.get(&key) else { continue };
+            md += &format!(
+                "| {key} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {} |\n",
+                r.bg,
+                r.car,
+                r.mean,
+                r.detection,
+                r.oriented,
+                r.iterations_mean,
+                or_dash(timing.runs.get(&format!("joint_{key}_s_median")).copied(), 1)
+            );
+        }
+        md += "\n";
+    } else {
+        md += "Not run (`--joint-images N`).\n\n";
+    }
+    md += &format!(
+        "## Timing\n\nFrames (superpixels, unaries, HOG, pose terms): {:.2} s per image; pose search: median {:.2} s; \
+         {} shard(s); total {:.1} s.\n\n",
+        timing.per_image_frame_s, timing.pose_search_s_median, timing.shards, timing.total_s
+    );
+    md += "## Overlays\n\nimage | ground truth | Volume model given the true pose | projected volume and wireframe at the true pose\n\n";
+    for f in overlays {
+        md += &format!("![{f}]({f})\n\n");
+    }
+    md
+}
+
+/// `index.html`: the report rendered by a Markdown engine (tables on).
+fn html(md: &str) -> String {
+    let parser = pulldown_cmark::Parser::new_ext(md, pulldown_cmark::Options::ENABLE_TABLES);
+    let mut body = String::new();
+    pulldown_cmark::html::push_html(&mut body, parser);
+    format!(
+        "<!doctype html><meta charset=\"utf-8\"><title>carseg3d evaluation</title>\
+         <style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto}}table{{border-collapse:collapse}}\
+         td,th{{border:1px solid #ccc;padding:4px 8px;text-align:right}}img{{max-width:100%}}</style>\n{body}"
+    )
+}
+
+/// Writes `metrics.json`, `report.md`, the plots and `index.html` from the
+/// records of all slices, and prints the summary line.
+pub(crate) fn write(out: &Path, parts: &[Partial], ctx: &Context, start: Instant) -> Result<()> {
+    let mut images: Vec<ImageRecord> =
+        parts.iter().flat_map(|p| p.images.iter().cloned()).collect();
+    images.sort_by_key(|r| r.index);
+    let mut views: Vec<ViewRecord> = parts.iter().flat_map(|p| p.views.iter().cloned()).collect();
+    views.sort_by_key(|v| v.index);
+    let mut overlays: Vec<String> = parts.iter().flat_map(|p| p.overlays.iter().cloned()).collect();
+    overlays.sort();
+    let fp = &parts[0].fingerprint;
+    let tables = summarize(&images, &views, parts[0].views_total);
+    let mut timing = Timing::of(&images);
+    timing.shards = parts.len();
+    timing.shard_seconds = parts.iter().map(|p| p.seconds).collect();
+    timing.total_s = start.elapsed().as_secs_f64()
+        + if parts.len() > 1 { parts.iter().map(|p| p.seconds).sum::<f64>() } else { 0.0 };
+    let metrics = Metrics {
+        tables: &tables,
+        timing: timing.clone(),
+        counts: &ctx.counts,
+        data: &fp.data,
+        model: &ctx.model,
+        settings: fp,
+    };
+    write_atomic(
+        &out.join("metrics.json"),
+        serde_json::to_string_pretty(&metrics).map_err(|e| e.to_string())?.as_bytes(),
+    )?;
+    if tables.pose_given_gt_seg.status.is_none() {
+        for (file, curve) in [("detection_accuracy.png", true), ("ap.png", false)] {
+            let series: Vec<(&[f64], [u8; 3])> = POSE_RUNS
+                .iter()
+                .filter_map(|run| {
+                    let r = tables.pose_given_gt_seg.runs.get(&run.key())?;
+                    let v = if curve { &r.detection_accuracy_curve } else { &r.ap_curve };
+                    Some((v.as_slice(), colour(run)))
+                })
+                .collect();
+            write_png(&out.join(file), &crate::plot::curves(&series))?;
+        }
+    }
+    let md = markdown(&tables, &timing, images.len(), fp, &overlays);
+    write_atomic(&out.join("report.md"), md.as_bytes())?;
+    write_atomic(&out.join("index.html"), html(&md).as_bytes())?;
+    let car = |k: &str| tables.seg_given_gt_pose.get(k).map_or(f64::NAN, |r| r.car);
+    let volume_oriented =
+        tables.pose_given_gt_seg.runs.get("volume").map_or(f64::NAN, |r| r.oriented_accuracy);
+    let am_car = tables.joint.runs.get("am_volume").map_or(f64::NAN, |r| r.car);
+    println!(
+        "unary_car={:.1} unary_pairwise_car={:.1} projected_wireframe_car={:.1} shape_car={:.1} volume_car={:.1} volume_oriented={volume_oriented:.1} am_volume_car={am_car:.1} images={} seconds={:.1}",
+        car("unary"),
+        car("unary_pairwise"),
+        car("projected_wireframe"),
+        car("shape"),
+        car("volume"),
+        images.len(),
+        start.elapsed().as_secs_f64()
+    );
+    eprintln!("eval: report in {}", out.join("report.md").display());
+    Ok(())
+}
