@@ -90,7 +90,7 @@ fn markdown(
     md += &format!("Data: {}, {images} validation images. Model: `{}`.\n\n", fp.data, fp.model);
     md += "## Table 1 — segmentation given the ground-truth pose (I/U, %)\n\n";
     md += "| model | Bg. | Car | Mean | paper Bg. | paper Car | paper Mean |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: |\n";
-    for run in SEG_RUNS {
+    for &run in SEG_RUNS {
         let ours = match t.seg_given_gt_pose.get(run.key()) {
             Some(r) => format!("{:.1} | {:.1} | {:.1}", r.bg, r.car, r.mean),
             None => "— | — | —".into(),
@@ -161,7 +161,7 @@ fn markdown(
             fp.max_expansions
         );
         md += "| model | ours | paper |\n| --- | ---: | ---: |\n";
-        for model in AZIMUTH8_RUNS {
+        for &model in AZIMUTH8_RUNS {
             let key = experiments::azimuth8_key(model);
             md += &format!(
                 "| {key} | {} | {:.2} |\n",

@@ -216,7 +216,7 @@ fn image_experiments(
     // Experiment 1: segmentation given the true pose.
     let hull = x.terms.as_ref().map(|t| t.hull.clone()).unwrap_or_default();
     let mut volume_mask = Vec::new();
-    for run in SEG_RUNS {
+    for &run in SEG_RUNS {
         let mask = match run {
             SegRun::ProjectedWireframe => hull.clone(),
             SegRun::Model(kind) => {
@@ -349,7 +349,7 @@ fn azimuth8_inner(
         pipeline::mask_box(mask, w as usize).map(|b| est.prior(&frame, b)).transpose()?;
     let pp = &est.params().joint.pose;
     let mut found = BTreeMap::new();
-    for model in AZIMUTH8_RUNS {
+    for &model in AZIMUTH8_RUNS {
         let run = PoseRunSpec { model, prior: BoxPrior::Whole, leaf: None };
         let seg = run.with_segmentation().then_some(labels.as_slice());
         let obj = PoseObjective::new(&frame, &cm, &run.weights(est.model())?, seg, pp)?;

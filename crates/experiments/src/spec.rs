@@ -28,7 +28,7 @@ impl SegRun {
 }
 
 /// Table 1's rows, in the paper's order.
-pub const SEG_RUNS: [SegRun; 5] = [
+pub const SEG_RUNS: &[SegRun] = &[
     SegRun::Model(ModelKind::Unary),
     SegRun::Model(ModelKind::UnaryPairwise),
     SegRun::ProjectedWireframe,
@@ -127,7 +127,7 @@ const fn pose_run(model: PoseModel, prior: BoxPrior) -> PoseRunSpec {
 }
 
 /// Table 4's runs, in the paper's order (experiment 2).
-pub const POSE_RUNS: [PoseRunSpec; 6] = [
+pub const POSE_RUNS: &[PoseRunSpec] = &[
     pose_run(PoseModel::NoSeg, BoxPrior::Whole),
     pose_run(PoseModel::Shape, BoxPrior::Whole),
     pose_run(PoseModel::Volume, BoxPrior::Whole),
@@ -137,7 +137,7 @@ pub const POSE_RUNS: [PoseRunSpec; 6] = [
 ];
 
 /// Table 3's runs (given the view's mask, inside the mask's box prior).
-pub const AZIMUTH8_RUNS: [PoseModel; 3] = [PoseModel::NoSeg, PoseModel::Shape, PoseModel::Volume];
+pub const AZIMUTH8_RUNS: &[PoseModel] = &[PoseModel::NoSeg, PoseModel::Shape, PoseModel::Volume];
 
 /// A run of joint inference (Table 5).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -165,7 +165,7 @@ const fn joint_run(method: JointMethod, kind: ModelKind) -> JointRunSpec {
 }
 
 /// Table 5's runs, in the paper's order (experiment 3).
-pub const JOINT_RUNS: [JointRunSpec; 6] = [
+pub const JOINT_RUNS: &[JointRunSpec] = &[
     joint_run(JointMethod::B1, ModelKind::Shape),
     joint_run(JointMethod::B1, ModelKind::Volume),
     joint_run(JointMethod::B2, ModelKind::Shape),

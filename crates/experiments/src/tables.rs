@@ -254,7 +254,7 @@ pub fn summarize(images: &[ImageRecord], views: &[ViewRecord], views_total: usiz
     if views.is_empty() {
         azimuth8.status = Some("not run (no 3DObject-layout set, or --azimuth8-images 0)".into());
     } else {
-        for model in AZIMUTH8_RUNS {
+        for &model in AZIMUTH8_RUNS {
             let key = azimuth8_key(model);
             let ok = views.iter().filter(|v| v.found.get(&key) == Some(&v.label)).count();
             azimuth8.runs.insert(key, 100.0 * ok as f64 / views.len() as f64);

@@ -104,7 +104,7 @@ fn the_experiments_run_end_to_end_and_the_true_pose_helps() {
         .map(|(i, (s, p))| evaluate_image(&est, i, s, p, &plan, 0.0).unwrap())
         .collect();
     let first = &results[0].record;
-    for run in SEG_RUNS {
+    for &run in SEG_RUNS {
         assert!(first.seg.contains_key(run.key()), "{}", run.key());
     }
     for run in POSE_RUNS {
