@@ -340,7 +340,9 @@ fn azimuth8_views(
                 image::open(&v.image).map_err(|e| format!("{}: {e}", v.image.display()))?.to_rgb8();
             let mask_path =
                 v.mask.as_ref().ok_or_else(|| format!("{}: no mask", v.image.display()))?;
-            let (_, _, mask) = object3d::read_mask(mask_path).map_err(|e| e.to_string())?;
+            let (mw, mh, mask) = object3d::read_mask(mask_path).map_err(|e| e.to_string())?;
+            let mask = pipeline::PixelMask::new(mw as u32, mh as u32, mask)
+                .map_err(|e| format!("{}: {e}", mask_path.display()))?;
             let r = experiments::azimuth8_view(est, *i, v.azimuth, img, &mask)
                 .map_err(|e| format!("{}: {e}", v.image.display()))?;
             b.inc(1);

@@ -13,7 +13,7 @@ use std::time::Instant;
 use clap::Args;
 use geometry::Pose;
 use image::{GrayImage, Luma};
-use pipeline::{Estimator, EstimatorParams, Given};
+use pipeline::{Estimator, EstimatorParams, Given, PixelMask};
 use serde::{Deserialize, Serialize};
 
 use crate::common::{read_text, workspace_root, write_atomic, write_png, Result};
@@ -106,7 +106,7 @@ fn read_image(path: &Path) -> Result<image::RgbImage> {
         .map_err(|e| format!("{}: not an image ({e})", path.display()))
 }
 
-fn read_mask(path: &Path, w: u32, h: u32) -> Result<Vec<bool>> {
+fn read_mask(path: &Path, w: u32, h: u32) -> Result<PixelMask> {
     let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let g = image::load_from_memory(&bytes)
         .map_err(|e| format!("{}: not an image ({e})", path.display()))?
@@ -126,7 +126,8 @@ fn read_mask(path: &Path, w: u32, h: u32) -> Result<Vec<bool>> {
             p[0]
         ));
     }
-    Ok(g.pixels().map(|p| p[0] == 255).collect())
+    PixelMask::new(w, h, g.pixels().map(|p| p[0] == 255).collect())
+        .map_err(|e| format!("{}: {e}", path.display()))
 }
 
 pub(crate) fn run(args: &InferArgs) -> Result<()> {

@@ -11,7 +11,8 @@ use geometry::Pose;
 use pipeline::metrics::{azimuth8, azimuth_error_deg, voc_overlap, IouCounts};
 use pipeline::{
     model_box, search_pose, segment_given_pose, CarModel3d, CarModels, Estimator, Frame,
-    FrameParams, JointMethod, Labelling, PoseObjective, PoseParams, PoseTerms, SegExample,
+    FrameParams, JointMethod, Labelling, PixelMask, PoseObjective, PoseParams, PoseTerms,
+    SegExample,
 };
 use serde::{Deserialize, Serialize};
 
@@ -144,7 +145,9 @@ pub fn prepare<S: std::borrow::Borrow<Sample> + Sync>(
             let frame = Frame::new(s.image.clone(), unary, fp)?;
             let model = models.get(frame.camera)?;
             let terms = PoseTerms::new(&frame, &model, &s.pose)?;
-            let truth = Labelling::new(&frame, frame.majority(&s.mask)?);
+            let (w, h) = s.image.dimensions();
+            let mask = PixelMask::new(w, h, s.mask.clone())?;
+            let truth = Labelling::new(&frame, frame.majority(&mask)?);
             Ok((SegExample { frame, terms: Some(terms) }, truth))
         })();
         progress();
@@ -177,10 +180,10 @@ pub fn pose_overlap(model: &CarModel3d, pose: &Pose, truth: [f64; 4], w: u32, h:
 pub struct ImageResult {
     /// The record.
     pub record: ImageRecord,
-    /// The Volume model's segmentation given the true pose (pixels).
-    pub volume_mask: Vec<bool>,
-    /// The projected volume at the true pose (pixels).
-    pub hull: Vec<bool>,
+    /// The Volume model's segmentation given the true pose.
+    pub volume_mask: PixelMask,
+    /// The projected volume at the true pose.
+    pub hull: PixelMask,
 }
 
 /// The three experiments on one prepared image: Table 1 (every run), and
@@ -214,8 +217,8 @@ fn image_experiments(
     let (w, h) = frame.image.dimensions();
     let mut rec = ImageRecord { index, id: s.id.clone(), frame_seconds, ..ImageRecord::default() };
     // Experiment 1: segmentation given the true pose.
-    let hull = x.terms.as_ref().map(|t| t.hull.clone()).unwrap_or_default();
-    let mut volume_mask = Vec::new();
+    let hull = x.terms.as_ref().map_or_else(|| PixelMask::empty(w, h), |t| t.hull.clone());
+    let mut volume_mask = PixelMask::empty(w, h);
     for &run in SEG_RUNS {
         let mask = match run {
             SegRun::ProjectedWireframe => hull.clone(),
@@ -250,7 +253,7 @@ fn image_experiments(
         let base = &est.params().joint.pose;
         for run in &plan.pose_runs {
             let wt = run.weights(model)?;
-            let seg = run.with_segmentation().then_some(y.labels.as_slice());
+            let seg = run.with_segmentation().then_some(&y.labels);
             let r = match run.prior {
                 BoxPrior::Whole => None,
                 BoxPrior::Detector => restrict,
@@ -322,7 +325,7 @@ pub fn azimuth8_view(
     index: usize,
     label: usize,
     image: image::RgbImage,
-    mask: &[bool],
+    mask: &PixelMask,
 ) -> Result<ViewRecord> {
     on(&format!("view {index}"), azimuth8_inner(est, index, label, image, mask))
 }
@@ -332,26 +335,25 @@ fn azimuth8_inner(
     index: usize,
     label: usize,
     image: image::RgbImage,
-    mask: &[bool],
+    mask: &PixelMask,
 ) -> Result<ViewRecord> {
     let (w, h) = image.dimensions();
-    if mask.len() != (w as usize) * (h as usize) {
+    if (mask.width(), mask.height()) != (w, h) {
         return Err(Error::InvalidInput {
             what: "mask",
-            message: format!("{} pixels for a {w}×{h} image", mask.len()),
+            message: format!("{}×{} for a {w}×{h} image", mask.width(), mask.height()),
         });
     }
     let frame = est.frame(image)?;
     let cm = est.car_model(frame.camera)?;
     let labels = frame.majority(mask)?;
     // Given the segmentation, its box is known: search inside its prior.
-    let restrict =
-        pipeline::mask_box(mask, w as usize).map(|b| est.prior(&frame, b)).transpose()?;
+    let restrict = mask.bbox().map(|b| est.prior(&frame, b)).transpose()?;
     let pp = &est.params().joint.pose;
     let mut found = BTreeMap::new();
     for &model in AZIMUTH8_RUNS {
         let run = PoseRunSpec { model, prior: BoxPrior::Whole, leaf: None };
-        let seg = run.with_segmentation().then_some(labels.as_slice());
+        let seg = run.with_segmentation().then_some(&labels);
         let obj = PoseObjective::new(&frame, &cm, &run.weights(est.model())?, seg, pp)?;
         let (pose, _, _) = search_pose(&obj, &est.params().space, pp, restrict)?;
         found.insert(crate::spec::azimuth8_key(model), azimuth8(pose.azimuth));

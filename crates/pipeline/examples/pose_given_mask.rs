@@ -99,7 +99,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     let (mut az, mut dp, mut ex, mut secs) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for s in &scenes {
         let frame = Frame::new(s.image.clone(), &unary, &fp)?;
-        let labels = frame.majority(&s.mask)?;
+        let labels = frame.majority(&frame.pixel_mask(s.mask.clone())?)?;
         let w = Weights::from_array([
             0.0,
             0.0,

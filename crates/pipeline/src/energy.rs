@@ -23,6 +23,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{invalid, Result};
 use crate::frame::Frame;
+use crate::labels::{PixelMask, SuperpixelLabels};
 use crate::shape::CarModel3d;
 
 /// Number of joint features.
@@ -257,7 +258,7 @@ pub struct PoseTerms {
     /// `|S_i ∩ πᶜ(T)|`.
     pub outside: Vec<u32>,
     /// The projected volume `π(T)` as a pixel mask.
-    pub hull: Vec<bool>,
+    pub hull: PixelMask,
     /// `M`, the primitives of the model (the shape term's normaliser).
     pub primitives: usize,
 }
@@ -269,7 +270,8 @@ impl PoseTerms {
     /// The shape and volume models' errors.
     pub fn new(frame: &Frame, model: &CarModel3d, pose: &Pose) -> Result<PoseTerms> {
         let h2 = model.shape.h2(&frame.map, pose, frame.segmentation.labels(), frame.len())?;
-        let hull = model.volume.hull(pose)?.mask.to_bools();
+        let (w, h) = frame.image.dimensions();
+        let hull = PixelMask::new(w, h, model.volume.hull(pose)?.mask.to_bools())?;
         let inside = frame.segmentation.counts_in_mask(&hull)?;
         let outside = inside.iter().zip(&frame.graph.area).map(|(&i, &a)| a - i).collect();
         Ok(PoseTerms { h2, inside, outside, hull, primitives: model.primitives() })
@@ -286,7 +288,11 @@ fn scale_of(frame: &Frame, terms: Option<&PoseTerms>) -> Scale {
 ///
 /// # Errors
 /// [`crate::Error::InvalidParameter`] for a labelling of the wrong length.
-pub fn features(frame: &Frame, labels: &[bool], terms: Option<&PoseTerms>) -> Result<Features> {
+pub fn features(
+    frame: &Frame,
+    labels: &SuperpixelLabels,
+    terms: Option<&PoseTerms>,
+) -> Result<Features> {
     if labels.len() != frame.len() {
         return Err(invalid(
             "labelling",
@@ -314,7 +320,7 @@ pub fn features(frame: &Frame, labels: &[bool], terms: Option<&PoseTerms>) -> Re
 /// As [`features`].
 pub fn energy(
     frame: &Frame,
-    labels: &[bool],
+    labels: &SuperpixelLabels,
     terms: Option<&PoseTerms>,
     w: &Weights,
 ) -> Result<f64> {
@@ -363,9 +369,9 @@ pub fn segment_given_pose(
     terms: Option<&PoseTerms>,
     w: &Weights,
     extra: Option<&[[f64; 2]]>,
-) -> Result<(Vec<bool>, f64)> {
+) -> Result<(SuperpixelLabels, f64)> {
     let e = seg_energy(frame, terms, w, extra)?;
     let mut g = maxflow::Graph::<f64>::new();
     let min = e.minimize(&mut g)?;
-    Ok((min.labeling.into_vec(), min.energy))
+    Ok((min.labeling.into_vec().into(), min.energy))
 }

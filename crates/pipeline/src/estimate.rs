@@ -18,6 +18,7 @@ use crate::energy::{segment_given_pose, ModelKind, PoseTerms, Weights};
 use crate::error::{invalid, Result};
 use crate::frame::{Frame, FrameParams};
 use crate::joint::{joint_from, JointMethod, JointParams, JointResult, JointStart};
+use crate::labels::{PixelMask, SuperpixelLabels};
 use crate::pose::{search_pose, PoseObjective, PoseParams};
 use crate::shape::CarModel3d;
 
@@ -149,10 +150,10 @@ pub enum Given<'a> {
     /// A car box `[x0, y0, x1, y1]` (pixels, inclusive): joint inference
     /// inside its box prior.
     Box([f64; 4]),
-    /// The car's pixel mask (row-major, the image's size): the pose given
-    /// the segmentation, with the pose experiment's weights, inside the
-    /// box prior of the mask's box.
-    Mask(&'a [bool]),
+    /// The car's pixel mask (the image's size): the pose given the
+    /// segmentation, with the pose experiment's weights, inside the box
+    /// prior of the mask's box.
+    Mask(&'a PixelMask),
     /// The pose: the segmentation given it (one graph cut).
     Pose(Pose),
 }
@@ -180,9 +181,9 @@ pub struct StageTimes {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Estimate {
     /// Car superpixels of the frame.
-    pub labels: Vec<bool>,
-    /// Car pixels (row-major, the image's size).
-    pub mask: Vec<bool>,
+    pub labels: SuperpixelLabels,
+    /// Car pixels (the image's size).
+    pub mask: PixelMask,
     /// The pose.
     pub pose: Pose,
     /// The pose's score `S(T)` given the mask ([`Given::Mask`] only).
@@ -321,7 +322,7 @@ impl Estimator {
     ///
     /// # Errors
     /// Every stage's error; [`crate::Error::InvalidParameter`] for a mask
-    /// of the wrong size or an empty one, or an invalid pose.
+    /// of another size than the image or an empty one, or an invalid pose.
     pub fn estimate(&self, image: &RgbImage, given: Given<'_>) -> Result<Estimate> {
         let start = Instant::now();
         let (w, h) = image.dimensions();
@@ -344,7 +345,7 @@ impl Estimator {
                 det_s = t_det.elapsed().as_secs_f64();
                 d
             }
-            Given::Mask(m) => mask_box(m, w as usize).map(|b| (b, None)),
+            Given::Mask(m) => m.bbox().map(|b| (b, None)),
             _ => None,
         };
         let restrict = bbox.map(|(b, _)| self.prior(&frame, b)).transpose()?;
@@ -402,18 +403,4 @@ impl Estimator {
             times,
         })
     }
-}
-
-/// The inclusive box `[x0, y0, x1, y1]` of a row-major mask `width` pixels
-/// wide (`None` when it is empty).
-pub fn mask_box(mask: &[bool], width: usize) -> Option<[f64; 4]> {
-    let mut b: Option<[usize; 4]> = None;
-    for (i, _) in mask.iter().enumerate().filter(|(_, &m)| m) {
-        let (x, y) = (i % width, i / width);
-        b = Some(match b {
-            None => [x, y, x, y],
-            Some([x0, y0, x1, y1]) => [x0.min(x), y0.min(y), x1.max(x), y1.max(y)],
-        });
-    }
-    b.map(|b| b.map(|v| v as f64))
 }

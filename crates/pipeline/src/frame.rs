@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 use superpixel::{Algorithm, QuickshiftParams, RegionGraph, Segmentation};
 
 use crate::error::{invalid, Result};
+use crate::labels::{PixelMask, SuperpixelLabels};
 
 /// How a frame is prepared.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -139,24 +140,41 @@ impl Frame {
     /// # Errors
     /// [`crate::Error::InvalidParameter`] if `labels` does not have one
     /// entry per superpixel.
-    pub fn paint(&self, labels: &[bool]) -> Result<Vec<bool>> {
+    pub fn paint(&self, labels: &SuperpixelLabels) -> Result<PixelMask> {
         if labels.len() != self.len() {
             return Err(invalid(
                 "labelling",
                 format!("{} labels for {} superpixels", labels.len(), self.len()),
             ));
         }
-        Ok(self.segmentation.labels().iter().map(|&l| labels[l as usize]).collect())
+        let pixels = self.segmentation.labels().iter().map(|&l| labels[l as usize]).collect();
+        PixelMask::new(self.image.width(), self.image.height(), pixels)
+    }
+
+    /// A row-major pixel mask of this frame's image size.
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] for another length.
+    pub fn pixel_mask(&self, pixels: Vec<bool>) -> Result<PixelMask> {
+        PixelMask::new(self.image.width(), self.image.height(), pixels)
     }
 
     /// The majority label of every superpixel under a pixel mask (ties to
     /// car).
     ///
     /// # Errors
-    /// [`crate::Error::Superpixel`] if the mask has the wrong size.
-    pub fn majority(&self, mask: &[bool]) -> Result<Vec<bool>> {
+    /// [`crate::Error::InvalidParameter`] if the mask is not of the image's
+    /// size.
+    pub fn majority(&self, mask: &PixelMask) -> Result<SuperpixelLabels> {
+        let (w, h) = self.image.dimensions();
+        if (mask.width(), mask.height()) != (w, h) {
+            return Err(invalid(
+                "mask",
+                format!("{}×{} for a {w}×{h} image", mask.width(), mask.height()),
+            ));
+        }
         let car = self.segmentation.counts_in_mask(mask)?;
-        Ok(car.iter().zip(&self.graph.area).map(|(&c, &a)| 2 * c >= a).collect())
+        Ok(car.iter().zip(&self.graph.area).map(|(&c, &a)| 2 * c >= a).collect::<Vec<_>>().into())
     }
 }
 

@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::energy::{energy, segment_given_pose, ModelKind, PoseTerms, Weights};
 use crate::error::Result;
 use crate::frame::Frame;
+use crate::labels::SuperpixelLabels;
 use crate::pose::{best_pose, search_pose, PoseObjective, PoseParams};
 use crate::shape::CarModel3d;
 
@@ -65,7 +66,7 @@ pub struct Step {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct JointResult {
     /// Superpixel labels (car = true).
-    pub labels: Vec<bool>,
+    pub labels: SuperpixelLabels,
     /// The pose.
     pub pose: Pose,
     /// `E(X, T)`.
@@ -171,8 +172,9 @@ pub fn joint_from(
     let up = w.restricted(ModelKind::UnaryPairwise);
     let (x0, _) = segment_given_pose(frame, None, &up, None)?;
     seg_s += t.elapsed().as_secs_f64();
-    let objective =
-        |labels: Option<&[bool]>| PoseObjective::new(frame, model, w, labels, &params.pose);
+    let objective = |labels: Option<&SuperpixelLabels>| {
+        PoseObjective::new(frame, model, w, labels, &params.pose)
+    };
     let pose_for = |obj: &PoseObjective<'_>,
                     stop: Option<f64>,
                     exp: &mut u64,
@@ -193,14 +195,14 @@ pub fn joint_from(
         *secs += t.elapsed().as_secs_f64();
         Ok((p, s))
     };
-    let seg_for = |pose: &Pose, secs: &mut f64| -> Result<(Vec<bool>, PoseTerms)> {
+    let seg_for = |pose: &Pose, secs: &mut f64| -> Result<(SuperpixelLabels, PoseTerms)> {
         let t = Instant::now();
         let terms = PoseTerms::new(frame, model, pose)?;
         let (x, _) = segment_given_pose(frame, Some(&terms), w, None)?;
         *secs += t.elapsed().as_secs_f64();
         Ok((x, terms))
     };
-    let finish = |labels: Vec<bool>,
+    let finish = |labels: SuperpixelLabels,
                   pose: Pose,
                   terms: &PoseTerms,
                   steps: Vec<Step>,

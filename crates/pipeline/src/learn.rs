@@ -10,6 +10,7 @@ use ssvm_learn::StructuredModel;
 use crate::energy::{features, segment_given_pose, ModelKind, PoseTerms, Weights, FEATURES};
 use crate::error::Error;
 use crate::frame::Frame;
+use crate::labels::SuperpixelLabels;
 
 /// One training example: a frame and the terms of its ground-truth pose
 /// (`None` for the models that do not use the pose).
@@ -26,14 +27,14 @@ pub struct SegExample {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Labelling {
     /// Car = true.
-    pub labels: Vec<bool>,
+    pub labels: SuperpixelLabels,
     /// `|S_i| / |I|`.
     pub area: Arc<[f64]>,
 }
 
 impl Labelling {
     /// The labels of a frame's superpixels.
-    pub fn new(frame: &Frame, labels: Vec<bool>) -> Labelling {
+    pub fn new(frame: &Frame, labels: SuperpixelLabels) -> Labelling {
         let n = frame.pixels() as f64;
         Labelling { labels, area: frame.graph.area.iter().map(|&a| a as f64 / n).collect() }
     }
@@ -151,7 +152,7 @@ pub struct PoseExample {
     /// examples of one image size).
     pub model: std::sync::Arc<crate::shape::CarModel3d>,
     /// The true segmentation.
-    pub labels: Vec<bool>,
+    pub labels: SuperpixelLabels,
     /// The pose grid.
     pub space: geometry::PoseSpace,
     /// A part of the grid the oracle searches (a box prior), or `None`.

@@ -42,6 +42,7 @@ mod error;
 mod estimate;
 mod frame;
 mod joint;
+mod labels;
 mod learn;
 pub mod metrics;
 mod modelfile;
@@ -52,13 +53,12 @@ mod shape;
 pub use boxprior::{box_prior, model_box, BoxPriorParams};
 pub use energy::{segment_given_pose, ModelKind, PoseTerms, Weights};
 pub use error::{Error, Result};
-pub use estimate::{
-    mask_box, CarModels, Estimate, Estimator, EstimatorParams, Given, Model, StageTimes,
-};
+pub use estimate::{CarModels, Estimate, Estimator, EstimatorParams, Given, Model, StageTimes};
 pub use frame::{pairwise, superpixels, train_unaries, Frame, FrameParams, FrameTimings};
 pub use joint::{
     joint, joint_from, no_seg_start, JointMethod, JointParams, JointResult, JointStart, Step,
 };
+pub use labels::{PixelMask, SuperpixelLabels};
 pub use learn::{
     learn_pose_weights, learn_seg_weights, Labelling, PoseExample, PoseExperiment, SegExample,
     SegExperiment,

@@ -11,6 +11,7 @@ use volume_bounds::{BoundKind, Mask, Segment};
 use crate::energy::{Features, Scale, Weights};
 use crate::error::{invalid, Result};
 use crate::frame::Frame;
+use crate::labels::SuperpixelLabels;
 use crate::shape::CarModel3d;
 
 /// How poses are searched.
@@ -76,7 +77,7 @@ impl Default for PoseParams {
 /// The segmentation the pose is scored against.
 struct SegState {
     /// Car superpixels.
-    labels: Vec<bool>,
+    labels: SuperpixelLabels,
     /// The matching map with background cells zeroed (bounds `f_seg`).
     masked: MatchMap,
     /// The volume model's view of the mask.
@@ -116,7 +117,7 @@ impl<'a> PoseObjective<'a> {
         frame: &'a Frame,
         model: &'a CarModel3d,
         w: &Weights,
-        labels: Option<&[bool]>,
+        labels: Option<&SuperpixelLabels>,
         params: &PoseParams,
     ) -> Result<PoseObjective<'a>> {
         w.validate()?;
@@ -127,7 +128,7 @@ impl<'a> PoseObjective<'a> {
                 let (wd, ht) = (frame.image.width(), frame.image.height());
                 let masked = model.shape.masked_map(&frame.map, &pixels)?;
                 let segment = Segment::new(Mask::from_bools(wd, ht, &pixels)?);
-                Some(SegState { labels: l.to_vec(), masked, segment })
+                Some(SegState { labels: l.clone(), masked, segment })
             }
         };
         let kind = if params.paper_volume_bound { BoundKind::Paper } else { BoundKind::Certified };

@@ -136,12 +136,14 @@ fn the_experiments_run_end_to_end_and_the_true_pose_helps() {
     assert_eq!(strip(&again.record), strip(first));
     // Table 3 on a view: a mask of the wrong size is an error naming the
     // view; the right one gives a class for every run.
-    let err = experiments::azimuth8_view(&est, 7, 0, samples[0].image.clone(), &[true; 3])
+    let small = pipeline::PixelMask::new(3, 1, vec![true; 3]).unwrap();
+    let err = experiments::azimuth8_view(&est, 7, 0, samples[0].image.clone(), &small)
         .unwrap_err()
         .to_string();
     assert!(err.contains("view 7") && err.contains("mask"), "{err}");
-    let view =
-        experiments::azimuth8_view(&est, 0, 0, samples[0].image.clone(), &samples[0].mask).unwrap();
+    let (w, h) = samples[0].image.dimensions();
+    let mask = pipeline::PixelMask::new(w, h, samples[0].mask.clone()).unwrap();
+    let view = experiments::azimuth8_view(&est, 0, 0, samples[0].image.clone(), &mask).unwrap();
     assert_eq!(view.found.len(), 3);
     assert!(view.found.values().all(|&c| c < 8));
 }

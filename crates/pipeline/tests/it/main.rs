@@ -9,6 +9,7 @@ use hog3d::{hog, ExtractParams, HogParams, MatchMap, Wireframe};
 use image::{Rgb, RgbImage};
 use pipeline::energy::{energy, features, FEATURES};
 use pipeline::metrics::IouCounts;
+use pipeline::SuperpixelLabels;
 use pipeline::{
     best_pose, joint, pairwise, segment_given_pose, superpixels, CarModel3d, Frame, FrameParams,
     FrameTimings, JointMethod, JointParams, Labelling, LeafValue, ModelKind, PoseObjective,
@@ -62,7 +63,7 @@ fn the_loss_augmented_oracle_is_the_brute_force_argmin() {
             h2: (0..12).map(|_| 3.0 * r.f64()).collect(),
             inside: (0..12).map(|_| (144.0 * r.f64()) as u32).collect(),
             outside: vec![0; 12],
-            hull: vec![false; 48 * 36],
+            hull: pipeline::PixelMask::empty(48, 36),
             primitives: 10,
         };
         let terms = PoseTerms { outside: terms.inside.iter().map(|&i| 144 - i).collect(), ..terms };
@@ -100,10 +101,10 @@ fn the_graph_cut_energy_equals_the_feature_energy() {
     assert!((energy(&frame, &x, None, &w).unwrap() - e).abs() < 1e-9);
     // Every other labelling costs at least as much.
     for m in 0..1u32 << 12 {
-        let y: Vec<bool> = (0..12).map(|i| m >> i & 1 == 1).collect();
+        let y: SuperpixelLabels = (0..12).map(|i| m >> i & 1 == 1).collect();
         assert!(energy(&frame, &y, None, &w).unwrap() >= e - 1e-9);
     }
-    assert!(features(&frame, &x[1..], None).is_err());
+    assert!(features(&frame, &x[1..].to_vec().into(), None).is_err());
     assert!(segment_given_pose(
         &frame,
         None,
@@ -160,7 +161,10 @@ fn segmentation_given_the_true_pose_beats_the_unaries() {
     let example = |seed: u64| {
         let (scene, frame, model) = own_car_scene(seed, (200, 150));
         let terms = PoseTerms::new(&frame, &model, &scene.pose).unwrap();
-        let truth = Labelling::new(&frame, frame.majority(&scene.mask).unwrap());
+        let truth = Labelling::new(
+            &frame,
+            frame.majority(&frame.pixel_mask(scene.mask.clone()).unwrap()).unwrap(),
+        );
         (SegExample { frame, terms: Some(terms) }, truth, scene)
     };
     let train: Vec<_> = [13u64, 14, 15].into_iter().map(example).collect();
@@ -208,12 +212,12 @@ fn coarse_space() -> PoseSpace {
 fn branch_and_bound_equals_exhaustive_search_on_a_coarse_grid() {
     let (scene, frame, model) = own_car_scene(7, (160, 120));
     let space = coarse_space();
-    let labels = frame.majority(&scene.mask).unwrap();
+    let labels = frame.majority(&frame.pixel_mask(scene.mask.clone()).unwrap()).unwrap();
     for w in [
         Weights::from_array([0.0, 0.0, 1.0, 0.0, 0.0]),
         Weights::from_array([0.0, 0.0, 1.0, 3.0, 3.0]),
     ] {
-        for seg in [None, Some(labels.as_slice())] {
+        for seg in [None, Some(&labels)] {
             let pp = PoseParams {
                 max_expansions: None,
                 batch: 1,
@@ -299,7 +303,7 @@ fn the_pose_oracle_is_the_exhaustive_argmin_on_a_coarse_grid() {
     use pipeline::{PoseExample, PoseExperiment};
     let (scene, frame, model) = own_car_scene(21, (160, 120));
     let space = coarse_space();
-    let labels = frame.majority(&scene.mask).unwrap();
+    let labels = frame.majority(&frame.pixel_mask(scene.mask.clone()).unwrap()).unwrap();
     let x = PoseExample { frame, model: std::sync::Arc::new(model), labels, space, restrict: None };
     let exp = PoseExperiment {
         params: PoseParams {
@@ -346,7 +350,7 @@ fn sector_search_refines_without_losing_score() {
     use pipeline::{best_pose_by_sectors, refine_pose, RefineParams};
     let (scene, frame, model) = own_car_scene(41, (160, 120));
     let space = coarse_space();
-    let labels = frame.majority(&scene.mask).unwrap();
+    let labels = frame.majority(&frame.pixel_mask(scene.mask.clone()).unwrap()).unwrap();
     let w = Weights::from_array([0.0, 0.0, 1.0, 3.0, 3.0]);
     let pp = PoseParams { max_expansions: Some(2000), batch: 1, ..PoseParams::default() };
     let obj = PoseObjective::new(&frame, &model, &w, Some(&labels), &pp).unwrap();
@@ -419,7 +423,7 @@ fn pose_given_the_true_mask_finds_the_rendered_azimuth() {
     let (mut hits, mut depth_err) = (0, [0.0; 2]);
     for s in &scenes {
         let frame = Frame::new(s.image.clone(), &unary, &fp).unwrap();
-        let labels = frame.majority(&s.mask).unwrap();
+        let labels = frame.majority(&frame.pixel_mask(s.mask.clone()).unwrap()).unwrap();
         // The clean scene's box is the mask's box.
         let bbox = s.bbox.unwrap().map(f64::from);
         for (k, model) in [&inset, &plain].into_iter().enumerate() {
