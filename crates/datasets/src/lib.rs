@@ -11,6 +11,11 @@
 //!   `matrw` crate rejects scipy's files and panics on truncated ones:
 //!   specs/07 §5).
 //! - [`object3d`]: the 3DObject car set, in an explicit layout.
+//! - Real photos: [`kitti`] (the object benchmark's labels with the
+//!   devkit's difficulty rules, calibrations, frames), [`ig02`] (INRIA's
+//!   Graz-02 car masks with occluded parts as void, flags, split lists),
+//!   [`stanford3d`] (Stanford Cars crops with 3-D poses from a pickle and
+//!   the devkit's boxes).
 //! - [`paper_split`]: the paper's samples (one car, fine viewpoint, in
 //!   SBD, VOC 2011 train/val), with the counts of every filter step;
 //!   [`write_dataset`] writes samples (the synthetic scenes, say) in the
@@ -32,12 +37,15 @@
 //! ```
 
 mod error;
+pub mod ig02;
+pub mod kitti;
 mod layout;
 pub mod mat;
 pub mod object3d;
 pub mod pascal3d;
 mod png;
 pub mod sbd;
+pub mod stanford3d;
 pub mod voc;
 
 pub use error::{Error, Result};

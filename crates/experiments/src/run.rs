@@ -327,36 +327,29 @@ pub fn azimuth8_view(
     image: image::RgbImage,
     mask: &PixelMask,
 ) -> Result<ViewRecord> {
-    on(&format!("view {index}"), azimuth8_inner(est, index, label, image, mask))
-}
-
-fn azimuth8_inner(
-    est: &Estimator,
-    index: usize,
-    label: usize,
-    image: image::RgbImage,
-    mask: &PixelMask,
-) -> Result<ViewRecord> {
-    let (w, h) = image.dimensions();
-    if (mask.width(), mask.height()) != (w, h) {
-        return Err(Error::InvalidInput {
-            what: "mask",
-            message: format!("{}×{} for a {w}×{h} image", mask.width(), mask.height()),
-        });
-    }
-    let frame = est.frame(image)?;
-    let cm = est.car_model(frame.camera)?;
-    let labels = frame.majority(mask)?;
-    // Given the segmentation, its box is known: search inside its prior.
-    let restrict = mask.bbox().map(|b| est.prior(&frame, b)).transpose()?;
-    let pp = &est.params().joint.pose;
-    let mut found = BTreeMap::new();
-    for &model in AZIMUTH8_RUNS {
-        let run = PoseRunSpec { model, prior: BoxPrior::Whole, leaf: None };
-        let seg = run.with_segmentation().then_some(&labels);
-        let obj = PoseObjective::new(&frame, &cm, &run.weights(est.model())?, seg, pp)?;
-        let (pose, _, _) = search_pose(&obj, &est.params().space, pp, restrict)?;
-        found.insert(crate::spec::azimuth8_key(model), azimuth8(pose.azimuth));
-    }
-    Ok(ViewRecord { index, label, found })
+    let view = || -> Result<ViewRecord> {
+        let (w, h) = image.dimensions();
+        if (mask.width(), mask.height()) != (w, h) {
+            return Err(Error::InvalidInput {
+                what: "mask",
+                message: format!("{}×{} for a {w}×{h} image", mask.width(), mask.height()),
+            });
+        }
+        let frame = est.frame(image)?;
+        let cm = est.car_model(frame.camera)?;
+        let labels = frame.majority(mask)?;
+        // Given the segmentation, its box is known: search inside its prior.
+        let restrict = mask.bbox().map(|b| est.prior(&frame, b)).transpose()?;
+        let pp = &est.params().joint.pose;
+        let mut found = BTreeMap::new();
+        for &model in AZIMUTH8_RUNS {
+            let run = PoseRunSpec { model, prior: BoxPrior::Whole, leaf: None };
+            let seg = run.with_segmentation().then_some(&labels);
+            let obj = PoseObjective::new(&frame, &cm, &run.weights(est.model())?, seg, pp)?;
+            let (pose, _, _) = search_pose(&obj, &est.params().space, pp, restrict)?;
+            found.insert(crate::spec::azimuth8_key(model), azimuth8(pose.azimuth));
+        }
+        Ok(ViewRecord { index, label, found })
+    };
+    on(&format!("view {index}"), view())
 }

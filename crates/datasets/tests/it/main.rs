@@ -337,3 +337,5 @@ fn the_3dobject_layout_round_trips() {
     assert!(matches!(object3d::list(&dir), Err(Error::Format { .. })));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+mod real;
