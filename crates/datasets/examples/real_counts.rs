@@ -28,6 +28,31 @@ fn main() -> ExitCode {
     }
 }
 
+/// The upper median.
+fn median(v: &[f64]) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+/// The overlap of two boxes `[x0, y0, x1, y1]` (continuous coordinates).
+fn iou(a: [f64; 4], b: [f64; 4]) -> f64 {
+    let iw = (a[2].min(b[2]) - a[0].max(b[0])).max(0.0);
+    let ih = (a[3].min(b[3]) - a[1].max(b[1])).max(0.0);
+    let area = |r: [f64; 4]| (r[2] - r[0]) * (r[3] - r[1]);
+    let i = iw * ih;
+    i / (area(a) + area(b) - i)
+}
+
+/// The extent `[x0, y0, x1, y1]` of image points.
+fn extent(p: &[[f64; 2]]) -> [f64; 4] {
+    let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+    for q in p {
+        b = [b[0].min(q[0]), b[1].min(q[1]), b[2].max(q[0]), b[3].max(q[1])];
+    }
+    b
+}
+
 fn check(what: &str, got: usize, want: usize, problems: &mut Vec<String>) {
     if got != want {
         problems.push(format!("{what}: {got}, the README says {want}"));
@@ -70,19 +95,65 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     let ids = kitti.ids()?;
     let mut by_type: BTreeMap<&str, usize> = BTreeMap::new();
     let mut by_difficulty: BTreeMap<String, usize> = BTreeMap::new();
+    // The conversion to the paper's pose, on the unoccluded, untruncated
+    // cars: corner error between P2's projection of the 3-D box and ours
+    // at the converted pose (as a fraction of the box diagonal), the IoU of
+    // the projected 3-D box's extent with the 2-D label box, and |α − a|.
+    let (mut corner_frac, mut iou_ours, mut iou_p2, mut alpha_err) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for id in &ids {
         let f = kitti.frame(id)?;
+        let (w, h) = f.image.dimensions();
+        let cam = f.calibration.camera(2, w, h)?;
         for o in &f.objects {
             *by_type.entry(o.kind.name()).or_default() += 1;
-            if o.kind == ObjectType::Car {
-                let d = o.difficulty().map_or("none".to_string(), |d| format!("{d:?}"));
-                *by_difficulty.entry(d).or_default() += 1;
+            if o.kind != ObjectType::Car {
+                continue;
             }
+            let d = o.difficulty().map_or("none".to_string(), |d| format!("{d:?}"));
+            *by_difficulty.entry(d).or_default() += 1;
+            if o.occluded != 0 || o.truncated > 0.0 {
+                continue;
+            }
+            let pose = o.pose(&f.calibration, 2);
+            let theirs: Vec<[f64; 2]> =
+                o.corners().iter().filter_map(|&c| f.calibration.project(2, c)).collect();
+            let ours: Vec<[f64; 2]> = o
+                .model_corners()
+                .iter()
+                .filter_map(|&m| cam.project(m, &pose).map(|p| [p.x, p.y]))
+                .collect();
+            if theirs.len() != 8 || ours.len() != 8 {
+                continue;
+            }
+            let (bt, bo) = (extent(&theirs), extent(&ours));
+            let diag = (bt[2] - bt[0]).hypot(bt[3] - bt[1]);
+            let worst = theirs
+                .iter()
+                .zip(&ours)
+                .map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1]))
+                .fold(0.0, f64::max);
+            corner_frac.push(worst / diag);
+            iou_ours.push(iou(bo, o.bbox));
+            iou_p2.push(iou(bt, o.bbox));
+            let da = (pose.azimuth - o.alpha).rem_euclid(std::f64::consts::TAU);
+            alpha_err.push(da.min(std::f64::consts::TAU - da).to_degrees());
         }
     }
     println!(
         "kitti: {} frames, objects {by_type:?}, cars by difficulty {by_difficulty:?}",
         ids.len()
+    );
+    println!(
+        "kitti pose conversion on {} unoccluded untruncated cars: worst-corner error / box diagonal median {:.3} max {:.3}; \
+         IoU of the projected 3-D box with the 2-D label box: ours median {:.3}, P2's median {:.3}; |alpha - azimuth| median {:.2} max {:.2} deg",
+        corner_frac.len(),
+        median(&corner_frac),
+        corner_frac.iter().copied().fold(0.0, f64::max),
+        median(&iou_ours),
+        median(&iou_p2),
+        median(&alpha_err),
+        alpha_err.iter().copied().fold(0.0, f64::max)
     );
     check("kitti frames", ids.len(), 40, &mut problems);
     for (t, n) in [

@@ -8,6 +8,8 @@
 
 use std::path::{Path, PathBuf};
 
+use geometry::{Camera, Pose};
+use glam::DVec3;
 use image::RgbImage;
 
 use crate::error::{io, Error, Result};
@@ -308,6 +310,140 @@ impl Calibration {
             |i: usize| p[4 * i] * x[0] + p[4 * i + 1] * x[1] + p[4 * i + 2] * x[2] + p[4 * i + 3];
         let w = r(2);
         (w > 1e-9).then(|| [r(0) / w, r(1) / w])
+    }
+}
+
+impl Calibration {
+    /// Camera `k`'s centre offset: the translation `K⁻¹·(tx, ty, tz)` of
+    /// its `P = K·[I | t]`, so that a point `x` of the labels' frame
+    /// (rectified camera 0) is at `x + t` in camera `k`'s own frame (camera
+    /// 2 sits about 6 cm to the left of camera 0).
+    ///
+    /// # Panics
+    /// If `k > 3`.
+    pub fn offset(&self, k: usize) -> [f64; 3] {
+        let p = &self.p[k];
+        let (fx, fy, cx, cy) = (p[0], p[5], p[2], p[6]);
+        let tz = p[11];
+        let ty = (p[7] - cy * tz) / fy;
+        let tx = (p[3] - p[1] * ty - cx * tz) / fx;
+        [tx, ty, tz]
+    }
+
+    /// Camera `k` as a pinhole [`Camera`] of a `width × height` image.
+    ///
+    /// # Errors
+    /// The camera's (a zero size, a non-positive focal length).
+    ///
+    /// # Panics
+    /// If `k > 3`.
+    pub fn camera(&self, k: usize, width: u32, height: u32) -> geometry::Result<Camera> {
+        let i = self.intrinsics(k);
+        Camera::pinhole(width, height, i.fx, i.fy, i.cx, i.cy)
+    }
+}
+
+impl KittiObject {
+    /// The centre of the 3-D box in camera `k`'s frame (x right, y down,
+    /// z forward).
+    pub fn centre_in(&self, calib: &Calibration, k: usize) -> DVec3 {
+        let t = calib.offset(k);
+        DVec3::new(
+            self.location[0] + t[0],
+            self.location[1] - self.dimensions[0] / 2.0 + t[1],
+            self.location[2] + t[2],
+        )
+    }
+
+    /// The object's pose in the paper's parametrisation for camera `k`
+    /// (the object frame's origin at the 3-D box's centre, x along its
+    /// length, z up; the camera upright, as KITTI's is): depth `d` the
+    /// horizontal distance from the camera to the centre, elevation `b` the
+    /// camera's height above the centre, azimuth `a = rotation_y −
+    /// atan2(X, Z)` of the centre — KITTI's `α` —, tilt 0, and `(u, v)` the
+    /// angles whose tangents are the centre's `X/Z` and `Y/Z`, so that the
+    /// centre projects where KITTI's camera projects it. (The paper's `u, v`
+    /// shift the image where a real camera turns: away from the optical
+    /// axis the other points of the car differ by a few per cent of its
+    /// size; `docs/datasets.md` gives the measured figures.)
+    pub fn pose(&self, calib: &Calibration, k: usize) -> Pose {
+        let c = self.centre_in(calib, k);
+        let theta = c.x.atan2(c.z);
+        let a = wrap(self.rotation_y - theta);
+        Pose {
+            azimuth: a,
+            elevation: c.y,
+            tilt: 0.0,
+            depth: c.x.hypot(c.z),
+            u: (c.x / c.z).atan(),
+            v: (c.y / c.z).atan(),
+        }
+    }
+
+    /// An object of `kind` and `dimensions` (h, w, l) at a pose for camera
+    /// `k`: the inverse of [`KittiObject::pose`] through the depth, the
+    /// elevation and `u` (which fix the centre; `v` follows from them),
+    /// with `α` and `rotation_y` from the azimuth. The 2-D box is the
+    /// extent of the projected 3-D box (clipped to nothing).
+    pub fn from_pose(
+        kind: ObjectType,
+        dimensions: [f64; 3],
+        pose: &Pose,
+        calib: &Calibration,
+        k: usize,
+    ) -> KittiObject {
+        let t = calib.offset(k);
+        let (x, z) = (pose.depth * pose.u.sin(), pose.depth * pose.u.cos());
+        let y = pose.elevation;
+        let theta = x.atan2(z);
+        let mut o = KittiObject {
+            kind,
+            truncated: 0.0,
+            occluded: 0,
+            alpha: wrap(pose.azimuth),
+            bbox: [0.0; 4],
+            dimensions,
+            location: [x - t[0], y + dimensions[0] / 2.0 - t[1], z - t[2]],
+            rotation_y: wrap(pose.azimuth + theta),
+            score: None,
+        };
+        let px: Vec<[f64; 2]> = o.corners().iter().filter_map(|&c| calib.project(k, c)).collect();
+        if !px.is_empty() {
+            let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+            for p in &px {
+                for i in 0..2 {
+                    lo[i] = lo[i].min(p[i]);
+                    hi[i] = hi[i].max(p[i]);
+                }
+            }
+            o.bbox = [lo[0], lo[1], hi[0], hi[1]];
+        }
+        o
+    }
+
+    /// The 8 corners of the 3-D box in the object frame of
+    /// [`KittiObject::pose`] (x along the length, y to the left, z up,
+    /// origin at the centre), in the order of [`KittiObject::corners`].
+    pub fn model_corners(&self) -> [DVec3; 8] {
+        let [h, w, l] = self.dimensions;
+        let xs = [l / 2.0, l / 2.0, -l / 2.0, -l / 2.0];
+        // KITTI's local z (before the yaw) is the object's left: R_y maps it
+        // to (sin θ, 0, cos θ) = up × front.
+        let ys = [w / 2.0, -w / 2.0, -w / 2.0, w / 2.0];
+        std::array::from_fn(|k| {
+            DVec3::new(xs[k % 4], ys[k % 4], if k < 4 { -h / 2.0 } else { h / 2.0 })
+        })
+    }
+}
+
+/// An angle in `(−π, π]`.
+fn wrap(a: f64) -> f64 {
+    let t = std::f64::consts::TAU;
+    let r = a.rem_euclid(t);
+    if r > std::f64::consts::PI {
+        r - t
+    } else {
+        r
     }
 }
 

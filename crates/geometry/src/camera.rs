@@ -9,10 +9,12 @@
 //! and `s = pₓ·sin a − p_y·cos a`, a point `p` has camera coordinates
 //! `X = pₓ·cos a + p_y·sin a`, `Y = (b·s − d·p_z)/ρ`, `Z = (ρ² − d·s − b·p_z)/ρ`;
 //! the tilt `c` then turns `(X, Y)` by `c`. The image point is
-//! `x = cₓ + f·X/Z + f·tan u`, `y = c_y + f·Y/Z + f·tan v`, with
-//! `f = (W/2)/tan(hfov/2)` and the principal point at the image centre
-//! `(W/2, H/2)` in continuous pixel coordinates (pixel `(i, j)` covers
-//! `[i, i+1) × [j, j+1)`, centre `(i + ½, j + ½)`).
+//! `x = cₓ + fₓ·(X/Z + tan u)`, `y = c_y + f_y·(Y/Z + tan v)` for a pinhole
+//! camera of focal lengths `fₓ, f_y` and principal point `(cₓ, c_y)` in
+//! continuous pixel coordinates (pixel `(i, j)` covers `[i, i+1) × [j,
+//! j+1)`, centre `(i + ½, j + ½)`). The paper's camera has
+//! `fₓ = f_y = (W/2)/tan(hfov/2)` and the principal point at the image
+//! centre `(W/2, H/2)`; a real camera (KITTI's, a phone's) may have any.
 
 use glam::{DMat3, DVec2, DVec3};
 use serde::{Deserialize, Serialize};
@@ -55,14 +57,16 @@ impl PixelRect {
     }
 }
 
-/// The pinhole camera of the paper: an image size and a horizontal field of
-/// view (55° by default, so that `u, v ∈ [−27.5°, 27.5°]` span the image).
+/// A pinhole camera: an image size, focal lengths `fₓ, f_y` and a
+/// principal point, in pixels. The paper's is given by a horizontal field
+/// of view (55° by default, so that `u, v ∈ [−27.5°, 27.5°]` span the
+/// image) with the principal point at the centre.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Camera {
     width: u32,
     height: u32,
-    hfov: f64,
-    focal: f64,
+    focal: DVec2,
+    principal: DVec2,
 }
 
 /// Camera-frame quantities of a point, scaled by ρ so no division is needed:
@@ -106,8 +110,62 @@ impl Camera {
                 message: format!("must be in (0°, 180°), got {}°", hfov.to_degrees()),
             });
         }
-        let focal = (width as f64 / 2.0) / (hfov / 2.0).tan();
-        Ok(Camera { width, height, hfov, focal })
+        let f = (width as f64 / 2.0) / (hfov / 2.0).tan();
+        let principal = DVec2::new(width as f64 / 2.0, height as f64 / 2.0);
+        Ok(Camera { width, height, focal: DVec2::splat(f), principal })
+    }
+
+    /// A pinhole camera from its intrinsics (pixels): focal lengths `fx`,
+    /// `fy` and principal point `(cx, cy)` in continuous pixel coordinates
+    /// (KITTI's `P2` gives them; so does a phone's EXIF focal length).
+    ///
+    /// # Errors
+    /// [`Error::ZeroSizeCamera`] if a side is 0, [`Error::InvalidParameter`]
+    /// for a focal length that is not finite and positive or a principal
+    /// point that is not finite.
+    pub fn pinhole(width: u32, height: u32, fx: f64, fy: f64, cx: f64, cy: f64) -> Result<Camera> {
+        if width == 0 || height == 0 {
+            return Err(Error::ZeroSizeCamera { width, height });
+        }
+        if !(fx.is_finite() && fy.is_finite() && fx > 0.0 && fy > 0.0) {
+            return Err(Error::InvalidParameter {
+                what: "focal length".into(),
+                message: format!("must be finite and positive, got fx {fx}, fy {fy}"),
+            });
+        }
+        if !(cx.is_finite() && cy.is_finite()) {
+            return Err(Error::InvalidParameter {
+                what: "principal point".into(),
+                message: format!("must be finite, got ({cx}, {cy})"),
+            });
+        }
+        Ok(Camera { width, height, focal: DVec2::new(fx, fy), principal: DVec2::new(cx, cy) })
+    }
+
+    /// The same camera for the image scaled by `s` (a supersampled render,
+    /// a working resolution): sizes, focal lengths and principal point
+    /// scaled alike.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for a scale that is not finite and
+    /// positive or that makes a side 0.
+    pub fn scaled(&self, s: f64) -> Result<Camera> {
+        if !(s.is_finite() && s > 0.0) {
+            return Err(Error::InvalidParameter {
+                what: "camera scale".into(),
+                message: format!("must be finite and positive, got {s}"),
+            });
+        }
+        let (w, h) =
+            ((self.width as f64 * s).round() as u32, (self.height as f64 * s).round() as u32);
+        Camera::pinhole(
+            w,
+            h,
+            self.focal.x * s,
+            self.focal.y * s,
+            self.principal.x * s,
+            self.principal.y * s,
+        )
     }
 
     /// Image width in pixels.
@@ -120,19 +178,27 @@ impl Camera {
         self.height
     }
 
-    /// Horizontal field of view, radians.
+    /// The nominal horizontal field of view, radians: `2·atan(W/(2·fₓ))`
+    /// (the field of view itself for a centred principal point).
     pub fn hfov(&self) -> f64 {
-        self.hfov
+        2.0 * (self.width as f64 / (2.0 * self.focal.x)).atan()
     }
 
-    /// Focal length in pixels, `(W/2)/tan(hfov/2)`.
-    pub fn focal(&self) -> f64 {
+    /// The focal lengths `(fₓ, f_y)` in pixels (`(W/2)/tan(hfov/2)` both,
+    /// for the paper's camera).
+    pub fn focal(&self) -> DVec2 {
         self.focal
     }
 
-    /// The principal point `(W/2, H/2)` in continuous pixel coordinates.
+    /// The larger focal length, pixels (for bounds of image motion).
+    pub fn focal_max(&self) -> f64 {
+        self.focal.x.max(self.focal.y)
+    }
+
+    /// The principal point `(cₓ, c_y)` in continuous pixel coordinates
+    /// (`(W/2, H/2)` for the paper's camera).
     pub fn principal_point(&self) -> DVec2 {
-        DVec2::new(self.width as f64 / 2.0, self.height as f64 / 2.0)
+        self.principal
     }
 
     /// The camera centre in the object frame, `(d·sin a, −d·cos a, b)`.
@@ -173,8 +239,8 @@ impl Camera {
         }
         let pp = self.principal_point();
         Some(DVec2::new(
-            pp.x + self.focal * (c.x / c.z + pose.u.tan()),
-            pp.y + self.focal * (c.y / c.z + pose.v.tan()),
+            pp.x + self.focal.x * (c.x / c.z + pose.u.tan()),
+            pp.y + self.focal.y * (c.y / c.z + pose.v.tan()),
         ))
     }
 
@@ -540,7 +606,7 @@ struct CellConstants {
 pub struct CellShift {
     tu: Interval,
     tv: Interval,
-    f: f64,
+    f: DVec2,
     pp: DVec2,
 }
 
@@ -561,8 +627,8 @@ impl CellShift {
     #[inline(always)]
     pub fn rect(&self, xn: Interval, yn: Interval) -> PixelRect {
         PixelRect {
-            x: xn.add(self.tu).scale(self.f).add_scalar(self.pp.x),
-            y: yn.add(self.tv).scale(self.f).add_scalar(self.pp.y),
+            x: xn.add(self.tu).scale(self.f.x).add_scalar(self.pp.x),
+            y: yn.add(self.tv).scale(self.f.y).add_scalar(self.pp.y),
         }
     }
 }
@@ -712,8 +778,33 @@ mod tests {
         ps.v = -0.1;
         let b = cam.project(p, &ps).unwrap();
         let f = cam.focal();
-        assert!((b.x - a.x - f * 0.2f64.tan()).abs() < 1e-9);
-        assert!((b.y - a.y - f * (-0.1f64).tan()).abs() < 1e-9);
+        assert!((b.x - a.x - f.x * 0.2f64.tan()).abs() < 1e-9);
+        assert!((b.y - a.y - f.y * (-0.1f64).tan()).abs() < 1e-9);
+    }
+
+    /// A pinhole camera with its own focal lengths and principal point
+    /// projects by them; the paper's camera is the pinhole camera of its
+    /// field of view; scaling the image scales the projection.
+    #[test]
+    fn pinhole_cameras_project_by_their_intrinsics() {
+        let p = DVec3::new(0.5, 0.2, 0.1);
+        let ps = Pose { u: 0.05, v: -0.02, ..pose(30.0, 1.0, 8.0) };
+        let paper = Camera::new(640, 480).unwrap();
+        let f = paper.focal().x;
+        let same = Camera::pinhole(640, 480, f, f, 320.0, 240.0).unwrap();
+        assert_eq!(paper.project(p, &ps), same.project(p, &ps));
+        let kitti = Camera::pinhole(1242, 375, 707.0493, 700.0, 604.0814, 180.5066).unwrap();
+        let c = Camera::to_camera(p, &ps);
+        let q = kitti.project(p, &ps).unwrap();
+        assert!((q.x - (604.0814 + 707.0493 * (c.x / c.z + ps.u.tan()))).abs() < 1e-9);
+        assert!((q.y - (180.5066 + 700.0 * (c.y / c.z + ps.v.tan()))).abs() < 1e-9);
+        let big = kitti.scaled(2.0).unwrap();
+        assert_eq!((big.width(), big.height()), (2484, 750));
+        assert!((big.project(p, &ps).unwrap() - 2.0 * q).length() < 1e-9);
+        assert!(Camera::pinhole(10, 10, 0.0, 1.0, 5.0, 5.0).is_err());
+        assert!(Camera::pinhole(10, 10, 1.0, f64::NAN, 5.0, 5.0).is_err());
+        assert!(Camera::pinhole(10, 10, 1.0, 1.0, f64::INFINITY, 5.0).is_err());
+        assert!(kitti.scaled(0.0).is_err());
     }
 
     #[test]

@@ -80,14 +80,14 @@ fn bin_of_tangent(t: DVec2) -> usize {
 struct PoseConstants {
     r: glam::DMat3,
     c: glam::DVec3,
-    f: f64,
+    f: DVec2,
     origin: DVec2,
 }
 
 impl PoseConstants {
     fn new(camera: &Camera, pose: &Pose) -> PoseConstants {
         let f = camera.focal();
-        let shift = DVec2::new(f * pose.u.tan(), f * pose.v.tan());
+        let shift = DVec2::new(f.x * pose.u.tan(), f.y * pose.v.tan());
         PoseConstants {
             r: Camera::rotation(pose),
             c: Camera::centre(pose),

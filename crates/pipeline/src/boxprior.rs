@@ -85,7 +85,7 @@ pub fn box_prior(
     let centre = [0.5 * (bbox[0] + bbox[2]), 0.5 * (bbox[1] + bbox[3])];
     let half = params.uv_half_width_deg.to_radians();
     let mut cell = root;
-    for (dim, c, p0) in [(Dim::U, centre[0], pp.x), (Dim::V, centre[1], pp.y)] {
+    for (dim, c, p0, f) in [(Dim::U, centre[0], pp.x, f.x), (Dim::V, centre[1], pp.y, f.y)] {
         let a = ((c - p0) / f).atan();
         let r = root.get(dim);
         let lo = (a - half).max(r.lo());

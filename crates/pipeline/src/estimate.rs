@@ -67,14 +67,17 @@ impl Model {
     }
 }
 
-/// The wireframe's shape and volume models, built once per image size
+/// A camera as a map key: its size and its intrinsics' bits.
+type CameraKey = (u32, u32, [u64; 4]);
+
+/// The wireframe's shape and volume models, built once per camera
 /// (building one computes the model's 3-D hull; a dataset has few sizes).
 /// Shared between threads.
 #[derive(Debug)]
 pub struct CarModels {
     wireframe: Wireframe,
     frame: FrameParams,
-    built: Mutex<HashMap<(u32, u32), Arc<CarModel3d>>>,
+    built: Mutex<HashMap<CameraKey, Arc<CarModel3d>>>,
 }
 
 impl CarModels {
@@ -88,7 +91,8 @@ impl CarModels {
     /// # Errors
     /// The shape and volume models' errors.
     pub fn get(&self, camera: Camera) -> Result<Arc<CarModel3d>> {
-        let key = (camera.width(), camera.height());
+        let (f, c) = (camera.focal(), camera.principal_point());
+        let key = (camera.width(), camera.height(), [f.x, f.y, c.x, c.y].map(f64::to_bits));
         // A poisoned lock only means another thread panicked while
         // inserting; the map itself is still valid.
         let mut built = self.built.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
@@ -260,12 +264,24 @@ impl Estimator {
         self.models.get(camera)
     }
 
-    /// Prepares an image (superpixels, unaries, HOG).
+    /// Prepares an image (superpixels, unaries, HOG) with the model's
+    /// default camera, or `camera`.
+    ///
+    /// # Errors
+    /// The frame's errors.
+    pub fn frame_with(&self, image: RgbImage, camera: Option<Camera>) -> Result<Frame> {
+        match camera {
+            Some(c) => Frame::with_camera(image, c, &self.model.unary, &self.model.frame),
+            None => Frame::new(image, &self.model.unary, &self.model.frame),
+        }
+    }
+
+    /// Prepares an image with the model's default camera.
     ///
     /// # Errors
     /// The frame's errors.
     pub fn frame(&self, image: RgbImage) -> Result<Frame> {
-        Frame::new(image, &self.model.unary, &self.model.frame)
+        self.frame_with(image, None)
     }
 
     /// The detector's best box and its score (`None` without a detector
@@ -324,6 +340,20 @@ impl Estimator {
     /// Every stage's error; [`crate::Error::InvalidParameter`] for a mask
     /// of another size than the image or an empty one, or an invalid pose.
     pub fn estimate(&self, image: &RgbImage, given: Given<'_>) -> Result<Estimate> {
+        self.estimate_with(image, None, given)
+    }
+
+    /// [`Estimator::estimate`] with the image's own camera (`None`: the
+    /// model's default, the paper's field of view).
+    ///
+    /// # Errors
+    /// As [`Estimator::estimate`]; a camera of another size than the image.
+    pub fn estimate_with(
+        &self,
+        image: &RgbImage,
+        camera: Option<Camera>,
+        given: Given<'_>,
+    ) -> Result<Estimate> {
         let start = Instant::now();
         let (w, h) = image.dimensions();
         if let Given::Mask(m) = given {
@@ -334,7 +364,7 @@ impl Estimator {
         if let Given::Pose(p) = given {
             p.validate()?;
         }
-        let frame = self.frame(image.clone())?;
+        let frame = self.frame_with(image.clone(), camera)?;
         let cm = self.car_model(frame.camera)?;
         let t_det = Instant::now();
         let mut det_s = 0.0;

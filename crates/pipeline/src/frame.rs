@@ -88,9 +88,41 @@ impl Frame {
     /// Prepares an image: Quick shift superpixels, their graph, the unaries
     /// of `unary`, the pairwise weights and the HOG map.
     ///
+    /// The camera is the paper's: the image's size with the field of view
+    /// `params.hfov` and the principal point at the centre
+    /// ([`Frame::with_camera`] takes a real one).
+    ///
     /// # Errors
     /// The stages' errors (an image under 16 pixels a side is refused).
     pub fn new(image: RgbImage, unary: &UnaryModel, params: &FrameParams) -> Result<Frame> {
+        let camera = Camera::with_hfov(image.width(), image.height(), params.hfov)?;
+        Frame::with_camera(image, camera, unary, params)
+    }
+
+    /// [`Frame::new`] with a given camera (KITTI's calibration, a photo's
+    /// focal length).
+    ///
+    /// # Errors
+    /// As [`Frame::new`]; [`crate::Error::InvalidParameter`] for a camera
+    /// of another size than the image.
+    pub fn with_camera(
+        image: RgbImage,
+        camera: Camera,
+        unary: &UnaryModel,
+        params: &FrameParams,
+    ) -> Result<Frame> {
+        if (camera.width(), camera.height()) != image.dimensions() {
+            return Err(invalid(
+                "camera",
+                format!(
+                    "{}×{} for a {}×{} image",
+                    camera.width(),
+                    camera.height(),
+                    image.width(),
+                    image.height()
+                ),
+            ));
+        }
         if image.width() < 16 || image.height() < 16 {
             return Err(invalid(
                 "image",
@@ -107,7 +139,6 @@ impl Frame {
         let map = MatchMap::new(&hog(&image, &HogParams { cell_size: params.cell_size })?, None);
         let hog_s = t.elapsed().as_secs_f64();
         let pairs = pairwise(&graph, params.gamma);
-        let camera = Camera::with_hfov(image.width(), image.height(), params.hfov)?;
         Ok(Frame {
             image,
             camera,

@@ -122,7 +122,7 @@ struct Projected {
 pub(crate) struct View {
     r: DMat3,
     pub(crate) centre: DVec3,
-    f: f64,
+    f: DVec2,
     pp: DVec2,
     width: u32,
     height: u32,
@@ -316,7 +316,8 @@ pub fn render(
         });
     }
     let s = supersample;
-    let big = Camera::with_hfov(camera.width() * s, camera.height() * s, camera.hfov())
+    let big = camera
+        .scaled(f64::from(s))
         .map_err(|e| Error::InvalidParameter { what: "camera", message: e.to_string() })?;
     let view = View::new(&big, pose);
     let vis = visibility(&view, tris);

@@ -248,7 +248,8 @@ impl VolumeModel {
             return None;
         }
         let delta = self.chord + 2.0 * hull3d::JITTER * self.radius;
-        let m = self.camera.focal() * delta * (z_min + self.radius) / (z_min * z_min) * 2.0 + 1e-9;
+        let m =
+            self.camera.focal_max() * delta * (z_min + self.radius) / (z_min * z_min) * 2.0 + 1e-9;
         let mut out = Vec::with_capacity(self.projector.len());
         self.projector.project(cell, &mut out);
         out.into_iter()

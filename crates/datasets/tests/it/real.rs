@@ -301,3 +301,59 @@ fn stanford_poses_and_devkit_boxes_round_trip() {
     assert!(e.contains("00003.jpg") && e.contains("inverted"), "{e}");
     assert!(stanford3d::parse_devkit(&write_mat(&[("other", &annos)], false)).is_err());
 }
+
+/// Corner errors (pixels) between KITTI's projection of a car's 3-D box by
+/// `P2` and our camera's projection of the same box at the converted pose.
+fn corner_errors(o: &KittiObject, c: &Calibration) -> Vec<f64> {
+    let cam = c.camera(2, 1242, 375).unwrap();
+    let pose = o.pose(c, 2);
+    o.corners()
+        .iter()
+        .zip(o.model_corners())
+        .map(|(&k, m)| {
+            let theirs = c.project(2, k).unwrap();
+            let ours = cam.project(m, &pose).unwrap();
+            (ours.x - theirs[0]).hypot(ours.y - theirs[1])
+        })
+        .collect()
+}
+
+#[test]
+fn kitti_objects_convert_to_poses_and_back() {
+    let c = calibration();
+    let t = c.offset(2);
+    assert!((t[0] - 45.75831 / 707.0493).abs() < 1e-12 && t[1] == 0.0 && t[2] == 0.0);
+    for (x, z, ry) in [(-6.0, 12.0, 0.4), (0.5, 30.0, -2.9), (9.0, 45.0, 1.57), (-1.0, 5.0, 3.1)] {
+        let o = KittiObject { location: [x, 1.65, z], rotation_y: ry, ..car([0.0; 4], 0.0, 0) };
+        let pose = o.pose(&c, 2);
+        // The azimuth is KITTI's α of the centre as camera 2 sees it.
+        let ctr = o.centre_in(&c, 2);
+        let alpha = ry - ctr.x.atan2(ctr.z);
+        assert!((pose.azimuth - alpha).sin().abs() < 1e-12 && (pose.azimuth - alpha).cos() > 0.0);
+        assert!((pose.depth - ctr.x.hypot(ctr.z)).abs() < 1e-12);
+        assert!((pose.elevation - (1.65 - 0.75)).abs() < 1e-12, "camera above the car's centre");
+        let back = KittiObject::from_pose(ObjectType::Car, o.dimensions, &pose, &c, 2);
+        for i in 0..3 {
+            assert!((back.location[i] - o.location[i]).abs() < 1e-9, "{back:?} vs {o:?}");
+        }
+        assert!((back.rotation_y - ry).sin().abs() < 1e-12 && (back.rotation_y - ry).cos() > 0.0);
+        assert!(back.bbox[2] > back.bbox[0] && back.bbox[3] > back.bbox[1]);
+    }
+    // A car whose centre is on camera 2's optical axis projects exactly as
+    // KITTI projects it; off the axis the paper's image shift departs from
+    // the real camera's turn: about tan²(14°) = 6 % of the car's size for
+    // a car 14° off the axis.
+    let on_axis =
+        KittiObject { location: [-t[0], 0.75, 15.0], rotation_y: 0.7, ..car([0.0; 4], 0.0, 0) };
+    let e = corner_errors(&on_axis, &c);
+    assert!(e.iter().all(|&x| x < 1e-6), "{e:?}");
+    let off_axis =
+        KittiObject { location: [5.0, 1.65, 20.0], rotation_y: 0.7, ..car([0.0; 4], 0.0, 0) };
+    let e = corner_errors(&off_axis, &c);
+    let size = 707.0 * 3.9 / 20.0;
+    let worst = e.iter().copied().fold(0.0, f64::max);
+    assert!(
+        worst > 0.05 && worst < 0.08 * size,
+        "worst corner error {worst} px of a {size} px car"
+    );
+}

@@ -53,7 +53,13 @@ proptest! {
         n in unit_strategy(),
         mut fracs in sample_fracs(),
     ) {
-        let cam = Camera::new(500, 375).unwrap();
+        // The paper's camera, or (for about half the cases) a real one: its
+        // own fx ≠ fy and a principal point off the image centre.
+        let cam = if p.x >= 0.0 {
+            Camera::new(500, 375).unwrap()
+        } else {
+            Camera::pinhole(500, 375, 450.0, 470.0, 180.0, 210.0).unwrap()
+        };
         fracs.push([0.5; 6]);
         fracs.push([0.0; 6]);
         fracs.push([1.0; 6]);
