@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::Args;
-use geometry::Pose;
+use geometry::{Camera, Pose, PoseSpace};
 use image::{GrayImage, Luma};
 use pipeline::{Estimator, EstimatorParams, Given, PixelMask};
 use serde::{Deserialize, Serialize};
@@ -49,6 +49,53 @@ pub(crate) struct InferArgs {
     /// Search the whole pose space (no box prior, no detector).
     #[arg(long, conflicts_with = "box")]
     pub(crate) no_box: bool,
+    /// A KITTI calibration file: the camera is its `P2` (the left colour
+    /// camera), and the depth range 4–60 m (street scenes).
+    #[arg(long, value_name = "CALIB.txt", conflicts_with_all = ["focal", "hfov"])]
+    pub(crate) calib: Option<PathBuf>,
+    /// The focal length in pixels (fx = fy; principal point at the
+    /// image's centre).
+    #[arg(long, value_name = "PX", conflicts_with = "hfov")]
+    pub(crate) focal: Option<f64>,
+    /// The horizontal field of view in degrees (principal point at the
+    /// centre). Without --calib, --focal or --hfov: the model's (55°, the
+    /// paper's).
+    #[arg(long, value_name = "DEG")]
+    pub(crate) hfov: Option<f64>,
+}
+
+/// The camera of `infer`: from `--calib`, `--focal` or `--hfov` (with
+/// where it came from and its depth range), or `None` for the model's.
+fn camera(args: &InferArgs, w: u32, h: u32) -> Result<Option<(Camera, &'static str, [f64; 2])>> {
+    let paper_depth = [4.0, 50.0];
+    if let Some(p) = &args.calib {
+        let c = datasets::kitti::parse_calibration(&read_text(p)?)
+            .map_err(|e| format!("{}: {e}", p.display()))?;
+        let cam = c.camera(2, w, h).map_err(|e| format!("{}: {e}", p.display()))?;
+        return Ok(Some((cam, "calib", [4.0, 60.0])));
+    }
+    if let Some(f) = args.focal {
+        let cam = Camera::pinhole(w, h, f, f, f64::from(w) / 2.0, f64::from(h) / 2.0)
+            .map_err(|e| format!("--focal {f}: {e}"))?;
+        return Ok(Some((cam, "focal", paper_depth)));
+    }
+    if let Some(deg) = args.hfov {
+        let cam =
+            Camera::with_hfov(w, h, deg.to_radians()).map_err(|e| format!("--hfov {deg}: {e}"))?;
+        return Ok(Some((cam, "hfov", paper_depth)));
+    }
+    Ok(None)
+}
+
+/// The camera a result was computed with, in `pose.json`.
+#[derive(Serialize, Deserialize, Debug)]
+pub(crate) struct CameraFile {
+    fx: f64,
+    fy: f64,
+    cx: f64,
+    cy: f64,
+    /// `calib`, `focal`, `hfov` or `model` (the model's default).
+    from: String,
 }
 
 /// Parses `x0,y0,x1,y1`.
@@ -81,6 +128,8 @@ pub(crate) struct PoseFile {
     iterations: Option<usize>,
     #[serde(default)]
     seconds: Option<f64>,
+    #[serde(default)]
+    camera: Option<CameraFile>,
 }
 
 impl PoseFile {
@@ -152,6 +201,10 @@ pub(crate) fn run(args: &InferArgs) -> Result<()> {
     if let Some(n) = args.max_expansions {
         params.joint.pose.max_expansions = Some(n);
     }
+    let cam = camera(args, w, h)?;
+    if let Some((c, _, depth)) = &cam {
+        params.space = PoseSpace::for_camera(c, *depth).map_err(|e| e.to_string())?;
+    }
     let est = Estimator::new(model, params).map_err(|e| e.to_string())?;
     let user_box = args.r#box.as_deref().map(parse_box).transpose()?;
     let given = match (&given_pose, &given_mask, user_box) {
@@ -160,7 +213,7 @@ pub(crate) fn run(args: &InferArgs) -> Result<()> {
         (None, None, Some(b)) => Given::Box(b),
         (None, None, None) => Given::Nothing,
     };
-    let e = est.estimate(&img, given).map_err(|e| {
+    let e = est.estimate_with(&img, cam.map(|c| c.0), given).map_err(|e| {
         let what = match given {
             Given::Box(_) => "--box",
             Given::Mask(_) => "--mask",
@@ -192,6 +245,13 @@ pub(crate) fn run(args: &InferArgs) -> Result<()> {
         energy: e.energy,
         iterations: Some(e.iterations),
         seconds: Some(seconds),
+        camera: Some(CameraFile {
+            fx: e.camera.focal().x,
+            fy: e.camera.focal().y,
+            cx: e.camera.principal_point().x,
+            cy: e.camera.principal_point().y,
+            from: cam.map_or("model", |c| c.1).to_string(),
+        }),
     };
     let m_img =
         GrayImage::from_fn(w, h, |x, y| Luma([if e.mask[(y * w + x) as usize] { 255 } else { 0 }]));

@@ -139,6 +139,70 @@ fn infer_refuses_bad_images_masks_and_poses() {
     assert!(!out.join("mask.png").exists() && !out.join("pose.json").exists(), "no partial output");
 }
 
+/// `infer` with a real camera: `--calib` takes a KITTI calibration's `P2`,
+/// `--focal` and `--hfov` a pinhole at the image's centre; `pose.json` says
+/// which camera it used. Bad values and broken files are named.
+#[test]
+fn infer_uses_the_camera_it_is_given() {
+    let dir = tmp("camera");
+    let img = dir.join("img.png");
+    image::RgbImage::from_fn(96, 48, |x, y| image::Rgb([(x * 2) as u8, (y * 5) as u8, 90]))
+        .save(&img)
+        .unwrap();
+    let i = img.to_str().unwrap();
+    let p = |tx: f64| format!("70.5 0 40.25 {tx} 0 71 20.5 0 0 0 1 0");
+    let calib = format!(
+        "P0: {}\nP1: {}\nP2: {}\nP3: {}\nR0_rect: 1 0 0 0 1 0 0 0 1\nTr_velo_to_cam: 1 0 0 0 0 1 0 0 0 0 1 0\n",
+        p(0.0),
+        p(-38.0),
+        p(4.5),
+        p(-33.0)
+    );
+    let cpath = dir.join("calib.txt");
+    std::fs::write(&cpath, &calib).unwrap();
+    let read_camera = |out: &Path| -> serde_json::Value {
+        let text = std::fs::read_to_string(out.join("pose.json")).unwrap();
+        serde_json::from_str::<serde_json::Value>(&text).unwrap()["camera"].clone()
+    };
+    for (flag, value, want) in [
+        ("--calib", cpath.to_str().unwrap().to_string(), [70.5, 71.0, 40.25, 20.5, 0.0]),
+        ("--focal", "100".to_string(), [100.0, 100.0, 48.0, 24.0, 1.0]),
+        ("--hfov", "90".to_string(), [48.0, 48.0, 48.0, 24.0, 2.0]),
+    ] {
+        let out = dir.join(flag.trim_start_matches('-'));
+        let (ok, err) = xtask(&[
+            "infer",
+            "--image",
+            i,
+            flag,
+            &value,
+            "--no-box",
+            "--max-expansions",
+            "200",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(ok, "{flag}: {err}");
+        let c = read_camera(&out);
+        for (k, key) in ["fx", "fy", "cx", "cy"].iter().enumerate() {
+            let v = c[key].as_f64().unwrap();
+            assert!((v - want[k]).abs() < 1e-9, "{flag}: {key} = {v}, want {}", want[k]);
+        }
+        assert_eq!(c["from"], ["calib", "focal", "hfov"][want[4] as usize]);
+    }
+    let o = dir.join("bad").to_str().unwrap().to_string();
+    assert_clean_failure(&["infer", "--image", i, "--focal", "0", "--out", &o], "--focal 0");
+    assert_clean_failure(&["infer", "--image", i, "--hfov", "180", "--out", &o], "--hfov 180");
+    std::fs::write(&cpath, calib.replace("P2: ", "P2: 1 ")).unwrap();
+    assert_clean_failure(
+        &["infer", "--image", i, "--calib", cpath.to_str().unwrap(), "--out", &o],
+        "calib.txt",
+    );
+    let (ok, err) =
+        xtask(&["infer", "--image", i, "--calib", "x.txt", "--focal", "3", "--out", &o]);
+    assert!(!ok && err.contains("cannot be used with"), "{err}");
+}
+
 /// The same `metrics.json` (timings aside) with one thread or two, on a
 /// tiny synthetic set and the committed model.
 #[test]

@@ -782,6 +782,42 @@ mod tests {
         assert!((b.y - a.y - f.y * (-0.1f64).tan()).abs() < 1e-9);
     }
 
+    /// The space of a camera spans its image from the principal point: the
+    /// paper's camera gets the paper's `u` range, KITTI's an asymmetric one
+    /// (its principal point is not the centre); the image's corners are the
+    /// ends of the ranges.
+    #[test]
+    fn a_cameras_pose_space_spans_its_image() {
+        use crate::pose::{Dim, PoseSpace};
+        let paper = Camera::new(500, 375).unwrap();
+        let s = PoseSpace::for_camera(&paper, [4.0, 50.0]).unwrap();
+        let u = s.root().get(Dim::U);
+        assert!(
+            (u.lo() + 27.5f64.to_radians()).abs() < 1e-12
+                && (u.hi() - 27.5f64.to_radians()).abs() < 1e-12
+        );
+        assert_eq!(s.resolution(), PoseSpace::default().resolution());
+        let kitti = Camera::pinhole(1242, 375, 707.0493, 707.0493, 604.0814, 180.5066).unwrap();
+        let s = PoseSpace::for_camera(&kitti, [4.0, 60.0]).unwrap();
+        let (u, v) = (s.root().get(Dim::U), s.root().get(Dim::V));
+        let at = |tu: f64, tv: f64| {
+            let ps = Pose { azimuth: 0.0, elevation: 0.0, tilt: 0.0, depth: 10.0, u: tu, v: tv };
+            kitti.project(DVec3::ZERO, &ps).unwrap()
+        };
+        let tl = at(u.lo(), v.lo());
+        let br = at(u.hi(), v.hi());
+        assert!(
+            tl.length() < 1e-9 && (br - DVec2::new(1242.0, 375.0)).length() < 1e-9,
+            "{tl} {br}"
+        );
+        assert!(u.hi() + u.lo() > 0.0, "cx = 604 < W/2: more of the image lies right of it");
+        assert!(
+            s.leaf_counts()[Dim::U as usize] > PoseSpace::default().leaf_counts()[Dim::U as usize]
+        );
+        assert!(PoseSpace::for_camera(&kitti, [0.0, 60.0]).is_err());
+        assert!(PoseSpace::for_camera(&kitti, [60.0, 4.0]).is_err());
+    }
+
     /// A pinhole camera with its own focal lengths and principal point
     /// projects by them; the paper's camera is the pinhole camera of its
     /// field of view; scaling the image scales the projection.

@@ -245,6 +245,28 @@ impl Default for PoseSpace {
 }
 
 impl PoseSpace {
+    /// The paper's space for a real camera: `u` and `v` span the image as
+    /// seen from the camera's principal point (`tan u` from `−cₓ/fₓ` to
+    /// `(W − cₓ)/fₓ`, likewise `v`), `depth` is the given range (metres;
+    /// KITTI's cars are 4–60 m away, the paper's 4–50 m), and every other
+    /// range and every resolution is the paper's (so a leaf covers the same
+    /// angle of view as in the paper; a wider camera has more leaves).
+    ///
+    /// # Errors
+    /// As [`PoseSpace::new`], for an inverted or non-positive depth range.
+    pub fn for_camera(camera: &crate::Camera, depth: [f64; 2]) -> Result<PoseSpace> {
+        let paper = PoseSpace::default();
+        let (f, c) = (camera.focal(), camera.principal_point());
+        let (w, h) = (f64::from(camera.width()), f64::from(camera.height()));
+        let span = |lo: f64, hi: f64| Interval::new(lo.atan(), hi.atan());
+        let root = paper
+            .root
+            .with(Dim::Depth, Interval::new(depth[0], depth[1])?)
+            .with(Dim::U, span(-c.x / f.x, (w - c.x) / f.x)?)
+            .with(Dim::V, span(-c.y / f.y, (h - c.y) / f.y)?);
+        PoseSpace::new(root, paper.resolution)
+    }
+
     /// A space from its root cell and leaf resolutions (in [`Dim`] order).
     ///
     /// # Errors

@@ -212,8 +212,10 @@ impl VolumeModel {
         let hull = self.hull(pose)?;
         let inter = seg.mask.and_count(&hull.mask)?;
         let pi = hull.mask.count();
-        // |Xᶜ ∩ πᶜ| = |I| − |X ∪ π| = |I| − |X| − |π| + |X ∩ π|.
-        let outside = seg.pixels() - seg.fg - pi + inter;
+        // |Xᶜ ∩ πᶜ| = |I| − |X ∪ π| = |I| + |X ∩ π| − |X| − |π|, summed in
+        // that order so that no partial sum goes below 0 (|I| − |X| − |π|
+        // can, when the car and its hull cover most of the image).
+        let outside = seg.pixels() + inter - seg.fg - pi;
         Ok(VolumeTerms { inside: inter as f64, outside: outside as f64 })
     }
 

@@ -292,6 +292,17 @@ fn exact_terms_add_up() {
     let inside = xb.iter().zip(&pb).filter(|(x, p)| **x && **p).count() as f64;
     let outside = xb.iter().zip(&pb).filter(|(x, p)| !**x && !**p).count() as f64;
     assert_eq!((t.inside, t.outside), (inside, outside));
+    // A car close enough to fill most of the image, and a segment covering
+    // most of it too: |X| + |π| exceeds |I| (an underflow of the partial
+    // sum |I| − |X| − |π| before this was reordered).
+    let near = Pose { depth: 3.5, ..pose };
+    let pi = model.hull(&near).unwrap().mask;
+    let seg = Segment::new(Mask::from_fn(120, 90, |x, y| x > 3 || y > 3).unwrap());
+    assert!(pi.count() + seg.mask().count() > 120 * 90, "{} + {}", pi.count(), seg.mask().count());
+    let t = model.terms(&seg, &near).unwrap();
+    let (xb, pb) = (seg.mask().to_bools(), pi.to_bools());
+    let outside = xb.iter().zip(&pb).filter(|(x, p)| !**x && !**p).count() as f64;
+    assert_eq!(t.outside, outside);
 }
 
 /// The sweep-hull triangulation equals spade's on points in general
