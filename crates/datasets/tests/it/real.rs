@@ -357,3 +357,65 @@ fn kitti_objects_convert_to_poses_and_back() {
         "worst corner error {worst} px of a {size} px car"
     );
 }
+
+/// The committed KITTI sample (`fixtures/kitti`): four frames read with
+/// their labels and calibrations, 12 Easy cars, each converted to a pose
+/// whose projected 3-D box covers its 2-D label box — closely near the
+/// optical axis, less so at the border, where the paper's image shift
+/// stretches the car (docs/datasets.md).
+#[test]
+fn the_embedded_kitti_sample_reads() {
+    let root = KittiRoot::under(&crate::fixture("../kitti"));
+    let ids = root.ids().unwrap();
+    assert_eq!(ids, ["000010", "000025", "000031", "000038"]);
+    let mut count: BTreeMap<&str, usize> = BTreeMap::new();
+    let mut overlaps = Vec::new();
+    for id in &ids {
+        let f = root.frame(id).unwrap();
+        assert_eq!(f.image.dimensions(), (1242, 375));
+        let k = f.calibration.intrinsics(2);
+        assert!((k.fx - 721.5377).abs() < 1e-9 && (k.cx - 609.5593).abs() < 1e-9);
+        let cam = f.calibration.camera(2, 1242, 375).unwrap();
+        for o in &f.objects {
+            *count.entry(o.kind.name()).or_default() += 1;
+            if o.kind != ObjectType::Car || !o.fits(Difficulty::Easy) {
+                continue;
+            }
+            let pose = o.pose(&f.calibration, 2);
+            assert!((4.0..60.0).contains(&pose.depth), "{id}: depth {}", pose.depth);
+            let px: Vec<_> =
+                o.model_corners().iter().filter_map(|&m| cam.project(m, &pose)).collect();
+            let (x0, x1) =
+                px.iter().fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.x), b.max(p.x)));
+            let (y0, y1) =
+                px.iter().fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.y), b.max(p.y)));
+            let ov = datasets_iou([x0, y0, x1, y1], o.bbox);
+            assert!(
+                ov > 0.6,
+                "{id}: projected box {:?} vs label {:?} (IoU {ov:.2})",
+                [x0, y0, x1, y1],
+                o.bbox
+            );
+            overlaps.push(ov);
+        }
+    }
+    assert_eq!(overlaps.len(), 12);
+    overlaps.sort_by(f64::total_cmp);
+    assert!(overlaps[6] > 0.85, "median IoU {:.3} ({overlaps:?})", overlaps[6]);
+    let want = BTreeMap::from([
+        ("Car", 28),
+        ("Cyclist", 1),
+        ("DontCare", 11),
+        ("Pedestrian", 1),
+        ("Truck", 1),
+        ("Van", 2),
+    ]);
+    assert_eq!(count, want);
+}
+
+fn datasets_iou(a: [f64; 4], b: [f64; 4]) -> f64 {
+    let iw = (a[2].min(b[2]) - a[0].max(b[0])).max(0.0);
+    let ih = (a[3].min(b[3]) - a[1].max(b[1])).max(0.0);
+    let i = iw * ih;
+    i / ((a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - i)
+}
