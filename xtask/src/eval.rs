@@ -96,6 +96,15 @@ pub(crate) struct EvalArgs {
     /// (for job arrays; combine with `--merge`).
     #[arg(long, value_name = "K/N", conflicts_with = "merge")]
     pub(crate) shard: Option<String>,
+    /// A KITTI object folder (holding `training/` or `image_2/`,
+    /// `label_2/`, `calib/`) for the real-photo table: every Moderate or
+    /// easier car given its true box (default: the committed 4-frame sample
+    /// `fixtures/kitti`).
+    #[arg(long, value_name = "DIR")]
+    pub(crate) kitti: Option<PathBuf>,
+    /// Leave out the real-photo KITTI table.
+    #[arg(long, conflicts_with = "kitti")]
+    pub(crate) no_kitti: bool,
     /// Combine the `partial.json` of these shard folders into the report.
     #[arg(long, num_args = 1.., value_name = "DIR")]
     pub(crate) merge: Vec<PathBuf>,
@@ -121,6 +130,8 @@ pub(crate) struct Settings {
     pub(crate) leaf_value: LeafArg,
     pub(crate) refine: bool,
     pub(crate) segment_inset: f64,
+    /// The KITTI folder of the real-photo table, if it ran.
+    pub(crate) kitti: Option<String>,
 }
 
 /// The paper's join counts of the split, as `metrics.json` reports them.
@@ -162,6 +173,10 @@ pub(crate) struct Partial {
     /// Views the Table 3 experiment chose in all (0: not run).
     pub(crate) views_total: usize,
     pub(crate) overlays: Vec<String>,
+    /// The real-photo KITTI cars of this slice.
+    pub(crate) kitti: Vec<experiments::KittiCarRecord>,
+    /// KITTI frames in all (over every shard).
+    pub(crate) kitti_frames: usize,
     pub(crate) seconds: f64,
 }
 
@@ -277,6 +292,14 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         Some(r) => azimuth8_views(&est, &r, args.azimuth8_images, shard)?,
         None => (Vec::new(), 0),
     };
+    // The real-photo KITTI table.
+    let kitti_dir = (!args.no_kitti).then(|| {
+        args.kitti.clone().unwrap_or_else(|| workspace_root().join("fixtures").join("kitti"))
+    });
+    let (kitti, kitti_frames) = match &kitti_dir {
+        Some(d) => kitti_cars(&est, d, shard)?,
+        None => (Vec::new(), 0),
+    };
     let fingerprint = Settings {
         data: desc,
         val: val.len(),
@@ -291,6 +314,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         leaf_value: args.leaf_value,
         refine: args.refine,
         segment_inset: est.model().frame.segment_inset,
+        kitti: kitti_dir.as_ref().map(|d| d.display().to_string()),
     };
     let partial = Partial {
         version: PARTIAL_VERSION,
@@ -300,6 +324,8 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         views,
         views_total,
         overlays,
+        kitti,
+        kitti_frames,
         seconds: start.elapsed().as_secs_f64(),
     };
     let ctx = Context {
@@ -351,6 +377,33 @@ fn azimuth8_views(
         .collect();
     b.finish_and_clear();
     Ok((out?, total))
+}
+
+/// The KITTI cars of this shard's frames (frames `i` with `i mod N = K − 1`).
+fn kitti_cars(
+    est: &Estimator,
+    dir: &Path,
+    [k, shards]: [usize; 2],
+) -> Result<(Vec<experiments::KittiCarRecord>, usize)> {
+    let root = datasets::kitti::KittiRoot::under(dir);
+    let ids = root.ids().map_err(|e| e.to_string())?;
+    if ids.is_empty() {
+        return Err(format!("{}: no KITTI label files", dir.display()));
+    }
+    let mine: Vec<&String> =
+        ids.iter().enumerate().filter(|(i, _)| i % shards == k - 1).map(|(_, id)| id).collect();
+    let b = bar(mine.len(), "kitti");
+    let out: Result<Vec<Vec<experiments::KittiCarRecord>>> = mine
+        .par_iter()
+        .map(|id| {
+            let f = root.frame(id).map_err(|e| e.to_string())?;
+            let r = experiments::kitti_frame(est, &f).map_err(|e| e.to_string());
+            b.inc(1);
+            r
+        })
+        .collect();
+    b.finish_and_clear();
+    Ok((out?.into_iter().flatten().collect(), ids.len()))
 }
 
 fn out_dir(args: &EvalArgs) -> PathBuf {

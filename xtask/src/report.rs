@@ -12,6 +12,7 @@ use experiments::{
     SegRun, Tables, Timing, ViewRecord, AZIMUTH8_RUNS, JOINT_RUNS, PAPER_UP_CAR, POSE_RUNS,
     SEG_RUNS,
 };
+use experiments::{kitti_table, KittiCarRecord, KittiTable, KITTI_RUNS};
 use image::RgbImage;
 use pipeline::overlay::{
     draw_pixels, side_by_side, tinted, wireframe_pixels, BLUE, GREEN, RED, YELLOW,
@@ -22,11 +23,20 @@ use serde::Serialize;
 use crate::common::{write_atomic, write_png, Result};
 use crate::eval::{Context, Counts, LeafArg, ModelSummary, Partial, Settings};
 
+/// The real-photo section of `metrics.json` (`real`).
+#[derive(Serialize)]
+struct Real {
+    /// KITTI cars given their true box.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    kitti: Option<KittiTable>,
+}
+
 /// `metrics.json`.
 #[derive(Serialize)]
 struct Metrics<'a> {
     #[serde(flatten)]
     tables: &'a Tables,
+    real: Real,
     timing: Timing,
     counts: &'a Counts,
     data: &'a str,
@@ -213,6 +223,48 @@ fn markdown(
     md
 }
 
+/// The real-photo KITTI section of the report.
+fn kitti_markdown(k: &KittiTable, fp: &Settings, timing: &Timing) -> String {
+    let mut md = String::from(
+        "## Real photos — KITTI cars given their true box
+
+",
+    );
+    md += &format!(
+        "{} frames of `{}`; every car of Moderate difficulty or easier, the pose searched inside the box prior of its true 2-D box          with the frame's own camera (`P2`) and a pose space spanning its image (depth 4–60 m); No-Seg is `T⁰`, Shape and Volume          alternating minimisation with the model's weights. Azimuth error against KITTI's `α`; depth error against the converted true pose.
+
+",
+        k.frames,
+        fp.kitti.as_deref().unwrap_or("?")
+    );
+    for (name, rows) in [("Easy", &k.easy), ("Moderate (Easy included)", &k.moderate)] {
+        md += &format!(
+            "**{name}**
+
+| model | cars | median azimuth error (°) | within 30° (%) | median depth error (m) | median s |
+| --- | ---: | ---: | ---: | ---: | ---: |
+"
+        );
+        for run in KITTI_RUNS {
+            if let Some(r) = rows.get(run.key()) {
+                md += &format!(
+                    "| {} | {} | {} | {:.1} | {} | {} |
+",
+                    run.key(),
+                    r.cars,
+                    or_dash(Some(r.azimuth_median_error_deg), 1),
+                    r.within_30_deg,
+                    or_dash(Some(r.depth_median_error_m), 2),
+                    or_dash(timing.runs.get(&format!("kitti_{}_s_median", run.key())).copied(), 2)
+                );
+            }
+        }
+        md += "
+";
+    }
+    md
+}
+
 /// `index.html`: the report rendered by a Markdown engine (tables on).
 fn html(md: &str) -> String {
     let parser = pulldown_cmark::Parser::new_ext(md, pulldown_cmark::Options::ENABLE_TABLES);
@@ -242,8 +294,16 @@ pub(crate) fn write(out: &Path, parts: &[Partial], ctx: &Context, start: Instant
     timing.shard_seconds = parts.iter().map(|p| p.seconds).collect();
     timing.total_s = start.elapsed().as_secs_f64()
         + if parts.len() > 1 { parts.iter().map(|p| p.seconds).sum::<f64>() } else { 0.0 };
+    let mut kitti: Vec<KittiCarRecord> =
+        parts.iter().flat_map(|p| p.kitti.iter().cloned()).collect();
+    kitti.sort_by(|a, b| (&a.frame, a.object).cmp(&(&b.frame, b.object)));
+    let kitti_table = fp.kitti.as_ref().map(|_| kitti_table(&kitti, parts[0].kitti_frames));
+    if fp.kitti.is_some() {
+        timing.runs.extend(experiments::kitti_timing(&kitti));
+    }
     let metrics = Metrics {
         tables: &tables,
+        real: Real { kitti: kitti_table.clone() },
         timing: timing.clone(),
         counts: &ctx.counts,
         data: &fp.data,
@@ -267,7 +327,10 @@ pub(crate) fn write(out: &Path, parts: &[Partial], ctx: &Context, start: Instant
             write_png(&out.join(file), &crate::plot::curves(&series))?;
         }
     }
-    let md = markdown(&tables, &timing, images.len(), fp, &overlays);
+    let mut md = markdown(&tables, &timing, images.len(), fp, &overlays);
+    if let Some(k) = &kitti_table {
+        md += &kitti_markdown(k, fp, &timing);
+    }
     write_atomic(&out.join("report.md"), md.as_bytes())?;
     write_atomic(&out.join("index.html"), html(&md).as_bytes())?;
     let car = |k: &str| tables.seg_given_gt_pose.get(k).map_or(f64::NAN, |r| r.car);

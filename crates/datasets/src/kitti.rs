@@ -99,7 +99,9 @@ pub struct KittiObject {
 }
 
 /// The devkit's difficulty classes (`evaluate_object.cpp`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize,
+)]
 pub enum Difficulty {
     /// Box height ≥ 40 px, fully visible, truncation ≤ 0.15.
     Easy,

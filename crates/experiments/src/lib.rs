@@ -11,6 +11,10 @@
 //!    the 8-way azimuth of Table 3 ([`azimuth8_view`]);
 //! 3. joint inference (Table 5: [`JOINT_RUNS`]).
 //!
+//! And on real photos: [`kitti_frame`] (KITTI cars given their true box,
+//! with the frame's own camera: azimuth against `α`, depth), summarised by
+//! [`kitti_table`].
+//!
 //! A run is a typed spec whose [`key`](PoseRunSpec::key) names it in
 //! `metrics.json`; adding a run to a table is one line in its list. The
 //! paper's reference numbers sit beside the specs ([`paper_table1`],
@@ -42,11 +46,16 @@
 //! ```
 
 mod error;
+mod kitti;
 mod run;
 mod spec;
 mod tables;
 
 pub use error::{Error, Result};
+pub use kitti::{
+    kitti_frame, kitti_table, kitti_timing, KittiCarRecord, KittiPoseRecord, KittiRow, KittiRun,
+    KittiTable, KITTI_DEPTH, KITTI_RUNS,
+};
 pub use run::{
     azimuth8_view, evaluate_image, pose_overlap, prepare, DetectionRecord, ImageRecord,
     ImageResult, JointRecord, Plan, PoseRecord, Prepared, ViewRecord,

@@ -224,7 +224,7 @@ pub struct Estimate {
 /// ```
 #[derive(Debug)]
 pub struct Estimator {
-    model: Model,
+    model: Arc<Model>,
     params: EstimatorParams,
     models: CarModels,
 }
@@ -238,7 +238,18 @@ impl Estimator {
     pub fn new(model: Model, params: EstimatorParams) -> Result<Estimator> {
         model.weights(params.kind)?.validate()?;
         let models = CarModels::new(&model.wireframe, &model.frame);
-        Ok(Estimator { model, params, models })
+        Ok(Estimator { model: Arc::new(model), params, models })
+    }
+
+    /// The same model with other settings (a real camera's pose space,
+    /// say); the model is shared, not copied.
+    ///
+    /// # Errors
+    /// As [`Estimator::new`].
+    pub fn with_params(&self, params: EstimatorParams) -> Result<Estimator> {
+        self.model.weights(params.kind)?.validate()?;
+        let models = CarModels::new(&self.model.wireframe, &self.model.frame);
+        Ok(Estimator { model: self.model.clone(), params, models })
     }
 
     /// The model.

@@ -145,3 +145,40 @@ fn run_keys_are_the_paper_tables_rows() {
 }
 
 mod end_to_end;
+
+#[test]
+fn the_kitti_table_of_hand_built_cars() {
+    use datasets::kitti::Difficulty;
+    use experiments::{kitti_table, KittiCarRecord, KittiPoseRecord};
+    let car = |i: usize, d: Difficulty, err: f64, depth_err: f64| KittiCarRecord {
+        frame: "000001".into(),
+        object: i,
+        difficulty: d,
+        alpha_deg: 0.0,
+        depth_m: 20.0,
+        runs: BTreeMap::from([(
+            "volume".to_string(),
+            KittiPoseRecord {
+                azimuth_deg: err,
+                azimuth_error_deg: err,
+                depth_error_m: depth_err,
+                expanded: 10,
+                seconds: 0.5,
+            },
+        )]),
+    };
+    let cars = [
+        car(0, Difficulty::Easy, 10.0, 1.0),
+        car(1, Difficulty::Easy, 30.0, 2.0),
+        car(2, Difficulty::Easy, 170.0, 5.0),
+        car(3, Difficulty::Moderate, 90.0, 8.0),
+    ];
+    let t = kitti_table(&cars, 1);
+    let e = &t.easy["volume"];
+    // 30° itself counts as within 30°.
+    assert_eq!((e.cars, e.azimuth_median_error_deg, e.depth_median_error_m), (3, 30.0, 2.0));
+    assert!((e.within_30_deg - 200.0 / 3.0).abs() < 1e-12);
+    let m = &t.moderate["volume"];
+    assert_eq!((m.cars, m.within_30_deg, m.azimuth_median_error_deg), (4, 50.0, 90.0));
+    assert_eq!(t.easy["no_seg"].cars, 0, "a run the records lack has no cars");
+}

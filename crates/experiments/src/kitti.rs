@@ -1,0 +1,205 @@
+//! The real-photo experiment on KITTI frames: for every car of Moderate
+//! difficulty or easier, the pose given its true 2-D box (inside the box
+//! prior of that box, with the frame's own camera and a pose space spanning
+//! its image), by No-Seg (`T⁰`) and by joint inference with the Shape and
+//! Volume models; the azimuth error against KITTI's `α` and the depth
+//! error against the converted true pose.
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use datasets::kitti::{Difficulty, KittiFrame, ObjectType};
+use geometry::PoseSpace;
+use pipeline::metrics::azimuth_error_deg;
+use pipeline::{Estimator, EstimatorParams, JointMethod, ModelKind};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{on, Result};
+use crate::tables::median;
+
+/// The depth range of KITTI's pose space, metres (its cars are 4–60 m
+/// away; the paper's space stops at 50 m).
+pub const KITTI_DEPTH: [f64; 2] = [4.0, 60.0];
+
+/// A run of the KITTI experiment.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum KittiRun {
+    /// `T⁰`: `f_det` alone inside the box prior.
+    NoSeg,
+    /// Alternating minimisation with the model's weights of this kind.
+    Joint(ModelKind),
+}
+
+impl KittiRun {
+    /// The run's key in `metrics.json`.
+    pub fn key(self) -> &'static str {
+        match self {
+            KittiRun::NoSeg => "no_seg",
+            KittiRun::Joint(k) => k.name(),
+        }
+    }
+}
+
+/// The runs of the KITTI table.
+pub const KITTI_RUNS: &[KittiRun] =
+    &[KittiRun::NoSeg, KittiRun::Joint(ModelKind::Shape), KittiRun::Joint(ModelKind::Volume)];
+
+/// One run's answer on one car.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct KittiPoseRecord {
+    /// The azimuth found, degrees.
+    pub azimuth_deg: f64,
+    /// Circular error against KITTI's `α`, degrees.
+    pub azimuth_error_deg: f64,
+    /// `|d − d*|`, metres.
+    pub depth_error_m: f64,
+    /// Cells expanded.
+    pub expanded: u64,
+    /// Seconds.
+    pub seconds: f64,
+}
+
+/// One car of a KITTI frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct KittiCarRecord {
+    /// The frame's id.
+    pub frame: String,
+    /// The car's line in the label file (0-based).
+    pub object: usize,
+    /// Its devkit class (the easiest it fits).
+    pub difficulty: Difficulty,
+    /// KITTI's `α`, degrees.
+    pub alpha_deg: f64,
+    /// The true depth of the converted pose, metres.
+    pub depth_m: f64,
+    /// Each run's answer, by key.
+    pub runs: BTreeMap<String, KittiPoseRecord>,
+}
+
+/// The experiment on one frame: every car of Moderate difficulty or
+/// easier.
+///
+/// # Errors
+/// The stages' errors, naming the frame.
+pub fn kitti_frame(est: &Estimator, frame: &KittiFrame) -> Result<Vec<KittiCarRecord>> {
+    on(&format!("KITTI {}", frame.id), kitti_inner(est, frame))
+}
+
+fn kitti_inner(est: &Estimator, f: &KittiFrame) -> Result<Vec<KittiCarRecord>> {
+    let (w, h) = f.image.dimensions();
+    let camera = f.calibration.camera(2, w, h).map_err(pipeline::Error::from)?;
+    let space = PoseSpace::for_camera(&camera, KITTI_DEPTH).map_err(pipeline::Error::from)?;
+    let est = est.with_params(EstimatorParams { space, ..est.params().clone() })?;
+    let frame = est.frame_with(f.image.clone(), Some(camera))?;
+    let mut out = Vec::new();
+    for (i, o) in f.objects.iter().enumerate() {
+        if o.kind != ObjectType::Car {
+            continue;
+        }
+        let Some(difficulty) = o.difficulty().filter(|&d| d <= Difficulty::Moderate) else {
+            continue;
+        };
+        let truth = o.pose(&f.calibration, 2);
+        let restrict = Some(est.prior(&frame, o.bbox)?);
+        let t = Instant::now();
+        let start = est.start_on(&frame, restrict)?;
+        let t0_s = t.elapsed().as_secs_f64();
+        let mut runs = BTreeMap::new();
+        for &run in KITTI_RUNS {
+            let t = Instant::now();
+            let (pose, expanded, seconds) = match run {
+                KittiRun::NoSeg => (start.pose, start.expanded, t0_s),
+                KittiRun::Joint(kind) => {
+                    let r = est.joint_on(
+                        &frame,
+                        kind,
+                        JointMethod::Alternating,
+                        restrict,
+                        Some(&start),
+                    )?;
+                    (r.pose, r.expanded, t.elapsed().as_secs_f64() + t0_s)
+                }
+            };
+            runs.insert(
+                run.key().to_string(),
+                KittiPoseRecord {
+                    azimuth_deg: pose.azimuth.to_degrees(),
+                    azimuth_error_deg: azimuth_error_deg(pose.azimuth, o.alpha),
+                    depth_error_m: (pose.depth - truth.depth).abs(),
+                    expanded,
+                    seconds,
+                },
+            );
+        }
+        out.push(KittiCarRecord {
+            frame: f.id.clone(),
+            object: i,
+            difficulty,
+            alpha_deg: o.alpha.to_degrees(),
+            depth_m: truth.depth,
+            runs,
+        });
+    }
+    Ok(out)
+}
+
+/// A row of the KITTI table.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct KittiRow {
+    /// Cars.
+    pub cars: usize,
+    /// Median azimuth error against `α`, degrees.
+    pub azimuth_median_error_deg: f64,
+    /// Per cent of cars within 30° of `α`.
+    pub within_30_deg: f64,
+    /// Median depth error, metres.
+    pub depth_median_error_m: f64,
+}
+
+/// The KITTI table: for Easy cars and for Moderate ones (Easy included, as
+/// the devkit counts them), each run's row.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct KittiTable {
+    /// Frames.
+    pub frames: usize,
+    /// Easy cars, by run.
+    pub easy: BTreeMap<String, KittiRow>,
+    /// Moderate cars (Easy ones included), by run.
+    pub moderate: BTreeMap<String, KittiRow>,
+}
+
+fn row(cars: &[&KittiCarRecord], key: &str) -> KittiRow {
+    let runs: Vec<&KittiPoseRecord> = cars.iter().filter_map(|c| c.runs.get(key)).collect();
+    let n = runs.len();
+    let within = runs.iter().filter(|r| r.azimuth_error_deg <= 30.0).count();
+    KittiRow {
+        cars: n,
+        azimuth_median_error_deg: median(runs.iter().map(|r| r.azimuth_error_deg).collect()),
+        within_30_deg: if n == 0 { 0.0 } else { 100.0 * within as f64 / n as f64 },
+        depth_median_error_m: median(runs.iter().map(|r| r.depth_error_m).collect()),
+    }
+}
+
+/// The median seconds per car of each run (`kitti_<key>_s_median`), for
+/// the timing section (times are not part of the table: they differ from
+/// run to run).
+pub fn kitti_timing(records: &[KittiCarRecord]) -> BTreeMap<String, f64> {
+    KITTI_RUNS
+        .iter()
+        .map(|r| {
+            let s = records.iter().filter_map(|c| c.runs.get(r.key())).map(|p| p.seconds);
+            (format!("kitti_{}_s_median", r.key()), median(s.collect()))
+        })
+        .collect()
+}
+
+/// The table of the records of `frames` frames.
+pub fn kitti_table(records: &[KittiCarRecord], frames: usize) -> KittiTable {
+    let easy: Vec<&KittiCarRecord> =
+        records.iter().filter(|c| c.difficulty == Difficulty::Easy).collect();
+    let moderate: Vec<&KittiCarRecord> = records.iter().collect();
+    let by = |cars: &[&KittiCarRecord]| {
+        KITTI_RUNS.iter().map(|r| (r.key().to_string(), row(cars, r.key()))).collect()
+    };
+    KittiTable { frames, easy: by(&easy), moderate: by(&moderate) }
+}
