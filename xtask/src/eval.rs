@@ -46,6 +46,28 @@ impl LeafArg {
     }
 }
 
+/// The IG02 split lists.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub(crate) enum Ig02Split {
+    /// `cars_val.txt` (40 photos).
+    Val,
+    /// `cars_train.txt` (197 photos).
+    Train,
+    /// Both.
+    All,
+}
+
+impl Ig02Split {
+    fn lists(self) -> &'static [&'static str] {
+        match self {
+            Ig02Split::Val => &["cars_val.txt"],
+            Ig02Split::Train => &["cars_train.txt"],
+            Ig02Split::All => &["cars_train.txt", "cars_val.txt"],
+        }
+    }
+}
+
 /// `cargo xtask eval`.
 #[derive(Args, Clone, Debug)]
 pub(crate) struct EvalArgs {
@@ -102,6 +124,14 @@ pub(crate) struct EvalArgs {
     /// `fixtures/kitti`).
     #[arg(long, value_name = "DIR")]
     pub(crate) kitti: Option<PathBuf>,
+    /// An IG02 folder (holding `cars/`, `cars_info.txt` and the split
+    /// lists) for the real-photo segmentation table.
+    #[arg(long, value_name = "DIR")]
+    pub(crate) ig02: Option<PathBuf>,
+    /// The IG02 split: `val` (`cars_val.txt`), `train` (`cars_train.txt`)
+    /// or `all` (both).
+    #[arg(long, value_enum, default_value_t = Ig02Split::Val)]
+    pub(crate) ig02_split: Ig02Split,
     /// Leave out the real-photo KITTI table.
     #[arg(long, conflicts_with = "kitti")]
     pub(crate) no_kitti: bool,
@@ -132,6 +162,8 @@ pub(crate) struct Settings {
     pub(crate) segment_inset: f64,
     /// The KITTI folder of the real-photo table, if it ran.
     pub(crate) kitti: Option<String>,
+    /// The IG02 folder and split of the real-photo table, if it ran.
+    pub(crate) ig02: Option<(String, Ig02Split)>,
 }
 
 /// The paper's join counts of the split, as `metrics.json` reports them.
@@ -177,6 +209,8 @@ pub(crate) struct Partial {
     pub(crate) kitti: Vec<experiments::KittiCarRecord>,
     /// KITTI frames in all (over every shard).
     pub(crate) kitti_frames: usize,
+    /// The real-photo IG02 photos of this slice.
+    pub(crate) ig02: Vec<experiments::Ig02Record>,
     pub(crate) seconds: f64,
 }
 
@@ -300,6 +334,10 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         Some(d) => kitti_cars(&est, d, shard)?,
         None => (Vec::new(), 0),
     };
+    let ig02 = match &args.ig02 {
+        Some(d) => ig02_records(&est, d, args.ig02_split, shard)?,
+        None => Vec::new(),
+    };
     let fingerprint = Settings {
         data: desc,
         val: val.len(),
@@ -315,6 +353,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         refine: args.refine,
         segment_inset: est.model().frame.segment_inset,
         kitti: kitti_dir.as_ref().map(|d| d.display().to_string()),
+        ig02: args.ig02.as_ref().map(|d| (d.display().to_string(), args.ig02_split)),
     };
     let partial = Partial {
         version: PARTIAL_VERSION,
@@ -326,6 +365,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         overlays,
         kitti,
         kitti_frames,
+        ig02,
         seconds: start.elapsed().as_secs_f64(),
     };
     let ctx = Context {
@@ -377,6 +417,36 @@ fn azimuth8_views(
         .collect();
     b.finish_and_clear();
     Ok((out?, total))
+}
+
+/// The IG02 records of this shard's photos (photos `i` of the split with
+/// `i mod N = K − 1`).
+fn ig02_records(
+    est: &Estimator,
+    dir: &Path,
+    split: Ig02Split,
+    [k, shards]: [usize; 2],
+) -> Result<Vec<experiments::Ig02Record>> {
+    let root = datasets::ig02::Ig02Root::new(dir);
+    let info = root.info().map_err(|e| e.to_string())?;
+    let mut ids = Vec::new();
+    for list in split.lists() {
+        ids.extend(root.split(list).map_err(|e| e.to_string())?);
+    }
+    let mine: Vec<&String> =
+        ids.iter().enumerate().filter(|(i, _)| i % shards == k - 1).map(|(_, id)| id).collect();
+    let b = bar(mine.len(), "ig02");
+    let out: Result<Vec<experiments::Ig02Record>> = mine
+        .par_iter()
+        .map(|id| {
+            let img = root.load(id, info.get(*id)).map_err(|e| e.to_string())?;
+            let r = experiments::ig02_image(est, &img).map_err(|e| e.to_string());
+            b.inc(1);
+            r
+        })
+        .collect();
+    b.finish_and_clear();
+    out
 }
 
 /// The KITTI cars of this shard's frames (frames `i` with `i mod N = K − 1`).

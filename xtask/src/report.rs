@@ -29,6 +29,9 @@ struct Real {
     /// KITTI cars given their true box.
     #[serde(skip_serializing_if = "Option::is_none")]
     kitti: Option<KittiTable>,
+    /// IG02 segmentation.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    ig02: Option<experiments::Ig02Table>,
 }
 
 /// `metrics.json`.
@@ -231,9 +234,10 @@ fn kitti_markdown(k: &KittiTable, fp: &Settings, timing: &Timing) -> String {
 ",
     );
     md += &format!(
-        "{} frames of `{}`; every car of Moderate difficulty or easier, the pose searched inside the box prior of its true 2-D box          with the frame's own camera (`P2`) and a pose space spanning its image (depth 4–60 m); No-Seg is `T⁰`, Shape and Volume          alternating minimisation with the model's weights. Azimuth error against KITTI's `α`; depth error against the converted true pose.
-
-",
+        "{} frames of `{}`; every car of Moderate difficulty or easier, the pose searched inside the box prior of its true \
+         2-D box with the frame's own camera (`P2`) and a pose space spanning its image (depth 4–60 m); No-Seg is `T⁰`, \
+         Shape and Volume alternating minimisation with the model's weights. Azimuth error against KITTI's `α`; depth \
+         error against the converted true pose.\n\n",
         k.frames,
         fp.kitti.as_deref().unwrap_or("?")
     );
@@ -298,12 +302,15 @@ pub(crate) fn write(out: &Path, parts: &[Partial], ctx: &Context, start: Instant
         parts.iter().flat_map(|p| p.kitti.iter().cloned()).collect();
     kitti.sort_by(|a, b| (&a.frame, a.object).cmp(&(&b.frame, b.object)));
     let kitti_table = fp.kitti.as_ref().map(|_| kitti_table(&kitti, parts[0].kitti_frames));
+    let ig02: Vec<experiments::Ig02Record> =
+        parts.iter().flat_map(|p| p.ig02.iter().cloned()).collect();
+    let ig02_table = fp.ig02.as_ref().map(|_| experiments::ig02_table(&ig02));
     if fp.kitti.is_some() {
         timing.runs.extend(experiments::kitti_timing(&kitti));
     }
     let metrics = Metrics {
         tables: &tables,
-        real: Real { kitti: kitti_table.clone() },
+        real: Real { kitti: kitti_table.clone(), ig02: ig02_table.clone() },
         timing: timing.clone(),
         counts: &ctx.counts,
         data: &fp.data,
@@ -330,6 +337,21 @@ pub(crate) fn write(out: &Path, parts: &[Partial], ctx: &Context, start: Instant
     let mut md = markdown(&tables, &timing, images.len(), fp, &overlays);
     if let Some(k) = &kitti_table {
         md += &kitti_markdown(k, fp, &timing);
+    }
+    if let (Some(t), Some((dir, split))) = (&ig02_table, &fp.ig02) {
+        md += &format!(
+            "## Real photos — IG02 segmentation\n\n{} photos of `{dir}` ({split:?} split), the model's default camera; \
+             I/U pooled over pixels, occluded car parts void; B1 and AM inside the box prior of the detector's best box. \
+             The unaries' pixel precision = recall point for the car class: {:.1} %.\n\n\
+             | run | Bg. | Car | Mean |\n| --- | ---: | ---: | ---: |\n",
+            t.images, t.unary_precision_recall_eer
+        );
+        for run in experiments::IG02_RUNS {
+            if let Some(r) = t.runs.get(&run.key()) {
+                md += &format!("| {} | {:.1} | {:.1} | {:.1} |\n", run.key(), r.bg, r.car, r.mean);
+            }
+        }
+        md += "\n";
     }
     write_atomic(&out.join("report.md"), md.as_bytes())?;
     write_atomic(&out.join("index.html"), html(&md).as_bytes())?;

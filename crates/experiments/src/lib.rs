@@ -11,7 +11,9 @@
 //!    the 8-way azimuth of Table 3 ([`azimuth8_view`]);
 //! 3. joint inference (Table 5: [`JOINT_RUNS`]).
 //!
-//! And on real photos: [`kitti_frame`] (KITTI cars given their true box,
+//! And on real photos: [`ig02_image`] (IG02 street photos: I/U with the
+//! occluded parts void, and the unaries' precision = recall point),
+//! summarised by [`ig02_table`]; [`kitti_frame`] (KITTI cars given their true box,
 //! with the frame's own camera: azimuth against `α`, depth), summarised by
 //! [`kitti_table`].
 //!
@@ -46,12 +48,17 @@
 //! ```
 
 mod error;
+mod ig02;
 mod kitti;
 mod run;
 mod spec;
 mod tables;
 
 pub use error::{Error, Result};
+pub use ig02::{
+    ig02_image, ig02_table, precision_recall_point, Ig02Record, Ig02Row, Ig02Run, Ig02Table,
+    IG02_RUNS, SCORE_BINS,
+};
 pub use kitti::{
     kitti_frame, kitti_table, kitti_timing, KittiCarRecord, KittiPoseRecord, KittiRow, KittiRun,
     KittiTable, KITTI_DEPTH, KITTI_RUNS,

@@ -182,3 +182,15 @@ fn the_kitti_table_of_hand_built_cars() {
     assert_eq!((m.cars, m.within_30_deg, m.azimuth_median_error_deg), (4, 50.0, 90.0));
     assert_eq!(t.easy["no_seg"].cars, 0, "a run the records lack has no cars");
 }
+
+#[test]
+fn the_precision_recall_point_of_worked_histograms() {
+    use experiments::precision_recall_point;
+    // Perfect separation: every car pixel scores above every background.
+    assert_eq!(precision_recall_point(&[[0, 10], [10, 0]]), 100.0);
+    // No information: precision and recall meet at the car share, 50 %.
+    assert_eq!(precision_recall_point(&[[5, 5], [5, 5]]), 50.0);
+    // 8 of 10 car pixels in the top bin with 2 background ones: P = R = 0.8.
+    assert!((precision_recall_point(&[[2, 38], [8, 2]]) - 80.0).abs() < 1e-12);
+    assert_eq!(precision_recall_point(&[[0, 4]]), 0.0, "no car pixels");
+}
