@@ -132,6 +132,11 @@ pub(crate) struct EvalArgs {
     /// or `all` (both).
     #[arg(long, value_enum, default_value_t = Ig02Split::Val)]
     pub(crate) ig02_split: Ig02Split,
+    /// A Stanford-Cars-3D folder (holding `cars_train/`, `Anno3D/`) for
+    /// the real-photo 8-way azimuth table: every crop given as the car's
+    /// box.
+    #[arg(long, value_name = "DIR")]
+    pub(crate) stanford_cars_3d: Option<PathBuf>,
     /// Leave out the real-photo KITTI table.
     #[arg(long, conflicts_with = "kitti")]
     pub(crate) no_kitti: bool,
@@ -164,6 +169,9 @@ pub(crate) struct Settings {
     pub(crate) kitti: Option<String>,
     /// The IG02 folder and split of the real-photo table, if it ran.
     pub(crate) ig02: Option<(String, Ig02Split)>,
+    /// The Stanford-Cars-3D folder of the real-photo table, if it ran.
+    #[serde(default)]
+    pub(crate) stanford_cars_3d: Option<String>,
 }
 
 /// The paper's join counts of the split, as `metrics.json` reports them.
@@ -211,6 +219,8 @@ pub(crate) struct Partial {
     pub(crate) kitti_frames: usize,
     /// The real-photo IG02 photos of this slice.
     pub(crate) ig02: Vec<experiments::Ig02Record>,
+    /// The real-photo Stanford-Cars-3D crops of this slice.
+    pub(crate) stanford: Vec<experiments::StanfordRecord>,
     pub(crate) seconds: f64,
 }
 
@@ -338,6 +348,10 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         Some(d) => ig02_records(&est, d, args.ig02_split, shard)?,
         None => Vec::new(),
     };
+    let stanford = match &args.stanford_cars_3d {
+        Some(d) => stanford_records(&est, d, shard)?,
+        None => Vec::new(),
+    };
     let fingerprint = Settings {
         data: desc,
         val: val.len(),
@@ -354,6 +368,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         segment_inset: est.model().frame.segment_inset,
         kitti: kitti_dir.as_ref().map(|d| d.display().to_string()),
         ig02: args.ig02.as_ref().map(|d| (d.display().to_string(), args.ig02_split)),
+        stanford_cars_3d: args.stanford_cars_3d.as_ref().map(|d| d.display().to_string()),
     };
     let partial = Partial {
         version: PARTIAL_VERSION,
@@ -366,6 +381,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         kitti,
         kitti_frames,
         ig02,
+        stanford,
         seconds: start.elapsed().as_secs_f64(),
     };
     let ctx = Context {
@@ -441,6 +457,35 @@ fn ig02_records(
         .map(|id| {
             let img = root.load(id, info.get(*id)).map_err(|e| e.to_string())?;
             let r = experiments::ig02_image(est, &img).map_err(|e| e.to_string());
+            b.inc(1);
+            r
+        })
+        .collect();
+    b.finish_and_clear();
+    out
+}
+
+/// The Stanford-Cars-3D records of this shard's crops (crops `i`, sorted
+/// by name, with `i mod N = K − 1`).
+fn stanford_records(
+    est: &Estimator,
+    dir: &Path,
+    [k, shards]: [usize; 2],
+) -> Result<Vec<experiments::StanfordRecord>> {
+    let root = datasets::stanford3d::Stanford3dRoot::new(dir);
+    let poses = root.poses().map_err(|e| e.to_string())?;
+    let crops = root.crops().map_err(|e| e.to_string())?;
+    let mine: Vec<&String> =
+        crops.iter().enumerate().filter(|(i, _)| i % shards == k - 1).map(|(_, c)| c).collect();
+    let b = bar(mine.len(), "stanford");
+    let out: Result<Vec<experiments::StanfordRecord>> = mine
+        .par_iter()
+        .map(|c| {
+            let path = root.crop_path(c);
+            let truth =
+                poses.get(*c).ok_or_else(|| format!("{}: no pose annotation", path.display()))?;
+            let img = image::open(&path).map_err(|e| format!("{}: {e}", path.display()))?.to_rgb8();
+            let r = experiments::stanford_crop(est, c, img, truth).map_err(|e| e.to_string());
             b.inc(1);
             r
         })

@@ -32,6 +32,9 @@ struct Real {
     /// IG02 segmentation.
     #[serde(skip_serializing_if = "Option::is_none")]
     ig02: Option<experiments::Ig02Table>,
+    /// Stanford-Cars-3D 8-way azimuth, by run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    stanford_cars_3d: Option<std::collections::BTreeMap<String, experiments::StanfordRow>>,
 }
 
 /// `metrics.json`.
@@ -305,12 +308,21 @@ pub(crate) fn write(out: &Path, parts: &[Partial], ctx: &Context, start: Instant
     let ig02: Vec<experiments::Ig02Record> =
         parts.iter().flat_map(|p| p.ig02.iter().cloned()).collect();
     let ig02_table = fp.ig02.as_ref().map(|_| experiments::ig02_table(&ig02));
+    let mut stanford: Vec<experiments::StanfordRecord> =
+        parts.iter().flat_map(|p| p.stanford.iter().cloned()).collect();
+    stanford.sort_by(|a, b| a.fname.cmp(&b.fname));
+    let stanford_table =
+        fp.stanford_cars_3d.as_ref().map(|_| experiments::stanford_table(&stanford));
     if fp.kitti.is_some() {
         timing.runs.extend(experiments::kitti_timing(&kitti));
     }
     let metrics = Metrics {
         tables: &tables,
-        real: Real { kitti: kitti_table.clone(), ig02: ig02_table.clone() },
+        real: Real {
+            kitti: kitti_table.clone(),
+            ig02: ig02_table.clone(),
+            stanford_cars_3d: stanford_table.clone(),
+        },
         timing: timing.clone(),
         counts: &ctx.counts,
         data: &fp.data,
@@ -352,6 +364,29 @@ pub(crate) fn write(out: &Path, parts: &[Partial], ctx: &Context, start: Instant
             }
         }
         md += "\n";
+    }
+    if let (Some(t), Some(dir)) = (&stanford_table, &fp.stanford_cars_3d) {
+        md += &format!(
+            "## Real photos — Stanford-Cars-3D 8-way azimuth
+
+{} crops of `{dir}`, each given as the car's box (the model's              default camera); the annotation's azimuth converted to the paper's (`π − azimuth`, docs/datasets.md).
+
+             | run | crops | 8-way azimuth (%) | median azimuth error (°) |
+| --- | ---: | ---: | ---: |
+",
+            stanford.len()
+        );
+        for (k, r) in t {
+            md += &format!(
+                "| {k} | {} | {:.1} | {} |
+",
+                r.crops,
+                r.azimuth8_accuracy,
+                or_dash(Some(r.azimuth_median_error_deg), 1)
+            );
+        }
+        md += "
+";
     }
     write_atomic(&out.join("report.md"), md.as_bytes())?;
     write_atomic(&out.join("index.html"), html(&md).as_bytes())?;

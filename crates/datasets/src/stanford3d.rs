@@ -39,6 +39,24 @@ pub struct CarPose3d {
     pub model_id: String,
 }
 
+impl CarPose3d {
+    /// The azimuth in the paper's convention, radians in `(−π, π]`:
+    /// `π − azimuth`. Determined on the crops (docs/datasets.md): the
+    /// annotation's 0 is a side view with the car's front to the image's
+    /// left, 90° a frontal view, 180° a side view with the front to the
+    /// right, 270° a rear view; the paper's 0 is a side view with the front
+    /// to the right and 90° a frontal view.
+    pub fn paper_azimuth(&self) -> f64 {
+        let t = std::f64::consts::TAU;
+        let a = (std::f64::consts::PI - self.azimuth).rem_euclid(t);
+        if a > std::f64::consts::PI {
+            a - t
+        } else {
+            a
+        }
+    }
+}
+
 /// Parses the annotation pickle.
 ///
 /// # Errors

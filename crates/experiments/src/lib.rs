@@ -13,7 +13,9 @@
 //!
 //! And on real photos: [`ig02_image`] (IG02 street photos: I/U with the
 //! occluded parts void, and the unaries' precision = recall point),
-//! summarised by [`ig02_table`]; [`kitti_frame`] (KITTI cars given their true box,
+//! summarised by [`ig02_table`]; [`stanford_crop`] (Stanford-Cars-3D
+//! crops given as the box: 8-way azimuth), by [`stanford_table`];
+//! [`kitti_frame`] (KITTI cars given their true box,
 //! with the frame's own camera: azimuth against `α`, depth), summarised by
 //! [`kitti_table`].
 //!
@@ -52,6 +54,7 @@ mod ig02;
 mod kitti;
 mod run;
 mod spec;
+mod stanford;
 mod tables;
 
 pub use error::{Error, Result};
@@ -71,6 +74,7 @@ pub use spec::{
     azimuth8_key, paper_table1, paper_table3, BoxPrior, JointRunSpec, PoseModel, PoseRunSpec,
     SegRun, AZIMUTH8_RUNS, JOINT_RUNS, PAPER_TABLE4, PAPER_UP_CAR, POSE_RUNS, SEG_RUNS,
 };
+pub use stanford::{stanford_crop, stanford_table, StanfordRecord, StanfordRow, STANFORD_RUNS};
 pub use tables::{
     at, median, summarize, AtThresholds, Azimuth8Table, DetectorRow, JointRow, JointTable, PoseRow,
     PoseTable, SegTable, Tables, Timing, CURVE_POINTS, THRESHOLDS,

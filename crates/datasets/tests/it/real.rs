@@ -419,3 +419,23 @@ fn datasets_iou(a: [f64; 4], b: [f64; 4]) -> f64 {
     let i = iw * ih;
     i / ((a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - i)
 }
+
+#[test]
+fn stanford_azimuths_convert_to_the_papers() {
+    let pose = |deg: f64| CarPose3d {
+        azimuth: deg.to_radians(),
+        elevation: 0.1,
+        theta: 0.0,
+        distance: 1.0,
+        f: 300.0,
+        u: 0.0,
+        v: 0.0,
+        model_id: String::new(),
+    };
+    // Side view front left → the paper's 180°; frontal stays frontal; side
+    // view front right → 0°; rear → −90°.
+    for (st, ours) in [(0.0, 180.0), (90.0, 90.0), (180.0, 0.0), (270.0, -90.0), (62.7, 117.3)] {
+        let a = pose(st).paper_azimuth().to_degrees();
+        assert!((a - ours).abs() < 1e-9 || (a - ours).abs() > 359.999, "{st} → {a}, want {ours}");
+    }
+}

@@ -194,3 +194,26 @@ fn the_precision_recall_point_of_worked_histograms() {
     assert!((precision_recall_point(&[[2, 38], [8, 2]]) - 80.0).abs() < 1e-12);
     assert_eq!(precision_recall_point(&[[0, 4]]), 0.0, "no car pixels");
 }
+
+#[test]
+fn the_stanford_table_of_hand_built_crops() {
+    use experiments::{stanford_table, StanfordRecord};
+    let crop = |truth: f64, found: f64| StanfordRecord {
+        fname: String::new(),
+        azimuth_deg: truth,
+        label: pipeline::metrics::azimuth8(truth.to_radians()),
+        found_deg: BTreeMap::from([("am_volume".to_string(), found)]),
+    };
+    // 22° off is the same class; 23° off is the next; the 8-way bins are
+    // centred on multiples of 45°.
+    let t = stanford_table(&[
+        crop(0.0, 22.0),
+        crop(90.0, 113.0),
+        crop(180.0, -175.0),
+        crop(-90.0, 90.0),
+    ]);
+    let r = t["am_volume"];
+    assert_eq!((r.crops, r.azimuth8_accuracy), (4, 50.0));
+    assert!((r.azimuth_median_error_deg - 23.0).abs() < 1e-9);
+    assert_eq!(t["no_seg"].crops, 0);
+}
