@@ -231,11 +231,7 @@ fn markdown(
 
 /// The real-photo KITTI section of the report.
 fn kitti_markdown(k: &KittiTable, fp: &Settings, timing: &Timing) -> String {
-    let mut md = String::from(
-        "## Real photos — KITTI cars given their true box
-
-",
-    );
+    let mut md = String::from("## Real photos — KITTI cars given their true box\n\n");
     md += &format!(
         "{} frames of `{}`; every car of Moderate difficulty or easier, the pose searched inside the box prior of its true \
          2-D box with the frame's own camera (`P2`) and a pose space spanning its image (depth 4–60 m); No-Seg is `T⁰`, \
@@ -246,11 +242,8 @@ fn kitti_markdown(k: &KittiTable, fp: &Settings, timing: &Timing) -> String {
     );
     for (name, rows) in [("Easy", &k.easy), ("Moderate (Easy included)", &k.moderate)] {
         md += &format!(
-            "**{name}**
-
-| model | cars | median azimuth error (°) | within 30° (%) | median depth error (m) | median s |
-| --- | ---: | ---: | ---: | ---: | ---: |
-"
+            "**{name}**\n\n| model | cars | median azimuth error (°) | within 30° (%) | median depth error (m) | median s |\n\
+             | --- | ---: | ---: | ---: | ---: | ---: |\n"
         );
         for run in KITTI_RUNS {
             if let Some(r) = rows.get(run.key()) {
@@ -346,7 +339,7 @@ pub(crate) fn write(out: &Path, parts: &[Partial], ctx: &Context, start: Instant
             write_png(&out.join(file), &crate::plot::curves(&series))?;
         }
     }
-    let mut md = markdown(&tables, &timing, images.len(), fp, &overlays);
+    let mut md = String::new();
     if let Some(k) = &kitti_table {
         md += &kitti_markdown(k, fp, &timing);
     }
@@ -367,13 +360,9 @@ pub(crate) fn write(out: &Path, parts: &[Partial], ctx: &Context, start: Instant
     }
     if let (Some(t), Some(dir)) = (&stanford_table, &fp.stanford_cars_3d) {
         md += &format!(
-            "## Real photos — Stanford-Cars-3D 8-way azimuth
-
-{} crops of `{dir}`, each given as the car's box (the model's              default camera); the annotation's azimuth converted to the paper's (`π − azimuth`, docs/datasets.md).
-
-             | run | crops | 8-way azimuth (%) | median azimuth error (°) |
-| --- | ---: | ---: | ---: |
-",
+            "## Real photos — Stanford-Cars-3D 8-way azimuth\n\n{} crops of `{dir}`, each given as the car's box (the \
+             model's default camera); the annotation's azimuth converted to the paper's (`π − azimuth`, docs/datasets.md).\n\n\
+             | run | crops | 8-way azimuth (%) | median azimuth error (°) |\n| --- | ---: | ---: | ---: |\n",
             stanford.len()
         );
         for (k, r) in t {
@@ -388,6 +377,12 @@ pub(crate) fn write(out: &Path, parts: &[Partial], ctx: &Context, start: Instant
         md += "
 ";
     }
+    // The real-photo sections go before the timing and the overlays.
+    let md = markdown(&tables, &timing, images.len(), fp, &overlays).replacen(
+        "## Timing",
+        &format!("{md}## Timing"),
+        1,
+    );
     write_atomic(&out.join("report.md"), md.as_bytes())?;
     write_atomic(&out.join("index.html"), html(&md).as_bytes())?;
     let car = |k: &str| tables.seg_given_gt_pose.get(k).map_or(f64::NAN, |r| r.car);
