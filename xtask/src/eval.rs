@@ -266,6 +266,16 @@ fn estimator(args: &EvalArgs, model: Model) -> Result<Estimator> {
 /// Computes the records of the images and views of one slice.
 fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
     let start = Instant::now();
+    // The real-photo folders are checked before any work is done.
+    for (flag, dir) in [
+        ("--kitti", &args.kitti),
+        ("--ig02", &args.ig02),
+        ("--stanford-cars-3d", &args.stanford_cars_3d),
+    ] {
+        if let Some(d) = dir.as_ref().filter(|d| !d.is_dir()) {
+            return Err(format!("{}: no such folder ({flag})", d.display()));
+        }
+    }
     let model_dir = args.model.clone().unwrap_or_else(crate::modelfile::default_model_dir);
     let ModelDir { mut model, info } = ModelDir::load(&model_dir)?;
     if let Some(px) = args.segment_inset {

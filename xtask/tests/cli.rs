@@ -75,6 +75,10 @@ fn a_missing_dataset_folder_is_named() {
     assert_clean_failure(&["train", "--data", none.to_str().unwrap()], "no such folder");
     // A root without the expected layout: the missing folder is named.
     assert_clean_failure(&["eval", "--data", dir.to_str().unwrap()], "missing");
+    // A real-photo folder that is not there is named before any work.
+    for flag in ["--kitti", "--ig02", "--stanford-cars-3d"] {
+        assert_clean_failure(&["eval", flag, none.to_str().unwrap()], flag);
+    }
 }
 
 #[test]
