@@ -354,6 +354,19 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         Some(d) => kitti_cars(&est, d, shard)?,
         None => (Vec::new(), 0),
     };
+    // Overlays of the split's first KITTI frames (at most two; each
+    // drawn by the shard that evaluated it).
+    if let Some(d) = &kitti_dir {
+        let ids = datasets::kitti::KittiRoot::under(d).ids().map_err(|e| e.to_string())?;
+        let first = ids.iter().take(args.overlays.min(2));
+        let mine = first.filter(|id| kitti.iter().any(|c| &c.frame == *id));
+        for id in mine {
+            let img = crate::report::kitti_overlay(&est, d, id, &kitti)?;
+            let name = format!("overlays/kitti_{id}.jpg");
+            write_jpeg(&out.join(&name), &img, 85)?;
+            overlays.push(name);
+        }
+    }
     let ig02 = match &args.ig02 {
         Some(d) => ig02_records(&est, d, args.ig02_split, shard)?,
         None => Vec::new(),

@@ -74,6 +74,30 @@ pub(crate) fn overlay(
     .map_err(e)
 }
 
+/// A KITTI frame with every evaluated car's wireframe at its true pose
+/// (cyan) and at the pose AM Volume found (yellow).
+pub(crate) fn kitti_overlay(
+    est: &Estimator,
+    dir: &Path,
+    id: &str,
+    cars: &[KittiCarRecord],
+) -> Result<RgbImage> {
+    let root = datasets::kitti::KittiRoot::under(dir);
+    let f = root.frame(id).map_err(|e| e.to_string())?;
+    let (w, h) = f.image.dimensions();
+    let camera = f.calibration.camera(2, w, h).map_err(|e| format!("{id}: {e}"))?;
+    let cm = est.car_model(camera).map_err(|e| format!("{id}: {e}"))?;
+    let mut img = f.image.clone();
+    for c in cars.iter().filter(|c| c.frame == id) {
+        let truth = f.objects[c.object].pose(&f.calibration, 2);
+        draw_pixels(&mut img, &wireframe_pixels(&cm, &truth, w, h), [0, 255, 255]);
+        if let Some(r) = c.runs.get("volume") {
+            draw_pixels(&mut img, &wireframe_pixels(&cm, &r.pose, w, h), YELLOW);
+        }
+    }
+    Ok(img)
+}
+
 /// The colour of a pose run in the plots: grey No-Seg, blue Shape, red
 /// Volume; paler inside the box prior.
 fn colour(run: &PoseRunSpec) -> [u8; 3] {
@@ -223,14 +247,14 @@ fn markdown(
         timing.per_image_frame_s, timing.pose_search_s_median, timing.shards, timing.total_s
     );
     md += "## Overlays\n\nimage | ground truth | Volume model given the true pose | projected volume and wireframe at the true pose\n\n";
-    for f in overlays {
+    for f in overlays.iter().filter(|f| !f.starts_with("overlays/kitti_")) {
         md += &format!("![{f}]({f})\n\n");
     }
     md
 }
 
 /// The real-photo KITTI section of the report.
-fn kitti_markdown(k: &KittiTable, fp: &Settings, timing: &Timing) -> String {
+fn kitti_markdown(k: &KittiTable, fp: &Settings, timing: &Timing, overlays: &[String]) -> String {
     let mut md = String::from("## Real photos — KITTI cars given their true box\n\n");
     md += &format!(
         "{} frames of `{}`; every car of Moderate difficulty or easier, the pose searched inside the box prior of its true \
@@ -240,6 +264,14 @@ fn kitti_markdown(k: &KittiTable, fp: &Settings, timing: &Timing) -> String {
         k.frames,
         fp.kitti.as_deref().unwrap_or("?")
     );
+    let shots: Vec<&String> =
+        overlays.iter().filter(|f| f.starts_with("overlays/kitti_")).collect();
+    if !shots.is_empty() {
+        md += "Every evaluated car's wireframe at its true pose (cyan) and at the pose AM Volume found (yellow):\n\n";
+        for f in shots {
+            md += &format!("![{f}]({f})\n\n");
+        }
+    }
     for (name, rows) in [("Easy", &k.easy), ("Moderate (Easy included)", &k.moderate)] {
         md += &format!(
             "**{name}**\n\n| model | cars | median azimuth error (°) | within 30° (%) | median depth error (m) | median s |\n\
@@ -341,7 +373,7 @@ pub(crate) fn write(out: &Path, parts: &[Partial], ctx: &Context, start: Instant
     }
     let mut md = String::new();
     if let Some(k) = &kitti_table {
-        md += &kitti_markdown(k, fp, &timing);
+        md += &kitti_markdown(k, fp, &timing, &overlays);
     }
     if let (Some(t), Some((dir, split))) = (&ig02_table, &fp.ig02) {
         md += &format!(

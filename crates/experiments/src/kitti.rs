@@ -47,6 +47,8 @@ pub const KITTI_RUNS: &[KittiRun] =
 /// One run's answer on one car.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct KittiPoseRecord {
+    /// The pose found (for camera 2 of the frame).
+    pub pose: geometry::Pose,
     /// The azimuth found, degrees.
     pub azimuth_deg: f64,
     /// Circular error against KITTI's `α`, degrees.
@@ -123,6 +125,7 @@ fn kitti_inner(est: &Estimator, f: &KittiFrame) -> Result<Vec<KittiCarRecord>> {
             runs.insert(
                 run.key().to_string(),
                 KittiPoseRecord {
+                    pose,
                     azimuth_deg: pose.azimuth.to_degrees(),
                     azimuth_error_deg: azimuth_error_deg(pose.azimuth, o.alpha),
                     depth_error_m: (pose.depth - truth.depth).abs(),

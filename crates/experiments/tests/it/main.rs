@@ -159,6 +159,14 @@ fn the_kitti_table_of_hand_built_cars() {
         runs: BTreeMap::from([(
             "volume".to_string(),
             KittiPoseRecord {
+                pose: geometry::Pose {
+                    azimuth: 0.0,
+                    elevation: 1.0,
+                    tilt: 0.0,
+                    depth: 20.0,
+                    u: 0.0,
+                    v: 0.0,
+                },
                 azimuth_deg: err,
                 azimuth_error_deg: err,
                 depth_error_m: depth_err,
