@@ -242,10 +242,24 @@ fn markdown(
         md += "Not run (`--joint-images N`).\n\n";
     }
     md += &format!(
-        "## Timing\n\nFrames (superpixels, unaries, HOG, pose terms): {:.2} s per image; pose search: median {:.2} s; \
+        "## Timing\n\nFrames (superpixels, unaries, HOG, pose terms): {:.2} s per image; pose search: median {} s; \
          {} shard(s); total {:.1} s.\n\n",
-        timing.per_image_frame_s, timing.pose_search_s_median, timing.shards, timing.total_s
+        timing.per_image_frame_s,
+        or_dash(Some(timing.pose_search_s_median), 2),
+        timing.shards,
+        timing.total_s
     );
+    let real: Vec<String> = timing
+        .runs
+        .iter()
+        .filter(|(k, _)| {
+            k.starts_with("ig02_") || k.starts_with("stanford_") || k.starts_with("kitti_")
+        })
+        .map(|(k, v)| format!("`{k}` {}", or_dash(Some(*v), 2)))
+        .collect();
+    if !real.is_empty() {
+        md += &format!("Real photos, median seconds: {}.\n\n", real.join(", "));
+    }
     md += "## Overlays\n\nimage | ground truth | Volume model given the true pose | projected volume and wireframe at the true pose\n\n";
     for f in overlays.iter().filter(|f| !f.starts_with("overlays/kitti_")) {
         md += &format!("![{f}]({f})\n\n");
@@ -340,6 +354,14 @@ pub(crate) fn write(out: &Path, parts: &[Partial], ctx: &Context, start: Instant
         fp.stanford_cars_3d.as_ref().map(|_| experiments::stanford_table(&stanford));
     if fp.kitti.is_some() {
         timing.runs.extend(experiments::kitti_timing(&kitti));
+    }
+    if fp.ig02.is_some() {
+        let s = ig02.iter().map(|r| r.seconds).collect();
+        timing.runs.insert("ig02_per_image_s_median".into(), experiments::median(s));
+    }
+    if fp.stanford_cars_3d.is_some() {
+        let s = stanford.iter().map(|r| r.seconds).collect();
+        timing.runs.insert("stanford_cars_3d_per_crop_s_median".into(), experiments::median(s));
     }
     let metrics = Metrics {
         tables: &tables,

@@ -26,6 +26,8 @@ pub struct StanfordRecord {
     pub label: usize,
     /// Each run's azimuth found, degrees, by key (`no_seg`, `am_volume`).
     pub found_deg: BTreeMap<String, f64>,
+    /// Seconds for the crop (both runs).
+    pub seconds: f64,
 }
 
 /// The runs of the Stanford table.
@@ -44,6 +46,7 @@ pub fn stanford_crop(
     on(
         &format!("Stanford-Cars-3D {fname}"),
         (|| -> Result<StanfordRecord> {
+            let t = std::time::Instant::now();
             let (w, h) = image.dimensions();
             let frame = est.frame(image)?;
             let restrict =
@@ -66,6 +69,7 @@ pub fn stanford_crop(
                 azimuth_deg: a.to_degrees(),
                 label: azimuth8(a),
                 found_deg,
+                seconds: t.elapsed().as_secs_f64(),
             })
         })(),
     )

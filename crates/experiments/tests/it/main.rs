@@ -211,6 +211,7 @@ fn the_stanford_table_of_hand_built_crops() {
         azimuth_deg: truth,
         label: pipeline::metrics::azimuth8(truth.to_radians()),
         found_deg: BTreeMap::from([("am_volume".to_string(), found)]),
+        seconds: 1.0,
     };
     // 22° off is the same class; 23° off is the next; the 8-way bins are
     // centred on multiples of 45°.
