@@ -439,7 +439,7 @@ impl KittiObject {
 }
 
 /// An angle in `(−π, π]`.
-fn wrap(a: f64) -> f64 {
+pub(crate) fn wrap(a: f64) -> f64 {
     let t = std::f64::consts::TAU;
     let r = a.rem_euclid(t);
     if r > std::f64::consts::PI {

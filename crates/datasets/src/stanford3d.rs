@@ -47,13 +47,7 @@ impl CarPose3d {
     /// right, 270° a rear view; the paper's 0 is a side view with the front
     /// to the right and 90° a frontal view.
     pub fn paper_azimuth(&self) -> f64 {
-        let t = std::f64::consts::TAU;
-        let a = (std::f64::consts::PI - self.azimuth).rem_euclid(t);
-        if a > std::f64::consts::PI {
-            a - t
-        } else {
-            a
-        }
+        crate::kitti::wrap(std::f64::consts::PI - self.azimuth)
     }
 }
 

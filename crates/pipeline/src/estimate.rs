@@ -213,20 +213,27 @@ pub struct Estimate {
 /// Segmentation and pose of a car in an image with a trained [`Model`].
 ///
 /// # Example
+/// The committed model folder, read by the caller (the crate does no
+/// file I/O), on a photo:
 /// ```no_run
-/// # fn load_model() -> pipeline::Model { unimplemented!() }
-/// use pipeline::{Estimator, EstimatorParams, Given};
-/// let est = Estimator::new(load_model(), EstimatorParams::default())?;
-/// let image = image::RgbImage::new(500, 375);
+/// use pipeline::{Estimator, EstimatorParams, Given, Model, MODEL_FILES};
+/// let dir = std::path::Path::new("fixtures/models/default");
+/// let read = |f: &str| std::fs::read_to_string(dir.join(f));
+/// let [m, w, u, d] = MODEL_FILES;
+/// let (model, _) = Model::from_files(&read(m)?, &read(w)?, &read(u)?, Some(&read(d)?))?;
+/// let est = Estimator::new(model, EstimatorParams::default())?;
+/// let image = image::open("photo.jpg")?.to_rgb8();
 /// let e = est.estimate(&image, Given::Nothing)?;
 /// println!("azimuth {:.1}°", e.pose.azimuth.to_degrees());
-/// # Ok::<(), pipeline::Error>(())
+/// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 #[derive(Debug)]
 pub struct Estimator {
     model: Arc<Model>,
     params: EstimatorParams,
-    models: CarModels,
+    /// Shared with the estimators [`Estimator::with_params`] makes: the
+    /// 3-D models depend on the model and the camera only.
+    models: Arc<CarModels>,
 }
 
 impl Estimator {
@@ -237,19 +244,19 @@ impl Estimator {
     /// of `params.kind` or has negative ones.
     pub fn new(model: Model, params: EstimatorParams) -> Result<Estimator> {
         model.weights(params.kind)?.validate()?;
-        let models = CarModels::new(&model.wireframe, &model.frame);
+        let models = Arc::new(CarModels::new(&model.wireframe, &model.frame));
         Ok(Estimator { model: Arc::new(model), params, models })
     }
 
     /// The same model with other settings (a real camera's pose space,
-    /// say); the model is shared, not copied.
+    /// say); the model and the cache of 3-D models per camera are shared,
+    /// not copied or rebuilt.
     ///
     /// # Errors
     /// As [`Estimator::new`].
     pub fn with_params(&self, params: EstimatorParams) -> Result<Estimator> {
         self.model.weights(params.kind)?.validate()?;
-        let models = CarModels::new(&self.model.wireframe, &self.model.frame);
-        Ok(Estimator { model: self.model.clone(), params, models })
+        Ok(Estimator { model: self.model.clone(), params, models: self.models.clone() })
     }
 
     /// The model.
