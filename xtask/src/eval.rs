@@ -140,13 +140,18 @@ pub(crate) struct EvalArgs {
     /// Leave out the real-photo KITTI table.
     #[arg(long, conflicts_with = "kitti")]
     pub(crate) no_kitti: bool,
+    /// The detector's best boxes per KITTI frame scored by the benchmark's
+    /// AP and AOS (each gets a No-Seg pose search for its `α`; 0 leaves
+    /// the detection measures out).
+    #[arg(long, value_name = "N", default_value_t = experiments::KittiParams::default().detections)]
+    pub(crate) kitti_detections: usize,
     /// Combine the `partial.json` of these shard folders into the report.
     #[arg(long, num_args = 1.., value_name = "DIR")]
     pub(crate) merge: Vec<PathBuf>,
 }
 
 /// Version of `partial.json`.
-const PARTIAL_VERSION: u32 = 2;
+const PARTIAL_VERSION: u32 = 3;
 
 /// Data, model and settings of an evaluation: the shards of one evaluation
 /// share it (and `metrics.json` reports it as `settings`).
@@ -167,6 +172,9 @@ pub(crate) struct Settings {
     pub(crate) segment_inset: f64,
     /// The KITTI folder of the real-photo table, if it ran.
     pub(crate) kitti: Option<String>,
+    /// Detections per KITTI frame scored by AP and AOS.
+    #[serde(default)]
+    pub(crate) kitti_detections: usize,
     /// The IG02 folder and split of the real-photo table, if it ran.
     pub(crate) ig02: Option<(String, Ig02Split)>,
     /// The Stanford-Cars-3D folder of the real-photo table, if it ran.
@@ -213,8 +221,8 @@ pub(crate) struct Partial {
     /// Views the Table 3 experiment chose in all (0: not run).
     pub(crate) views_total: usize,
     pub(crate) overlays: Vec<String>,
-    /// The real-photo KITTI cars of this slice.
-    pub(crate) kitti: Vec<experiments::KittiCarRecord>,
+    /// The real-photo KITTI frames of this slice.
+    pub(crate) kitti: Vec<experiments::KittiFrameRecord>,
     /// KITTI frames in all (over every shard).
     pub(crate) kitti_frames: usize,
     /// The real-photo IG02 photos of this slice.
@@ -351,7 +359,10 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         args.kitti.clone().unwrap_or_else(|| workspace_root().join("fixtures").join("kitti"))
     });
     let (kitti, kitti_frames) = match &kitti_dir {
-        Some(d) => kitti_cars(&est, d, shard)?,
+        Some(d) => {
+            let params = experiments::KittiParams { detections: args.kitti_detections };
+            kitti_frames_of(&est, d, &params, shard)?
+        }
         None => (Vec::new(), 0),
     };
     // Overlays of the split's first KITTI frames (at most two; each
@@ -367,14 +378,16 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
             overlays.push(name);
         }
     }
-    let ig02 = match &args.ig02 {
-        Some(d) => ig02_records(&est, d, args.ig02_split, shard)?,
-        None => Vec::new(),
+    let (ig02, ig02_overlays) = match &args.ig02 {
+        Some(d) => ig02_records(&est, d, args.ig02_split, shard, args.overlays.min(3), &out)?,
+        None => (Vec::new(), Vec::new()),
     };
-    let stanford = match &args.stanford_cars_3d {
-        Some(d) => stanford_records(&est, d, shard)?,
-        None => Vec::new(),
+    overlays.extend(ig02_overlays);
+    let (stanford, stanford_overlays) = match &args.stanford_cars_3d {
+        Some(d) => stanford_records(&est, d, shard, args.overlays.min(3), &out)?,
+        None => (Vec::new(), Vec::new()),
     };
+    overlays.extend(stanford_overlays);
     let fingerprint = Settings {
         data: desc,
         val: val.len(),
@@ -390,6 +403,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         refine: args.refine,
         segment_inset: est.model().frame.segment_inset,
         kitti: kitti_dir.as_ref().map(|d| d.display().to_string()),
+        kitti_detections: args.kitti_detections,
         ig02: args.ig02.as_ref().map(|d| (d.display().to_string(), args.ig02_split)),
         stanford_cars_3d: args.stanford_cars_3d.as_ref().map(|d| d.display().to_string()),
     };
@@ -460,69 +474,97 @@ fn azimuth8_views(
 
 /// The IG02 records of this shard's photos (photos `i` of the split with
 /// `i mod N = K − 1`).
+/// The IG02 records of this shard's photos (photos `i` of the split with
+/// `i mod N = K − 1`), and the overlays of the split's first `overlays`
+/// photos written under `out` (each by the shard that evaluated it).
 fn ig02_records(
     est: &Estimator,
     dir: &Path,
     split: Ig02Split,
     [k, shards]: [usize; 2],
-) -> Result<Vec<experiments::Ig02Record>> {
+    overlays: usize,
+    out: &Path,
+) -> Result<(Vec<experiments::Ig02Record>, Vec<String>)> {
     let root = datasets::ig02::Ig02Root::new(dir);
     let info = root.info().map_err(|e| e.to_string())?;
     let mut ids = Vec::new();
     for list in split.lists() {
         ids.extend(root.split(list).map_err(|e| e.to_string())?);
     }
-    let mine: Vec<&String> =
-        ids.iter().enumerate().filter(|(i, _)| i % shards == k - 1).map(|(_, id)| id).collect();
+    let mine: Vec<(usize, &String)> =
+        ids.iter().enumerate().filter(|(i, _)| i % shards == k - 1).collect();
     let b = bar(mine.len(), "ig02");
-    let out: Result<Vec<experiments::Ig02Record>> = mine
+    let res: Result<Vec<(experiments::Ig02Record, Option<String>)>> = mine
         .par_iter()
-        .map(|id| {
-            let img = root.load(id, info.get(*id)).map_err(|e| e.to_string())?;
-            let r = experiments::ig02_image(est, &img).map_err(|e| e.to_string());
+        .map(|&(i, id)| {
+            let img = root.load(id, info.get(id)).map_err(|e| e.to_string())?;
+            let r = experiments::ig02_image(est, &img).map_err(|e| e.to_string())?;
+            let shot = if i < overlays {
+                let name = format!("overlays/ig02_{id}.jpg");
+                write_jpeg(&out.join(&name), &crate::report::ig02_overlay(est, &img, &r)?, 85)?;
+                Some(name)
+            } else {
+                None
+            };
             b.inc(1);
-            r
+            Ok((r.record, shot))
         })
         .collect();
     b.finish_and_clear();
-    out
+    let (records, shots): (Vec<_>, Vec<_>) = res?.into_iter().unzip();
+    Ok((records, shots.into_iter().flatten().collect()))
 }
 
 /// The Stanford-Cars-3D records of this shard's crops (crops `i`, sorted
-/// by name, with `i mod N = K − 1`).
+/// by name, with `i mod N = K − 1`), and the overlays of the first
+/// `overlays` crops written under `out`.
 fn stanford_records(
     est: &Estimator,
     dir: &Path,
     [k, shards]: [usize; 2],
-) -> Result<Vec<experiments::StanfordRecord>> {
+    overlays: usize,
+    out: &Path,
+) -> Result<(Vec<experiments::StanfordRecord>, Vec<String>)> {
     let root = datasets::stanford3d::Stanford3dRoot::new(dir);
     let poses = root.poses().map_err(|e| e.to_string())?;
     let crops = root.crops().map_err(|e| e.to_string())?;
-    let mine: Vec<&String> =
-        crops.iter().enumerate().filter(|(i, _)| i % shards == k - 1).map(|(_, c)| c).collect();
+    let mine: Vec<(usize, &String)> =
+        crops.iter().enumerate().filter(|(i, _)| i % shards == k - 1).collect();
     let b = bar(mine.len(), "stanford");
-    let out: Result<Vec<experiments::StanfordRecord>> = mine
+    let res: Result<Vec<(experiments::StanfordRecord, Option<String>)>> = mine
         .par_iter()
-        .map(|c| {
+        .map(|&(i, c)| {
             let path = root.crop_path(c);
             let truth =
-                poses.get(*c).ok_or_else(|| format!("{}: no pose annotation", path.display()))?;
+                poses.get(c).ok_or_else(|| format!("{}: no pose annotation", path.display()))?;
             let img = image::open(&path).map_err(|e| format!("{}: {e}", path.display()))?.to_rgb8();
-            let r = experiments::stanford_crop(est, c, img, truth).map_err(|e| e.to_string());
+            let r = experiments::stanford_crop(est, c, img.clone(), truth)
+                .map_err(|e| e.to_string())?;
+            let shot = if i < overlays {
+                let stem = c.trim_end_matches(".jpg");
+                let name = format!("overlays/stanford_{stem}.jpg");
+                write_jpeg(&out.join(&name), &crate::report::stanford_overlay(est, &img, &r)?, 85)?;
+                Some(name)
+            } else {
+                None
+            };
             b.inc(1);
-            r
+            Ok((r, shot))
         })
         .collect();
     b.finish_and_clear();
-    out
+    let (records, shots): (Vec<_>, Vec<_>) = res?.into_iter().unzip();
+    Ok((records, shots.into_iter().flatten().collect()))
 }
 
-/// The KITTI cars of this shard's frames (frames `i` with `i mod N = K − 1`).
-fn kitti_cars(
+/// The KITTI records of this shard's frames (frames `i` with
+/// `i mod N = K − 1`).
+fn kitti_frames_of(
     est: &Estimator,
     dir: &Path,
+    params: &experiments::KittiParams,
     [k, shards]: [usize; 2],
-) -> Result<(Vec<experiments::KittiCarRecord>, usize)> {
+) -> Result<(Vec<experiments::KittiFrameRecord>, usize)> {
     let root = datasets::kitti::KittiRoot::under(dir);
     let ids = root.ids().map_err(|e| e.to_string())?;
     if ids.is_empty() {
@@ -531,17 +573,17 @@ fn kitti_cars(
     let mine: Vec<&String> =
         ids.iter().enumerate().filter(|(i, _)| i % shards == k - 1).map(|(_, id)| id).collect();
     let b = bar(mine.len(), "kitti");
-    let out: Result<Vec<Vec<experiments::KittiCarRecord>>> = mine
+    let out: Result<Vec<experiments::KittiFrameRecord>> = mine
         .par_iter()
         .map(|id| {
             let f = root.frame(id).map_err(|e| e.to_string())?;
-            let r = experiments::kitti_frame(est, &f).map_err(|e| e.to_string());
+            let r = experiments::kitti_frame(est, &f, params).map_err(|e| e.to_string());
             b.inc(1);
             r
         })
         .collect();
     b.finish_and_clear();
-    Ok((out?.into_iter().flatten().collect(), ids.len()))
+    Ok((out?, ids.len()))
 }
 
 fn out_dir(args: &EvalArgs) -> PathBuf {

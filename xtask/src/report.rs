@@ -12,7 +12,7 @@ use experiments::{
     SegRun, Tables, Timing, ViewRecord, AZIMUTH8_RUNS, JOINT_RUNS, PAPER_UP_CAR, POSE_RUNS,
     SEG_RUNS,
 };
-use experiments::{kitti_table, KittiCarRecord, KittiTable, KITTI_RUNS};
+use experiments::{kitti_table, KittiFrameRecord, KittiTable, KITTI_RUNS};
 use image::RgbImage;
 use pipeline::overlay::{
     draw_pixels, side_by_side, tinted, wireframe_pixels, BLUE, GREEN, RED, YELLOW,
@@ -75,12 +75,13 @@ pub(crate) fn overlay(
 }
 
 /// A KITTI frame with every evaluated car's wireframe at its true pose
-/// (cyan) and at the pose AM Volume found (yellow).
+/// (cyan) and at the pose AM Volume found (yellow), and the detector's
+/// three best boxes (magenta).
 pub(crate) fn kitti_overlay(
     est: &Estimator,
     dir: &Path,
     id: &str,
-    cars: &[KittiCarRecord],
+    frames: &[KittiFrameRecord],
 ) -> Result<RgbImage> {
     let root = datasets::kitti::KittiRoot::under(dir);
     let f = root.frame(id).map_err(|e| e.to_string())?;
@@ -88,7 +89,13 @@ pub(crate) fn kitti_overlay(
     let camera = f.calibration.camera(2, w, h).map_err(|e| format!("{id}: {e}"))?;
     let cm = est.car_model(camera).map_err(|e| format!("{id}: {e}"))?;
     let mut img = f.image.clone();
-    for c in cars.iter().filter(|c| c.frame == id) {
+    let Some(rec) = frames.iter().find(|r| r.frame == id) else {
+        return Ok(img);
+    };
+    for d in rec.detections.iter().take(3) {
+        pipeline::overlay::draw_box(&mut img, d.bbox, [255, 0, 255], 2);
+    }
+    for c in &rec.cars {
         let truth = f.objects[c.object].pose(&f.calibration, 2);
         draw_pixels(&mut img, &wireframe_pixels(&cm, &truth, w, h), [0, 255, 255]);
         if let Some(r) = c.runs.get("volume") {
@@ -96,6 +103,55 @@ pub(crate) fn kitti_overlay(
         }
     }
     Ok(img)
+}
+
+/// An IG02 photo: the image, the true car (red; occluded parts, void, in
+/// grey), AM Volume's segmentation (green) with its wireframe (yellow)
+/// and the detector's box (magenta).
+pub(crate) fn ig02_overlay(
+    est: &Estimator,
+    img: &datasets::ig02::Ig02Image,
+    r: &experiments::Ig02Result,
+) -> Result<RgbImage> {
+    let e = |e: pipeline::Error| format!("IG02 {}: overlay: {e}", img.id);
+    let (w, h) = img.image.dimensions();
+    let cm = est.car_model(r.camera).map_err(e)?;
+    let truth = tinted(&img.image, &img.car, RED, false).map_err(e)?;
+    let truth = tinted(&truth, &img.void, [60, 60, 60], false).map_err(e)?;
+    let mut ours = tinted(&img.image, &r.volume_mask, GREEN, true).map_err(e)?;
+    let thick = (w.max(h) / 400).max(1);
+    pipeline::overlay::draw_dots(
+        &mut ours,
+        &wireframe_pixels(&cm, &r.record.volume_pose, w, h),
+        YELLOW,
+        thick,
+    );
+    if let Some(b) = r.record.detection {
+        pipeline::overlay::draw_box(&mut ours, b, [255, 0, 255], 2);
+    }
+    side_by_side(&[img.image.clone(), truth, ours]).map_err(e)
+}
+
+/// A Stanford-Cars-3D crop with the wireframe at the pose No-Seg found
+/// and, beside it, at the one AM Volume found (the crop is the box).
+pub(crate) fn stanford_overlay(
+    est: &Estimator,
+    img: &RgbImage,
+    r: &experiments::StanfordRecord,
+) -> Result<RgbImage> {
+    let e = |e: pipeline::Error| format!("Stanford-Cars-3D {}: overlay: {e}", r.fname);
+    let (w, h) = img.dimensions();
+    let cm = est.car_model(est.default_camera(w, h).map_err(e)?).map_err(e)?;
+    let mut panels = Vec::new();
+    for key in experiments::STANFORD_RUNS {
+        let mut p = img.clone();
+        if let Some(pose) = r.poses.get(*key) {
+            let dots = wireframe_pixels(&cm, pose, w, h);
+            pipeline::overlay::draw_dots(&mut p, &dots, YELLOW, (w.max(h) / 400).max(1));
+        }
+        panels.push(p);
+    }
+    side_by_side(&panels).map_err(e)
 }
 
 /// The colour of a pose run in the plots: grey No-Seg, blue Shape, red
@@ -261,7 +317,10 @@ fn markdown(
         md += &format!("Real photos, median seconds: {}.\n\n", real.join(", "));
     }
     md += "## Overlays\n\nimage | ground truth | Volume model given the true pose | projected volume and wireframe at the true pose\n\n";
-    for f in overlays.iter().filter(|f| !f.starts_with("overlays/kitti_")) {
+    let real = |f: &str| {
+        ["overlays/kitti_", "overlays/ig02_", "overlays/stanford_"].iter().any(|p| f.starts_with(p))
+    };
+    for f in overlays.iter().filter(|f| !real(f)) {
         md += &format!("![{f}]({f})\n\n");
     }
     md
@@ -281,7 +340,7 @@ fn kitti_markdown(k: &KittiTable, fp: &Settings, timing: &Timing, overlays: &[St
     let shots: Vec<&String> =
         overlays.iter().filter(|f| f.starts_with("overlays/kitti_")).collect();
     if !shots.is_empty() {
-        md += "Every evaluated car's wireframe at its true pose (cyan) and at the pose AM Volume found (yellow):\n\n";
+        md += "Every evaluated car's wireframe at its true pose (cyan) and at the pose AM Volume found (yellow); the detector's three best boxes in magenta:\n\n";
         for f in shots {
             md += &format!("![{f}]({f})\n\n");
         }
@@ -307,6 +366,26 @@ fn kitti_markdown(k: &KittiTable, fp: &Settings, timing: &Timing, overlays: &[St
         }
         md += "
 ";
+    }
+    if !k.detection.is_empty() {
+        md += &format!(
+            "**2-D detection** — the detector's {} best boxes per frame ({} in all), each with the `α` of the No-Seg pose \
+             inside its box prior ({} s median per box); KITTI's rules (Vans and cars of harder classes neither true nor \
+             false, boxes inside `DontCare` regions not false, boxes below the class's height ignored), precision read at \
+             41 recall points (R40 = the 40 above 0, the benchmark's figure; R11 = every fourth, its original one):\n\n\
+             | class | IoU | cars | AP R40 (%) | AOS R40 (%) | AP R11 (%) | AOS R11 (%) |\n\
+             | --- | ---: | ---: | ---: | ---: | ---: | ---: |\n",
+            fp.kitti_detections,
+            k.detections,
+            or_dash(timing.runs.get("kitti_detection_s_median").copied(), 2)
+        );
+        for r in &k.detection {
+            md += &format!(
+                "| {:?} | {:.1} | {} | {:.2} | {:.2} | {:.2} | {:.2} |\n",
+                r.difficulty, r.min_overlap, r.cars, r.ap_r40, r.aos_r40, r.ap_r11, r.aos_r11
+            );
+        }
+        md += "\n";
     }
     md
 }
@@ -340,10 +419,13 @@ pub(crate) fn write(out: &Path, parts: &[Partial], ctx: &Context, start: Instant
     timing.shard_seconds = parts.iter().map(|p| p.seconds).collect();
     timing.total_s = start.elapsed().as_secs_f64()
         + if parts.len() > 1 { parts.iter().map(|p| p.seconds).sum::<f64>() } else { 0.0 };
-    let mut kitti: Vec<KittiCarRecord> =
+    let mut kitti: Vec<KittiFrameRecord> =
         parts.iter().flat_map(|p| p.kitti.iter().cloned()).collect();
-    kitti.sort_by(|a, b| (&a.frame, a.object).cmp(&(&b.frame, b.object)));
-    let kitti_table = fp.kitti.as_ref().map(|_| kitti_table(&kitti, parts[0].kitti_frames));
+    kitti.sort_by(|a, b| a.frame.cmp(&b.frame));
+    let kitti_table = match fp.kitti {
+        Some(_) => Some(kitti_table(&kitti, parts[0].kitti_frames).map_err(|e| e.to_string())?),
+        None => None,
+    };
     let ig02: Vec<experiments::Ig02Record> =
         parts.iter().flat_map(|p| p.ig02.iter().cloned()).collect();
     let ig02_table = fp.ig02.as_ref().map(|_| experiments::ig02_table(&ig02));
@@ -411,6 +493,15 @@ pub(crate) fn write(out: &Path, parts: &[Partial], ctx: &Context, start: Instant
             }
         }
         md += "\n";
+        let shots: Vec<&String> =
+            overlays.iter().filter(|f| f.starts_with("overlays/ig02_")).collect();
+        if !shots.is_empty() {
+            md += "The split's first photos: image | true car (red; occluded parts, void, grey) | AM Volume's segmentation \
+                   (green), its wireframe (yellow) and the detector's box (magenta):\n\n";
+            for f in shots {
+                md += &format!("![{f}]({f})\n\n");
+            }
+        }
     }
     if let (Some(t), Some(dir)) = (&stanford_table, &fp.stanford_cars_3d) {
         md += &format!(
@@ -430,6 +521,23 @@ pub(crate) fn write(out: &Path, parts: &[Partial], ctx: &Context, start: Instant
         }
         md += "
 ";
+        for f in overlays.iter().filter(|f| f.starts_with("overlays/stanford_")) {
+            let name = f.trim_start_matches("overlays/stanford_");
+            let r = stanford
+                .iter()
+                .find(|r| r.fname.trim_end_matches(".jpg") == name.trim_end_matches(".jpg"));
+            let caption = match r {
+                Some(r) => format!(
+                    "{}: true azimuth {:.0}°; No-Seg (left) {:.0}°, AM Volume (right) {:.0}°",
+                    r.fname,
+                    r.azimuth_deg,
+                    r.found_deg.get("no_seg").copied().unwrap_or(f64::NAN),
+                    r.found_deg.get("am_volume").copied().unwrap_or(f64::NAN)
+                ),
+                None => f.clone(),
+            };
+            md += &format!("![{caption}]({f})\n\n*{caption}*\n\n");
+        }
     }
     // The real-photo sections go before the timing and the overlays.
     let md = markdown(&tables, &timing, images.len(), fp, &overlays).replacen(

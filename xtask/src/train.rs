@@ -182,6 +182,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
             let (unary, uinfo) = train_unaries(
                 &imgs,
                 &masks,
+                None,
                 &fp,
                 &UnaryParams { rounds: args.rounds, ..UnaryParams::default() },
                 || b.inc(1),
@@ -212,7 +213,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
             let t = Instant::now();
             let imgs: Vec<DetectorImage<'_>> = train
                 .iter()
-                .map(|s| DetectorImage { image: &s.image, boxes: vec![s.bbox] })
+                .map(|s| DetectorImage { image: &s.image, boxes: vec![s.bbox], ignore: vec![] })
                 .collect();
             let dp = DetectorParams { c: args.detector_c, ..DetectorParams::default() };
             let d = Detector::train(&imgs, &dp).map_err(|e| format!("train detector: {e}"))?;

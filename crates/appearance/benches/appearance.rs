@@ -38,7 +38,13 @@ fn benches(c: &mut Criterion) {
         .collect();
     let train: Vec<TrainingImage<'_>> = prepared
         .iter()
-        .map(|(img, mask, seg, graph)| TrainingImage { image: img, segmentation: seg, graph, mask })
+        .map(|(img, mask, seg, graph)| TrainingImage {
+            image: img,
+            segmentation: seg,
+            graph,
+            mask,
+            void: None,
+        })
         .collect();
     let params = UnaryParams { rounds: 200, holdout_fraction: 0.0, ..UnaryParams::default() };
     let (model, _) = UnaryModel::train(&train, &params).expect("train");

@@ -36,7 +36,7 @@
 //! let seg = Segmentation::from_labels(32, 32, &labels).unwrap();
 //! let graph = RegionGraph::build(&seg, &img).unwrap();
 //! let mask: Vec<bool> = (0..32 * 32).map(|i| (8..24).contains(&(i % 32)) && (8..24).contains(&(i / 32))).collect();
-//! let t = TrainingImage { image: &img, segmentation: &seg, graph: &graph, mask: &mask };
+//! let t = TrainingImage { image: &img, segmentation: &seg, graph: &graph, mask: &mask, void: None };
 //! let params = UnaryParams { rounds: 10, holdout_fraction: 0.0, ..UnaryParams::default() };
 //! let (model, _) = UnaryModel::train(&[t], &params).unwrap();
 //! let p = model.predict(&img, &seg, &graph).unwrap();

@@ -104,6 +104,10 @@ pub struct TrainingImage<'a> {
     pub graph: &'a RegionGraph,
     /// Car pixels.
     pub mask: &'a [bool],
+    /// Pixels of unknown label (an occluded car part, VOC's 255), left out
+    /// of training: a superpixel is labelled by the majority of its other
+    /// pixels and weighed by their count; an all-void one is left out.
+    pub void: Option<&'a [bool]>,
 }
 
 /// What training did.
@@ -206,6 +210,9 @@ impl UnaryModel {
         }
         for t in images {
             check_inputs(t.image, t.segmentation, t.graph, Some(t.mask))?;
+            if let Some(v) = t.void {
+                check_inputs(t.image, t.segmentation, t.graph, Some(v))?;
+            }
         }
         let pixels: Vec<PixelData> = map(images, |_, t| measure(t.image));
         // Texton dictionaries from samples of every image (seeded per image).
@@ -238,9 +245,25 @@ impl UnaryModel {
         let labels: Vec<(Vec<bool>, Vec<f64>)> = images
             .iter()
             .map(|t| {
-                let car = t.segmentation.counts_in_mask(t.mask).unwrap_or_default();
-                let y = car.iter().zip(&t.graph.area).map(|(&c, &a)| 2 * c >= a).collect();
-                (y, t.graph.area.iter().map(|&a| a as f64).collect())
+                // Per superpixel: its known (non-void) pixels and the car
+                // pixels among them (a pixel marked car and void is void).
+                let (car, known) = match t.void {
+                    Some(v) => {
+                        let car_known: Vec<bool> =
+                            t.mask.iter().zip(v).map(|(&c, &v)| c && !v).collect();
+                        let car = t.segmentation.counts_in_mask(&car_known).unwrap_or_default();
+                        let void = t.segmentation.counts_in_mask(v).unwrap_or_default();
+                        let known =
+                            t.graph.area.iter().zip(&void).map(|(&a, &v)| a - v.min(a)).collect();
+                        (car, known)
+                    }
+                    None => (
+                        t.segmentation.counts_in_mask(t.mask).unwrap_or_default(),
+                        t.graph.area.clone(),
+                    ),
+                };
+                let y = car.iter().zip(&known).map(|(&c, &n): (&u32, &u32)| 2 * c >= n).collect();
+                (y, known.iter().map(|&n| f64::from(n)).collect())
             })
             .collect();
         // Held-out images: a seeded choice (all images train when there is
@@ -257,9 +280,13 @@ impl UnaryModel {
         let gather = |ids: &[usize]| {
             let (mut x, mut y, mut w) = (Vec::new(), Vec::new(), Vec::new());
             for &k in ids {
-                x.extend(feats[k].iter().cloned());
-                y.extend(labels[k].0.iter().copied());
-                w.extend(labels[k].1.iter().copied());
+                for ((xi, &yi), &wi) in feats[k].iter().zip(&labels[k].0).zip(&labels[k].1) {
+                    if wi > 0.0 {
+                        x.push(xi.clone());
+                        y.push(yi);
+                        w.push(wi);
+                    }
+                }
             }
             (x, y, w)
         };

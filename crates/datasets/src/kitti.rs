@@ -14,8 +14,8 @@ use image::RgbImage;
 
 use crate::error::{io, Error, Result};
 
-/// The `type` field of a KITTI object.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+/// The `type` field of a KITTI object (serde writes the devkit's name).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum ObjectType {
     /// `Car`.
     Car,
@@ -26,6 +26,7 @@ pub enum ObjectType {
     /// `Pedestrian`.
     Pedestrian,
     /// `Person_sitting`.
+    #[serde(rename = "Person_sitting")]
     PersonSitting,
     /// `Cyclist`.
     Cyclist,
@@ -73,7 +74,7 @@ impl ObjectType {
 }
 
 /// One line of a `label_2` file.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct KittiObject {
     /// The class.
     pub kind: ObjectType,

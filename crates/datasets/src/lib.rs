@@ -12,7 +12,8 @@
 //!   specs/07 §5).
 //! - [`object3d`]: the 3DObject car set, in an explicit layout.
 //! - Real photos: [`kitti`] (the object benchmark's labels with the
-//!   devkit's difficulty rules, calibrations, frames), [`ig02`] (INRIA's
+//!   devkit's difficulty rules, calibrations, frames; [`kitti_eval`] its
+//!   detection AP and AOS), [`ig02`] (INRIA's
 //!   Graz-02 car masks with occluded parts as void, flags, split lists),
 //!   [`stanford3d`] (Stanford Cars crops with 3-D poses from a pickle and
 //!   the devkit's boxes).
@@ -39,6 +40,7 @@
 mod error;
 pub mod ig02;
 pub mod kitti;
+pub mod kitti_eval;
 mod layout;
 pub mod mat;
 pub mod object3d;

@@ -15,6 +15,7 @@ fn bench(c: &mut Criterion) {
         .map(|s| DetectorImage {
             image: &s.image,
             boxes: s.bbox.map(|b| b.map(f64::from)).into_iter().collect(),
+            ignore: vec![],
         })
         .collect();
     let dp = DetectorParams { components: 2, hard_negative_images: 4, ..DetectorParams::default() };

@@ -42,6 +42,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         .map(|s| DetectorImage {
             image: &s.image,
             boxes: s.bbox.map(|b| b.map(f64::from)).into_iter().collect(),
+            ignore: vec![],
         })
         .collect();
     let d = DetectorParams::default();

@@ -116,6 +116,32 @@ pub struct DetectorImage<'a> {
     pub image: &'a RgbImage,
     /// Car boxes, inclusive pixel coordinates.
     pub boxes: Vec<[f64; 4]>,
+    /// Regions no negative is drawn from: a window more than half inside
+    /// one is never a negative (unlabelled or partly seen cars, KITTI's
+    /// `DontCare`; the whole image for a crop that is all car).
+    pub ignore: Vec<[f64; 4]>,
+}
+
+impl DetectorImage<'_> {
+    /// Whether a window may serve as a negative: it overlaps no car by
+    /// `negative_iou` or more and lies at most half inside every ignored
+    /// region.
+    fn negative(&self, window: [f64; 4], negative_iou: f64) -> bool {
+        self.boxes.iter().all(|t| voc_overlap(window, *t) < negative_iou)
+            && self.ignore.iter().all(|r| inside_share(window, *r) <= 0.5)
+    }
+}
+
+/// The share of `w`'s area (inclusive pixels) inside `r`.
+fn inside_share(w: [f64; 4], r: [f64; 4]) -> f64 {
+    let iw = (w[2].min(r[2]) - w[0].max(r[0]) + 1.0).max(0.0);
+    let ih = (w[3].min(r[3]) - w[1].max(r[1]) + 1.0).max(0.0);
+    let a = (w[2] - w[0] + 1.0) * (w[3] - w[1] + 1.0);
+    if a <= 0.0 {
+        0.0
+    } else {
+        iw * ih / a
+    }
 }
 
 /// SplitMix64: the sampling's generator.
@@ -330,7 +356,7 @@ impl Detector {
                     let x0 = rng.uniform() * (iw - bw);
                     let y0 = rng.uniform() * (ih - bh);
                     let bb = [x0, y0, x0 + bw - 1.0, y0 + bh - 1.0];
-                    if im.boxes.iter().any(|t| voc_overlap(bb, *t) >= params.negative_iou) {
+                    if !im.negative(bb, params.negative_iou) {
                         continue;
                     }
                     xs.push(window_features(im.image, bb, w, h, cs)?);
@@ -355,12 +381,7 @@ impl Detector {
                         if here >= params.negatives_per_image {
                             break;
                         }
-                        if d.score > -1.0
-                            && im
-                                .boxes
-                                .iter()
-                                .all(|t| voc_overlap(d.bbox, *t) < params.negative_iou)
-                        {
+                        if d.score > -1.0 && im.negative(d.bbox, params.negative_iou) {
                             xs.push(window_features(im.image, d.bbox, w, h, cs)?);
                             ys.push(-1.0);
                             added += 1;
@@ -516,5 +537,29 @@ impl Detector {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn negatives_avoid_cars_and_ignored_regions() {
+        let img = RgbImage::new(100, 100);
+        let im = DetectorImage {
+            image: &img,
+            boxes: vec![[0.0, 0.0, 19.0, 19.0]],
+            ignore: vec![[50.0, 50.0, 99.0, 99.0]],
+        };
+        // On the car, or more than half inside the ignored region: no.
+        assert!(!im.negative([0.0, 0.0, 19.0, 19.0], 0.3));
+        assert!(!im.negative([60.0, 60.0, 79.0, 79.0], 0.3));
+        assert!(!im.negative([45.0, 60.0, 64.0, 79.0], 0.3), "15 of 20 columns inside");
+        // Half inside exactly, or clear of both: yes.
+        assert!(im.negative([40.0, 60.0, 59.0, 79.0], 0.3));
+        assert!(im.negative([25.0, 0.0, 44.0, 19.0], 0.3));
+        assert_eq!(inside_share([0.0, 0.0, 9.0, 9.0], [20.0, 20.0, 30.0, 30.0]), 0.0);
+        assert_eq!(inside_share([0.0, 0.0, 9.0, 9.0], [0.0, 0.0, 99.0, 99.0]), 1.0);
     }
 }

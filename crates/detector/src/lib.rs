@@ -35,7 +35,7 @@
 //!     .enumerate()
 //!     .map(|(k, img)| {
 //!         let (x0, y0) = (20.0 + 25.0 * k as f64, 30.0 + 10.0 * k as f64);
-//!         DetectorImage { image: img, boxes: vec![[x0, y0, x0 + 47.0, y0 + 31.0]] }
+//!         DetectorImage { image: img, boxes: vec![[x0, y0, x0 + 47.0, y0 + 31.0]], ignore: vec![] }
 //!     })
 //!     .collect();
 //! let params = DetectorParams { components: 1, hard_negative_images: 2, ..DetectorParams::default() };

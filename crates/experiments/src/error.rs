@@ -15,6 +15,9 @@ pub enum Error {
         /// What failed.
         source: Box<Error>,
     },
+    /// Detections the KITTI measures cannot score.
+    #[error("KITTI detections: {0}")]
+    KittiEval(#[from] datasets::kitti_eval::EvalError),
     /// Inputs that do not fit the experiment.
     #[error("invalid {what}: {message}")]
     InvalidInput {

@@ -10,7 +10,9 @@ use std::time::Instant;
 
 use datasets::ig02::Ig02Image;
 use pipeline::metrics::IouCounts;
-use pipeline::{segment_given_pose, Estimator, JointMethod, ModelKind, SuperpixelLabels};
+use pipeline::{
+    segment_given_pose, Estimator, JointMethod, ModelKind, PixelMask, SuperpixelLabels,
+};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{on, Result};
@@ -50,6 +52,10 @@ pub struct Ig02Record {
     pub id: String,
     /// Pixel counts of each run against the visible car (void excluded).
     pub seg: BTreeMap<String, IouCounts>,
+    /// The detector's best box (the joint runs' box prior), if any.
+    pub detection: Option<[f64; 4]>,
+    /// The pose AM Volume found (the model's default camera).
+    pub volume_pose: geometry::Pose,
     /// Per unary score bin (see [`SCORE_BINS`]): car pixels and
     /// background pixels whose superpixel's car score falls in it.
     pub score_hist: Vec<[u64; 2]>,
@@ -61,32 +67,49 @@ pub struct Ig02Record {
 /// recall point.
 pub const SCORE_BINS: usize = 1000;
 
+/// One IG02 photo's record and what its overlay needs.
+#[derive(Clone, Debug)]
+pub struct Ig02Result {
+    /// The record.
+    pub record: Ig02Record,
+    /// AM Volume's segmentation.
+    pub volume_mask: PixelMask,
+    /// The camera the photo was seen with.
+    pub camera: geometry::Camera,
+}
+
 /// The experiment on one photo.
 ///
 /// # Errors
 /// The stages' errors, naming the photo.
-pub fn ig02_image(est: &Estimator, img: &Ig02Image) -> Result<Ig02Record> {
+pub fn ig02_image(est: &Estimator, img: &Ig02Image) -> Result<Ig02Result> {
     on(&format!("IG02 {}", img.id), ig02_inner(est, img))
 }
 
-fn ig02_inner(est: &Estimator, img: &Ig02Image) -> Result<Ig02Record> {
+fn ig02_inner(est: &Estimator, img: &Ig02Image) -> Result<Ig02Result> {
     let t = Instant::now();
     let frame = est.frame(img.image.clone())?;
     let model = est.model();
     let mut seg = BTreeMap::new();
     // The detector's best box and its prior, and T⁰ in it, for the joint runs.
-    let restrict = match est.detect(&frame.image)? {
-        Some((b, _)) => Some(est.prior(&frame, b)?),
+    let detection = est.detect(&frame.image)?.map(|(b, _)| b);
+    let restrict = match detection {
+        Some(b) => Some(est.prior(&frame, b)?),
         None => None,
     };
     let start = est.start_on(&frame, restrict)?;
+    let mut volume = None;
     for &run in IG02_RUNS {
         let labels: SuperpixelLabels = match run {
             Ig02Run::Bottom(kind) => {
                 segment_given_pose(&frame, None, &model.weights(kind)?, None)?.0
             }
             Ig02Run::Joint(m, kind) => {
-                est.joint_on(&frame, kind, m, restrict, Some(&start))?.labels
+                let r = est.joint_on(&frame, kind, m, restrict, Some(&start))?;
+                if (m, kind) == (JointMethod::Alternating, ModelKind::Volume) {
+                    volume = Some((r.pose, frame.paint(&r.labels)?));
+                }
+                r.labels
             }
         };
         let mask = frame.paint(&labels)?;
@@ -96,6 +119,19 @@ fn ig02_inner(est: &Estimator, img: &Ig02Image) -> Result<Ig02Record> {
             Some(&img.void),
         );
     }
+    let (volume_pose, volume_mask) = match volume {
+        Some(v) => v,
+        None => {
+            let r = est.joint_on(
+                &frame,
+                ModelKind::Volume,
+                JointMethod::Alternating,
+                restrict,
+                Some(&start),
+            )?;
+            (r.pose, frame.paint(&r.labels)?)
+        }
+    };
     // The unaries' car probability per superpixel (`φ(car) = −|S| ln P`),
     // binned per pixel (void left out).
     let mut score_hist = vec![[0u64; 2]; SCORE_BINS];
@@ -113,7 +149,15 @@ fn ig02_inner(est: &Estimator, img: &Ig02Image) -> Result<Ig02Record> {
             score_hist[score[l as usize]][usize::from(!img.car[i])] += 1;
         }
     }
-    Ok(Ig02Record { id: img.id.clone(), seg, score_hist, seconds: t.elapsed().as_secs_f64() })
+    let record = Ig02Record {
+        id: img.id.clone(),
+        seg,
+        detection,
+        volume_pose,
+        score_hist,
+        seconds: t.elapsed().as_secs_f64(),
+    };
+    Ok(Ig02Result { record, volume_mask, camera: frame.camera })
 }
 
 /// A row of the IG02 table.

@@ -3,12 +3,16 @@
 //! prior of that box, with the frame's own camera and a pose space spanning
 //! its image), by No-Seg (`T⁰`) and by joint inference with the Shape and
 //! Volume models; the azimuth error against KITTI's `α` and the depth
-//! error against the converted true pose.
+//! error against the converted true pose. And the benchmark's 2-D
+//! detection measures of the model's own detector: its best boxes, each
+//! with the `α` of the No-Seg pose inside its box prior, scored by AP and
+//! AOS ([`datasets::kitti_eval`]).
 
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-use datasets::kitti::{Difficulty, KittiFrame, ObjectType};
+use datasets::kitti::{Difficulty, KittiFrame, KittiObject, ObjectType};
+use datasets::kitti_eval::{evaluate_cars, EvalFrame, KittiDetection};
 use geometry::PoseSpace;
 use pipeline::metrics::azimuth_error_deg;
 use pipeline::{Estimator, EstimatorParams, JointMethod, ModelKind};
@@ -61,6 +65,52 @@ pub struct KittiPoseRecord {
     pub seconds: f64,
 }
 
+/// Settings of the KITTI experiment.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct KittiParams {
+    /// The detector's best boxes kept per frame for AP and AOS (each gets
+    /// a pose search; 0 skips the detection measures).
+    pub detections: usize,
+}
+
+impl Default for KittiParams {
+    fn default() -> Self {
+        KittiParams { detections: 10 }
+    }
+}
+
+/// One detection of the model's detector on a KITTI frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct KittiDetectionRecord {
+    /// `[x1, y1, x2, y2]`, pixels.
+    pub bbox: [f64; 4],
+    /// The detector's score.
+    pub score: f64,
+    /// The No-Seg pose inside the box's prior (camera 2).
+    pub pose: geometry::Pose,
+    /// Its observation angle `α` (the pose's azimuth), degrees.
+    pub alpha_deg: f64,
+    /// Cells expanded.
+    pub expanded: u64,
+    /// Seconds of the pose search.
+    pub seconds: f64,
+}
+
+/// Everything measured on one KITTI frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct KittiFrameRecord {
+    /// The frame's id.
+    pub frame: String,
+    /// Its labels (every class: the detection measures need `Van`s and
+    /// `DontCare` regions).
+    pub truth: Vec<KittiObject>,
+    /// The cars of Moderate difficulty or easier, given their true box.
+    pub cars: Vec<KittiCarRecord>,
+    /// The detector's best boxes (none when the model has no detector or
+    /// [`KittiParams::detections`] is 0).
+    pub detections: Vec<KittiDetectionRecord>,
+}
+
 /// One car of a KITTI frame.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct KittiCarRecord {
@@ -79,15 +129,19 @@ pub struct KittiCarRecord {
 }
 
 /// The experiment on one frame: every car of Moderate difficulty or
-/// easier.
+/// easier given its box, and the detector's best boxes.
 ///
 /// # Errors
 /// The stages' errors, naming the frame.
-pub fn kitti_frame(est: &Estimator, frame: &KittiFrame) -> Result<Vec<KittiCarRecord>> {
-    on(&format!("KITTI {}", frame.id), kitti_inner(est, frame))
+pub fn kitti_frame(
+    est: &Estimator,
+    frame: &KittiFrame,
+    params: &KittiParams,
+) -> Result<KittiFrameRecord> {
+    on(&format!("KITTI {}", frame.id), kitti_inner(est, frame, params))
 }
 
-fn kitti_inner(est: &Estimator, f: &KittiFrame) -> Result<Vec<KittiCarRecord>> {
+fn kitti_inner(est: &Estimator, f: &KittiFrame, params: &KittiParams) -> Result<KittiFrameRecord> {
     let (w, h) = f.image.dimensions();
     let camera = f.calibration.camera(2, w, h).map_err(pipeline::Error::from)?;
     let space = PoseSpace::for_camera(&camera, KITTI_DEPTH).map_err(pipeline::Error::from)?;
@@ -143,7 +197,32 @@ fn kitti_inner(est: &Estimator, f: &KittiFrame) -> Result<Vec<KittiCarRecord>> {
             runs,
         });
     }
-    Ok(out)
+    let mut detections = Vec::new();
+    if params.detections > 0 {
+        for d in est.detections(&f.image)?.into_iter().take(params.detections) {
+            let t = Instant::now();
+            let start = est.start_on(&frame, Some(est.prior(&frame, d.bbox)?))?;
+            detections.push(KittiDetectionRecord {
+                bbox: d.bbox,
+                score: d.score,
+                pose: start.pose,
+                alpha_deg: wrap_deg(start.pose.azimuth.to_degrees()),
+                expanded: start.expanded,
+                seconds: t.elapsed().as_secs_f64(),
+            });
+        }
+    }
+    Ok(KittiFrameRecord { frame: f.id.clone(), truth: f.objects.clone(), cars: out, detections })
+}
+
+/// An angle in degrees in `(−180, 180]`.
+fn wrap_deg(a: f64) -> f64 {
+    let r = a.rem_euclid(360.0);
+    if r > 180.0 {
+        r - 360.0
+    } else {
+        r
+    }
 }
 
 /// A row of the KITTI table.
@@ -159,8 +238,27 @@ pub struct KittiRow {
     pub depth_median_error_m: f64,
 }
 
+/// A row of the detection table: one difficulty class at one IoU.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct KittiDetectionRow {
+    /// The class.
+    pub difficulty: Difficulty,
+    /// The IoU a true positive exceeds.
+    pub min_overlap: f64,
+    /// Counted cars.
+    pub cars: usize,
+    /// AP over 40 recall points (per cent).
+    pub ap_r40: f64,
+    /// AP over 11 recall points (per cent).
+    pub ap_r11: f64,
+    /// AOS over 40 recall points (per cent).
+    pub aos_r40: f64,
+    /// AOS over 11 recall points (per cent).
+    pub aos_r11: f64,
+}
+
 /// The KITTI table: for Easy cars and for Moderate ones (Easy included, as
-/// the devkit counts them), each run's row.
+/// the devkit counts them), each run's row; and the detector's AP and AOS.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct KittiTable {
     /// Frames.
@@ -169,6 +267,10 @@ pub struct KittiTable {
     pub easy: BTreeMap<String, KittiRow>,
     /// Moderate cars (Easy ones included), by run.
     pub moderate: BTreeMap<String, KittiRow>,
+    /// Detections scored (over the frames evaluated).
+    pub detections: usize,
+    /// Easy and Moderate at IoU 0.7 and 0.5 (empty without detections).
+    pub detection: Vec<KittiDetectionRow>,
 }
 
 fn row(cars: &[&KittiCarRecord], key: &str) -> KittiRow {
@@ -183,26 +285,73 @@ fn row(cars: &[&KittiCarRecord], key: &str) -> KittiRow {
     }
 }
 
-/// The median seconds per car of each run (`kitti_<key>_s_median`), for
-/// the timing section (times are not part of the table: they differ from
-/// run to run).
-pub fn kitti_timing(records: &[KittiCarRecord]) -> BTreeMap<String, f64> {
-    KITTI_RUNS
+/// The median seconds per car of each run (`kitti_<key>_s_median`) and
+/// per detection (`kitti_detection_s_median`), for the timing section
+/// (times are not part of the table: they differ from run to run).
+pub fn kitti_timing(frames: &[KittiFrameRecord]) -> BTreeMap<String, f64> {
+    let cars: Vec<&KittiCarRecord> = frames.iter().flat_map(|f| &f.cars).collect();
+    let mut out: BTreeMap<String, f64> = KITTI_RUNS
         .iter()
         .map(|r| {
-            let s = records.iter().filter_map(|c| c.runs.get(r.key())).map(|p| p.seconds);
+            let s = cars.iter().filter_map(|c| c.runs.get(r.key())).map(|p| p.seconds);
             (format!("kitti_{}_s_median", r.key()), median(s.collect()))
         })
-        .collect()
+        .collect();
+    let det: Vec<f64> = frames.iter().flat_map(|f| &f.detections).map(|d| d.seconds).collect();
+    if !det.is_empty() {
+        out.insert("kitti_detection_s_median".into(), median(det));
+    }
+    out
 }
 
-/// The table of the records of `frames` frames.
-pub fn kitti_table(records: &[KittiCarRecord], frames: usize) -> KittiTable {
+/// The table of the records of the frames evaluated, out of `frames`
+/// frames in all (shards see some of them).
+///
+/// # Errors
+/// [`crate::Error::KittiEval`] when a detection cannot be scored (a
+/// non-finite box).
+pub fn kitti_table(records: &[KittiFrameRecord], frames: usize) -> Result<KittiTable> {
+    let cars: Vec<&KittiCarRecord> = records.iter().flat_map(|f| &f.cars).collect();
     let easy: Vec<&KittiCarRecord> =
-        records.iter().filter(|c| c.difficulty == Difficulty::Easy).collect();
-    let moderate: Vec<&KittiCarRecord> = records.iter().collect();
+        cars.iter().copied().filter(|c| c.difficulty == Difficulty::Easy).collect();
     let by = |cars: &[&KittiCarRecord]| {
         KITTI_RUNS.iter().map(|r| (r.key().to_string(), row(cars, r.key()))).collect()
     };
-    KittiTable { frames, easy: by(&easy), moderate: by(&moderate) }
+    let detections: usize = records.iter().map(|f| f.detections.len()).sum();
+    let mut detection = Vec::new();
+    if detections > 0 {
+        let dets: Vec<Vec<KittiDetection>> = records
+            .iter()
+            .map(|f| {
+                f.detections
+                    .iter()
+                    .map(|d| KittiDetection {
+                        bbox: d.bbox,
+                        score: d.score,
+                        alpha: Some(d.alpha_deg.to_radians()),
+                    })
+                    .collect()
+            })
+            .collect();
+        let eval: Vec<EvalFrame<'_>> = records
+            .iter()
+            .zip(&dets)
+            .map(|(f, d)| EvalFrame { id: &f.frame, truth: &f.truth, detections: d })
+            .collect();
+        for difficulty in [Difficulty::Easy, Difficulty::Moderate] {
+            for min_overlap in [0.7, 0.5] {
+                let e = evaluate_cars(&eval, difficulty, min_overlap)?;
+                detection.push(KittiDetectionRow {
+                    difficulty,
+                    min_overlap,
+                    cars: e.cars,
+                    ap_r40: 100.0 * e.ap_r40,
+                    ap_r11: 100.0 * e.ap_r11,
+                    aos_r40: 100.0 * e.aos_r40.unwrap_or(0.0),
+                    aos_r11: 100.0 * e.aos_r11.unwrap_or(0.0),
+                });
+            }
+        }
+    }
+    Ok(KittiTable { frames, easy: by(&easy), moderate: by(&cars), detections, detection })
 }

@@ -59,11 +59,12 @@ mod tables;
 
 pub use error::{Error, Result};
 pub use ig02::{
-    ig02_image, ig02_table, precision_recall_point, Ig02Record, Ig02Row, Ig02Run, Ig02Table,
-    IG02_RUNS, SCORE_BINS,
+    ig02_image, ig02_table, precision_recall_point, Ig02Record, Ig02Result, Ig02Row, Ig02Run,
+    Ig02Table, IG02_RUNS, SCORE_BINS,
 };
 pub use kitti::{
-    kitti_frame, kitti_table, kitti_timing, KittiCarRecord, KittiPoseRecord, KittiRow, KittiRun,
+    kitti_frame, kitti_table, kitti_timing, KittiCarRecord, KittiDetectionRecord,
+    KittiDetectionRow, KittiFrameRecord, KittiParams, KittiPoseRecord, KittiRow, KittiRun,
     KittiTable, KITTI_DEPTH, KITTI_RUNS,
 };
 pub use run::{

@@ -26,6 +26,8 @@ pub struct StanfordRecord {
     pub label: usize,
     /// Each run's azimuth found, degrees, by key (`no_seg`, `am_volume`).
     pub found_deg: BTreeMap<String, f64>,
+    /// Each run's pose (the model's default camera), by key.
+    pub poses: BTreeMap<String, geometry::Pose>,
     /// Seconds for the crop (both runs).
     pub seconds: f64,
 }
@@ -64,11 +66,16 @@ pub fn stanford_crop(
                 ("no_seg".to_string(), start.pose.azimuth.to_degrees()),
                 ("am_volume".to_string(), am.pose.azimuth.to_degrees()),
             ]);
+            let poses = BTreeMap::from([
+                ("no_seg".to_string(), start.pose),
+                ("am_volume".to_string(), am.pose),
+            ]);
             Ok(StanfordRecord {
                 fname: fname.to_owned(),
                 azimuth_deg: a.to_degrees(),
                 label: azimuth8(a),
                 found_deg,
+                poses,
                 seconds: t.elapsed().as_secs_f64(),
             })
         })(),

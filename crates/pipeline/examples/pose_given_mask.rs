@@ -78,6 +78,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         segmentation: &seg,
         graph: &graph,
         mask: &scenes[0].mask,
+        void: None,
     };
     let (unary, _) = UnaryModel::train(
         &[t],

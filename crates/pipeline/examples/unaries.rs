@@ -65,6 +65,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     let (model, info) = train_unaries(
         &imgs,
         &masks,
+        None,
         &fp,
         &UnaryParams { rounds, ..UnaryParams::default() },
         || {},

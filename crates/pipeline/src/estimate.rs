@@ -294,6 +294,15 @@ impl Estimator {
         }
     }
 
+    /// The model's default camera for a `width × height` image (its
+    /// horizontal field of view, the principal point at the centre).
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] for an empty image.
+    pub fn default_camera(&self, width: u32, height: u32) -> Result<Camera> {
+        Ok(Camera::with_hfov(width, height, self.model.frame.hfov)?)
+    }
+
     /// Prepares an image with the model's default camera.
     ///
     /// # Errors
@@ -311,6 +320,18 @@ impl Estimator {
         match &self.model.detector {
             Some(d) => Ok(d.best(image)?.map(|d| (d.bbox, d.score))),
             None => Ok(None),
+        }
+    }
+
+    /// Every detection of the model's detector, best first after its
+    /// non-maximum suppression (none without a detector).
+    ///
+    /// # Errors
+    /// The detector's errors.
+    pub fn detections(&self, image: &RgbImage) -> Result<Vec<detector::Detection>> {
+        match &self.model.detector {
+            Some(d) => Ok(d.detect(image)?),
+            None => Ok(Vec::new()),
         }
     }
 

@@ -238,7 +238,8 @@ pub fn pairwise(graph: &RegionGraph, gamma: f64) -> Vec<(u32, u32, f64)> {
         .collect()
 }
 
-/// Trains the unary model on images with their car masks: Quick shift
+/// Trains the unary model on images with their car masks (and, when
+/// given, masks of void pixels left out of training): Quick shift
 /// superpixels of every image (in parallel; `tick` is called once per
 /// image, for progress bars), then `appearance::UnaryModel::train`.
 ///
@@ -248,14 +249,20 @@ pub fn pairwise(graph: &RegionGraph, gamma: f64) -> Vec<(u32, u32, f64)> {
 pub fn train_unaries(
     images: &[&RgbImage],
     masks: &[&[bool]],
+    voids: Option<&[&[bool]]>,
     frame: &FrameParams,
     params: &appearance::UnaryParams,
     tick: impl Fn() + Sync,
 ) -> Result<(UnaryModel, appearance::TrainInfo)> {
-    if images.len() != masks.len() {
+    if images.len() != masks.len() || voids.is_some_and(|v| v.len() != images.len()) {
         return Err(invalid(
             "training data",
-            format!("{} images and {} masks", images.len(), masks.len()),
+            format!(
+                "{} images, {} masks and {} void masks",
+                images.len(),
+                masks.len(),
+                voids.map_or(0, <[_]>::len)
+            ),
         ));
     }
     let job = |img: &&RgbImage| {
@@ -275,11 +282,13 @@ pub fn train_unaries(
         .iter()
         .zip(masks)
         .zip(&sp)
-        .map(|((img, mask), (seg, graph))| appearance::TrainingImage {
+        .enumerate()
+        .map(|(k, ((img, mask), (seg, graph)))| appearance::TrainingImage {
             image: img,
             segmentation: seg,
             graph,
             mask,
+            void: voids.map(|v| v[k]),
         })
         .collect();
     Ok(UnaryModel::train(&data, params)?)

@@ -73,6 +73,45 @@ pub fn draw_pixels(image: &mut RgbImage, pixels: &[(u32, u32)], colour: [u8; 3])
     }
 }
 
+/// Paints a `(2r + 1)²` square of `colour` at each of `pixels` (a
+/// wireframe that shows on a large photo), clipped to the image.
+pub fn draw_dots(image: &mut RgbImage, pixels: &[(u32, u32)], colour: [u8; 3], r: u32) {
+    let (w, h) = image.dimensions();
+    for &(x, y) in pixels {
+        for yy in y.saturating_sub(r)..=(y + r).min(h.saturating_sub(1)) {
+            for xx in x.saturating_sub(r)..=(x + r).min(w.saturating_sub(1)) {
+                image.put_pixel(xx, yy, Rgb(colour));
+            }
+        }
+    }
+}
+
+/// The outline of a box `[x0, y0, x1, y1]` (pixels, clipped to the image)
+/// in `colour`, `thickness` pixels wide, drawn inwards.
+pub fn draw_box(image: &mut RgbImage, bbox: [f64; 4], colour: [u8; 3], thickness: u32) {
+    let (w, h) = (image.width() as f64, image.height() as f64);
+    if w == 0.0 || h == 0.0 || bbox.iter().any(|v| !v.is_finite()) {
+        return;
+    }
+    let c = |v: f64, hi: f64| v.round().clamp(0.0, hi - 1.0) as u32;
+    let (x0, y0, x1, y1) = (c(bbox[0], w), c(bbox[1], h), c(bbox[2], w), c(bbox[3], h));
+    if x1 < x0 || y1 < y0 {
+        return;
+    }
+    for t in 0..thickness {
+        let (xa, xb) = ((x0 + t).min(x1), x1.saturating_sub(t).max(x0));
+        let (ya, yb) = ((y0 + t).min(y1), y1.saturating_sub(t).max(y0));
+        for x in x0..=x1 {
+            image.put_pixel(x, ya, Rgb(colour));
+            image.put_pixel(x, yb, Rgb(colour));
+        }
+        for y in y0..=y1 {
+            image.put_pixel(xa, y, Rgb(colour));
+            image.put_pixel(xb, y, Rgb(colour));
+        }
+    }
+}
+
 /// Panels of one height side by side, left to right.
 ///
 /// # Errors
@@ -108,4 +147,38 @@ pub fn result_overlay(
     let (w, h) = image.dimensions();
     draw_pixels(&mut ov, &wireframe_pixels(model, pose, w, h), YELLOW);
     Ok(ov)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_box_outline_is_its_border_only_and_clipped() {
+        let mut img = RgbImage::new(20, 10);
+        draw_box(&mut img, [2.0, 3.0, 8.0, 6.0], [255, 0, 0], 1);
+        let red = |x, y| img.get_pixel(x, y).0 == [255, 0, 0];
+        assert!(red(2, 3) && red(8, 6) && red(5, 3) && red(2, 5) && red(8, 4));
+        assert!(!red(5, 4) && !red(1, 3) && !red(9, 6) && !red(5, 7));
+        let painted = img.pixels().filter(|p| p.0 == [255, 0, 0]).count();
+        assert_eq!(painted, 2 * 7 + 2 * 2);
+        // Off the image, inverted or NaN: clipped or nothing, never a panic.
+        let mut img = RgbImage::new(20, 10);
+        draw_box(&mut img, [-5.0, -5.0, 50.0, 50.0], [0, 255, 0], 2);
+        assert_eq!(img.get_pixel(0, 0).0, [0, 255, 0]);
+        assert_eq!(img.get_pixel(19, 9).0, [0, 255, 0]);
+        assert_eq!(img.get_pixel(10, 5).0, [0, 0, 0]);
+        draw_box(&mut img, [8.0, 6.0, 2.0, 3.0], [0, 0, 255], 1);
+        draw_box(&mut img, [f64::NAN, 0.0, 3.0, 3.0], [0, 0, 255], 1);
+        assert!(img.pixels().all(|p| p.0 != [0, 0, 255]));
+    }
+
+    #[test]
+    fn dots_are_squares_clipped_to_the_image() {
+        let mut img = RgbImage::new(10, 10);
+        draw_dots(&mut img, &[(5, 5), (0, 9)], [9, 9, 9], 1);
+        assert_eq!(img.pixels().filter(|p| p.0 == [9, 9, 9]).count(), 9 + 4);
+        assert_eq!(img.get_pixel(4, 6).0, [9, 9, 9]);
+        assert_eq!(img.get_pixel(3, 5).0, [0, 0, 0]);
+    }
 }

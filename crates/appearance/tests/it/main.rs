@@ -61,6 +61,7 @@ fn training(p: &[Prepared]) -> Vec<TrainingImage<'_>> {
             segmentation: &p.seg,
             graph: &p.graph,
             mask: &p.mask,
+            void: None,
         })
         .collect()
 }
@@ -191,12 +192,23 @@ fn training_is_deterministic_on_one_thread_or_many() {
 fn bad_inputs_are_typed_errors() {
     let p = prepare(1);
     let short = &p.mask[1..];
-    let bad = [TrainingImage { image: &p.img, segmentation: &p.seg, graph: &p.graph, mask: short }];
+    let bad = [TrainingImage {
+        image: &p.img,
+        segmentation: &p.seg,
+        graph: &p.graph,
+        mask: short,
+        void: None,
+    }];
     assert!(matches!(UnaryModel::train(&bad, &small_params()), Err(Error::SizeMismatch { .. })));
     assert!(matches!(UnaryModel::train(&[], &small_params()), Err(Error::InvalidParameter { .. })));
     let none = vec![false; p.mask.len()];
-    let empty =
-        [TrainingImage { image: &p.img, segmentation: &p.seg, graph: &p.graph, mask: &none }];
+    let empty = [TrainingImage {
+        image: &p.img,
+        segmentation: &p.seg,
+        graph: &p.graph,
+        mask: &none,
+        void: None,
+    }];
     let e = UnaryModel::train(&empty, &small_params()).unwrap_err();
     assert!(e.to_string().contains("both classes"), "{e}");
     for params in [
@@ -219,4 +231,72 @@ fn bad_inputs_are_typed_errors() {
     }
     let big = RgbImage::new(10, 10);
     assert!(matches!(model.predict(&big, &p.seg, &p.graph), Err(Error::SizeMismatch { .. })));
+}
+
+#[test]
+fn void_pixels_are_left_out_of_training() {
+    let train: Vec<Prepared> = (0..3).map(prepare).collect();
+    let params = UnaryParams { holdout_fraction: 0.0, ..small_params() };
+    let (_, plain) = UnaryModel::train(&training(&train), &params).unwrap();
+    // Void over the left quarter of every image: the superpixels wholly
+    // inside it drop out of the training set.
+    let voids: Vec<Vec<bool>> = train
+        .iter()
+        .map(|p| (0..p.mask.len()).map(|i| (i as u32 % p.img.width()) < 40).collect())
+        .collect();
+    fn with_void<'a>(
+        train: &'a [Prepared],
+        voids: &'a [Vec<bool>],
+        masks: Vec<&'a [bool]>,
+        void: bool,
+    ) -> Vec<TrainingImage<'a>> {
+        train
+            .iter()
+            .zip(voids)
+            .zip(masks)
+            .map(|((p, v), m)| TrainingImage {
+                image: &p.img,
+                segmentation: &p.seg,
+                graph: &p.graph,
+                mask: m,
+                void: void.then_some(v.as_slice()),
+            })
+            .collect()
+    }
+    let all_void: usize = train
+        .iter()
+        .zip(&voids)
+        .map(|(p, v)| {
+            let n = p.seg.counts_in_mask(v).unwrap();
+            n.iter().zip(&p.graph.area).filter(|(&c, &a)| c == a).count()
+        })
+        .sum();
+    assert!(all_void > 0);
+    let truth: Vec<&[bool]> = train.iter().map(|p| p.mask.as_slice()).collect();
+    let (honest, info) =
+        UnaryModel::train(&with_void(&train, &voids, truth, true), &params).unwrap();
+    assert_eq!(info.train_samples, plain.train_samples - all_void);
+    // Marking every void pixel car as well changes nothing (void pixels are
+    // never read as labels); without the void mask it does.
+    let marked: Vec<Vec<bool>> = train
+        .iter()
+        .zip(&voids)
+        .map(|(p, v)| p.mask.iter().zip(v).map(|(&m, &v)| m || v).collect())
+        .collect();
+    let refs = || marked.iter().map(Vec::as_slice).collect::<Vec<_>>();
+    let (with, _) = UnaryModel::train(&with_void(&train, &voids, refs(), true), &params).unwrap();
+    assert_eq!(honest.to_json(), with.to_json());
+    let (without, _) =
+        UnaryModel::train(&with_void(&train, &voids, refs(), false), &params).unwrap();
+    assert_ne!(honest.to_json(), without.to_json());
+    // A void mask of the wrong size is an error.
+    let short = &voids[0][1..];
+    let bad = [TrainingImage {
+        image: &train[0].img,
+        segmentation: &train[0].seg,
+        graph: &train[0].graph,
+        mask: &train[0].mask,
+        void: Some(short),
+    }];
+    assert!(matches!(UnaryModel::train(&bad, &params), Err(Error::SizeMismatch { .. })));
 }

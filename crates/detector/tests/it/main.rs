@@ -32,6 +32,7 @@ fn the_detector_finds_cars_in_new_scenes() {
         .map(|s| DetectorImage {
             image: &s.image,
             boxes: s.bbox.map(|b| b.map(f64::from)).into_iter().collect(),
+            ignore: vec![],
         })
         .collect();
     let dp = DetectorParams {
@@ -66,9 +67,10 @@ fn the_detector_finds_cars_in_new_scenes() {
 #[test]
 fn bad_training_data_is_an_error() {
     let img = image::RgbImage::new(64, 48);
-    let none = [DetectorImage { image: &img, boxes: vec![] }];
+    let none = [DetectorImage { image: &img, boxes: vec![], ignore: vec![] }];
     assert!(Detector::train(&none, &DetectorParams::default()).is_err());
-    let inverted = [DetectorImage { image: &img, boxes: vec![[30.0, 10.0, 5.0, 40.0]] }];
+    let inverted =
+        [DetectorImage { image: &img, boxes: vec![[30.0, 10.0, 5.0, 40.0]], ignore: vec![] }];
     assert!(Detector::train(&inverted, &DetectorParams::default()).is_err());
     assert!(Detector::train(&[], &DetectorParams::default()).is_err());
 }

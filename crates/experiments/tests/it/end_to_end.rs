@@ -38,8 +38,13 @@ fn scenes() -> (Vec<synth::Scene>, Wireframe) {
 
 fn model(train: &synth::Scene, wireframe: Wireframe) -> Model {
     let (seg, graph) = superpixels(&train.image, &FrameParams::default()).unwrap();
-    let t =
-        TrainingImage { image: &train.image, segmentation: &seg, graph: &graph, mask: &train.mask };
+    let t = TrainingImage {
+        image: &train.image,
+        segmentation: &seg,
+        graph: &graph,
+        mask: &train.mask,
+        void: None,
+    };
     let up = UnaryParams { rounds: 10, holdout_fraction: 0.0, ..UnaryParams::default() };
     let unary = UnaryModel::train(&[t], &up).unwrap().0;
     let w = |a| Weights::from_array(a);

@@ -181,7 +181,52 @@ fn the_kitti_table_of_hand_built_cars() {
         car(2, Difficulty::Easy, 170.0, 5.0),
         car(3, Difficulty::Moderate, 90.0, 8.0),
     ];
-    let t = kitti_table(&cars, 1);
+    let truth = datasets::kitti::parse_labels(concat!(
+        "Car 0.00 0 0.10 100.00 100.00 300.00 200.00 1.5 1.6 4.0 1.0 1.6 12.0 1.57\n",
+        "Car 0.00 0 -1.20 500.00 100.00 700.00 200.00 1.5 1.6 4.0 -3.0 1.6 12.0 -1.5\n",
+    ))
+    .unwrap();
+    let det = |bbox: [f64; 4], score: f64, alpha_deg: f64| experiments::KittiDetectionRecord {
+        bbox,
+        score,
+        pose: cars[0].runs["volume"].pose,
+        alpha_deg,
+        expanded: 5,
+        seconds: 0.1,
+    };
+    let frame = experiments::KittiFrameRecord {
+        frame: "000001".into(),
+        truth,
+        cars: cars.to_vec(),
+        detections: vec![
+            // The first car, its α found back to front.
+            det([101.0, 101.0, 299.0, 199.0], 3.0, 0.10f64.to_degrees() + 180.0),
+            // A false positive between the two.
+            det([320.0, 90.0, 480.0, 210.0], 2.0, 0.0),
+            // The second car, 62 % IoU: a hit at 0.5 only, α right.
+            det([500.0, 100.0, 700.0, 162.0], 1.0, -1.2f64.to_degrees()),
+        ],
+    };
+    let t = kitti_table(std::slice::from_ref(&frame), 1).unwrap();
+    assert_eq!(t.detections, 3);
+    let row = |o: f64| {
+        t.detection.iter().find(|r| r.difficulty == Difficulty::Easy && r.min_overlap == o).unwrap()
+    };
+    // IoU 0.7: one car of two found, first in rank: precision 1 to recall
+    // 1/2 (21 of 41 points, 20 of the 40 above 0).
+    let r = row(0.7);
+    assert_eq!(r.cars, 2);
+    assert!((r.ap_r40 - 50.0).abs() < 1e-9, "{r:?}");
+    assert!(r.aos_r40.abs() < 1e-9, "the found car's α is 180° off: {r:?}");
+    // IoU 0.5: then the second at rank 3: precision 2/3 at recall 1.
+    let r = row(0.5);
+    assert!((r.ap_r40 - 100.0 * (20.0 + 20.0 * 2.0 / 3.0) / 40.0).abs() < 1e-9, "{r:?}");
+    // Orientation: 0 at the first threshold, (0 + 1)/3 at the second; each
+    // point takes the best at a recall at least its own.
+    assert!((r.aos_r40 - 100.0 / 3.0).abs() < 1e-9, "{r:?}");
+    let t =
+        kitti_table(&[experiments::KittiFrameRecord { detections: vec![], ..frame }], 1).unwrap();
+    assert!(t.detection.is_empty());
     let e = &t.easy["volume"];
     // 30° itself counts as within 30°.
     assert_eq!((e.cars, e.azimuth_median_error_deg, e.depth_median_error_m), (3, 30.0, 2.0));
@@ -211,6 +256,7 @@ fn the_stanford_table_of_hand_built_crops() {
         azimuth_deg: truth,
         label: pipeline::metrics::azimuth8(truth.to_radians()),
         found_deg: BTreeMap::from([("am_volume".to_string(), found)]),
+        poses: BTreeMap::new(),
         seconds: 1.0,
     };
     // 22° off is the same class; 23° off is the next; the 8-way bins are

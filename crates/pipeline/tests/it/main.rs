@@ -117,8 +117,13 @@ fn the_graph_cut_energy_equals_the_feature_energy() {
 /// A weak unary model: `rounds` of boosting on one scene.
 fn unary_from(scene: &synth::Scene, rounds: usize) -> UnaryModel {
     let (seg, graph) = superpixels(&scene.image, &FrameParams::default()).unwrap();
-    let t =
-        TrainingImage { image: &scene.image, segmentation: &seg, graph: &graph, mask: &scene.mask };
+    let t = TrainingImage {
+        image: &scene.image,
+        segmentation: &seg,
+        graph: &graph,
+        mask: &scene.mask,
+        void: None,
+    };
     let params = UnaryParams { rounds, holdout_fraction: 0.0, ..UnaryParams::default() };
     UnaryModel::train(&[t], &params).unwrap().0
 }
