@@ -145,6 +145,11 @@ pub(crate) struct EvalArgs {
     /// the detection measures out).
     #[arg(long, value_name = "N", default_value_t = experiments::KittiParams::default().detections)]
     pub(crate) kitti_detections: usize,
+    /// Search KITTI boxes in the frame's own camera instead of a virtual
+    /// camera turned towards each box (where the paper's image shift is
+    /// exact; docs/datasets.md).
+    #[arg(long)]
+    pub(crate) kitti_own_camera: bool,
     /// Combine the `partial.json` of these shard folders into the report.
     #[arg(long, num_args = 1.., value_name = "DIR")]
     pub(crate) merge: Vec<PathBuf>,
@@ -175,6 +180,9 @@ pub(crate) struct Settings {
     /// Detections per KITTI frame scored by AP and AOS.
     #[serde(default)]
     pub(crate) kitti_detections: usize,
+    /// KITTI boxes searched in the frame's own camera (not turned views).
+    #[serde(default)]
+    pub(crate) kitti_own_camera: bool,
     /// The IG02 folder and split of the real-photo table, if it ran.
     pub(crate) ig02: Option<(String, Ig02Split)>,
     /// The Stanford-Cars-3D folder of the real-photo table, if it ran.
@@ -360,17 +368,34 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
     });
     let (kitti, kitti_frames) = match &kitti_dir {
         Some(d) => {
-            let params = experiments::KittiParams { detections: args.kitti_detections };
+            let params = experiments::KittiParams {
+                detections: args.kitti_detections,
+                turn: !args.kitti_own_camera,
+                ..experiments::KittiParams::default()
+            };
             kitti_frames_of(&est, d, &params, shard)?
         }
         None => (Vec::new(), 0),
     };
-    // Overlays of the split's first KITTI frames (at most two; each
-    // drawn by the shard that evaluated it).
+    // Overlays of the first KITTI frames with an evaluated car (at most
+    // two; each drawn by the shard that evaluated it).
     if let Some(d) = &kitti_dir {
-        let ids = datasets::kitti::KittiRoot::under(d).ids().map_err(|e| e.to_string())?;
-        let first = ids.iter().take(args.overlays.min(2));
-        let mine = first.filter(|id| kitti.iter().any(|c| &c.frame == *id));
+        let root = datasets::kitti::KittiRoot::under(d);
+        let mut first = Vec::new();
+        for id in root.ids().map_err(|e| e.to_string())? {
+            if first.len() >= args.overlays.min(2) {
+                break;
+            }
+            let labels = root.labels(&id).map_err(|e| e.to_string())?;
+            let moderate = |o: &datasets::kitti::KittiObject| {
+                o.kind == datasets::kitti::ObjectType::Car
+                    && o.fits(datasets::kitti::Difficulty::Moderate)
+            };
+            if labels.iter().any(moderate) {
+                first.push(id);
+            }
+        }
+        let mine = first.iter().filter(|id| kitti.iter().any(|c| &c.frame == *id));
         for id in mine {
             let img = crate::report::kitti_overlay(&est, d, id, &kitti)?;
             let name = format!("overlays/kitti_{id}.jpg");
@@ -404,6 +429,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         segment_inset: est.model().frame.segment_inset,
         kitti: kitti_dir.as_ref().map(|d| d.display().to_string()),
         kitti_detections: args.kitti_detections,
+        kitti_own_camera: args.kitti_own_camera,
         ig02: args.ig02.as_ref().map(|d| (d.display().to_string(), args.ig02_split)),
         stanford_cars_3d: args.stanford_cars_3d.as_ref().map(|d| d.display().to_string()),
     };

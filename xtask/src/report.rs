@@ -95,11 +95,37 @@ pub(crate) fn kitti_overlay(
     for d in rec.detections.iter().take(3) {
         pipeline::overlay::draw_box(&mut img, d.bbox, [255, 0, 255], 2);
     }
+    let err = |e: String| format!("{id}: {e}");
+    // A pose seen through a view turned towards `towards` (none: camera 2),
+    // as pixels of the frame.
+    let wire =
+        |pose: &geometry::Pose, towards: Option<geometry::TurnedView>| -> Result<Vec<(u32, u32)>> {
+            let Some(view) = towards else {
+                return Ok(wireframe_pixels(&cm, pose, w, h));
+            };
+            let cm = est.car_model(*view.view()).map_err(|e| err(e.to_string()))?;
+            Ok(wireframe_pixels(&cm, pose, w, h)
+                .into_iter()
+                .filter_map(|(x, y)| {
+                    view.to_real(pipeline::glam::DVec2::new(f64::from(x), f64::from(y)))
+                })
+                .filter(|p| p.x >= 0.0 && p.y >= 0.0 && p.x < f64::from(w) && p.y < f64::from(h))
+                .map(|p| (p.x as u32, p.y as u32))
+                .collect())
+        };
     for c in &rec.cars {
-        let truth = f.objects[c.object].pose(&f.calibration, 2);
-        draw_pixels(&mut img, &wireframe_pixels(&cm, &truth, w, h), [0, 255, 255]);
+        let o = &f.objects[c.object];
+        let (view, truth) =
+            o.turned_view(&f.calibration, 2, w, h).map_err(|e| err(e.to_string()))?;
+        draw_pixels(&mut img, &wire(&truth, Some(view))?, [0, 255, 255]);
         if let Some(r) = c.runs.get("volume") {
-            draw_pixels(&mut img, &wireframe_pixels(&cm, &r.pose, w, h), YELLOW);
+            let view = match &c.view {
+                Some(t) => {
+                    Some(experiments::kitti_view(&camera, t).map_err(|e| err(e.to_string()))?)
+                }
+                None => None,
+            };
+            draw_pixels(&mut img, &wire(&r.pose, view)?, YELLOW);
         }
     }
     Ok(img)

@@ -101,6 +101,9 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     // the projected 3-D box's extent with the 2-D label box, and |α − a|.
     let (mut corner_frac, mut iou_ours, mut iou_p2, mut alpha_err) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    // The same through a virtual camera turned towards each car: the worst
+    // corner's error in pixels.
+    let mut turned_px: Vec<f64> = Vec::new();
     for id in &ids {
         let f = kitti.frame(id)?;
         let (w, h) = f.image.dimensions();
@@ -134,6 +137,18 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                 .map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1]))
                 .fold(0.0, f64::max);
             corner_frac.push(worst / diag);
+            let (view, vpose) = o.turned_view(&f.calibration, 2, w, h)?;
+            let worst_turned = o
+                .corners()
+                .iter()
+                .zip(o.model_corners())
+                .filter_map(|(&c, m)| {
+                    let a = f.calibration.project(2, c)?;
+                    let b = view.to_real(view.view().project(m, &vpose)?)?;
+                    Some((a[0] - b.x).hypot(a[1] - b.y))
+                })
+                .fold(0.0, f64::max);
+            turned_px.push(worst_turned);
             iou_ours.push(iou(bo, o.bbox));
             iou_p2.push(iou(bt, o.bbox));
             let da = (pose.azimuth - o.alpha).rem_euclid(std::f64::consts::TAU);
@@ -155,6 +170,13 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         median(&alpha_err),
         alpha_err.iter().copied().fold(0.0, f64::max)
     );
+    println!(
+        "kitti pose conversion through a view turned towards each car: worst-corner error max {:.2e} px",
+        turned_px.iter().copied().fold(0.0, f64::max)
+    );
+    if turned_px.iter().any(|&e| e > 1e-3) {
+        problems.push("kitti: a turned view's corner off by more than 1e-3 px".to_string());
+    }
     check("kitti frames", ids.len(), 40, &mut problems);
     for (t, n) in [
         ("Car", 108),

@@ -383,6 +383,28 @@ impl KittiObject {
         }
     }
 
+    /// The object seen through a virtual camera turned from camera `k`
+    /// (an image `width × height`) to look at its centre, and its pose for
+    /// that camera: [`KittiObject::pose`] with `u = v = 0`. There the
+    /// paper's projection is exact: the 3-D box's corners, projected by the
+    /// virtual camera and mapped back by [`geometry::TurnedView::to_real`],
+    /// land where `P_k` projects them.
+    ///
+    /// # Errors
+    /// [`geometry::Error::InvalidParameter`] for a centre behind the
+    /// camera or an empty image.
+    pub fn turned_view(
+        &self,
+        calib: &Calibration,
+        k: usize,
+        width: u32,
+        height: u32,
+    ) -> geometry::Result<(geometry::TurnedView, Pose)> {
+        let camera = calib.camera(k, width, height)?;
+        let view = geometry::TurnedView::towards(&camera, self.centre_in(calib, k))?;
+        Ok((view, Pose { u: 0.0, v: 0.0, ..self.pose(calib, k) }))
+    }
+
     /// An object of `kind` and `dimensions` (h, w, l) at a pose for camera
     /// `k`: the inverse of [`KittiObject::pose`] through the depth, the
     /// elevation and `u` (which fix the centre; `v` follows from them),

@@ -51,7 +51,7 @@ pub const KITTI_RUNS: &[KittiRun] =
 /// One run's answer on one car.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct KittiPoseRecord {
-    /// The pose found (for camera 2 of the frame).
+    /// The pose found (for the car's view: see [`KittiCarRecord::view`]).
     pub pose: geometry::Pose,
     /// The azimuth found, degrees.
     pub azimuth_deg: f64,
@@ -66,17 +66,108 @@ pub struct KittiPoseRecord {
 }
 
 /// Settings of the KITTI experiment.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct KittiParams {
     /// The detector's best boxes kept per frame for AP and AOS (each gets
     /// a pose search; 0 skips the detection measures).
     pub detections: usize,
+    /// Search each box's pose in a virtual camera turned towards the box's
+    /// centre ([`geometry::TurnedView`], the frame resampled into it), where
+    /// the paper's image shift is exact for a car on the new axis; `false`
+    /// searches in the frame's own camera.
+    pub turn: bool,
+    /// A turned view spans this many box widths and heights ([DESIGN]:
+    /// context for the superpixels and the pose space, a small image)…
+    pub view_context: f64,
+    /// … and at least this many pixels a side (at most the frame's).
+    pub view_min: f64,
 }
 
 impl Default for KittiParams {
     fn default() -> Self {
-        KittiParams { detections: 10 }
+        KittiParams { detections: 10, turn: true, view_context: 3.0, view_min: 96.0 }
     }
+}
+
+/// A box's search setting: the estimator with the pose space of the
+/// camera it sees through, the frame, the box prior and the pixel the view
+/// was turned towards (none without a turn).
+struct BoxSetting {
+    est: Estimator,
+    frame: pipeline::Frame,
+    restrict: geometry::PoseCell,
+    view: Option<Turn>,
+}
+
+/// The search setting of a box `bbox` of a KITTI frame: in the frame's own
+/// camera (`own`), or in a view turned towards the box's centre.
+fn setting(
+    est: &Estimator,
+    own: &(Estimator, pipeline::Frame),
+    image: &image::RgbImage,
+    bbox: [f64; 4],
+    params: &KittiParams,
+) -> Result<BoxSetting> {
+    if !params.turn {
+        let restrict = own.0.prior(&own.1, bbox)?;
+        let est = own.0.with_params(own.0.params().clone())?;
+        return Ok(BoxSetting { est, frame: own.1.clone(), restrict, view: None });
+    }
+    let cam = &own.1.camera;
+    let turn = Turn::for_box(bbox, [cam.width(), cam.height()], params);
+    let view = kitti_view(cam, &turn)?;
+    let vcam = *view.view();
+    let space = PoseSpace::for_camera(&vcam, KITTI_DEPTH).map_err(pipeline::Error::from)?;
+    let est = est.with_params(EstimatorParams { space, ..est.params().clone() })?;
+    let frame = est.frame_with(pipeline::warp_to_view(image, &view)?, Some(vcam))?;
+    let (w, h) = (f64::from(vcam.width()), f64::from(vcam.height()));
+    let b = view.box_to_view(bbox).ok_or_else(|| crate::Error::InvalidInput {
+        what: "KITTI box",
+        message: format!("{bbox:?} does not map into the turned view"),
+    })?;
+    let b = [b[0].max(0.0), b[1].max(0.0), b[2].min(w - 1.0), b[3].min(h - 1.0)];
+    let restrict = est.prior(&frame, b)?;
+    Ok(BoxSetting { est, frame, restrict, view: Some(turn) })
+}
+
+/// A turned view of a KITTI frame: the pixel it looks towards and its
+/// size ([`kitti_view`] rebuilds it).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Turn {
+    /// The frame's pixel on the view's axis (the box's centre).
+    pub towards: [f64; 2],
+    /// The view's width and height, pixels.
+    pub size: [u32; 2],
+}
+
+impl Turn {
+    /// The turn for a box: towards its centre, `context` boxes wide and
+    /// high, at least `min` pixels, at most the frame.
+    pub fn for_box(bbox: [f64; 4], frame: [u32; 2], params: &KittiParams) -> Turn {
+        let side = |s: f64, max: u32| {
+            (s * params.view_context).max(params.view_min).min(f64::from(max)).round().max(1.0)
+                as u32
+        };
+        Turn {
+            towards: [(bbox[0] + bbox[2]) / 2.0, (bbox[1] + bbox[3]) / 2.0],
+            size: [
+                side(bbox[2] - bbox[0] + 1.0, frame[0]),
+                side(bbox[3] - bbox[1] + 1.0, frame[1]),
+            ],
+        }
+    }
+}
+
+/// The view of `camera` of a [`Turn`].
+///
+/// # Errors
+/// A non-finite pixel or an empty size.
+pub fn kitti_view(camera: &geometry::Camera, turn: &Turn) -> Result<geometry::TurnedView> {
+    let [x, y] = turn.towards;
+    let view = geometry::TurnedView::towards_pixel(camera, pipeline::glam::DVec2::new(x, y))
+        .and_then(|v| v.with_view_size(turn.size[0], turn.size[1]))
+        .map_err(pipeline::Error::from)?;
+    Ok(view)
 }
 
 /// One detection of the model's detector on a KITTI frame.
@@ -86,7 +177,9 @@ pub struct KittiDetectionRecord {
     pub bbox: [f64; 4],
     /// The detector's score.
     pub score: f64,
-    /// The No-Seg pose inside the box's prior (camera 2).
+    /// The view the search looked through (none: camera 2 itself).
+    pub view: Option<Turn>,
+    /// The No-Seg pose inside the box's prior (for that view).
     pub pose: geometry::Pose,
     /// Its observation angle `α` (the pose's azimuth), degrees.
     pub alpha_deg: f64,
@@ -124,6 +217,9 @@ pub struct KittiCarRecord {
     pub alpha_deg: f64,
     /// The true depth of the converted pose, metres.
     pub depth_m: f64,
+    /// The view the searches looked through (none: camera 2 itself); the
+    /// runs' poses are for it.
+    pub view: Option<Turn>,
     /// Each run's answer, by key.
     pub runs: BTreeMap<String, KittiPoseRecord>,
 }
@@ -145,8 +241,9 @@ fn kitti_inner(est: &Estimator, f: &KittiFrame, params: &KittiParams) -> Result<
     let (w, h) = f.image.dimensions();
     let camera = f.calibration.camera(2, w, h).map_err(pipeline::Error::from)?;
     let space = PoseSpace::for_camera(&camera, KITTI_DEPTH).map_err(pipeline::Error::from)?;
-    let est = est.with_params(EstimatorParams { space, ..est.params().clone() })?;
-    let frame = est.frame_with(f.image.clone(), Some(camera))?;
+    let own_est = est.with_params(EstimatorParams { space, ..est.params().clone() })?;
+    let own_frame = own_est.frame_with(f.image.clone(), Some(camera))?;
+    let own = (own_est, own_frame);
     let mut out = Vec::new();
     for (i, o) in f.objects.iter().enumerate() {
         if o.kind != ObjectType::Car {
@@ -156,8 +253,10 @@ fn kitti_inner(est: &Estimator, f: &KittiFrame, params: &KittiParams) -> Result<
             continue;
         };
         let truth = o.pose(&f.calibration, 2);
-        let restrict = Some(est.prior(&frame, o.bbox)?);
         let t = Instant::now();
+        let BoxSetting { est, frame, restrict, view } =
+            setting(est, &own, &f.image, o.bbox, params)?;
+        let restrict = Some(restrict);
         let start = est.start_on(&frame, restrict)?;
         let t0_s = t.elapsed().as_secs_f64();
         let mut runs = BTreeMap::new();
@@ -194,6 +293,7 @@ fn kitti_inner(est: &Estimator, f: &KittiFrame, params: &KittiParams) -> Result<
             difficulty,
             alpha_deg: o.alpha.to_degrees(),
             depth_m: truth.depth,
+            view,
             runs,
         });
     }
@@ -201,10 +301,13 @@ fn kitti_inner(est: &Estimator, f: &KittiFrame, params: &KittiParams) -> Result<
     if params.detections > 0 {
         for d in est.detections(&f.image)?.into_iter().take(params.detections) {
             let t = Instant::now();
-            let start = est.start_on(&frame, Some(est.prior(&frame, d.bbox)?))?;
+            let BoxSetting { est, frame, restrict, view } =
+                setting(est, &own, &f.image, d.bbox, params)?;
+            let start = est.start_on(&frame, Some(restrict))?;
             detections.push(KittiDetectionRecord {
                 bbox: d.bbox,
                 score: d.score,
+                view,
                 pose: start.pose,
                 alpha_deg: wrap_deg(start.pose.azimuth.to_degrees()),
                 expanded: start.expanded,

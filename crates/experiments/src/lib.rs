@@ -63,9 +63,9 @@ pub use ig02::{
     Ig02Table, IG02_RUNS, SCORE_BINS,
 };
 pub use kitti::{
-    kitti_frame, kitti_table, kitti_timing, KittiCarRecord, KittiDetectionRecord,
+    kitti_frame, kitti_table, kitti_timing, kitti_view, KittiCarRecord, KittiDetectionRecord,
     KittiDetectionRow, KittiFrameRecord, KittiParams, KittiPoseRecord, KittiRow, KittiRun,
-    KittiTable, KITTI_DEPTH, KITTI_RUNS,
+    KittiTable, Turn, KITTI_DEPTH, KITTI_RUNS,
 };
 pub use run::{
     azimuth8_view, evaluate_image, pose_overlap, prepare, DetectionRecord, ImageRecord,

@@ -13,6 +13,8 @@
 //!   *sound* interval projection — a pixel rectangle that contains the image
 //!   of a point for every pose of a cell — built on [`Interval`] arithmetic
 //!   with outward rounding;
+//! - [`TurnedView`]: a virtual camera turned to look along a ray (a
+//!   perspective crop), where the paper's image shift is exact;
 //! - [`TriMesh`]: triangle meshes with parsers for Wavefront OBJ, OFF and
 //!   three.js JSON, and an axis/scale normalisation into the object frame.
 //!
@@ -47,9 +49,11 @@ mod error;
 mod interval;
 mod mesh;
 mod pose;
+mod view;
 
 pub use camera::{AzimuthTrig, Camera, CellShift, IntervalProjector, PixelRect, PolarXY};
 pub use error::{Error, Result};
 pub use interval::Interval;
 pub use mesh::{MeshFormat, NormaliseParams, Origin, SignedAxis, TriMesh};
 pub use pose::{Dim, Pose, PoseCell, PoseSpace};
+pub use view::TurnedView;

@@ -49,6 +49,7 @@ mod modelfile;
 pub mod overlay;
 mod pose;
 mod shape;
+mod turn;
 
 pub use boxprior::{box_prior, model_box, BoxPriorParams};
 pub use energy::{segment_given_pose, ModelKind, PoseTerms, Weights};
@@ -69,3 +70,4 @@ pub use pose::{
     PoseParams, RefineParams,
 };
 pub use shape::CarModel3d;
+pub use turn::warp_to_view;

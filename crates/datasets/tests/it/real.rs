@@ -356,6 +356,23 @@ fn kitti_objects_convert_to_poses_and_back() {
         worst > 0.05 && worst < 0.08 * size,
         "worst corner error {worst} px of a {size} px car"
     );
+    // Through a virtual camera turned towards the car, the paper's
+    // projection is exact wherever the car is: 35° off the axis, near,
+    // below the horizon.
+    for o in [
+        off_axis,
+        on_axis,
+        KittiObject { location: [-14.0, 1.7, 20.0], rotation_y: -2.2, ..car([0.0; 4], 0.0, 0) },
+        KittiObject { location: [3.0, 1.8, 5.0], rotation_y: 1.9, ..car([0.0; 4], 0.0, 0) },
+    ] {
+        let (view, pose) = o.turned_view(&c, 2, 1242, 375).unwrap();
+        for (&k, m) in o.corners().iter().zip(o.model_corners()) {
+            let theirs = c.project(2, k).unwrap();
+            let ours = view.to_real(view.view().project(m, &pose).unwrap()).unwrap();
+            let e = (ours.x - theirs[0]).hypot(ours.y - theirs[1]);
+            assert!(e < 1e-6, "{o:?}: corner off by {e} px");
+        }
+    }
 }
 
 /// The committed KITTI sample (`fixtures/kitti`): four frames read with

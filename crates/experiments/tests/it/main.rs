@@ -156,6 +156,7 @@ fn the_kitti_table_of_hand_built_cars() {
         difficulty: d,
         alpha_deg: 0.0,
         depth_m: 20.0,
+        view: None,
         runs: BTreeMap::from([(
             "volume".to_string(),
             KittiPoseRecord {
@@ -189,6 +190,7 @@ fn the_kitti_table_of_hand_built_cars() {
     let det = |bbox: [f64; 4], score: f64, alpha_deg: f64| experiments::KittiDetectionRecord {
         bbox,
         score,
+        view: None,
         pose: cars[0].runs["volume"].pose,
         alpha_deg,
         expanded: 5,
