@@ -68,6 +68,30 @@ impl Ig02Split {
     }
 }
 
+/// A fold of the KITTI frames, by their index in the sorted list: the
+/// detector of a model trained on one fold is measured on the other.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub(crate) enum KittiFold {
+    /// Every frame.
+    All,
+    /// Frames 0, 2, 4, …
+    Even,
+    /// Frames 1, 3, 5, …
+    Odd,
+}
+
+impl KittiFold {
+    /// Whether the fold holds the frame of index `i`.
+    pub(crate) fn holds(self, i: usize) -> bool {
+        match self {
+            KittiFold::All => true,
+            KittiFold::Even => i % 2 == 0,
+            KittiFold::Odd => i % 2 == 1,
+        }
+    }
+}
+
 /// `cargo xtask eval`.
 #[derive(Args, Clone, Debug)]
 pub(crate) struct EvalArgs {
@@ -140,6 +164,10 @@ pub(crate) struct EvalArgs {
     /// Leave out the real-photo KITTI table.
     #[arg(long, conflicts_with = "kitti")]
     pub(crate) no_kitti: bool,
+    /// The KITTI frames of the table: all, or one fold (a model whose
+    /// detector trained on the even frames is measured on the odd ones).
+    #[arg(long, value_enum, default_value_t = KittiFold::All)]
+    pub(crate) kitti_fold: KittiFold,
     /// The detector's best boxes per KITTI frame scored by the benchmark's
     /// AP and AOS (each gets a No-Seg pose search for its `α`; 0 leaves
     /// the detection measures out).
@@ -183,11 +211,18 @@ pub(crate) struct Settings {
     /// KITTI boxes searched in the frame's own camera (not turned views).
     #[serde(default)]
     pub(crate) kitti_own_camera: bool,
+    /// The KITTI frames of the table.
+    #[serde(default = "all_frames")]
+    pub(crate) kitti_fold: KittiFold,
     /// The IG02 folder and split of the real-photo table, if it ran.
     pub(crate) ig02: Option<(String, Ig02Split)>,
     /// The Stanford-Cars-3D folder of the real-photo table, if it ran.
     #[serde(default)]
     pub(crate) stanford_cars_3d: Option<String>,
+}
+
+fn all_frames() -> KittiFold {
+    KittiFold::All
 }
 
 /// The paper's join counts of the split, as `metrics.json` reports them.
@@ -373,7 +408,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
                 turn: !args.kitti_own_camera,
                 ..experiments::KittiParams::default()
             };
-            kitti_frames_of(&est, d, &params, shard)?
+            kitti_frames_of(&est, d, &params, args.kitti_fold, shard)?
         }
         None => (Vec::new(), 0),
     };
@@ -382,9 +417,12 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
     if let Some(d) = &kitti_dir {
         let root = datasets::kitti::KittiRoot::under(d);
         let mut first = Vec::new();
-        for id in root.ids().map_err(|e| e.to_string())? {
+        for (i, id) in root.ids().map_err(|e| e.to_string())?.into_iter().enumerate() {
             if first.len() >= args.overlays.min(2) {
                 break;
+            }
+            if !args.kitti_fold.holds(i) {
+                continue;
             }
             let labels = root.labels(&id).map_err(|e| e.to_string())?;
             let moderate = |o: &datasets::kitti::KittiObject| {
@@ -430,6 +468,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         kitti: kitti_dir.as_ref().map(|d| d.display().to_string()),
         kitti_detections: args.kitti_detections,
         kitti_own_camera: args.kitti_own_camera,
+        kitti_fold: args.kitti_fold,
         ig02: args.ig02.as_ref().map(|d| (d.display().to_string(), args.ig02_split)),
         stanford_cars_3d: args.stanford_cars_3d.as_ref().map(|d| d.display().to_string()),
     };
@@ -589,6 +628,7 @@ fn kitti_frames_of(
     est: &Estimator,
     dir: &Path,
     params: &experiments::KittiParams,
+    fold: KittiFold,
     [k, shards]: [usize; 2],
 ) -> Result<(Vec<experiments::KittiFrameRecord>, usize)> {
     let root = datasets::kitti::KittiRoot::under(dir);
@@ -596,6 +636,8 @@ fn kitti_frames_of(
     if ids.is_empty() {
         return Err(format!("{}: no KITTI label files", dir.display()));
     }
+    let ids: Vec<String> =
+        ids.into_iter().enumerate().filter(|(i, _)| fold.holds(*i)).map(|(_, id)| id).collect();
     let mine: Vec<&String> =
         ids.iter().enumerate().filter(|(i, _)| i % shards == k - 1).map(|(_, id)| id).collect();
     let b = bar(mine.len(), "kitti");

@@ -24,6 +24,7 @@ mod plot;
 mod report;
 mod tidy;
 mod train;
+mod train_real;
 
 /// The project's commands.
 #[derive(Parser)]

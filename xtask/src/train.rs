@@ -61,6 +61,25 @@ pub(crate) struct TrainArgs {
     /// model's silhouette (0: the paper's `f_seg`); stored in the model.
     #[arg(long, default_value_t = 0.0, value_parser = parse_inset)]
     pub(crate) segment_inset: f64,
+    /// Learn from real photos: an IG02 folder (unaries, segmentation
+    /// weights, detector positives; see `train_real.rs`). Without it the
+    /// model learns from the synthetic (or `--data`) set.
+    #[arg(long, value_name = "DIR")]
+    pub(crate) ig02: Option<PathBuf>,
+    /// With `--ig02`: KITTI cars of one fold of the frames as detector
+    /// positives.
+    #[arg(long, value_name = "DIR", requires = "ig02")]
+    pub(crate) kitti: Option<PathBuf>,
+    /// The KITTI frames the detector learns from (measure on the others).
+    #[arg(long, value_enum, default_value_t = crate::eval::KittiFold::Even)]
+    pub(crate) kitti_fold: crate::eval::KittiFold,
+    /// With `--ig02`: Stanford-Cars-3D crops as detector positives.
+    #[arg(long, value_name = "DIR", requires = "ig02")]
+    pub(crate) stanford_cars_3d: Option<PathBuf>,
+    /// With `--ig02`: add the first N synthetic training scenes to the
+    /// unaries' and the detector's training.
+    #[arg(long, value_name = "N", default_value_t = 0, requires = "ig02")]
+    pub(crate) synthetic: usize,
 }
 
 /// `--segment-inset PX`: a finite number of pixels ≥ 0.
@@ -102,12 +121,12 @@ fn examples(
 /// data; a later run with the same fingerprint loads the finished stages
 /// instead of redoing them (every stage is deterministic, so the model is
 /// the one an uninterrupted run makes).
-struct Stages {
+pub(crate) struct Stages {
     dir: PathBuf,
 }
 
 impl Stages {
-    fn open(out: &std::path::Path, fingerprint: &serde_json::Value) -> Result<Stages> {
+    pub(crate) fn open(out: &std::path::Path, fingerprint: &serde_json::Value) -> Result<Stages> {
         let dir = out.join("stages");
         let fp_path = dir.join("fingerprint.json");
         let same = std::fs::read_to_string(&fp_path)
@@ -122,23 +141,35 @@ impl Stages {
         Ok(Stages { dir })
     }
 
-    fn path(&self, name: &str) -> PathBuf {
+    pub(crate) fn path(&self, name: &str) -> PathBuf {
         self.dir.join(name)
     }
 
     /// The finished stage's text, if any.
-    fn done(&self, name: &str) -> Option<String> {
+    pub(crate) fn done(&self, name: &str) -> Option<String> {
         let t = std::fs::read_to_string(self.path(name)).ok()?;
         eprintln!("train: resuming: {name} already done");
         Some(t)
     }
 
-    fn save(&self, name: &str, text: &str) -> Result<()> {
+    pub(crate) fn save(&self, name: &str, text: &str) -> Result<()> {
         crate::common::write_atomic(&self.path(name), text.as_bytes())
     }
 }
 
 pub(crate) fn run(args: &TrainArgs) -> Result<()> {
+    if let Some(dir) = &args.ig02 {
+        for (flag, d) in [
+            ("--ig02", Some(dir)),
+            ("--kitti", args.kitti.as_ref()),
+            ("--stanford-cars-3d", args.stanford_cars_3d.as_ref()),
+        ] {
+            if let Some(d) = d.filter(|d| !d.is_dir()) {
+                return Err(format!("{flag} {}: no such folder", d.display()));
+            }
+        }
+        return crate::train_real::run(args, dir);
+    }
     let start = Instant::now();
     if !(args.unary_fraction > 0.0 && args.unary_fraction < 1.0) {
         return Err(format!("--unary-fraction {} must lie in (0, 1)", args.unary_fraction));
