@@ -34,6 +34,10 @@ pub(crate) struct TrainArgs {
     /// Boosting rounds of the unary classifier.
     #[arg(long, default_value_t = 200)]
     pub(crate) rounds: usize,
+    /// Context rings of the unaries' features (1: the adjacent
+    /// superpixels; more adds the superpixels within 2, 3, … hops).
+    #[arg(long, value_name = "N")]
+    pub(crate) context_rings: Option<usize>,
     /// BCFW passes per model.
     #[arg(long, default_value_t = 40)]
     pub(crate) passes: usize,
@@ -76,6 +80,9 @@ pub(crate) struct TrainArgs {
     /// With `--ig02`: Stanford-Cars-3D crops as detector positives.
     #[arg(long, value_name = "DIR", requires = "ig02")]
     pub(crate) stanford_cars_3d: Option<PathBuf>,
+    /// With `--ig02`: the poses the Shape and Volume weights learn with.
+    #[arg(long, value_enum, default_value_t = crate::train_real::RealPoses::Pseudo)]
+    pub(crate) real_poses: crate::train_real::RealPoses,
     /// With `--ig02`: add the first N synthetic training scenes to the
     /// unaries' and the detector's training.
     #[arg(long, value_name = "N", default_value_t = 0, requires = "ig02")]
@@ -184,7 +191,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
     let stages = Stages::open(
         &out,
         &serde_json::json!({
-            "data": desc, "samples": train.len(), "rounds": args.rounds, "passes": args.passes,
+            "data": desc, "samples": train.len(), "rounds": args.rounds, "context_rings": args.context_rings, "passes": args.passes,
             "lambda": args.lambda, "unary_fraction": args.unary_fraction,
             "pose_examples": args.pose_examples, "pose_passes": args.pose_passes,
             "pose_budget": args.pose_budget, "detector_c": args.detector_c,
@@ -215,7 +222,11 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
                 &masks,
                 None,
                 &fp,
-                &UnaryParams { rounds: args.rounds, ..UnaryParams::default() },
+                &UnaryParams {
+                    rounds: args.rounds,
+                    context_rings: args.context_rings.unwrap_or(1),
+                    ..UnaryParams::default()
+                },
                 || b.inc(1),
             )
             .map_err(|e| format!("train unaries: {e}"))?;

@@ -2,8 +2,10 @@
 //! [--synthetic N]`: a model learnt from real photos.
 //!
 //! - The unaries from IG02's training split (visible car pixels against
-//!   background, occluded parts void), on three images in five; the other
-//!   two learn the weights on unaries that never saw them (cross-fitting).
+//!   background, occluded parts void). The weights are learnt on two
+//!   images in five with unaries trained on the other three (so they see
+//!   unaries as good as on a new photo); the model's unaries are then
+//!   trained on every image.
 //! - The detector from real positives — IG02's cars (the box of each car's
 //!   visible pixels), Stanford-Cars-3D's crops (the whole crop; no
 //!   negatives drawn from it), KITTI's cars of one fold of the frames — and
@@ -43,6 +45,22 @@ use crate::train::{Stages, TrainArgs};
 /// The default folder of a model learnt from real photos.
 pub(crate) fn default_out() -> PathBuf {
     workspace_root().join("target").join("carseg3d").join("model-real")
+}
+
+/// The unaries' context rings on real photos (measured on IG02's
+/// validation split: docs/experiments.md).
+const REAL_CONTEXT_RINGS: usize = 3;
+
+/// Where the Shape and Volume weights' poses come from on IG02 (which has
+/// no poses).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub(crate) enum RealPoses {
+    /// Searched given the largest car's true mask.
+    Pseudo,
+    /// Searched given the Unary+Pairwise segmentation (what joint
+    /// inference starts from).
+    Inferred,
 }
 
 /// Whether IG02 training image `i` (of the split's list) trains the
@@ -124,7 +142,7 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
             "recipe": "real", "ig02": ig02.display().to_string(), "ig02_images": images.len(),
             "kitti": args.kitti.as_ref().map(|p| p.display().to_string()), "kitti_fold": args.kitti_fold,
             "stanford_cars_3d": args.stanford_cars_3d.as_ref().map(|p| p.display().to_string()),
-            "synthetic": synthetic.len(), "rounds": args.rounds, "passes": args.passes,
+            "synthetic": synthetic.len(), "rounds": args.rounds, "context_rings": args.context_rings, "real_poses": args.real_poses, "passes": args.passes,
             "lambda": args.lambda, "detector_c": args.detector_c, "segment_inset": args.segment_inset,
         }),
     )?;
@@ -141,52 +159,57 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
         }
         (u, w)
     };
-    // Stage 1: the unaries.
-    let (unary, uinfo) = match stages.done("unary.json") {
-        Some(t) => {
-            let u = UnaryModel::from_json(&t).map_err(|e| format!("stages/unary.json: {e}"))?;
+    // Stage 1: the unaries, on three photos in five (for the weights) and
+    // on every photo (the model's).
+    let unaries = |name: &str, photos: &[&Ig02Image]| -> Result<(UnaryModel, serde_json::Value)> {
+        if let Some(t) = stages.done(&format!("{name}.json")) {
+            let u = UnaryModel::from_json(&t).map_err(|e| format!("stages/{name}.json: {e}"))?;
             let info = stages
-                .done("unary_info.json")
+                .done(&format!("{name}_info.json"))
                 .and_then(|t| serde_json::from_str(&t).ok())
                 .unwrap_or(serde_json::Value::Null);
-            (u, info)
+            return Ok((u, info));
         }
-        None => {
-            let t = Instant::now();
-            let mut imgs: Vec<&image::RgbImage> = unary_imgs.iter().map(|i| &i.image).collect();
-            let mut masks: Vec<&[bool]> = unary_imgs.iter().map(|i| i.car.as_slice()).collect();
-            let no_void: Vec<Vec<bool>> =
-                synthetic.iter().map(|s| vec![false; s.mask.len()]).collect();
-            let mut voids: Vec<&[bool]> = unary_imgs.iter().map(|i| i.void.as_slice()).collect();
-            for (s, v) in synthetic.iter().zip(&no_void) {
-                imgs.push(&s.image);
-                masks.push(&s.mask);
-                voids.push(v);
-            }
-            let b = bar(imgs.len(), "superpixels");
-            let (unary, ui) = train_unaries(
-                &imgs,
-                &masks,
-                Some(&voids),
-                &fp,
-                &UnaryParams { rounds: args.rounds, ..UnaryParams::default() },
-                || b.inc(1),
-            )
-            .map_err(|e| format!("train unaries: {e}"))?;
-            b.finish_and_clear();
-            eprintln!(
-                "train: unaries on {} photos (+{} synthetic) in {:.1} s (holdout accuracy {:.3})",
-                unary_imgs.len(),
-                synthetic.len(),
-                t.elapsed().as_secs_f64(),
-                ui.holdout_accuracy
-            );
-            let info = serde_json::json!({ "photos": unary_imgs.len(), "synthetic": synthetic.len(), "rounds": ui.rounds, "train_accuracy": ui.train_accuracy, "holdout_accuracy": ui.holdout_accuracy, "seconds": ui.seconds });
-            stages.save("unary_info.json", &info.to_string())?;
-            stages.save("unary.json", &unary.to_json())?;
-            (unary, info)
+        let t = Instant::now();
+        let mut imgs: Vec<&image::RgbImage> = photos.iter().map(|i| &i.image).collect();
+        let mut masks: Vec<&[bool]> = photos.iter().map(|i| i.car.as_slice()).collect();
+        let no_void: Vec<Vec<bool>> = synthetic.iter().map(|s| vec![false; s.mask.len()]).collect();
+        let mut voids: Vec<&[bool]> = photos.iter().map(|i| i.void.as_slice()).collect();
+        for (s, v) in synthetic.iter().zip(&no_void) {
+            imgs.push(&s.image);
+            masks.push(&s.mask);
+            voids.push(v);
         }
+        let b = bar(imgs.len(), name);
+        let (unary, ui) = train_unaries(
+            &imgs,
+            &masks,
+            Some(&voids),
+            &fp,
+            &UnaryParams {
+                rounds: args.rounds,
+                context_rings: args.context_rings.unwrap_or(REAL_CONTEXT_RINGS),
+                ..UnaryParams::default()
+            },
+            || b.inc(1),
+        )
+        .map_err(|e| format!("train unaries: {e}"))?;
+        b.finish_and_clear();
+        eprintln!(
+            "train: {name} on {} photos (+{} synthetic) in {:.1} s (holdout accuracy {:.3})",
+            photos.len(),
+            synthetic.len(),
+            t.elapsed().as_secs_f64(),
+            ui.holdout_accuracy
+        );
+        let info = serde_json::json!({ "photos": photos.len(), "synthetic": synthetic.len(), "rounds": ui.rounds, "train_accuracy": ui.train_accuracy, "holdout_accuracy": ui.holdout_accuracy, "seconds": ui.seconds });
+        stages.save(&format!("{name}_info.json"), &info.to_string())?;
+        stages.save(&format!("{name}.json"), &unary.to_json())?;
+        Ok((unary, info))
     };
+    let (unary, _) = unaries("unaries_for_weights", &unary_imgs)?;
+    let all: Vec<&Ig02Image> = images.iter().collect();
+    let (final_unary, uinfo) = unaries("unaries", &all)?;
     // Stage 2: the detector.
     let (detector, dinfo) = match stages.done("detector.json") {
         Some(t) => {
@@ -298,50 +321,37 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
     let pp = pipeline::PoseParams::default();
     let space = geometry::PoseSpace::default();
     let b = bar(weight_imgs.len(), "frames");
-    let data: Vec<(SegExample, Labelling)> = weight_imgs
+    // Each weight image's frame, its true labelling and its largest car's
+    // mask and box (the car whose pose the Shape and Volume terms use).
+    type Prepared = (SegExample, Labelling, Option<(PixelMask, [f64; 4])>);
+    let prepared: Vec<Prepared> = weight_imgs
         .par_iter()
-        .map(|im| -> Result<(SegExample, Labelling)> {
+        .map(|im| -> Result<Prepared> {
             let e = |e: pipeline::Error| format!("{}: {e}", im.id);
             let frame = Frame::new(im.image.clone(), &unary, &fp).map_err(e)?;
-            let cm = models.get(frame.camera).map_err(e)?;
             let truth = labelling(&frame, im)?;
-            // The pseudo-true pose: searched given the largest car's mask,
-            // inside its box's prior.
             let (w, h) = im.image.dimensions();
             let largest = im.cars.iter().max_by_key(|(_, v, _)| v.iter().filter(|&&x| x).count());
-            let terms = match largest.and_then(|(_, v, _)| Some((v, im.car_box(v)?))) {
-                Some((v, bx)) => {
-                    let mask = PixelMask::new(w, h, v.clone()).map_err(e)?;
-                    let labels = frame.majority(&mask).map_err(e)?;
-                    let prior =
-                        pipeline::box_prior(&cm, &space, bx, &pipeline::BoxPriorParams::default())
-                            .map_err(e)?;
-                    let obj =
-                        PoseObjective::new(&frame, &cm, &pose_w, Some(&labels), &pp).map_err(e)?;
-                    let (pose, _, _) = search_pose(&obj, &space, &pp, Some(prior)).map_err(e)?;
-                    Some(PoseTerms::new(&frame, &cm, &pose).map_err(e)?)
-                }
+            let car = match largest.and_then(|(_, v, _)| Some((v, im.car_box(v)?))) {
+                Some((v, bx)) => Some((PixelMask::new(w, h, v.clone()).map_err(e)?, bx)),
                 None => None,
             };
             b.inc(1);
-            Ok((SegExample { frame, terms }, truth))
+            Ok((SegExample { frame, terms: None }, truth, car))
         })
         .collect::<Result<_>>()?;
     b.finish_and_clear();
-    let data: Vec<(SegExample, Labelling)> =
-        data.into_iter().filter(|(x, _)| x.terms.is_some()).collect();
+    let (mut data, cars): (Vec<(SegExample, Labelling)>, Vec<_>) =
+        prepared.into_iter().map(|(x, y, c)| ((x, y), c)).unzip();
     let mut weights = BTreeMap::new();
     let mut report = serde_json::Map::new();
-    for kind in [ModelKind::Unary, ModelKind::UnaryPairwise, ModelKind::Shape, ModelKind::Volume] {
+    let mut learn = |kind: ModelKind, data: &[(SegExample, Labelling)]| -> Result<Weights> {
         let name = format!("seg_{}.json", kind.name());
         if let Some(t) = stages.done(&name) {
-            let v: serde_json::Value =
-                serde_json::from_str(&t).map_err(|e| format!("stages/{name}: {e}"))?;
-            let w: Weights = serde_json::from_value(v["weights"].clone())
-                .map_err(|e| format!("stages/{name}: {e}"))?;
-            weights.insert(kind, w);
+            let v: serde_json::Value = serde_json::from_str(&t).map_err(|e| format!("stages/{name}: {e}"))?;
+            let w: Weights = serde_json::from_value(v["weights"].clone()).map_err(|e| format!("stages/{name}: {e}"))?;
             report.insert(kind.name().into(), v["info"].clone());
-            continue;
+            return Ok(w);
         }
         let b = bar(args.passes, kind.name());
         let params = pipeline::ssvm_learn::BcfwParams {
@@ -351,24 +361,54 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
             gap_threshold: 1e-4,
             ..Default::default()
         };
-        let (w, info) = learn_seg_weights(&data, kind, &params, |p| {
+        let (w, info) = learn_seg_weights(data, kind, &params, |p| {
             b.set_position(p.pass as u64);
             std::ops::ControlFlow::Continue(())
         })
         .map_err(|e| format!("train {}: {e}", kind.name()))?;
         b.finish_and_clear();
-        eprintln!(
-            "train: {} weights {:?} ({} passes, primal {:.4}, gap {:.2e})",
-            kind.name(),
-            w,
-            info.passes,
-            info.last.primal,
-            info.last.gap
-        );
+        eprintln!("train: {} weights {:?} ({} passes, primal {:.4}, gap {:.2e})", kind.name(), w, info.passes, info.last.primal, info.last.gap);
         let info = serde_json::json!({ "examples": data.len(), "passes": info.passes, "primal": info.last.primal, "gap": info.last.gap, "seconds": info.elapsed.as_secs_f64() });
         stages.save(&name, &serde_json::json!({ "weights": w, "info": info }).to_string())?;
         report.insert(kind.name().into(), info);
-        weights.insert(kind, w);
+        Ok(w)
+    };
+    // Unary and Unary+Pairwise need no pose.
+    for kind in [ModelKind::Unary, ModelKind::UnaryPairwise] {
+        weights.insert(kind, learn(kind, &data)?);
+    }
+    // Shape and Volume: each image's pose, searched inside its largest
+    // car's box prior given that car's true mask (`pseudo`) or given the
+    // Unary+Pairwise segmentation, as joint inference first sees it
+    // (`inferred`).
+    let up = weights[&ModelKind::UnaryPairwise];
+    let b = bar(data.len(), "poses");
+    let terms: Vec<Option<PoseTerms>> = data
+        .par_iter()
+        .zip(&cars)
+        .map(|((x, _), car)| -> Result<Option<PoseTerms>> {
+            let Some((mask, bx)) = car else { return Ok(None) };
+            let e = |e: pipeline::Error| e.to_string();
+            let frame = &x.frame;
+            let cm = models.get(frame.camera).map_err(e)?;
+            let labels = match args.real_poses {
+                RealPoses::Pseudo => frame.majority(mask).map_err(e)?,
+                RealPoses::Inferred => pipeline::segment_given_pose(frame, None, &up, None).map_err(e)?.0,
+            };
+            let prior = pipeline::box_prior(&cm, &space, *bx, &pipeline::BoxPriorParams::default()).map_err(e)?;
+            let obj = PoseObjective::new(frame, &cm, &pose_w, Some(&labels), &pp).map_err(e)?;
+            let (pose, _, _) = search_pose(&obj, &space, &pp, Some(prior)).map_err(e)?;
+            b.inc(1);
+            Ok(Some(PoseTerms::new(frame, &cm, &pose).map_err(e)?))
+        })
+        .collect::<Result<_>>()?;
+    b.finish_and_clear();
+    for ((x, _), t) in data.iter_mut().zip(terms) {
+        x.terms = t;
+    }
+    data.retain(|(x, _)| x.terms.is_some());
+    for kind in [ModelKind::Shape, ModelKind::Volume] {
+        weights.insert(kind, learn(kind, &data)?);
     }
     let command = std::env::args().collect::<Vec<_>>().join(" ");
     let training = serde_json::json!({
@@ -380,11 +420,12 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
         "detector": dinfo,
         "bcfw": report,
         "pose_weights": format!("from {}", base_dir.display()),
+        "shape_volume_poses": args.real_poses,
         "seconds": start.elapsed().as_secs_f64(),
     });
     let model = Model {
         frame: fp,
-        unary,
+        unary: final_unary,
         wireframe: wf,
         detector: Some(detector),
         weights,

@@ -3,7 +3,9 @@
 //! gradient (a magnitude-weighted 9-bin orientation histogram and the mean
 //! magnitude), geometry (normalised centroid, area, box shape) and context
 //! (the colour, texture and gradient parts averaged over the adjacent
-//! superpixels, weighted by area).
+//! superpixels, weighted by area; with `rings` > 1 also over every
+//! superpixel within 2, 3, … hops of the graph, the neighbourhood
+//! histograms of Fulkerson, Vedaldi and Soatto, ICCV 2009).
 
 use superpixel::{RegionGraph, Segmentation};
 
@@ -17,11 +19,12 @@ pub(crate) struct Dictionaries {
     pub(crate) texture: Textons,
 }
 
-/// Length of the feature vector for the dictionaries' sizes.
-pub(crate) fn dimension(colour: usize, texture: usize) -> usize {
+/// Length of the feature vector for the dictionaries' sizes and the
+/// context rings.
+pub(crate) fn dimension(colour: usize, texture: usize, rings: usize) -> usize {
     let own = 6 + colour + texture + ORIENTATIONS + 1 + 6;
     let context = 3 + colour + texture + ORIENTATIONS + 1;
-    own + context
+    own + rings.max(1) * context
 }
 
 /// The half-resolution sample that stands for full-resolution pixel
@@ -36,6 +39,7 @@ pub(crate) fn superpixel_features(
     seg: &Segmentation,
     graph: &RegionGraph,
     dict: &Dictionaries,
+    rings: usize,
 ) -> Vec<Vec<f32>> {
     let n = seg.count() as usize;
     let (nc, nt) = (dict.colour.len(), dict.texture.len());
@@ -106,37 +110,53 @@ pub(crate) fn superpixel_features(
             // area-weighted (summed in the order of the neighbours' labels,
             // so the result does not depend on how the labels are numbered
             // beyond rounding).
-            let mut nbrs: Vec<usize> = graph.neighbours[i]
-                .iter()
-                .map(|&e| {
-                    let a = graph.edges[e as usize];
-                    if a.a as usize == i {
-                        a.b as usize
-                    } else {
-                        a.a as usize
+            // Ring r: every superpixel within r hops (not the superpixel
+            // itself), found breadth first.
+            let mut within: Vec<usize> = Vec::new();
+            let mut frontier = vec![i];
+            let mut seen = std::collections::HashSet::from([i]);
+            for _ in 0..rings.max(1) {
+                let mut next = Vec::new();
+                for &u in &frontier {
+                    for &e in &graph.neighbours[u] {
+                        let a = graph.edges[e as usize];
+                        let v = if a.a as usize == u { a.b as usize } else { a.a as usize };
+                        if seen.insert(v) {
+                            next.push(v);
+                        }
                     }
-                })
-                .collect();
-            nbrs.sort_unstable_by_key(|&j| {
-                (graph.centroid[j][1].to_bits(), graph.centroid[j][0].to_bits(), j)
-            });
-            let mut ctx = vec![0f32; 3 + nc + nt + ORIENTATIONS + 1];
-            let mut total = 0f32;
-            for j in nbrs {
-                let a = graph.area[j] as f32;
-                total += a;
-                for c in 0..3 {
-                    ctx[c] += a * own[j][c];
                 }
-                for (k, x) in own[j][6..].iter().enumerate() {
-                    ctx[3 + k] += a * x;
-                }
+                within.extend_from_slice(&next);
+                let mut nbrs = within.clone();
+                nbrs.sort_unstable_by_key(|&j| {
+                    (graph.centroid[j][1].to_bits(), graph.centroid[j][0].to_bits(), j)
+                });
+                f.extend_from_slice(&context(&nbrs, &own, graph, nc + nt + ORIENTATIONS + 1));
+                frontier = next;
             }
-            if total > 0.0 {
-                ctx.iter_mut().for_each(|x| *x /= total);
-            }
-            f.extend_from_slice(&ctx);
             f
         })
         .collect()
+}
+
+/// The area-weighted mean of the superpixels `nbrs`' Lab mean, histograms
+/// and gradients (`rest` values after the Lab statistics), summed in the
+/// given order.
+fn context(nbrs: &[usize], own: &[Vec<f32>], graph: &RegionGraph, rest: usize) -> Vec<f32> {
+    let mut ctx = vec![0f32; 3 + rest];
+    let mut total = 0f32;
+    for &j in nbrs {
+        let a = graph.area[j] as f32;
+        total += a;
+        for c in 0..3 {
+            ctx[c] += a * own[j][c];
+        }
+        for (k, x) in own[j][6..].iter().enumerate() {
+            ctx[3 + k] += a * x;
+        }
+    }
+    if total > 0.0 {
+        ctx.iter_mut().for_each(|x| *x /= total);
+    }
+    ctx
 }

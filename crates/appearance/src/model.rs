@@ -36,6 +36,15 @@ pub struct UnaryParams {
     pub clamp: f64,
     /// Seed of every random choice.
     pub seed: u64,
+    /// Context rings of the features: 1 averages the adjacent
+    /// superpixels; `r` adds the superpixels within 2, …, `r` hops
+    /// ([DESIGN], after Fulkerson et al.'s neighbourhood histograms).
+    #[serde(default = "one_ring")]
+    pub context_rings: usize,
+}
+
+fn one_ring() -> usize {
+    1
 }
 
 impl Default for UnaryParams {
@@ -50,6 +59,7 @@ impl Default for UnaryParams {
             holdout_fraction: 0.2,
             clamp: 1e-4,
             seed: 1,
+            context_rings: 1,
         }
     }
 }
@@ -87,6 +97,9 @@ impl UnaryParams {
         }
         if !(self.clamp > 0.0 && self.clamp < 0.5) {
             return bad("clamp", format!("{} (in (0, 0.5))", self.clamp));
+        }
+        if !(1..=6).contains(&self.context_rings) {
+            return bad("context rings", format!("{} (1 to 6)", self.context_rings));
         }
         Ok(())
     }
@@ -240,7 +253,7 @@ impl UnaryModel {
             ),
         };
         let feats: Vec<Vec<Vec<f32>>> = map(images, |k, t| {
-            superpixel_features(&pixels[k], t.segmentation, t.graph, &dictionaries)
+            superpixel_features(&pixels[k], t.segmentation, t.graph, &dictionaries, params.context_rings)
         });
         let labels: Vec<(Vec<bool>, Vec<f64>)> = images
             .iter()
@@ -349,7 +362,11 @@ impl UnaryModel {
 
     /// Length of a superpixel's feature vector.
     pub fn feature_dimension(&self) -> usize {
-        dimension(self.dictionaries.colour.len(), self.dictionaries.texture.len())
+        dimension(
+            self.dictionaries.colour.len(),
+            self.dictionaries.texture.len(),
+            self.params.context_rings,
+        )
     }
 
     /// The feature vectors of an image's superpixels.
@@ -363,7 +380,13 @@ impl UnaryModel {
         graph: &RegionGraph,
     ) -> Result<Vec<Vec<f32>>> {
         check_inputs(img, seg, graph, None)?;
-        Ok(superpixel_features(&measure(img), seg, graph, &self.dictionaries))
+        Ok(superpixel_features(
+            &measure(img),
+            seg,
+            graph,
+            &self.dictionaries,
+            self.params.context_rings,
+        ))
     }
 
     /// `P_car` of every superpixel (calibrated, not clamped).

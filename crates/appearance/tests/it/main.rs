@@ -300,3 +300,37 @@ fn void_pixels_are_left_out_of_training() {
     }];
     assert!(matches!(UnaryModel::train(&bad, &params), Err(Error::SizeMismatch { .. })));
 }
+
+#[test]
+fn wider_context_rings_add_features_and_still_separate() {
+    let train: Vec<Prepared> = (0..3).map(prepare).collect();
+    let one = small_params();
+    let three = UnaryParams { context_rings: 3, ..small_params() };
+    let (m1, _) = UnaryModel::train(&training(&train), &one).unwrap();
+    let (m3, i3) = UnaryModel::train(&training(&train), &three).unwrap();
+    // Two more context blocks.
+    assert_eq!(m3.feature_dimension(), m1.feature_dimension() + 2 * ctx_size(&m1));
+    assert!(i3.holdout_accuracy > 0.9, "{i3:?}");
+    let test = prepare(11);
+    let p = m3.predict(&test.img, &test.seg, &test.graph).unwrap();
+    let car = test.seg.counts_in_mask(&test.mask).unwrap();
+    let (mut ok, mut all) = (0.0, 0.0);
+    for ((&c, &a), &pc) in car.iter().zip(&test.graph.area).zip(&p) {
+        ok += f64::from(a) * f64::from(u8::from((pc > 0.5) == (2 * c >= a)));
+        all += f64::from(a);
+    }
+    assert!(ok / all > 0.9, "pixel accuracy {}", ok / all);
+    // The file keeps the setting; a file without it reads as one ring.
+    let back = UnaryModel::from_json(&m3.to_json()).unwrap();
+    assert_eq!(back.params().context_rings, 3);
+    let old = m1.to_json().replace(",\"context_rings\":1", "");
+    assert!(!old.contains("context_rings"));
+    assert_eq!(UnaryModel::from_json(&old).unwrap().params().context_rings, 1);
+    assert!(UnaryModel::train(&training(&train), &UnaryParams { context_rings: 0, ..small_params() }).is_err());
+}
+
+/// The length of one context block: Lab mean (3), both histograms, the
+/// gradient histogram and magnitude.
+fn ctx_size(m: &UnaryModel) -> usize {
+    3 + m.params().colour_textons + m.params().texture_textons + 9 + 1
+}
