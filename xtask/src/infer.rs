@@ -114,6 +114,14 @@ fn parse_box(s: &str) -> Result<[f64; 4]> {
 /// `pose.json`.
 #[derive(Serialize, Deserialize, Debug)]
 pub(crate) struct PoseFile {
+    /// Whether the photo shows a car (false: the detector's best box
+    /// scored below its threshold; the pose is then the one inside that
+    /// box, were it a car).
+    #[serde(default = "yes")]
+    car: bool,
+    /// The detector's best box and its score, when it was asked.
+    #[serde(default)]
+    detection: Option<([f64; 4], f64)>,
     azimuth_deg: f64,
     elevation_m: f64,
     tilt_deg: f64,
@@ -130,6 +138,10 @@ pub(crate) struct PoseFile {
     seconds: Option<f64>,
     #[serde(default)]
     camera: Option<CameraFile>,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl PoseFile {
@@ -234,7 +246,10 @@ pub(crate) fn run(args: &InferArgs) -> Result<()> {
     let seconds = start.elapsed().as_secs_f64();
     let car_pixels = e.mask.iter().filter(|&&c| c).count();
     let pose = e.pose;
+    let detection = e.bbox.and_then(|(b, s)| Some((b, s?)));
     let pf = PoseFile {
+        car: e.car,
+        detection,
         azimuth_deg: pose.azimuth.to_degrees(),
         elevation_m: pose.elevation,
         tilt_deg: pose.tilt.to_degrees(),
@@ -256,16 +271,26 @@ pub(crate) fn run(args: &InferArgs) -> Result<()> {
     let m_img =
         GrayImage::from_fn(w, h, |x, y| Luma([if e.mask[(y * w + x) as usize] { 255 } else { 0 }]));
     let cm = est.car_model(e.camera).map_err(|e| e.to_string())?;
-    let ov =
-        pipeline::overlay::result_overlay(&img, &e.mask, &cm, &pose).map_err(|e| e.to_string())?;
+    let ov = if e.car {
+        pipeline::overlay::result_overlay(&img, &e.mask, &cm, &pose).map_err(|e| e.to_string())?
+    } else {
+        img.clone()
+    };
     write_png(&out.join("mask.png"), &m_img)?;
     write_png(&out.join("overlay.png"), &ov)?;
     write_atomic(
         &out.join("pose.json"),
         serde_json::to_string_pretty(&pf).map_err(|e| e.to_string())?.as_bytes(),
     )?;
+    if !e.car {
+        let score = detection.map_or(f64::NEG_INFINITY, |d| d.1);
+        let threshold = est.model().detector.as_ref().and_then(|d| d.threshold).unwrap_or(f64::NAN);
+        eprintln!("infer: no car (the detector's best score {score:.3} is below its threshold {threshold:.3})");
+        println!("car=false score={score:.3} threshold={threshold:.3} seconds={seconds:.2}");
+        return Ok(());
+    }
     println!(
-        "azimuth_deg={:.1} depth_m={:.2} car_pixels={car_pixels} seconds={seconds:.2}",
+        "car=true azimuth_deg={:.1} depth_m={:.2} car_pixels={car_pixels} seconds={seconds:.2}",
         pf.azimuth_deg, pf.depth_m
     );
     Ok(())

@@ -15,6 +15,9 @@
 //!   images, loss weighted by each superpixel's non-void area; Shape and
 //!   Volume need a pose, and IG02 has none: each image's largest car gets
 //!   the pose searched given its true mask (a pseudo-truth).
+//! - The detector's "no car" threshold: the score that best separates
+//!   its best box on IG02's validation photos (each shows a car) from its
+//!   best box on their car-free strips.
 //! - The pose weights are the base model's (learnt on synthetic scenes with
 //!   their true poses): none of these sets gives both a mask and a pose.
 //!
@@ -53,7 +56,9 @@ const REAL_CONTEXT_RINGS: usize = 3;
 
 /// Where the Shape and Volume weights' poses come from on IG02 (which has
 /// no poses).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize,
+)]
 #[serde(rename_all = "lowercase")]
 pub(crate) enum RealPoses {
     /// Searched given the largest car's true mask.
@@ -97,6 +102,44 @@ fn labelling(frame: &Frame, img: &Ig02Image) -> Result<Labelling> {
         SuperpixelLabels::new(c.iter().zip(&k).map(|(&c, &k)| k > 0 && 2 * c >= k).collect());
     let area: Arc<[f64]> = k.iter().map(|&k| f64::from(k) / n).collect();
     Ok(Labelling { labels, area })
+}
+
+/// The strips of an IG02 photo free of car and void pixels: the widest
+/// full-height one and the tallest full-width one, if at least `min`
+/// pixels across.
+fn car_free_strips(im: &Ig02Image, min: u32) -> Vec<image::RgbImage> {
+    let (w, h) = im.image.dimensions();
+    let taken = |x: u32, y: u32| {
+        let i = (y * w + x) as usize;
+        im.car[i] || im.void[i]
+    };
+    let longest = |free: Vec<bool>| -> Option<(u32, u32)> {
+        let (mut best, mut run_start) = (None::<(u32, u32)>, None::<u32>);
+        for (i, &f) in free.iter().chain(std::iter::once(&false)).enumerate() {
+            match (f, run_start) {
+                (true, None) => run_start = Some(i as u32),
+                (false, Some(a)) => {
+                    let len = i as u32 - a;
+                    if best.is_none_or(|(_, l)| len > l) {
+                        best = Some((a, len));
+                    }
+                    run_start = None;
+                }
+                _ => {}
+            }
+        }
+        best
+    };
+    let mut out = Vec::new();
+    let cols: Vec<bool> = (0..w).map(|x| (0..h).all(|y| !taken(x, y))).collect();
+    if let Some((x, len)) = longest(cols).filter(|&(_, l)| l >= min) {
+        out.push(image::imageops::crop_imm(&im.image, x, 0, len, h).to_image());
+    }
+    let rows: Vec<bool> = (0..h).map(|y| (0..w).all(|x| !taken(x, y))).collect();
+    if let Some((y, len)) = longest(rows).filter(|&(_, l)| l >= min) {
+        out.push(image::imageops::crop_imm(&im.image, 0, y, w, len).to_image());
+    }
+    out
 }
 
 pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
@@ -314,6 +357,57 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
             (d, info)
         }
     };
+    // Stage 2b: the detector's "no car" threshold, learnt on IG02's
+    // validation photos (each has a car) and their car-free strips.
+    let (detector, tinfo) = match stages.done("threshold.json") {
+        Some(t) => {
+            let v: serde_json::Value =
+                serde_json::from_str(&t).map_err(|e| format!("stages/threshold.json: {e}"))?;
+            let mut d = detector;
+            d.threshold = v["threshold"].as_f64();
+            (d, v)
+        }
+        None => {
+            let val = root.split("cars_val.txt").map_err(|e| e.to_string())?;
+            let b = bar(val.len(), "threshold");
+            let scores: Vec<(Option<f64>, Vec<f64>)> = val
+                .par_iter()
+                .map(|id| -> Result<(Option<f64>, Vec<f64>)> {
+                    let im = root.load(id, info.get(id)).map_err(|e| e.to_string())?;
+                    let best = |img: &image::RgbImage| -> Result<Option<f64>> {
+                        Ok(detector.best(img).map_err(|e| format!("{id}: {e}"))?.map(|d| d.score))
+                    };
+                    let pos = best(&im.image)?;
+                    let mut neg = Vec::new();
+                    for crop in car_free_strips(&im, 128) {
+                        if let Some(s) = best(&crop)? {
+                            neg.push(s);
+                        }
+                    }
+                    b.inc(1);
+                    Ok((pos, neg))
+                })
+                .collect::<Result<_>>()?;
+            b.finish_and_clear();
+            let pos: Vec<f64> = scores.iter().filter_map(|s| s.0).collect();
+            let neg: Vec<f64> = scores.iter().flat_map(|s| s.1.iter().copied()).collect();
+            let t = Detector::learn_threshold(&pos, &neg);
+            let right = t.map_or(0, |t| {
+                pos.iter().filter(|&&p| p >= t).count() + neg.iter().filter(|&&n| n < t).count()
+            });
+            eprintln!(
+                "train: no-car threshold {t:?} from {} photos with a car and {} car-free strips ({right} of {} right)",
+                pos.len(),
+                neg.len(),
+                pos.len() + neg.len()
+            );
+            let v = serde_json::json!({ "threshold": t, "photos": pos.len(), "car_free_strips": neg.len(), "right": right });
+            stages.save("threshold.json", &v.to_string())?;
+            let mut d = detector;
+            d.threshold = t;
+            (d, v)
+        }
+    };
     // Stage 3: the segmentation weights on the weight images.
     let wf = base.wireframe.clone();
     let models = CarModels::new(&wf, &fp);
@@ -348,8 +442,10 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
     let mut learn = |kind: ModelKind, data: &[(SegExample, Labelling)]| -> Result<Weights> {
         let name = format!("seg_{}.json", kind.name());
         if let Some(t) = stages.done(&name) {
-            let v: serde_json::Value = serde_json::from_str(&t).map_err(|e| format!("stages/{name}: {e}"))?;
-            let w: Weights = serde_json::from_value(v["weights"].clone()).map_err(|e| format!("stages/{name}: {e}"))?;
+            let v: serde_json::Value =
+                serde_json::from_str(&t).map_err(|e| format!("stages/{name}: {e}"))?;
+            let w: Weights = serde_json::from_value(v["weights"].clone())
+                .map_err(|e| format!("stages/{name}: {e}"))?;
             report.insert(kind.name().into(), v["info"].clone());
             return Ok(w);
         }
@@ -367,7 +463,14 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
         })
         .map_err(|e| format!("train {}: {e}", kind.name()))?;
         b.finish_and_clear();
-        eprintln!("train: {} weights {:?} ({} passes, primal {:.4}, gap {:.2e})", kind.name(), w, info.passes, info.last.primal, info.last.gap);
+        eprintln!(
+            "train: {} weights {:?} ({} passes, primal {:.4}, gap {:.2e})",
+            kind.name(),
+            w,
+            info.passes,
+            info.last.primal,
+            info.last.gap
+        );
         let info = serde_json::json!({ "examples": data.len(), "passes": info.passes, "primal": info.last.primal, "gap": info.last.gap, "seconds": info.elapsed.as_secs_f64() });
         stages.save(&name, &serde_json::json!({ "weights": w, "info": info }).to_string())?;
         report.insert(kind.name().into(), info);
@@ -393,9 +496,12 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
             let cm = models.get(frame.camera).map_err(e)?;
             let labels = match args.real_poses {
                 RealPoses::Pseudo => frame.majority(mask).map_err(e)?,
-                RealPoses::Inferred => pipeline::segment_given_pose(frame, None, &up, None).map_err(e)?.0,
+                RealPoses::Inferred => {
+                    pipeline::segment_given_pose(frame, None, &up, None).map_err(e)?.0
+                }
             };
-            let prior = pipeline::box_prior(&cm, &space, *bx, &pipeline::BoxPriorParams::default()).map_err(e)?;
+            let prior = pipeline::box_prior(&cm, &space, *bx, &pipeline::BoxPriorParams::default())
+                .map_err(e)?;
             let obj = PoseObjective::new(frame, &cm, &pose_w, Some(&labels), &pp).map_err(e)?;
             let (pose, _, _) = search_pose(&obj, &space, &pp, Some(prior)).map_err(e)?;
             b.inc(1);
@@ -418,6 +524,7 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
         "ig02_weight_images": weight_imgs.len(),
         "unary": uinfo,
         "detector": dinfo,
+        "no_car_threshold": tinfo,
         "bcfw": report,
         "pose_weights": format!("from {}", base_dir.display()),
         "shape_volume_poses": args.real_poses,

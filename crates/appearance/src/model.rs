@@ -253,7 +253,13 @@ impl UnaryModel {
             ),
         };
         let feats: Vec<Vec<Vec<f32>>> = map(images, |k, t| {
-            superpixel_features(&pixels[k], t.segmentation, t.graph, &dictionaries, params.context_rings)
+            superpixel_features(
+                &pixels[k],
+                t.segmentation,
+                t.graph,
+                &dictionaries,
+                params.context_rings,
+            )
         });
         let labels: Vec<(Vec<bool>, Vec<f64>)> = images
             .iter()

@@ -108,6 +108,10 @@ pub struct Detector {
     pub params: DetectorParams,
     /// The templates.
     pub components: Vec<Component>,
+    /// The score below which the best detection says "no car" (learnt on
+    /// photos with and without cars; `None`: every image has one).
+    #[serde(default)]
+    pub threshold: Option<f64>,
 }
 
 /// A training image and its car boxes.
@@ -372,6 +376,7 @@ impl Detector {
                     version: DETECTOR_VERSION,
                     params: params.clone(),
                     components: vec![comp],
+                    threshold: None,
                 };
                 let mut added = 0;
                 let step = (images.len() / params.hard_negative_images.max(1)).max(1);
@@ -402,7 +407,12 @@ impl Detector {
             }
             components.push(Component { width: w, height: h, weights: wts, bias });
         }
-        Ok(Detector { version: DETECTOR_VERSION, params: params.clone(), components })
+        Ok(Detector {
+            version: DETECTOR_VERSION,
+            params: params.clone(),
+            components,
+            threshold: None,
+        })
     }
 
     /// Every window's score above −∞ after non-maximum suppression, best
@@ -506,6 +516,49 @@ impl Detector {
         Ok(self.detect(img)?.into_iter().next())
     }
 
+    /// The threshold that separates `positives` (best scores on images with
+    /// a car) from `negatives` (best scores on images without one) with the
+    /// fewest errors: the midpoint of the best gap, `None` if either list is
+    /// empty or holds a non-finite score.
+    pub fn learn_threshold(positives: &[f64], negatives: &[f64]) -> Option<f64> {
+        if positives.is_empty()
+            || negatives.is_empty()
+            || positives.iter().chain(negatives).any(|v| !v.is_finite())
+        {
+            return None;
+        }
+        let mut all: Vec<(f64, bool)> = positives
+            .iter()
+            .map(|&v| (v, true))
+            .chain(negatives.iter().map(|&v| (v, false)))
+            .collect();
+        all.sort_by(|a, b| a.0.total_cmp(&b.0));
+        // Cut k: everything below all[k] says "no car". Errors: positives
+        // below plus negatives at or above.
+        let mut pos_below = 0usize;
+        let mut neg_above = negatives.len();
+        let mut best = (usize::MAX, 0usize);
+        for k in 0..=all.len() {
+            let cut_ok = k == 0 || k == all.len() || all[k - 1].0 < all[k].0;
+            if cut_ok && pos_below + neg_above < best.0 {
+                best = (pos_below + neg_above, k);
+            }
+            if k < all.len() {
+                if all[k].1 {
+                    pos_below += 1;
+                } else {
+                    neg_above -= 1;
+                }
+            }
+        }
+        let k = best.1;
+        Some(match k {
+            0 => all[0].0 - 1.0,
+            k if k == all.len() => all[k - 1].0 + 1.0,
+            k => (all[k - 1].0 + all[k].0) / 2.0,
+        })
+    }
+
     /// Checks the version and the template sizes.
     ///
     /// # Errors
@@ -536,6 +589,9 @@ impl Detector {
                 return Err(invalid("detector", format!("template {i}: a non-finite weight")));
             }
         }
+        if self.threshold.is_some_and(|t| !t.is_finite()) {
+            return Err(invalid("detector", "a non-finite threshold"));
+        }
         Ok(())
     }
 }
@@ -561,5 +617,26 @@ mod tests {
         assert!(im.negative([25.0, 0.0, 44.0, 19.0], 0.3));
         assert_eq!(inside_share([0.0, 0.0, 9.0, 9.0], [20.0, 20.0, 30.0, 30.0]), 0.0);
         assert_eq!(inside_share([0.0, 0.0, 9.0, 9.0], [0.0, 0.0, 99.0, 99.0]), 1.0);
+    }
+
+    #[test]
+    fn the_threshold_makes_the_fewest_errors() {
+        // Separable: the midpoint of the gap.
+        assert_eq!(Detector::learn_threshold(&[1.0, 2.0, 3.0], &[-1.0, 0.0]), Some(0.5));
+        // One positive among the negatives: one error whichever the cut;
+        // the first (lowest) best cut is kept.
+        let t = Detector::learn_threshold(&[-0.5, 2.0, 3.0], &[-1.0, 0.0, 0.5]).unwrap();
+        let errors = |t: f64| {
+            [-0.5, 2.0, 3.0].iter().filter(|&&p| p < t).count()
+                + [-1.0, 0.0, 0.5].iter().filter(|&&n| n >= t).count()
+        };
+        assert_eq!(errors(t), 1);
+        // Ties are never split.
+        let t = Detector::learn_threshold(&[1.0, 1.0], &[1.0, 0.0]).unwrap();
+        assert!(t <= 0.5 || t > 1.0, "{t}");
+        // All positives above the negatives' max, or nothing to learn from.
+        assert!(Detector::learn_threshold(&[5.0], &[]).is_none());
+        assert!(Detector::learn_threshold(&[f64::NAN], &[0.0]).is_none());
+        assert_eq!(Detector::learn_threshold(&[0.0], &[3.0]), Some(-1.0));
     }
 }

@@ -206,6 +206,11 @@ pub struct Estimate {
     pub restrict: Option<PoseCell>,
     /// The frame's camera.
     pub camera: Camera,
+    /// Whether there is a car: `false` only when the detector (asked with
+    /// [`Given::Nothing`]) scores its best box below its threshold. Then
+    /// the mask is empty, `energy` is `None` and `pose` is the No-Seg pose
+    /// inside that box's prior (what the car would be, were it one).
+    pub car: bool,
     /// Per-stage timings.
     pub times: StageTimes,
 }
@@ -418,6 +423,14 @@ impl Estimator {
             _ => None,
         };
         let restrict = bbox.map(|(b, _)| self.prior(&frame, b)).transpose()?;
+        let threshold = self.model.detector.as_ref().and_then(|d| d.threshold);
+        let no_car = matches!(given, Given::Nothing)
+            && self.params.use_detector
+            && match (threshold, bbox) {
+                (Some(t), Some((_, Some(s)))) => s < t,
+                (Some(_), _) => self.model.detector.is_some(),
+                (None, _) => false,
+            };
         let t = frame.timings;
         let mut times = StageTimes {
             superpixels: t.superpixels,
@@ -449,6 +462,13 @@ impl Estimator {
                 times.pose = tp.elapsed().as_secs_f64();
                 (labels, pose, Some(s), None, 1, expanded)
             }
+            Given::Nothing if no_car => {
+                let tp = Instant::now();
+                let start = self.start_on(&frame, restrict)?;
+                times.pose = tp.elapsed().as_secs_f64();
+                let none = SuperpixelLabels::new(vec![false; frame.graph.area.len()]);
+                (none, start.pose, None, None, 0, start.expanded)
+            }
             Given::Nothing | Given::Box(_) => {
                 let r = self.joint_on(&frame, kind, self.params.method, restrict, None)?;
                 times.segmentation = r.seconds[0];
@@ -469,6 +489,7 @@ impl Estimator {
             bbox,
             restrict,
             camera: frame.camera,
+            car: !no_car,
             times,
         })
     }

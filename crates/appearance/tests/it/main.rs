@@ -326,7 +326,11 @@ fn wider_context_rings_add_features_and_still_separate() {
     let old = m1.to_json().replace(",\"context_rings\":1", "");
     assert!(!old.contains("context_rings"));
     assert_eq!(UnaryModel::from_json(&old).unwrap().params().context_rings, 1);
-    assert!(UnaryModel::train(&training(&train), &UnaryParams { context_rings: 0, ..small_params() }).is_err());
+    assert!(UnaryModel::train(
+        &training(&train),
+        &UnaryParams { context_rings: 0, ..small_params() }
+    )
+    .is_err());
 }
 
 /// The length of one context block: Lab mean (3), both histograms, the

@@ -457,3 +457,43 @@ fn pose_given_the_true_mask_finds_the_rendered_azimuth() {
         depth_err[1]
     );
 }
+
+/// The detector's "no car" threshold: above every score, the estimate says
+/// no car (empty mask, no energy, the pose inside the best box's prior);
+/// below every score, joint inference runs as before; a given box always
+/// runs it.
+#[test]
+fn a_detector_threshold_says_no_car() {
+    let dir =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/models/default");
+    let read = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap();
+    let [m, w, u, d] = pipeline::MODEL_FILES;
+    let (model, _) =
+        pipeline::Model::from_files(&read(m), &read(w), &read(u), Some(&read(d))).unwrap();
+    let scene =
+        synth::render_scene(&SceneParams { width: 200, height: 150, ..SceneParams::default() }, 3)
+            .unwrap();
+    let params = pipeline::EstimatorParams {
+        joint: pipeline::JointParams { max_iterations: 1, ..Default::default() },
+        ..Default::default()
+    };
+    let with = |t: f64| {
+        let mut m = model.clone();
+        m.detector.as_mut().unwrap().threshold = Some(t);
+        pipeline::Estimator::new(m, params.clone()).unwrap()
+    };
+    let none = with(1e9).estimate(&scene.image, pipeline::Given::Nothing).unwrap();
+    assert!(!none.car);
+    assert_eq!(none.mask.car_pixels(), 0);
+    assert!(none.energy.is_none() && none.restrict.is_some());
+    let (b, s) = none.bbox.unwrap();
+    assert!(s.unwrap() < 1e9);
+    let some = with(-1e9).estimate(&scene.image, pipeline::Given::Nothing).unwrap();
+    assert!(some.car && some.energy.is_some());
+    let boxed = with(1e9).estimate(&scene.image, pipeline::Given::Box(b)).unwrap();
+    assert!(boxed.car, "a given box is a car");
+    // A non-finite threshold is a malformed detector.
+    let mut bad = model.clone();
+    bad.detector.as_mut().unwrap().threshold = Some(f64::NAN);
+    assert!(bad.detector.as_ref().unwrap().validate().is_err());
+}
