@@ -488,6 +488,14 @@ pub(crate) fn write(out: &Path, parts: &[Partial], ctx: &Context, start: Instant
         &out.join("metrics.json"),
         serde_json::to_string_pretty(&metrics).map_err(|e| e.to_string())?.as_bytes(),
     )?;
+    // The real-photo tables' per-image records (what the tables sum).
+    if fp.kitti.is_some() || fp.ig02.is_some() || fp.stanford_cars_3d.is_some() {
+        let records = serde_json::json!({ "kitti": kitti, "ig02": ig02, "stanford_cars_3d": stanford });
+        write_atomic(
+            &out.join("real_records.json"),
+            serde_json::to_string(&records).map_err(|e| e.to_string())?.as_bytes(),
+        )?;
+    }
     if tables.pose_given_gt_seg.status.is_none() {
         for (file, curve) in [("detection_accuracy.png", true), ("ap.png", false)] {
             let series: Vec<(&[f64], [u8; 3])> = POSE_RUNS

@@ -11,6 +11,8 @@
 //!   negatives drawn from it), KITTI's cars of one fold of the frames — and
 //!   negatives drawn, then mined, from the photos' car-free windows (other
 //!   cars, Vans and `DontCare` regions ignored).
+//! - The unaries' prior shift: the change of their log-odds that gives the
+//!   best pooled car I/U of the unaries alone on the weight images.
 //! - The segmentation weights of the four models by BCFW on the weight
 //!   images, loss weighted by each superpixel's non-void area; Shape and
 //!   Volume need a pose, and IG02 has none: each image's largest car gets
@@ -253,6 +255,63 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
     let (unary, _) = unaries("unaries_for_weights", &unary_imgs)?;
     let all: Vec<&Ig02Image> = images.iter().collect();
     let (final_unary, uinfo) = unaries("unaries", &all)?;
+    // Stage 1b: the prior shift of the unaries' log-odds that gives the best
+    // pooled car I/U of the unaries alone on the weight images (cars cover
+    // a tenth of a street photo: at P = 1/2 the unaries favour background).
+    let shift = match stages.done("prior_shift.json").and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok()) {
+        Some(v) => v["shift"].as_f64().unwrap_or(0.0),
+        None => {
+            let b = bar(weight_imgs.len(), "prior shift");
+            // (log-odds, known car pixels, known pixels) per superpixel.
+            let sp: Vec<Vec<(f64, f64, f64)>> = weight_imgs
+                .par_iter()
+                .map(|im| -> Result<Vec<(f64, f64, f64)>> {
+                    let e = |e: pipeline::Error| format!("{}: {e}", im.id);
+                    let frame = Frame::new(im.image.clone(), &unary, &fp).map_err(e)?;
+                    let y = labelling(&frame, im)?;
+                    let known_car: Vec<bool> = im.car.iter().zip(&im.void).map(|(&c, &v)| c && !v).collect();
+                    let car = frame.segmentation.counts_in_mask(&known_car).map_err(|e| e.to_string())?;
+                    let n = frame.pixels() as f64;
+                    let out = frame
+                        .unaries
+                        .iter()
+                        .zip(&frame.graph.area)
+                        .zip(car.iter().zip(y.area.iter()))
+                        .map(|((u, &a), (&c, &k))| {
+                            // u = [−|S| ln(1 − P), −|S| ln P].
+                            let a = f64::from(a.max(1));
+                            (u[0] / a - u[1] / a, f64::from(c), k * n)
+                        })
+                        .collect();
+                    b.inc(1);
+                    Ok(out)
+                })
+                .collect::<Result<_>>()?;
+            b.finish_and_clear();
+            let mut all: Vec<(f64, f64, f64)> = sp.into_iter().flatten().collect();
+            all.sort_by(|a, b| b.0.total_cmp(&a.0));
+            let total_car: f64 = all.iter().map(|s| s.1).sum();
+            let (mut tp, mut fp_px) = (0.0, 0.0);
+            let mut best = (0.0, f64::INFINITY);
+            for (i, s) in all.iter().enumerate() {
+                tp += s.1;
+                fp_px += s.2 - s.1;
+                let last = i + 1 == all.len() || all[i + 1].0 < s.0;
+                let iou = tp / (fp_px + total_car).max(1.0);
+                if last && iou > best.0 {
+                    // Threshold between this log-odds and the next.
+                    let next = all.get(i + 1).map_or(s.0 - 1.0, |n| n.0);
+                    best = (iou, (s.0 + next) / 2.0);
+                }
+            }
+            let shift = if best.1.is_finite() { -best.1 } else { 0.0 };
+            eprintln!("train: prior shift {shift:.3} of the unaries' log-odds (unary car I/U {:.1} % on the weight images)", 100.0 * best.0);
+            stages.save("prior_shift.json", &serde_json::json!({ "shift": shift, "iou": best.0 }).to_string())?;
+            shift
+        }
+    };
+    let unary = unary.with_prior_shift(shift).map_err(|e| e.to_string())?;
+    let final_unary = final_unary.with_prior_shift(shift).map_err(|e| e.to_string())?;
     // Stage 2: the detector.
     let (detector, dinfo) = match stages.done("detector.json") {
         Some(t) => {
@@ -273,7 +332,9 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
                 ..DetectorParams::default()
             };
             let min_side = (dp.cell_size * 4) as f64;
-            let mut owned: Vec<(image::RgbImage, Vec<[f64; 4]>, Vec<[f64; 4]>)> = Vec::new();
+            // Photos read here: the image, its positives, its ignored regions.
+            type Owned = (image::RgbImage, Vec<[f64; 4]>, Vec<[f64; 4]>);
+            let mut owned: Vec<Owned> = Vec::new();
             let mut counts = BTreeMap::new();
             if let Some(dir) = &args.stanford_cars_3d {
                 let sroot = Stanford3dRoot::new(dir);
@@ -523,6 +584,7 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
         "ig02_unary_images": unary_imgs.len(),
         "ig02_weight_images": weight_imgs.len(),
         "unary": uinfo,
+        "prior_shift": shift,
         "detector": dinfo,
         "no_car_threshold": tinfo,
         "bcfw": report,

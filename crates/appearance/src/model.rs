@@ -361,6 +361,22 @@ impl UnaryModel {
         ))
     }
 
+    /// The model with its calibrated log-odds moved by `delta`:
+    /// `P' = σ(logit P + delta)`, a change of the prior odds of car by
+    /// `e^delta` (say, so that `P' > 1/2` picks the superpixels that give
+    /// the best I/U on held-out photos where car is rare).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for a non-finite `delta`.
+    pub fn with_prior_shift(&self, delta: f64) -> Result<UnaryModel> {
+        if !delta.is_finite() {
+            return Err(Error::InvalidParameter { what: "prior shift", message: format!("{delta}") });
+        }
+        let mut m = self.clone();
+        m.calibration.1 += delta;
+        Ok(m)
+    }
+
     /// The training settings.
     pub fn params(&self) -> &UnaryParams {
         &self.params

@@ -338,3 +338,26 @@ fn wider_context_rings_add_features_and_still_separate() {
 fn ctx_size(m: &UnaryModel) -> usize {
     3 + m.params().colour_textons + m.params().texture_textons + 9 + 1
 }
+
+#[test]
+fn a_prior_shift_moves_the_log_odds_of_every_superpixel() {
+    let train: Vec<Prepared> = (0..2).map(prepare).collect();
+    // Few rounds: soft probabilities.
+    let soft = UnaryParams { rounds: 2, ..small_params() };
+    let (m, _) = UnaryModel::train(&training(&train), &soft).unwrap();
+    let t = prepare(5);
+    let p = m.predict(&t.img, &t.seg, &t.graph).unwrap();
+    let q = m.with_prior_shift(1.5).unwrap().predict(&t.img, &t.seg, &t.graph).unwrap();
+    let logit = |p: f64| (p / (1.0 - p)).ln();
+    let mut checked = 0;
+    for (a, b) in p.iter().zip(&q).filter(|(a, _)| **a > 1e-6 && **a < 1.0 - 1e-6) {
+        assert!((logit(*b) - logit(*a) - 1.5).abs() < 1e-5, "{a} → {b}");
+        checked += 1;
+    }
+    assert!(checked >= 5, "{checked} unsaturated superpixels");
+    assert!(m.with_prior_shift(f64::NAN).is_err());
+    let back = UnaryModel::from_json(&m.with_prior_shift(-2.0).unwrap().to_json()).unwrap();
+    let r = back.predict(&t.img, &t.seg, &t.graph).unwrap();
+    let i = p.iter().position(|&a| a > 1e-6 && a < 1.0 - 1e-6).unwrap();
+    assert!((logit(r[i]) - logit(p[i]) + 2.0).abs() < 1e-5);
+}
