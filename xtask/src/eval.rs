@@ -97,9 +97,15 @@ impl KittiFold {
 pub(crate) struct EvalArgs {
     #[command(flatten)]
     pub(crate) data: DataArgs,
-    /// Model folder (default: the committed fixtures/models/default).
+    /// Model folder of the synthetic tables (default: the committed
+    /// fixtures/models/default, learnt from synthetic scenes).
     #[arg(long)]
     pub(crate) model: Option<PathBuf>,
+    /// Model folder of the real-photo tables (default: the committed
+    /// fixtures/models/real, learnt from real photos; `--model` when that
+    /// folder is absent).
+    #[arg(long, value_name = "DIR")]
+    pub(crate) real_model: Option<PathBuf>,
     /// Output folder (default target/eval).
     #[arg(long)]
     pub(crate) out: Option<PathBuf>,
@@ -193,6 +199,9 @@ pub(crate) struct Settings {
     pub(crate) data: String,
     pub(crate) val: usize,
     pub(crate) model: String,
+    /// The model of the real-photo tables.
+    #[serde(default)]
+    pub(crate) real_model: String,
     pub(crate) model_command: String,
     pub(crate) pose_images: usize,
     pub(crate) joint_images: usize,
@@ -350,6 +359,23 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         pose_weights: model.pose_weights.iter().map(|(k, w)| (k.name().to_string(), *w)).collect(),
     };
     let est = estimator(args, model)?;
+    let real_dir = args.real_model.clone().unwrap_or_else(|| {
+        let d = crate::modelfile::real_model_dir();
+        if d.is_dir() {
+            d
+        } else {
+            model_dir.clone()
+        }
+    });
+    let est_real = if real_dir == model_dir {
+        est.with_params(est.params().clone()).map_err(|e| e.to_string())?
+    } else {
+        let ModelDir { mut model, .. } = ModelDir::load(&real_dir)?;
+        if let Some(px) = args.segment_inset {
+            model.frame.segment_inset = px;
+        }
+        estimator(args, model)?
+    };
     let t = Instant::now();
     let b = bar(chosen.len(), "frames");
     let data = experiments::prepare(
@@ -408,7 +434,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
                 turn: !args.kitti_own_camera,
                 ..experiments::KittiParams::default()
             };
-            kitti_frames_of(&est, d, &params, args.kitti_fold, shard)?
+            kitti_frames_of(&est_real, d, &params, args.kitti_fold, shard)?
         }
         None => (Vec::new(), 0),
     };
@@ -435,19 +461,19 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         }
         let mine = first.iter().filter(|id| kitti.iter().any(|c| &c.frame == *id));
         for id in mine {
-            let img = crate::report::kitti_overlay(&est, d, id, &kitti)?;
+            let img = crate::report::kitti_overlay(&est_real, d, id, &kitti)?;
             let name = format!("overlays/kitti_{id}.jpg");
             write_jpeg(&out.join(&name), &img, 85)?;
             overlays.push(name);
         }
     }
     let (ig02, ig02_overlays) = match &args.ig02 {
-        Some(d) => ig02_records(&est, d, args.ig02_split, shard, args.overlays.min(3), &out)?,
+        Some(d) => ig02_records(&est_real, d, args.ig02_split, shard, args.overlays.min(3), &out)?,
         None => (Vec::new(), Vec::new()),
     };
     overlays.extend(ig02_overlays);
     let (stanford, stanford_overlays) = match &args.stanford_cars_3d {
-        Some(d) => stanford_records(&est, d, shard, args.overlays.min(3), &out)?,
+        Some(d) => stanford_records(&est_real, d, shard, args.overlays.min(3), &out)?,
         None => (Vec::new(), Vec::new()),
     };
     overlays.extend(stanford_overlays);
@@ -455,6 +481,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         data: desc,
         val: val.len(),
         model: model_dir.display().to_string(),
+        real_model: real_dir.display().to_string(),
         model_command: info.command,
         pose_images: plan.pose_images.min(val.len()),
         joint_images: plan.joint_images.min(val.len()),

@@ -31,7 +31,9 @@ pub(crate) struct InferArgs {
     /// A pose (JSON as written by infer): segment given it.
     #[arg(long)]
     pub(crate) pose: Option<PathBuf>,
-    /// Model folder (default: the committed fixtures/models/default).
+    /// Model folder (default: the committed fixtures/models/real, learnt
+    /// from real photos; fixtures/models/default, learnt from synthetic
+    /// scenes, when that folder is absent).
     #[arg(long)]
     pub(crate) model: Option<PathBuf>,
     /// Output folder (default target/infer).
@@ -193,7 +195,14 @@ fn read_mask(path: &Path, w: u32, h: u32) -> Result<PixelMask> {
 
 pub(crate) fn run(args: &InferArgs) -> Result<()> {
     let start = Instant::now();
-    let model_dir = args.model.clone().unwrap_or_else(crate::modelfile::default_model_dir);
+    let model_dir = args.model.clone().unwrap_or_else(|| {
+        let real = crate::modelfile::real_model_dir();
+        if real.is_dir() {
+            real
+        } else {
+            crate::modelfile::default_model_dir()
+        }
+    });
     let ModelDir { model, .. } = ModelDir::load(&model_dir)?;
     let img = read_image(&args.image)?;
     let (w, h) = img.dimensions();

@@ -13,6 +13,12 @@ pub(crate) fn default_model_dir() -> PathBuf {
     crate::common::workspace_root().join("fixtures").join("models").join("default")
 }
 
+/// The committed model learnt from real photos, `fixtures/models/real`:
+/// `infer`'s default and the default of `eval`'s real-photo tables.
+pub(crate) fn real_model_dir() -> PathBuf {
+    crate::common::workspace_root().join("fixtures").join("models").join("real")
+}
+
 /// A loaded model folder.
 pub(crate) struct ModelDir {
     /// The model.

@@ -210,6 +210,9 @@ fn markdown(
 ) -> String {
     let mut md = String::from("# Evaluation report\n\n");
     md += &format!("Data: {}, {images} validation images. Model: `{}`.\n\n", fp.data, fp.model);
+    if fp.kitti.is_some() || fp.ig02.is_some() || fp.stanford_cars_3d.is_some() {
+        md += &format!("The real-photo tables use the model `{}`.\n\n", fp.real_model);
+    }
     md += "## Table 1 — segmentation given the ground-truth pose (I/U, %)\n\n";
     md += "| model | Bg. | Car | Mean | paper Bg. | paper Car | paper Mean |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: |\n";
     for &run in SEG_RUNS {
@@ -490,7 +493,8 @@ pub(crate) fn write(out: &Path, parts: &[Partial], ctx: &Context, start: Instant
     )?;
     // The real-photo tables' per-image records (what the tables sum).
     if fp.kitti.is_some() || fp.ig02.is_some() || fp.stanford_cars_3d.is_some() {
-        let records = serde_json::json!({ "kitti": kitti, "ig02": ig02, "stanford_cars_3d": stanford });
+        let records =
+            serde_json::json!({ "kitti": kitti, "ig02": ig02, "stanford_cars_3d": stanford });
         write_atomic(
             &out.join("real_records.json"),
             serde_json::to_string(&records).map_err(|e| e.to_string())?.as_bytes(),

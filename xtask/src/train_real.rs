@@ -76,15 +76,16 @@ fn for_unaries(i: usize) -> bool {
     i % 5 < 3
 }
 
-/// The boxes of an IG02 image's cars, and whether each is a clean positive
-/// (not marked difficult, at least `min_side` pixels each way).
+/// The boxes of an IG02 image's cars (of their visible pixels), and
+/// whether each is a positive: at least `min_side` pixels each way
+/// (cars marked difficult included: leaving them out lost 120 of 316
+/// positives and 12 points of KITTI AP).
 fn ig02_boxes(img: &Ig02Image, min_side: f64) -> Vec<([f64; 4], bool)> {
     img.cars
         .iter()
-        .filter_map(|(_, visible, flags)| {
+        .filter_map(|(_, visible, _)| {
             let b = img.car_box(visible)?;
-            let ok =
-                !flags.difficult && b[2] - b[0] + 1.0 >= min_side && b[3] - b[1] + 1.0 >= min_side;
+            let ok = b[2] - b[0] + 1.0 >= min_side && b[3] - b[1] + 1.0 >= min_side;
             Some((b, ok))
         })
         .collect()
@@ -258,7 +259,10 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
     // Stage 1b: the prior shift of the unaries' log-odds that gives the best
     // pooled car I/U of the unaries alone on the weight images (cars cover
     // a tenth of a street photo: at P = 1/2 the unaries favour background).
-    let shift = match stages.done("prior_shift.json").and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok()) {
+    let shift = match stages
+        .done("prior_shift.json")
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+    {
         Some(v) => v["shift"].as_f64().unwrap_or(0.0),
         None => {
             let b = bar(weight_imgs.len(), "prior shift");
@@ -269,8 +273,10 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
                     let e = |e: pipeline::Error| format!("{}: {e}", im.id);
                     let frame = Frame::new(im.image.clone(), &unary, &fp).map_err(e)?;
                     let y = labelling(&frame, im)?;
-                    let known_car: Vec<bool> = im.car.iter().zip(&im.void).map(|(&c, &v)| c && !v).collect();
-                    let car = frame.segmentation.counts_in_mask(&known_car).map_err(|e| e.to_string())?;
+                    let known_car: Vec<bool> =
+                        im.car.iter().zip(&im.void).map(|(&c, &v)| c && !v).collect();
+                    let car =
+                        frame.segmentation.counts_in_mask(&known_car).map_err(|e| e.to_string())?;
                     let n = frame.pixels() as f64;
                     let out = frame
                         .unaries
@@ -306,7 +312,10 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
             }
             let shift = if best.1.is_finite() { -best.1 } else { 0.0 };
             eprintln!("train: prior shift {shift:.3} of the unaries' log-odds (unary car I/U {:.1} % on the weight images)", 100.0 * best.0);
-            stages.save("prior_shift.json", &serde_json::json!({ "shift": shift, "iou": best.0 }).to_string())?;
+            stages.save(
+                "prior_shift.json",
+                &serde_json::json!({ "shift": shift, "iou": best.0 }).to_string(),
+            )?;
             shift
         }
     };
@@ -331,7 +340,7 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
                 hard_negative_rounds: 2,
                 ..DetectorParams::default()
             };
-            let min_side = (dp.cell_size * 4) as f64;
+            let min_side = (dp.cell_size * 3) as f64;
             // Photos read here: the image, its positives, its ignored regions.
             type Owned = (image::RgbImage, Vec<[f64; 4]>, Vec<[f64; 4]>);
             let mut owned: Vec<Owned> = Vec::new();

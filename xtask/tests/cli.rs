@@ -406,3 +406,123 @@ fn a_killed_train_resumes() {
     };
     assert_eq!(weights(&whole), weights(&part));
 }
+
+/// An IG02 folder of synthetic street scenes: `n_train` training and
+/// `n_val` validation photos, one car each (red visible, green occluded).
+fn ig02_folder(dir: &Path, n_train: usize, n_val: usize) {
+    use datasets::ig02::{write_info, CarFlags, ImageInfo};
+    std::fs::create_dir_all(dir.join("cars")).unwrap();
+    let params = synth::SceneParams { width: 320, height: 240, ..synth::SceneParams::default() };
+    let mut info = std::collections::BTreeMap::new();
+    let (mut train, mut val) = (String::new(), String::new());
+    for k in 0..n_train + n_val {
+        let s = synth::render_scene(&params, 900 + k as u64).unwrap();
+        let id = format!("carsgraz_{:03}", k + 1);
+        s.image.save(dir.join(format!("cars/{id}.image.png"))).unwrap();
+        let m = image::RgbImage::from_fn(320, 240, |x, y| {
+            let i = (y * 320 + x) as usize;
+            match (s.mask[i], s.amodal[i]) {
+                (true, _) => image::Rgb([255, 0, 0]),
+                (false, true) => image::Rgb([0, 255, 0]),
+                _ => image::Rgb([0, 0, 0]),
+            }
+        });
+        m.save(dir.join(format!("cars/{id}.mask.0.png"))).unwrap();
+        let training = k < n_train;
+        info.insert(
+            id.clone(),
+            ImageInfo { training, testing: !training, cars: [(0, CarFlags::default())].into() },
+        );
+        if training { &mut train } else { &mut val }.push_str(&format!("{id}\n"));
+    }
+    std::fs::write(dir.join("cars_info.txt"), write_info(&info)).unwrap();
+    std::fs::write(dir.join("cars_train.txt"), train).unwrap();
+    std::fs::write(dir.join("cars_val.txt"), val).unwrap();
+}
+
+/// `train --ig02` makes a model from an IG02 folder that `infer` and
+/// `eval --ig02` read; a folder that is not there is named.
+#[test]
+fn train_learns_from_an_ig02_folder() {
+    let dir = tmp("train-ig02");
+    let ig02 = dir.join("ig02");
+    ig02_folder(&ig02, 10, 3);
+    let out = dir.join("model");
+    let (ok, err) = xtask(&[
+        "train",
+        "--ig02",
+        ig02.to_str().unwrap(),
+        "--rounds",
+        "5",
+        "--passes",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(err.contains("train: prior shift") && err.contains("no-car threshold"), "{err}");
+    for f in ["model.json", "wireframe.json", "unary.json", "detector.json"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    assert!(!out.join("stages").exists());
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("model.json")).unwrap()).unwrap();
+    assert_eq!(m["training"]["recipe"], "real photos");
+    assert_eq!(m["training"]["ig02_unary_images"], 6);
+    assert!(m["weights"]["volume"].is_object() || m["weights"]["volume"].is_array());
+    let photo = ig02.join("cars/carsgraz_011.image.png");
+    let io = dir.join("infer");
+    let (ok, err) = xtask(&[
+        "infer",
+        "--image",
+        photo.to_str().unwrap(),
+        "--model",
+        out.to_str().unwrap(),
+        "--max-expansions",
+        "200",
+        "--out",
+        io.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let pose: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(io.join("pose.json")).unwrap()).unwrap();
+    assert!(pose["car"].is_boolean());
+    assert_clean_failure(
+        &["train", "--ig02", dir.join("nowhere").to_str().unwrap(), "--out", out.to_str().unwrap()],
+        "no such folder",
+    );
+}
+
+/// A detector whose threshold no box reaches: `infer` says no car — an
+/// empty mask, `pose.json` with `car: false` and the best score, a last
+/// line `car=false …` — and exits 0.
+#[test]
+fn infer_says_when_there_is_no_car() {
+    let dir = tmp("no-car");
+    let model = dir.join("model");
+    std::fs::create_dir_all(&model).unwrap();
+    copy_model(&model);
+    let d = std::fs::read_to_string(model.join("detector.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&d).unwrap();
+    v["threshold"] = serde_json::json!(1e9);
+    std::fs::write(model.join("detector.json"), v.to_string()).unwrap();
+    let img = dir.join("img.png");
+    image::RgbImage::from_fn(160, 120, |x, y| image::Rgb([(x + y) as u8, 120, 90]))
+        .save(&img)
+        .unwrap();
+    let out = dir.join("out");
+    let o = Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args(["infer", "--image", img.to_str().unwrap(), "--model", model.to_str().unwrap()])
+        .args(["--max-expansions", "200", "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(stdout.lines().last().unwrap().starts_with("car=false score="), "{stdout}");
+    let pose: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("pose.json")).unwrap()).unwrap();
+    assert_eq!(pose["car"], false);
+    assert!(pose["detection"][1].as_f64().unwrap() < 1e9);
+    let mask = image::open(out.join("mask.png")).unwrap().to_luma8();
+    assert!(mask.pixels().all(|p| p[0] == 0));
+}

@@ -370,7 +370,10 @@ impl UnaryModel {
     /// [`Error::InvalidParameter`] for a non-finite `delta`.
     pub fn with_prior_shift(&self, delta: f64) -> Result<UnaryModel> {
         if !delta.is_finite() {
-            return Err(Error::InvalidParameter { what: "prior shift", message: format!("{delta}") });
+            return Err(Error::InvalidParameter {
+                what: "prior shift",
+                message: format!("{delta}"),
+            });
         }
         let mut m = self.clone();
         m.calibration.1 += delta;
