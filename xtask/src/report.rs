@@ -360,11 +360,16 @@ fn kitti_markdown(k: &KittiTable, fp: &Settings, timing: &Timing, overlays: &[St
     let mut md = String::from("## Real photos — KITTI cars given their true box\n\n");
     md += &format!(
         "{} frames of `{}`; every car of Moderate difficulty or easier, the pose searched inside the box prior of its true \
-         2-D box with the frame's own camera (`P2`) and a pose space spanning its image (depth 4–60 m); No-Seg is `T⁰`, \
+         2-D box, {}, with a pose space spanning that view (depth 4–60 m); No-Seg is `T⁰`, \
          Shape and Volume alternating minimisation with the model's weights. Azimuth error against KITTI's `α`; depth \
          error against the converted true pose.\n\n",
         k.frames,
-        fp.kitti.as_deref().unwrap_or("?")
+        fp.kitti.as_deref().unwrap_or("?"),
+        if fp.kitti_own_camera {
+            "in the frame's own camera (`P2`)"
+        } else {
+            "in a virtual camera turned from `P2` towards the box's centre (a perspective crop where the paper's image shift is exact)"
+        }
     );
     let shots: Vec<&String> =
         overlays.iter().filter(|f| f.starts_with("overlays/kitti_")).collect();
