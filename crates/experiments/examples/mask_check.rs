@@ -10,6 +10,7 @@
 //! ```
 //! (arguments: the IG02 folder, the least mean I/U, the floor, how many
 //! photos must reach it, then `ID=MASK.png` pairs).
+#![allow(clippy::print_stdout)]
 
 use datasets::ig02::Ig02Root;
 use std::path::{Path, PathBuf};
@@ -52,11 +53,10 @@ fn run() -> Result<(), String> {
         let img = root.load(id, info.get(id)).map_err(|e| e.to_string())?;
         let mask = read_mask(path, img.image.width(), img.image.height())?;
         let (mut inter, mut union, mut car) = (0u64, 0u64, 0u64);
-        for i in 0..mask.len() {
-            if img.void[i] {
+        for ((&m, &t), &v) in mask.iter().zip(&img.car).zip(&img.void) {
+            if v {
                 continue;
             }
-            let (m, t) = (mask[i], img.car[i]);
             inter += u64::from(m && t);
             union += u64::from(m || t);
             car += u64::from(t);
