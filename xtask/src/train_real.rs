@@ -66,8 +66,11 @@ pub(crate) enum RealPoses {
     /// Searched given the largest car's true mask.
     Pseudo,
     /// Searched given the Unary+Pairwise segmentation (what joint
-    /// inference starts from).
+    /// inference starts from) inside the true box's prior.
     Inferred,
+    /// Searched given the Unary+Pairwise segmentation inside the prior of
+    /// the detector's best box, as joint inference sees a photo.
+    Detector,
 }
 
 /// Whether IG02 training image `i` (of the split's list) trains the
@@ -566,11 +569,17 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
             let cm = models.get(frame.camera).map_err(e)?;
             let labels = match args.real_poses {
                 RealPoses::Pseudo => frame.majority(mask).map_err(e)?,
-                RealPoses::Inferred => {
+                RealPoses::Inferred | RealPoses::Detector => {
                     pipeline::segment_given_pose(frame, None, &up, None).map_err(e)?.0
                 }
             };
-            let prior = pipeline::box_prior(&cm, &space, *bx, &pipeline::BoxPriorParams::default())
+            let bx = match args.real_poses {
+                RealPoses::Detector => {
+                    detector.best(&frame.image).map_err(|e| e.to_string())?.map_or(*bx, |d| d.bbox)
+                }
+                _ => *bx,
+            };
+            let prior = pipeline::box_prior(&cm, &space, bx, &pipeline::BoxPriorParams::default())
                 .map_err(e)?;
             let obj = PoseObjective::new(frame, &cm, &pose_w, Some(&labels), &pp).map_err(e)?;
             let (pose, _, _) = search_pose(&obj, &space, &pp, Some(prior)).map_err(e)?;

@@ -38,7 +38,7 @@ pub struct UnaryParams {
     pub seed: u64,
     /// Context rings of the features: 1 averages the adjacent
     /// superpixels; `r` adds the superpixels within 2, …, `r` hops
-    /// ([DESIGN], after Fulkerson et al.'s neighbourhood histograms).
+    /// (\[DESIGN\], after Fulkerson et al.'s neighbourhood histograms).
     #[serde(default = "one_ring")]
     pub context_rings: usize,
 }

@@ -22,7 +22,7 @@
 //!   points `0, 1/40, …, 1` takes the best value at a recall at least as
 //!   high (the interpolation that makes the curve monotone).
 //!
-//! [DESIGN] The devkit takes as thresholds only the matched scores whose
+//! \[DESIGN\] The devkit takes as thresholds only the matched scores whose
 //! recall lies nearest each sample point and stores the *k*-th one's
 //! precision at point *k*; with fewer than 40 counted cars (our 4-frame
 //! sample has 12, the 40 frames 31 Easy ones) every matched score becomes a

@@ -76,7 +76,7 @@ pub struct KittiParams {
     /// the paper's image shift is exact for a car on the new axis; `false`
     /// searches in the frame's own camera.
     pub turn: bool,
-    /// A turned view spans this many box widths and heights ([DESIGN]:
+    /// A turned view spans this many box widths and heights (\[DESIGN\]:
     /// context for the superpixels and the pose space, a small image)…
     pub view_context: f64,
     /// … and at least this many pixels a side (at most the frame's).
