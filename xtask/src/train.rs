@@ -87,6 +87,10 @@ pub(crate) struct TrainArgs {
     /// unaries' and the detector's training.
     #[arg(long, value_name = "N", default_value_t = 0, requires = "ig02")]
     pub(crate) synthetic: usize,
+    /// With `--synthetic N`: the synthetic scenes train the detector only
+    /// (they help it on KITTI and hurt the unaries on IG02).
+    #[arg(long, requires = "synthetic")]
+    pub(crate) synthetic_detector_only: bool,
 }
 
 /// `--segment-inset PX`: a finite number of pixels ≥ 0.

@@ -191,7 +191,7 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
             "recipe": "real", "ig02": ig02.display().to_string(), "ig02_images": images.len(),
             "kitti": args.kitti.as_ref().map(|p| p.display().to_string()), "kitti_fold": args.kitti_fold,
             "stanford_cars_3d": args.stanford_cars_3d.as_ref().map(|p| p.display().to_string()),
-            "synthetic": synthetic.len(), "rounds": args.rounds, "context_rings": args.context_rings, "real_poses": args.real_poses, "passes": args.passes,
+            "synthetic": synthetic.len(), "synthetic_detector_only": args.synthetic_detector_only, "rounds": args.rounds, "context_rings": args.context_rings, "real_poses": args.real_poses, "passes": args.passes,
             "lambda": args.lambda, "detector_c": args.detector_c, "segment_inset": args.segment_inset,
         }),
     )?;
@@ -222,6 +222,7 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
         let t = Instant::now();
         let mut imgs: Vec<&image::RgbImage> = photos.iter().map(|i| &i.image).collect();
         let mut masks: Vec<&[bool]> = photos.iter().map(|i| i.car.as_slice()).collect();
+        let synthetic = if args.synthetic_detector_only { &[][..] } else { &synthetic[..] };
         let no_void: Vec<Vec<bool>> = synthetic.iter().map(|s| vec![false; s.mask.len()]).collect();
         let mut voids: Vec<&[bool]> = photos.iter().map(|i| i.void.as_slice()).collect();
         for (s, v) in synthetic.iter().zip(&no_void) {
