@@ -168,6 +168,50 @@ impl Stages {
     }
 }
 
+/// The segmentation weights of `kind` by BCFW on `data` (`w ≥ 0`), with
+/// a progress bar: stage `seg_<kind>.json`, loaded when a killed run left
+/// it. Gives the weights and the stage's report.
+pub(crate) fn seg_weights_stage(
+    stages: &Stages,
+    args: &TrainArgs,
+    kind: ModelKind,
+    data: &[(SegExample, Labelling)],
+) -> Result<(Weights, serde_json::Value)> {
+    let name = format!("seg_{}.json", kind.name());
+    if let Some(t) = stages.done(&name) {
+        let v: serde_json::Value =
+            serde_json::from_str(&t).map_err(|e| format!("stages/{name}: {e}"))?;
+        let w: Weights = serde_json::from_value(v["weights"].clone())
+            .map_err(|e| format!("stages/{name}: {e}"))?;
+        return Ok((w, v["info"].clone()));
+    }
+    let b = bar(args.passes, kind.name());
+    let params = pipeline::ssvm_learn::BcfwParams {
+        lambda: Some(args.lambda),
+        max_passes: args.passes,
+        gap_check: 5,
+        gap_threshold: 1e-4,
+        ..Default::default()
+    };
+    let (w, info) = learn_seg_weights(data, kind, &params, |p| {
+        b.set_position(p.pass as u64);
+        std::ops::ControlFlow::Continue(())
+    })
+    .map_err(|e| format!("train {}: {e}", kind.name()))?;
+    b.finish_and_clear();
+    eprintln!(
+        "train: {} weights {:?} ({} passes, primal {:.4}, gap {:.2e})",
+        kind.name(),
+        w,
+        info.passes,
+        info.last.primal,
+        info.last.gap
+    );
+    let info = serde_json::json!({ "examples": data.len(), "passes": info.passes, "primal": info.last.primal, "gap": info.last.gap, "seconds": info.elapsed.as_secs_f64() });
+    stages.save(&name, &serde_json::json!({ "weights": w, "info": info }).to_string())?;
+    Ok((w, info))
+}
+
 pub(crate) fn run(args: &TrainArgs) -> Result<()> {
     if let Some(dir) = &args.ig02 {
         for (flag, d) in [
@@ -283,40 +327,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
     let mut report = serde_json::Map::new();
     // Stage 3: the segmentation experiment's weights, model by model.
     for kind in [ModelKind::Unary, ModelKind::UnaryPairwise, ModelKind::Shape, ModelKind::Volume] {
-        let name = format!("seg_{}.json", kind.name());
-        if let Some(t) = stages.done(&name) {
-            let v: serde_json::Value =
-                serde_json::from_str(&t).map_err(|e| format!("stages/{name}: {e}"))?;
-            let w: Weights = serde_json::from_value(v["weights"].clone())
-                .map_err(|e| format!("stages/{name}: {e}"))?;
-            weights.insert(kind, w);
-            report.insert(kind.name().into(), v["info"].clone());
-            continue;
-        }
-        let b = bar(args.passes, kind.name());
-        let params = pipeline::ssvm_learn::BcfwParams {
-            lambda: Some(args.lambda),
-            max_passes: args.passes,
-            gap_check: 5,
-            gap_threshold: 1e-4,
-            ..Default::default()
-        };
-        let (w, info) = learn_seg_weights(&data, kind, &params, |p| {
-            b.set_position(p.pass as u64);
-            std::ops::ControlFlow::Continue(())
-        })
-        .map_err(|e| format!("train {}: {e}", kind.name()))?;
-        b.finish_and_clear();
-        eprintln!(
-            "train: {} weights {:?} ({} passes, primal {:.4}, gap {:.2e})",
-            kind.name(),
-            w,
-            info.passes,
-            info.last.primal,
-            info.last.gap
-        );
-        let info = serde_json::json!({ "passes": info.passes, "primal": info.last.primal, "gap": info.last.gap, "seconds": info.elapsed.as_secs_f64() });
-        stages.save(&name, &serde_json::json!({ "weights": w, "info": info }).to_string())?;
+        let (w, info) = seg_weights_stage(&stages, args, kind, &data)?;
         report.insert(kind.name().into(), info);
         weights.insert(kind, w);
     }

@@ -37,8 +37,8 @@ use datasets::stanford3d::Stanford3dRoot;
 use detector::{Detector, DetectorImage, DetectorParams};
 use pipeline::appearance::{UnaryModel, UnaryParams};
 use pipeline::{
-    learn_seg_weights, search_pose, train_unaries, CarModels, Frame, Labelling, Model, ModelInfo,
-    ModelKind, PixelMask, PoseObjective, PoseTerms, SegExample, SuperpixelLabels, Weights,
+    search_pose, train_unaries, CarModels, Frame, Labelling, Model, ModelInfo, ModelKind,
+    PixelMask, PoseObjective, PoseTerms, SegExample, SuperpixelLabels, Weights,
 };
 use rayon::prelude::*;
 use std::sync::Arc;
@@ -514,39 +514,7 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
     let mut weights = BTreeMap::new();
     let mut report = serde_json::Map::new();
     let mut learn = |kind: ModelKind, data: &[(SegExample, Labelling)]| -> Result<Weights> {
-        let name = format!("seg_{}.json", kind.name());
-        if let Some(t) = stages.done(&name) {
-            let v: serde_json::Value =
-                serde_json::from_str(&t).map_err(|e| format!("stages/{name}: {e}"))?;
-            let w: Weights = serde_json::from_value(v["weights"].clone())
-                .map_err(|e| format!("stages/{name}: {e}"))?;
-            report.insert(kind.name().into(), v["info"].clone());
-            return Ok(w);
-        }
-        let b = bar(args.passes, kind.name());
-        let params = pipeline::ssvm_learn::BcfwParams {
-            lambda: Some(args.lambda),
-            max_passes: args.passes,
-            gap_check: 5,
-            gap_threshold: 1e-4,
-            ..Default::default()
-        };
-        let (w, info) = learn_seg_weights(data, kind, &params, |p| {
-            b.set_position(p.pass as u64);
-            std::ops::ControlFlow::Continue(())
-        })
-        .map_err(|e| format!("train {}: {e}", kind.name()))?;
-        b.finish_and_clear();
-        eprintln!(
-            "train: {} weights {:?} ({} passes, primal {:.4}, gap {:.2e})",
-            kind.name(),
-            w,
-            info.passes,
-            info.last.primal,
-            info.last.gap
-        );
-        let info = serde_json::json!({ "examples": data.len(), "passes": info.passes, "primal": info.last.primal, "gap": info.last.gap, "seconds": info.elapsed.as_secs_f64() });
-        stages.save(&name, &serde_json::json!({ "weights": w, "info": info }).to_string())?;
+        let (w, info) = crate::train::seg_weights_stage(&stages, args, kind, data)?;
         report.insert(kind.name().into(), info);
         Ok(w)
     };

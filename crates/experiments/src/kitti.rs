@@ -89,33 +89,61 @@ impl Default for KittiParams {
     }
 }
 
-/// A box's search setting: the estimator with the pose space of the
-/// camera it sees through, the frame, the box prior and the pixel the view
-/// was turned towards (none without a turn).
-struct BoxSetting {
-    est: Estimator,
-    frame: pipeline::Frame,
-    restrict: geometry::PoseCell,
-    view: Option<Turn>,
+/// Where a box's pose is searched: the frame itself with its camera's
+/// estimator (shared by the frame's boxes), or a view turned towards the
+/// box with its own estimator and frame.
+enum Searched<'a> {
+    Own(&'a (Estimator, pipeline::Frame)),
+    Turned(Box<(Estimator, pipeline::Frame)>, Turn),
 }
 
-/// The search setting of a box `bbox` of a KITTI frame: in the frame's own
-/// camera (`own`), or in a view turned towards the box's centre.
-fn setting(
+/// A box's search setting and its box prior.
+struct BoxSetting<'a> {
+    searched: Searched<'a>,
+    restrict: geometry::PoseCell,
+}
+
+impl BoxSetting<'_> {
+    fn est(&self) -> &Estimator {
+        match &self.searched {
+            Searched::Own(o) => &o.0,
+            Searched::Turned(t, _) => &t.0,
+        }
+    }
+
+    fn frame(&self) -> &pipeline::Frame {
+        match &self.searched {
+            Searched::Own(o) => &o.1,
+            Searched::Turned(t, _) => &t.1,
+        }
+    }
+
+    fn view(&self) -> Option<Turn> {
+        match &self.searched {
+            Searched::Own(_) => None,
+            Searched::Turned(_, turn) => Some(*turn),
+        }
+    }
+}
+
+/// The search setting of a box `bbox` of a KITTI frame seen by `camera`:
+/// in the frame itself (`own`, prepared once per frame, when
+/// [`KittiParams::turn`] is off), or in a view turned towards the box's
+/// centre.
+fn setting<'a>(
     est: &Estimator,
-    own: &(Estimator, pipeline::Frame),
+    camera: &geometry::Camera,
+    own: Option<&'a (Estimator, pipeline::Frame)>,
     image: &image::RgbImage,
     bbox: [f64; 4],
     params: &KittiParams,
-) -> Result<BoxSetting> {
-    if !params.turn {
+) -> Result<BoxSetting<'a>> {
+    if let Some(own) = own {
         let restrict = own.0.prior(&own.1, bbox)?;
-        let est = own.0.with_params(own.0.params().clone())?;
-        return Ok(BoxSetting { est, frame: own.1.clone(), restrict, view: None });
+        return Ok(BoxSetting { searched: Searched::Own(own), restrict });
     }
-    let cam = &own.1.camera;
-    let turn = Turn::for_box(bbox, [cam.width(), cam.height()], params);
-    let view = kitti_view(cam, &turn)?;
+    let turn = Turn::for_box(bbox, [camera.width(), camera.height()], params);
+    let view = kitti_view(camera, &turn)?;
     let vcam = *view.view();
     let space = PoseSpace::for_camera(&vcam, KITTI_DEPTH).map_err(pipeline::Error::from)?;
     let est = est.with_params(EstimatorParams { space, ..est.params().clone() })?;
@@ -127,7 +155,7 @@ fn setting(
     })?;
     let b = [b[0].max(0.0), b[1].max(0.0), b[2].min(w - 1.0), b[3].min(h - 1.0)];
     let restrict = est.prior(&frame, b)?;
-    Ok(BoxSetting { est, frame, restrict, view: Some(turn) })
+    Ok(BoxSetting { searched: Searched::Turned(Box::new((est, frame)), turn), restrict })
 }
 
 /// A turned view of a KITTI frame: the pixel it looks towards and its
@@ -241,9 +269,14 @@ fn kitti_inner(est: &Estimator, f: &KittiFrame, params: &KittiParams) -> Result<
     let (w, h) = f.image.dimensions();
     let camera = f.calibration.camera(2, w, h).map_err(pipeline::Error::from)?;
     let space = PoseSpace::for_camera(&camera, KITTI_DEPTH).map_err(pipeline::Error::from)?;
-    let own_est = est.with_params(EstimatorParams { space, ..est.params().clone() })?;
-    let own_frame = own_est.frame_with(f.image.clone(), Some(camera))?;
-    let own = (own_est, own_frame);
+    // The frame itself is prepared only when its boxes are searched in it.
+    let own = if params.turn {
+        None
+    } else {
+        let own_est = est.with_params(EstimatorParams { space, ..est.params().clone() })?;
+        let own_frame = own_est.frame_with(f.image.clone(), Some(camera))?;
+        Some((own_est, own_frame))
+    };
     let mut out = Vec::new();
     for (i, o) in f.objects.iter().enumerate() {
         if o.kind != ObjectType::Car {
@@ -254,10 +287,10 @@ fn kitti_inner(est: &Estimator, f: &KittiFrame, params: &KittiParams) -> Result<
         };
         let truth = o.pose(&f.calibration, 2);
         let t = Instant::now();
-        let BoxSetting { est, frame, restrict, view } =
-            setting(est, &own, &f.image, o.bbox, params)?;
+        let set = setting(est, &camera, own.as_ref(), &f.image, o.bbox, params)?;
+        let (est, frame, restrict, view) = (set.est(), set.frame(), set.restrict, set.view());
         let restrict = Some(restrict);
-        let start = est.start_on(&frame, restrict)?;
+        let start = est.start_on(frame, restrict)?;
         let t0_s = t.elapsed().as_secs_f64();
         let mut runs = BTreeMap::new();
         for &run in KITTI_RUNS {
@@ -266,7 +299,7 @@ fn kitti_inner(est: &Estimator, f: &KittiFrame, params: &KittiParams) -> Result<
                 KittiRun::NoSeg => (start.pose, start.expanded, t0_s),
                 KittiRun::Joint(kind) => {
                     let r = est.joint_on(
-                        &frame,
+                        frame,
                         kind,
                         JointMethod::Alternating,
                         restrict,
@@ -301,9 +334,9 @@ fn kitti_inner(est: &Estimator, f: &KittiFrame, params: &KittiParams) -> Result<
     if params.detections > 0 {
         for d in est.detections(&f.image)?.into_iter().take(params.detections) {
             let t = Instant::now();
-            let BoxSetting { est, frame, restrict, view } =
-                setting(est, &own, &f.image, d.bbox, params)?;
-            let start = est.start_on(&frame, Some(restrict))?;
+            let set = setting(est, &camera, own.as_ref(), &f.image, d.bbox, params)?;
+            let (est, frame, restrict, view) = (set.est(), set.frame(), set.restrict, set.view());
+            let start = est.start_on(frame, Some(restrict))?;
             detections.push(KittiDetectionRecord {
                 bbox: d.bbox,
                 score: d.score,

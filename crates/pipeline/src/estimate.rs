@@ -423,14 +423,13 @@ impl Estimator {
             _ => None,
         };
         let restrict = bbox.map(|(b, _)| self.prior(&frame, b)).transpose()?;
+        // With a threshold, no car when the best box scores below it or
+        // when there is no box at all.
         let threshold = self.model.detector.as_ref().and_then(|d| d.threshold);
+        let best_score = bbox.and_then(|(_, s)| s);
         let no_car = matches!(given, Given::Nothing)
             && self.params.use_detector
-            && match (threshold, bbox) {
-                (Some(t), Some((_, Some(s)))) => s < t,
-                (Some(_), _) => self.model.detector.is_some(),
-                (None, _) => false,
-            };
+            && threshold.is_some_and(|t| best_score.is_none_or(|s| s < t));
         let t = frame.timings;
         let mut times = StageTimes {
             superpixels: t.superpixels,
