@@ -591,6 +591,13 @@ fn ig02_records(
         .map(|&(i, id)| {
             let img = root.load(id, info.get(id)).map_err(|e| e.to_string())?;
             let r = experiments::ig02_image(est, &img).map_err(|e| e.to_string())?;
+            // The true-box masks, for `peer_grabcut.py --ours-masks`.
+            if let Some(m) = &r.true_box_mask {
+                let png = image::GrayImage::from_fn(m.width(), m.height(), |x, y| {
+                    image::Luma([if m[(y * m.width() + x) as usize] { 255 } else { 0 }])
+                });
+                write_png(&out.join("ig02_true_box").join(id).join("mask.png"), &png)?;
+            }
             let shot = if i < overlays {
                 let name = format!("overlays/ig02_{id}.jpg");
                 write_jpeg(&out.join(&name), &crate::report::ig02_overlay(est, &img, &r)?, 85)?;

@@ -252,6 +252,11 @@ pub(crate) fn run(args: &InferArgs) -> Result<()> {
         eprintln!("infer: searching inside the box prior of {from} {:?}", b.map(f64::round));
     }
     eprintln!("infer: {} step(s), {} cells expanded", e.iterations, e.expanded);
+    let t = &e.times;
+    eprintln!(
+        "infer: seconds: superpixels {:.3}, unaries {:.3}, HOG {:.3}, detector {:.3}, segmentation {:.3}, pose {:.3}",
+        t.superpixels, t.unaries, t.hog, t.detection, t.segmentation, t.pose
+    );
     let seconds = start.elapsed().as_secs_f64();
     let car_pixels = e.mask.iter().filter(|&&c| c).count();
     let pose = e.pose;

@@ -132,8 +132,10 @@ pub(crate) fn kitti_overlay(
 }
 
 /// An IG02 photo: the image, the true car (red; occluded parts, void, in
-/// grey), AM Volume's segmentation (green) with its wireframe (yellow)
-/// and the detector's box (magenta).
+/// grey), AM Volume's segmentation inside the detector's box with the
+/// colour term and the pixel-level boundary (green) with its wireframe
+/// (yellow) and the box (magenta), and, on photos of one car, the same
+/// given the true box (cyan).
 pub(crate) fn ig02_overlay(
     est: &Estimator,
     img: &datasets::ig02::Ig02Image,
@@ -144,18 +146,20 @@ pub(crate) fn ig02_overlay(
     let cm = est.car_model(r.camera).map_err(e)?;
     let truth = tinted(&img.image, &img.car, RED, false).map_err(e)?;
     let truth = tinted(&truth, &img.void, [60, 60, 60], false).map_err(e)?;
-    let mut ours = tinted(&img.image, &r.volume_mask, GREEN, true).map_err(e)?;
+    let (mask, pose) = &r.detector_box;
+    let mut ours = tinted(&img.image, mask, GREEN, true).map_err(e)?;
     let thick = (w.max(h) / 400).max(1);
-    pipeline::overlay::draw_dots(
-        &mut ours,
-        &wireframe_pixels(&cm, &r.record.volume_pose, w, h),
-        YELLOW,
-        thick,
-    );
+    pipeline::overlay::draw_dots(&mut ours, &wireframe_pixels(&cm, pose, w, h), YELLOW, thick);
     if let Some(b) = r.record.detection {
         pipeline::overlay::draw_box(&mut ours, b, [255, 0, 255], 2);
     }
-    side_by_side(&[img.image.clone(), truth, ours]).map_err(e)
+    let mut panels = vec![img.image.clone(), truth, ours];
+    if let (Some(m), Some(b)) = (&r.true_box_mask, r.true_box) {
+        let mut given = tinted(&img.image, m, GREEN, true).map_err(e)?;
+        pipeline::overlay::draw_box(&mut given, b, [0, 220, 255], 2);
+        panels.push(given);
+    }
+    side_by_side(&panels).map_err(e)
 }
 
 /// A Stanford-Cars-3D crop with the wireframe at the pose No-Seg found
@@ -526,21 +530,35 @@ pub(crate) fn write(out: &Path, parts: &[Partial], ctx: &Context, start: Instant
         md += &format!(
             "## Real photos — IG02 segmentation\n\n{} photos of `{dir}` ({split:?} split), the model's default camera; \
              I/U pooled over pixels, occluded car parts void; B1 and AM inside the box prior of the detector's best box. \
-             The unaries' pixel precision = recall point for the car class: {:.1} %.\n\n\
-             | run | Bg. | Car | Mean |\n| --- | ---: | ---: | ---: |\n",
+             The unaries' pixel precision = recall point for the car class: {:.1} %.\n",
             t.images, t.unary_precision_recall_eer
         );
-        for run in experiments::IG02_RUNS {
-            if let Some(r) = t.runs.get(&run.key()) {
-                md += &format!("| {} | {:.1} | {:.1} | {:.1} |\n", run.key(), r.bg, r.car, r.mean);
+        md += &format!(
+            "\nGrabCut-comparable runs: AM Volume inside a car box with the image's own colour term, the box as a \
+             constraint and (without `_superpixels`) the pixel-level boundary; `true_box` on the photos of one car, \
+             box = the car's visible and occluded pixels (as `peer_grabcut.py --ig02` draws it; its masks are in \
+             `ig02_true_box/`, for `--ours-masks`). Boundary recall: true boundary pixels within {} px of ours. \
+             Median seconds per true-box photo (frame and inference): {}.\n\n\
+             | run | photos | Bg. | Car | Mean | boundary recall |\n| --- | ---: | ---: | ---: | ---: | ---: |\n",
+            experiments::BOUNDARY_TOLERANCE,
+            or_dash(t.true_box_seconds_median, 2)
+        );
+        let keys = experiments::IG02_RUNS.iter().map(|r| r.key());
+        for k in keys.chain(experiments::BOX_RUNS.iter().map(|k| k.to_string())) {
+            if let Some(r) = t.runs.get(&k) {
+                md += &format!(
+                    "| {k} | {} | {:.1} | {:.1} | {:.1} | {:.1} |\n",
+                    r.images, r.bg, r.car, r.mean, r.boundary_recall
+                );
             }
         }
         md += "\n";
         let shots: Vec<&String> =
             overlays.iter().filter(|f| f.starts_with("overlays/ig02_")).collect();
         if !shots.is_empty() {
-            md += "The split's first photos: image | true car (red; occluded parts, void, grey) | AM Volume's segmentation \
-                   (green), its wireframe (yellow) and the detector's box (magenta):\n\n";
+            md += "The split's first photos: image | true car (red; occluded parts, void, grey) | AM Volume inside the \
+                   detector's box (magenta) with the colour term and the pixel-level boundary (green) and its wireframe \
+                   (yellow) | the same given the true box (cyan; photos of one car):\n\n";
             for f in shots {
                 md += &format!("![{f}]({f})\n\n");
             }

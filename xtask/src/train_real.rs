@@ -496,7 +496,18 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
         .par_iter()
         .map(|im| -> Result<Prepared> {
             let e = |e: pipeline::Error| format!("{}: {e}", im.id);
-            let frame = Frame::new(im.image.clone(), &unary, &fp).map_err(e)?;
+            let mut frame = Frame::new(im.image.clone(), &unary, &fp).map_err(e)?;
+            // The colour term in the box of every car, initialised without
+            // the weights being learnt: on the box, then on the unaries'
+            // car superpixels inside it.
+            if let Some(bx) = im.full_box() {
+                let (iw, ih) = im.image.dimensions();
+                if pipeline::colour::box_splits_image(&bx, iw, ih) {
+                    let cs = pipeline::ColourStageParams { rounds: 1, ..Default::default() };
+                    let unary_only = Weights::paper([1.0, 0.0, 0.0, 0.0, 0.0]);
+                    pipeline::fit_colour_in_box(&mut frame, bx, &unary_only, &cs).map_err(e)?;
+                }
+            }
             let truth = labelling(&frame, im)?;
             let (w, h) = im.image.dimensions();
             let largest = im.cars.iter().max_by_key(|(_, v, _)| v.iter().filter(|&&x| x).count());

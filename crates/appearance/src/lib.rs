@@ -44,6 +44,7 @@
 //! ```
 
 mod boost;
+mod colour;
 mod error;
 mod features;
 mod model;
@@ -51,6 +52,7 @@ mod pixels;
 mod rng;
 mod textons;
 
+pub use colour::{colour_of, ColourModel, ColourParams, ColourSpace, Gmm};
 pub use error::{Error, Result};
 pub use model::{TrainInfo, TrainingImage, UnaryModel, UnaryParams, MODEL_VERSION};
 pub use pixels::{FILTERS, ORIENTATIONS};

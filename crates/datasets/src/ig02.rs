@@ -158,6 +158,14 @@ impl Ig02Image {
         }
         b.map(|b| b.map(|v| v as f64))
     }
+
+    /// The inclusive box of every car's visible and occluded pixels (for a
+    /// photo of one car, the box a user would draw around it; `None`
+    /// without cars).
+    pub fn full_box(&self) -> Option<[f64; 4]> {
+        let all: Vec<bool> = self.car.iter().zip(&self.void).map(|(&c, &v)| c || v).collect();
+        self.car_box(&all)
+    }
 }
 
 /// The IG02 cars folder layout.

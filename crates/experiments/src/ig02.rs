@@ -4,6 +4,14 @@
 //! AM Volume) inside the box prior of the detector's best box, with the
 //! model's default camera; and the pixel precision = recall point of the
 //! car class (the measure Graz-02 papers report), from the unaries.
+//!
+//! Beside them, the GrabCut-comparable runs ([`BOX_RUNS`]): joint
+//! inference inside a car box with the image's own colour term, the box
+//! as a constraint and the pixel-level boundary
+//! ([`pipeline::Estimator::joint_in_box`]), given the detector's box on
+//! every photo, and given the true box (the box of the car's visible and
+//! occluded pixels, as `peer_grabcut.py` draws it) on the photos of one
+//! car; with the boundary recall of each run.
 
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -45,6 +53,24 @@ pub const IG02_RUNS: &[Ig02Run] = &[
     Ig02Run::Joint(JointMethod::Alternating, ModelKind::Volume),
 ];
 
+/// The GrabCut-comparable runs, by key: joint inference (AM Volume)
+/// inside the detector's best box on every photo; and on the photos of
+/// one car, given its true box: the colour term and the box constraint
+/// alone (a Unary+Pairwise cut after the colour fit, no pose), AM Volume
+/// with superpixel boundaries, and AM Volume with the pixel-level
+/// boundary.
+pub const BOX_RUNS: &[&str] = &[
+    "detector_box/am_volume_superpixels",
+    "detector_box/am_volume",
+    "true_box/colour_up",
+    "true_box/am_volume_superpixels",
+    "true_box/am_volume",
+];
+
+/// Chessboard distance (pixels) within which a true boundary pixel counts
+/// as recalled.
+pub const BOUNDARY_TOLERANCE: u32 = 2;
+
 /// One IG02 photo's record.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Ig02Record {
@@ -61,6 +87,14 @@ pub struct Ig02Record {
     pub score_hist: Vec<[u64; 2]>,
     /// Seconds.
     pub seconds: f64,
+    /// Boundary recall counts `[hits, true boundary pixels]` per run
+    /// (every run of `seg`).
+    #[serde(default)]
+    pub boundary: BTreeMap<String, [u64; 2]>,
+    /// Seconds of the true-box run (preparing the frame and
+    /// `joint_in_box`), on photos of one car.
+    #[serde(default)]
+    pub true_box_seconds: Option<f64>,
 }
 
 /// Bins of the unaries' car probability over `[0, 1]` for the precision =
@@ -76,6 +110,12 @@ pub struct Ig02Result {
     pub volume_mask: PixelMask,
     /// The camera the photo was seen with.
     pub camera: geometry::Camera,
+    /// The true-box run's mask (photos of one car).
+    pub true_box_mask: Option<PixelMask>,
+    /// The detector-box run's mask and pose.
+    pub detector_box: (PixelMask, geometry::Pose),
+    /// The true box (photos of one car).
+    pub true_box: Option<[f64; 4]>,
 }
 
 /// The experiment on one photo.
@@ -89,8 +129,13 @@ pub fn ig02_image(est: &Estimator, img: &Ig02Image) -> Result<Ig02Result> {
 fn ig02_inner(est: &Estimator, img: &Ig02Image) -> Result<Ig02Result> {
     let t = Instant::now();
     let frame = est.frame(img.image.clone())?;
+    let frame_s = t.elapsed().as_secs_f64();
     let model = est.model();
     let mut seg = BTreeMap::new();
+    let mut boundary = BTreeMap::new();
+    let recall = |m: &PixelMask| {
+        pipeline::metrics::boundary_recall_counts(m, &img.car, Some(&img.void), BOUNDARY_TOLERANCE)
+    };
     // The detector's best box and its prior, and T⁰ in it, for the joint runs.
     let detection = est.detect(&frame.image)?.map(|(b, _)| b);
     let restrict = match detection {
@@ -113,6 +158,7 @@ fn ig02_inner(est: &Estimator, img: &Ig02Image) -> Result<Ig02Result> {
             }
         };
         let mask = frame.paint(&labels)?;
+        boundary.insert(run.key(), recall(&mask)?);
         seg.entry(run.key()).or_insert_with(IouCounts::default).add(
             &mask,
             &img.car,
@@ -134,6 +180,57 @@ fn ig02_inner(est: &Estimator, img: &Ig02Image) -> Result<Ig02Result> {
     };
     // The unaries' car probability per superpixel (`φ(car) = −|S| ln P`),
     // binned per pixel (void left out).
+    // The GrabCut-comparable runs, on copies of the frame (the colour fit
+    // changes it).
+    let mut masks: Vec<(&str, PixelMask)> = Vec::new();
+    let mut f = frame.clone();
+    let d = est.joint_in_box(
+        &mut f,
+        ModelKind::Volume,
+        JointMethod::Alternating,
+        detection.map(|b| (b, est.params().colour.detector_box)),
+        restrict,
+        Some(&start),
+    )?;
+    masks.push((BOX_RUNS[0], f.paint(&d.joint.labels)?));
+    masks.push((BOX_RUNS[1], d.mask.clone()));
+    let detector_box = (d.mask, d.joint.pose);
+    let mut true_box_mask = None;
+    let mut true_box_seconds = None;
+    if let (1, Some(b)) = (img.cars.len(), img.full_box()) {
+        let mut f = frame.clone();
+        let w = model.weights(ModelKind::Volume)?;
+        if w.colour > 0.0 {
+            pipeline::fit_colour_in_box(&mut f, b, &w, &est.params().colour)?;
+        }
+        let (x, _) = segment_given_pose(&f, None, &w.restricted(ModelKind::UnaryPairwise), None)?;
+        masks.push((BOX_RUNS[2], f.paint(&x)?));
+        let tj = Instant::now();
+        let mut f = frame.clone();
+        let prior = est.prior(&f, b)?;
+        let r = est.joint_in_box(
+            &mut f,
+            ModelKind::Volume,
+            JointMethod::Alternating,
+            Some((b, est.params().colour.given_box)),
+            Some(prior),
+            None,
+        )?;
+        true_box_seconds = Some(frame_s + tj.elapsed().as_secs_f64());
+        masks.push((BOX_RUNS[3], f.paint(&r.joint.labels)?));
+        masks.push((BOX_RUNS[4], r.mask.clone()));
+        true_box_mask = Some(r.mask);
+    }
+    for (key, m) in &masks {
+        seg.entry((*key).to_string()).or_insert_with(IouCounts::default).add(
+            m,
+            &img.car,
+            Some(&img.void),
+        );
+    }
+    for (key, m) in &masks {
+        boundary.insert((*key).to_string(), recall(m)?);
+    }
     let mut score_hist = vec![[0u64; 2]; SCORE_BINS];
     let score: Vec<usize> = frame
         .unaries
@@ -156,8 +253,17 @@ fn ig02_inner(est: &Estimator, img: &Ig02Image) -> Result<Ig02Result> {
         volume_pose,
         score_hist,
         seconds: t.elapsed().as_secs_f64(),
+        boundary,
+        true_box_seconds,
     };
-    Ok(Ig02Result { record, volume_mask, camera: frame.camera })
+    Ok(Ig02Result {
+        record,
+        volume_mask,
+        camera: frame.camera,
+        true_box_mask,
+        detector_box,
+        true_box: img.full_box().filter(|_| img.cars.len() == 1),
+    })
 }
 
 /// A row of the IG02 table.
@@ -169,6 +275,10 @@ pub struct Ig02Row {
     pub car: f64,
     /// Their mean.
     pub mean: f64,
+    /// Photos the run was scored on.
+    pub images: usize,
+    /// Boundary recall within [`BOUNDARY_TOLERANCE`] pixels (%).
+    pub boundary_recall: f64,
 }
 
 /// The IG02 table.
@@ -181,6 +291,8 @@ pub struct Ig02Table {
     /// The pixel precision = recall point of the car class from the
     /// unaries' scores (%).
     pub unary_precision_recall_eer: f64,
+    /// The median seconds of the true-box run per photo of one car.
+    pub true_box_seconds_median: Option<f64>,
 }
 
 /// The precision = recall point (%) of a score histogram `[car,
@@ -209,11 +321,17 @@ pub fn precision_recall_point(hist: &[[u64; 2]]) -> f64 {
 
 /// The table of the records.
 pub fn ig02_table(records: &[Ig02Record]) -> Ig02Table {
-    let mut counts: BTreeMap<String, IouCounts> = BTreeMap::new();
+    let mut counts: BTreeMap<String, (IouCounts, usize, [u64; 2])> = BTreeMap::new();
     let mut hist = vec![[0u64; 2]; SCORE_BINS];
     for r in records {
         for (k, c) in &r.seg {
-            counts.entry(k.clone()).or_default().merge(c);
+            let e = counts.entry(k.clone()).or_default();
+            e.0.merge(c);
+            e.1 += 1;
+            if let Some(b) = r.boundary.get(k) {
+                e.2[0] += b[0];
+                e.2[1] += b[1];
+            }
         }
         for (h, x) in hist.iter_mut().zip(&r.score_hist) {
             h[0] += x[0];
@@ -222,14 +340,17 @@ pub fn ig02_table(records: &[Ig02Record]) -> Ig02Table {
     }
     let runs = counts
         .iter()
-        .map(|(k, c)| {
+        .map(|(k, (c, n, b))| {
             let i = c.iou();
-            (k.clone(), Ig02Row { bg: i.bg, car: i.car, mean: i.mean })
+            let boundary_recall = if b[1] == 0 { 0.0 } else { 100.0 * b[0] as f64 / b[1] as f64 };
+            (k.clone(), Ig02Row { bg: i.bg, car: i.car, mean: i.mean, images: *n, boundary_recall })
         })
         .collect();
+    let secs: Vec<f64> = records.iter().filter_map(|r| r.true_box_seconds).collect();
     Ig02Table {
         images: records.len(),
         runs,
         unary_precision_recall_eer: precision_recall_point(&hist),
+        true_box_seconds_median: (!secs.is_empty()).then(|| crate::median(secs)),
     }
 }

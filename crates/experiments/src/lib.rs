@@ -60,7 +60,7 @@ mod tables;
 pub use error::{Error, Result};
 pub use ig02::{
     ig02_image, ig02_table, precision_recall_point, Ig02Record, Ig02Result, Ig02Row, Ig02Run,
-    Ig02Table, IG02_RUNS, SCORE_BINS,
+    Ig02Table, BOUNDARY_TOLERANCE, BOX_RUNS, IG02_RUNS, SCORE_BINS,
 };
 pub use kitti::{
     kitti_frame, kitti_table, kitti_timing, kitti_view, KittiCarRecord, KittiDetectionRecord,

@@ -101,7 +101,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     for s in &scenes {
         let frame = Frame::new(s.image.clone(), &unary, &fp)?;
         let labels = frame.majority(&frame.pixel_mask(s.mask.clone())?)?;
-        let w = Weights::from_array([
+        let w = Weights::paper([
             0.0,
             0.0,
             get_f("--w3", 1.0),

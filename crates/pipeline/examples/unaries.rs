@@ -89,17 +89,17 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         }
         Ok(c)
     };
-    let unary = Weights::from_array([1.0, 0.0, 0.0, 0.0, 0.0]);
+    let unary = Weights::paper([1.0, 0.0, 0.0, 0.0, 0.0]);
     let mut best = (f64::NEG_INFINITY, 0.0);
     for w2 in [0.0, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0] {
-        let car = evaluate(&ftune, tune, &Weights::from_array([1.0, w2, 0.0, 0.0, 0.0]))?.iou().car;
+        let car = evaluate(&ftune, tune, &Weights::paper([1.0, w2, 0.0, 0.0, 0.0]))?.iou().car;
         eprintln!("  w2 = {w2}: tuning car I/U {car:.1}");
         if car > best.0 {
             best = (car, w2);
         }
     }
     let u = evaluate(&fval, &val, &unary)?.iou();
-    let up = evaluate(&fval, &val, &Weights::from_array([1.0, best.1, 0.0, 0.0, 0.0]))?.iou();
+    let up = evaluate(&fval, &val, &Weights::paper([1.0, best.1, 0.0, 0.0, 0.0]))?.iou();
     // Example panels: image | P(car) heat map | Unary+Pairwise segmentation.
     if let Some(i) = args.iter().position(|a| a == "--out") {
         let dir = std::path::PathBuf::from(args.get(i + 1).ok_or("--out needs a folder")?);
@@ -109,7 +109,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             let (x, _) = segment_given_pose(
                 f,
                 None,
-                &Weights::from_array([1.0, best.1, 0.0, 0.0, 0.0]),
+                &Weights::paper([1.0, best.1, 0.0, 0.0, 0.0]),
                 None,
             )?;
             let heat = f.segmentation.paint(&p)?;

@@ -10,6 +10,12 @@
 //! | `shape` | `−f_seg(X, T)` | `M`, the primitives |
 //! | `volume_in` | `−|X ∩ π(T)|` | `|I|` |
 //! | `volume_out` | `−|Xᶜ ∩ πᶜ(T)|` | `|I|` |
+//! | `colour` | `Σ_p −ln p(z_p | x_p)`, the image's own colour mixtures | `|I|` |
+//!
+//! The colour term is not the paper's: it is GrabCut's data term, fitted
+//! on the image inside a car box ([`crate::Frame::fit_colour`]); without a
+//! fitted colour model it is 0. With one, superpixels mostly outside the
+//! box may not be car (the box as a constraint, as in GrabCut).
 //!
 //! The models are the weight patterns: Unary (`unary`), Unary+Pairwise
 //! (`+ pairwise`), Shape (`+ shape`), Volume (every term); every weight is
@@ -27,7 +33,11 @@ use crate::labels::{PixelMask, SuperpixelLabels};
 use crate::shape::CarModel3d;
 
 /// Number of joint features.
-pub const FEATURES: usize = 5;
+pub const FEATURES: usize = 6;
+
+/// The cost added to a superpixel outside the car box for being car: far
+/// above any sum of the normalised terms, so the cut never pays it.
+const OUTSIDE_BOX: f64 = 1e6;
 
 /// Which of the paper's models.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -78,6 +88,8 @@ pub struct Terms {
     pub volume_in: f64,
     /// The volume term outside: the hull's complement against the background.
     pub volume_out: f64,
+    /// The image-specific colour term (0 without a fitted colour model).
+    pub colour: f64,
 }
 
 /// The weights `w ≥ 0` of the joint features.
@@ -91,17 +103,27 @@ pub type Features = Terms;
 #[derive(Deserialize)]
 #[serde(untagged)]
 enum TermsForm {
-    Named { unary: f64, pairwise: f64, shape: f64, volume_in: f64, volume_out: f64 },
-    Array([f64; FEATURES]),
+    Named {
+        unary: f64,
+        pairwise: f64,
+        shape: f64,
+        volume_in: f64,
+        volume_out: f64,
+        #[serde(default)]
+        colour: f64,
+    },
+    Array([f64; 5]),
 }
 
 impl<'de> Deserialize<'de> for Terms {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
         Ok(match TermsForm::deserialize(d)? {
-            TermsForm::Named { unary, pairwise, shape, volume_in, volume_out } => {
-                Terms { unary, pairwise, shape, volume_in, volume_out }
+            TermsForm::Named { unary, pairwise, shape, volume_in, volume_out, colour } => {
+                Terms { unary, pairwise, shape, volume_in, volume_out, colour }
             }
-            TermsForm::Array(a) => Terms::from_array(a),
+            TermsForm::Array([unary, pairwise, shape, volume_in, volume_out]) => {
+                Terms { unary, pairwise, shape, volume_in, volume_out, colour: 0.0 }
+            }
         })
     }
 }
@@ -110,16 +132,30 @@ impl Terms {
     /// The No-Seg model: `f_det` alone, weight 1 (its argmax does not
     /// depend on the weight).
     pub const NO_SEG: Weights =
-        Terms { unary: 0.0, pairwise: 0.0, shape: 1.0, volume_in: 0.0, volume_out: 0.0 };
+        Terms { unary: 0.0, pairwise: 0.0, shape: 1.0, volume_in: 0.0, volume_out: 0.0, colour: 0.0 };
 
-    /// The terms in the order of the paper's `Ψ` (the learner's vectors).
+    /// The terms in the order of the paper's `Ψ`, then the colour term
+    /// (the learner's vectors).
     pub fn to_array(&self) -> [f64; FEATURES] {
-        [self.unary, self.pairwise, self.shape, self.volume_in, self.volume_out]
+        [self.unary, self.pairwise, self.shape, self.volume_in, self.volume_out, self.colour]
     }
 
-    /// The terms from the paper's order.
+    /// The terms from the paper's order, then the colour term.
     pub fn from_array(a: [f64; FEATURES]) -> Terms {
-        Terms { unary: a[0], pairwise: a[1], shape: a[2], volume_in: a[3], volume_out: a[4] }
+        Terms {
+            unary: a[0],
+            pairwise: a[1],
+            shape: a[2],
+            volume_in: a[3],
+            volume_out: a[4],
+            colour: a[5],
+        }
+    }
+
+    /// The paper's five terms, the colour term 0.
+    pub fn paper(a: [f64; 5]) -> Terms {
+        let [unary, pairwise, shape, volume_in, volume_out] = a;
+        Terms { unary, pairwise, shape, volume_in, volume_out, colour: 0.0 }
     }
 
     /// The terms of a learner's vector, missing entries 0.
@@ -134,6 +170,7 @@ impl Terms {
             + self.shape * o.shape
             + self.volume_in * o.volume_in
             + self.volume_out * o.volume_out
+            + self.colour * o.colour
     }
 
     /// Every term through `f`.
@@ -153,7 +190,8 @@ impl Terms {
         }
     }
 
-    /// The terms with those the model does not use set to 0.
+    /// The terms with those the model does not use set to 0 (the unary
+    /// and colour terms are every model's).
     pub fn restricted(&self, kind: ModelKind) -> Terms {
         let (p, s, v) = match kind {
             ModelKind::Unary => (false, false, false),
@@ -168,13 +206,14 @@ impl Terms {
             shape: keep(s, self.shape),
             volume_in: keep(v, self.volume_in),
             volume_out: keep(v, self.volume_out),
+            colour: self.colour,
         }
     }
 
     /// Only the pose-dependent terms (shape and volume; the others are
     /// constant in `T`).
     pub fn pose_part(&self) -> Terms {
-        Terms { unary: 0.0, pairwise: 0.0, ..*self }
+        Terms { unary: 0.0, pairwise: 0.0, colour: 0.0, ..*self }
     }
 
     /// Whether the energy depends on the pose.
@@ -186,25 +225,31 @@ impl Terms {
     /// `v_out/|I|` (with the signs of a score: larger is better).
     pub fn pose_score(scale: &Scale, shape: f64, volume_in: f64, volume_out: f64) -> Terms {
         Terms {
-            unary: 0.0,
-            pairwise: 0.0,
             shape: shape / scale.primitives,
             volume_in: volume_in / scale.pixels,
             volume_out: volume_out / scale.pixels,
+            ..Terms::default()
         }
     }
 
     /// The features one superpixel contributes with label `car`: its unary
-    /// cost, and (with the pose's terms) `−H2(i)/M` and `−|S_i ∩ π|/|I|`
-    /// when it is car, `−|S_i ∩ πᶜ|/|I|` when it is background.
+    /// and colour costs (`[bg, car]` each), and (with the pose's terms)
+    /// `−H2(i)/M` and `−|S_i ∩ π|/|I|` when it is car, `−|S_i ∩ πᶜ|/|I|`
+    /// when it is background.
     pub fn site(
         scale: &Scale,
         unary: [f64; 2],
+        colour: [f64; 2],
         terms: Option<&PoseTerms>,
         i: usize,
         car: bool,
     ) -> Terms {
-        let mut f = Terms { unary: unary[usize::from(car)] / scale.pixels, ..Terms::default() };
+        let l = usize::from(car);
+        let mut f = Terms {
+            unary: unary[l] / scale.pixels,
+            colour: colour[l] / scale.pixels,
+            ..Terms::default()
+        };
         if let Some(t) = terms {
             if car {
                 f.shape = -t.h2[i] / scale.primitives;
@@ -226,6 +271,7 @@ impl std::ops::Add for Terms {
             shape: self.shape + o.shape,
             volume_in: self.volume_in + o.volume_in,
             volume_out: self.volume_out + o.volume_out,
+            colour: self.colour + o.colour,
         }
     }
 }
@@ -302,7 +348,7 @@ pub fn features(
     let scale = scale_of(frame, terms);
     let mut psi = Features::default();
     for (i, &x) in labels.iter().enumerate() {
-        psi = psi + Features::site(&scale, frame.unaries[i], terms, i, x);
+        psi = psi + Features::site(&scale, frame.unaries[i], frame.colour_cost(i), terms, i, x);
     }
     psi.pairwise = frame
         .pairs
@@ -343,8 +389,12 @@ pub fn seg_energy(
     let scale = scale_of(frame, terms);
     let mut e = BinaryEnergy::new(frame.len());
     for i in 0..frame.len() {
-        let site = |car| w.dot(&Features::site(&scale, frame.unaries[i], terms, i, car));
+        let colour = frame.colour_cost(i);
+        let site = |car| w.dot(&Features::site(&scale, frame.unaries[i], colour, terms, i, car));
         let (mut bg, mut car) = (site(false), site(true));
+        if !frame.may_be_car(i) {
+            car += OUTSIDE_BOX;
+        }
         if let Some(x) = extra {
             bg += x[i][0];
             car += x[i][1];

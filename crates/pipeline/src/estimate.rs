@@ -13,8 +13,12 @@ use hog3d::Wireframe;
 use image::RgbImage;
 use serde::{Deserialize, Serialize};
 
+use crate::boundary::{refine_boundary, BoundaryParams, BoundaryStart};
 use crate::boxprior::{box_prior, BoxPriorParams};
-use crate::energy::{segment_given_pose, ModelKind, PoseTerms, Weights};
+use crate::colour::{
+    box_splits_image, fit_colour_from_unaries, fit_colour_in_box, BoxUse, ColourStageParams,
+};
+use crate::energy::{energy, segment_given_pose, ModelKind, PoseTerms, Weights};
 use crate::error::{invalid, Result};
 use crate::frame::{Frame, FrameParams};
 use crate::joint::{joint_from, JointMethod, JointParams, JointResult, JointStart};
@@ -123,6 +127,23 @@ pub struct EstimatorParams {
     /// detector's best box (when the model has a detector); otherwise the
     /// whole pose space.
     pub use_detector: bool,
+    /// Inside a car box (given, or the detector's), when the model's
+    /// weights give the colour term a weight: the image's own colour
+    /// model, the box as a constraint and the pixel-level boundary.
+    #[serde(default)]
+    pub colour: ColourStageParams,
+}
+
+/// Joint inference inside a car box ([`Estimator::joint_in_box`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct BoxJoint {
+    /// The alternation's result (with the colour term: its labels and
+    /// energy after the last re-fit).
+    pub joint: JointResult,
+    /// The car pixels: the boundary-refined mask, or the labels painted.
+    pub mask: PixelMask,
+    /// Whether the colour term was used.
+    pub colour: bool,
 }
 
 impl Default for EstimatorParams {
@@ -141,6 +162,7 @@ impl Default for EstimatorParams {
             space: PoseSpace::default(),
             box_prior: BoxPriorParams::default(),
             use_detector: true,
+            colour: ColourStageParams::default(),
         }
     }
 }
@@ -368,6 +390,81 @@ impl Estimator {
         joint_from(frame, &cm, &w, method, &self.params.space, restrict, &self.params.joint, start)
     }
 
+    /// [`Estimator::joint_on`] inside a car box `bbox` (the box whose
+    /// prior `restrict` is, with what it is to the colour term; or none). When the weights of `kind` give the
+    /// colour term a weight, the image's colour model is used: with
+    /// [`BoxUse::Constraint`] (and a box that leaves pixels on both sides)
+    /// it is fitted in the box ([`crate::colour::fit_colour_in_box`]) and
+    /// superpixels mostly outside the box are background; with
+    /// [`BoxUse::ColourOnly`] it is fitted on the unaries' segmentation
+    /// ([`crate::colour::fit_colour_from_unaries`]) and nothing is
+    /// forbidden. After the alternation the colour model is re-fitted on
+    /// its segmentation, the segmentation re-cut given its pose, and the
+    /// boundary refined at pixel level (from the box, or from the
+    /// segmentation with `ColourOnly`). Otherwise this is `joint_on` with
+    /// its labels painted.
+    ///
+    /// # Errors
+    /// The stages' errors.
+    pub fn joint_in_box(
+        &self,
+        frame: &mut Frame,
+        kind: ModelKind,
+        method: JointMethod,
+        bbox: Option<([f64; 4], BoxUse)>,
+        restrict: Option<PoseCell>,
+        start: Option<&JointStart>,
+    ) -> Result<BoxJoint> {
+        let w = self.model.weights(kind)?;
+        let (iw, ih) = frame.image.dimensions();
+        let use_box = bbox.map_or(BoxUse::ColourOnly, |(_, u)| u);
+        let b = match bbox {
+            Some((b, BoxUse::Constraint)) => Some(b).filter(|b| box_splits_image(b, iw, ih)),
+            Some((_, BoxUse::ColourOnly)) => {
+                Some([0.0, 0.0, f64::from(iw) - 1.0, f64::from(ih) - 1.0])
+            }
+            None => None,
+        };
+        let b = b.filter(|_| w.colour > 0.0);
+        let Some(b) = b else {
+            frame.colour = None;
+            let joint = self.joint_on(frame, kind, method, restrict, start)?;
+            let mask = frame.paint(&joint.labels)?;
+            return Ok(BoxJoint { joint, mask, colour: false });
+        };
+        let p = &self.params.colour;
+        let t = Instant::now();
+        match use_box {
+            BoxUse::Constraint => fit_colour_in_box(frame, b, &w, p)?,
+            BoxUse::ColourOnly => fit_colour_from_unaries(frame, &w, p)?,
+        }
+        let fit_s = t.elapsed().as_secs_f64();
+        let mut joint = self.joint_on(frame, kind, method, restrict, start)?;
+        let t = Instant::now();
+        let cm = self.car_model(frame.camera)?;
+        let terms = PoseTerms::new(frame, &cm, &joint.pose)?;
+        if joint.labels.iter().any(|&c| c) {
+            let mask = frame.paint(&joint.labels)?;
+            frame.fit_colour(b, Some(&mask), &p.fit)?;
+            let (x, _) = segment_given_pose(frame, Some(&terms), &w, None)?;
+            joint.energy = energy(frame, &x, Some(&terms), &w)?;
+            joint.labels = x;
+        }
+        let boundary = p.boundary.as_ref().filter(|_| frame.colour.is_some());
+        let mask = match (boundary, use_box) {
+            (Some(bp), BoxUse::Constraint) => {
+                refine_boundary(frame, &joint.labels, Some(&terms), &w, &p.fit, bp)?
+            }
+            (Some(bp), BoxUse::ColourOnly) => {
+                let bp = BoundaryParams { start: BoundaryStart::Segmentation, ..bp.clone() };
+                refine_boundary(frame, &joint.labels, Some(&terms), &w, &p.fit, &bp)?
+            }
+            (None, _) => frame.paint(&joint.labels)?,
+        };
+        joint.seconds[0] += fit_s + t.elapsed().as_secs_f64();
+        Ok(BoxJoint { joint, mask, colour: true })
+    }
+
     /// `T⁰` on a prepared frame inside `restrict`: the No-Seg search that
     /// B2 and the alternation start from.
     ///
@@ -408,7 +505,7 @@ impl Estimator {
         if let Given::Pose(p) = given {
             p.validate()?;
         }
-        let frame = self.frame_with(image.clone(), camera)?;
+        let mut frame = self.frame_with(image.clone(), camera)?;
         let cm = self.car_model(frame.camera)?;
         let t_det = Instant::now();
         let mut det_s = 0.0;
@@ -439,6 +536,7 @@ impl Estimator {
             ..StageTimes::default()
         };
         let kind = self.params.kind;
+        let mut refined = None;
         let (labels, pose, score, energy, iterations, expanded) = match given {
             Given::Pose(pose) => {
                 let ts = Instant::now();
@@ -469,13 +567,24 @@ impl Estimator {
                 (none, start.pose, None, None, 0, start.expanded)
             }
             Given::Nothing | Given::Box(_) => {
-                let r = self.joint_on(&frame, kind, self.params.method, restrict, None)?;
+                let use_box = match given {
+                    Given::Box(_) => self.params.colour.given_box,
+                    _ => self.params.colour.detector_box,
+                };
+                let b = bbox.map(|(b, _)| (b, use_box));
+                let bj =
+                    self.joint_in_box(&mut frame, kind, self.params.method, b, restrict, None)?;
+                let r = bj.joint;
                 times.segmentation = r.seconds[0];
                 times.pose = r.seconds[1];
+                refined = Some(bj.mask);
                 (r.labels, r.pose, None, Some(r.energy), r.iterations, r.expanded)
             }
         };
-        let mask = frame.paint(&labels)?;
+        let mask = match refined {
+            Some(m) => m,
+            None => frame.paint(&labels)?,
+        };
         times.total = start.elapsed().as_secs_f64();
         Ok(Estimate {
             labels,

@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use appearance::UnaryModel;
+use appearance::{ColourModel, ColourParams, UnaryModel};
 use geometry::Camera;
 use hog3d::{hog, HogParams, MatchMap};
 use image::RgbImage;
@@ -80,8 +80,35 @@ pub struct Frame {
     pub pairs: Vec<(u32, u32, f64)>,
     /// The HOG matching map `H`.
     pub map: MatchMap,
+    /// The image's own colour model inside a car box, when one was fitted
+    /// ([`Frame::fit_colour`]): the colour term and the box constraint.
+    pub colour: Option<FrameColour>,
     /// Timings.
     pub timings: FrameTimings,
+}
+
+/// A colour model fitted on a frame's image inside a car box, and what the
+/// energy reads from it.
+#[derive(Clone, Debug)]
+pub struct FrameColour {
+    /// The box `[x0, y0, x1, y1]` (pixels, inclusive), clamped to the image.
+    pub bbox: [f64; 4],
+    /// The mixtures.
+    pub model: ColourModel,
+    /// `[−ln p(z|bg), −ln p(z|car)]` per pixel (row-major), the smaller
+    /// subtracted; `[0, 0]` in superpixels that may not be car.
+    pub pixel: Vec<[f32; 2]>,
+    /// Their sums over each superpixel.
+    pub costs: Vec<[f64; 2]>,
+    /// Whether a superpixel may be car: at least half its pixels inside
+    /// the box.
+    pub allowed: Vec<bool>,
+}
+
+/// Whether pixel `(x, y)` is inside an inclusive box.
+pub fn in_box(b: &[f64; 4], x: u32, y: u32) -> bool {
+    let (x, y) = (f64::from(x), f64::from(y));
+    x >= b[0] && x <= b[2] && y >= b[1] && y <= b[3]
 }
 
 impl Frame {
@@ -147,8 +174,83 @@ impl Frame {
             unaries,
             pairs,
             map,
+            colour: None,
             timings: FrameTimings { superpixels, unaries: unaries_s, hog: hog_s },
         })
+    }
+
+    /// Fits the image's colour model for a car box: the car's mixture on
+    /// the pixels inside the box (all of them, or those of `car` when a
+    /// segmentation is given, as in GrabCut's later iterations), the
+    /// background's on the others. Replaces any earlier fit.
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] for a box that is not finite or
+    /// is inverted, or that leaves no pixel inside or outside it; a mask
+    /// of another size; the mixtures' errors.
+    pub fn fit_colour(
+        &mut self,
+        bbox: [f64; 4],
+        car: Option<&PixelMask>,
+        params: &ColourParams,
+    ) -> Result<()> {
+        let (w, h) = self.image.dimensions();
+        if bbox.iter().any(|v| !v.is_finite()) || bbox[2] < bbox[0] || bbox[3] < bbox[1] {
+            return Err(invalid("car box", format!("{bbox:?} (finite, x0 ≤ x1, y0 ≤ y1)")));
+        }
+        let b = [
+            bbox[0].max(0.0),
+            bbox[1].max(0.0),
+            bbox[2].min(f64::from(w) - 1.0),
+            bbox[3].min(f64::from(h) - 1.0),
+        ];
+        if let Some(m) = car {
+            if (m.width(), m.height()) != (w, h) {
+                return Err(invalid(
+                    "mask",
+                    format!("{}×{} for a {w}×{h} image", m.width(), m.height()),
+                ));
+            }
+        }
+        let inside: Vec<bool> = (0..h).flat_map(|y| (0..w).map(move |x| in_box(&b, x, y))).collect();
+        let fg: Vec<bool> = match car {
+            Some(m) => inside.iter().zip(m.iter()).map(|(&i, &c)| i && c).collect(),
+            None => inside.clone(),
+        };
+        let model = ColourModel::fit(&self.image, &fg, None, params)
+            .map_err(|e| invalid("car box", format!("{bbox:?}: {e}")))?;
+        let n = self.len();
+        let labels = self.segmentation.labels();
+        let mut in_count = vec![0u32; n];
+        for (&l, &i) in labels.iter().zip(&inside) {
+            in_count[l as usize] += u32::from(i);
+        }
+        let allowed: Vec<bool> =
+            in_count.iter().zip(&self.graph.area).map(|(&i, &a)| 2 * i >= a).collect();
+        // The costs of pixels in superpixels that may be car (the others
+        // are background in every labelling the cut considers, so their
+        // colour costs are a constant; they are left at 0).
+        let needed: Vec<bool> = labels.iter().map(|&l| allowed[l as usize]).collect();
+        let pixel = model.costs_within(&self.image, Some(&needed))?;
+        let mut costs = vec![[0.0f64; 2]; n];
+        for (&l, c) in labels.iter().zip(&pixel) {
+            let s = &mut costs[l as usize];
+            s[0] += f64::from(c[0]);
+            s[1] += f64::from(c[1]);
+        }
+        self.colour = Some(FrameColour { bbox: b, model, pixel, costs, allowed });
+        Ok(())
+    }
+
+    /// The colour costs `[bg, car]` of superpixel `i` (0 without a fitted
+    /// colour model).
+    pub fn colour_cost(&self, i: usize) -> [f64; 2] {
+        self.colour.as_ref().map_or([0.0; 2], |c| c.costs[i])
+    }
+
+    /// Whether superpixel `i` may be car (always, without a car box).
+    pub fn may_be_car(&self, i: usize) -> bool {
+        self.colour.as_ref().is_none_or(|c| c.allowed[i])
     }
 
     /// Number of superpixels.

@@ -36,7 +36,9 @@
 /// the `xtask` commands) can name their types through one dependency.
 pub use {appearance, detector, geometry, glam, hog3d, ssvm_learn, superpixel, volume_bounds};
 
+pub mod boundary;
 mod boxprior;
+pub mod colour;
 pub mod energy;
 mod error;
 mod estimate;
@@ -54,8 +56,12 @@ mod turn;
 pub use boxprior::{box_prior, model_box, BoxPriorParams};
 pub use energy::{segment_given_pose, ModelKind, PoseTerms, Weights};
 pub use error::{Error, Result};
-pub use estimate::{CarModels, Estimate, Estimator, EstimatorParams, Given, Model, StageTimes};
-pub use frame::{pairwise, superpixels, train_unaries, Frame, FrameParams, FrameTimings};
+pub use estimate::{BoxJoint, CarModels, Estimate, Estimator, EstimatorParams, Given, Model, StageTimes};
+pub use frame::{
+    in_box, pairwise, superpixels, train_unaries, Frame, FrameColour, FrameParams, FrameTimings,
+};
+pub use boundary::{refine_boundary, BoundaryParams, BoundaryStart};
+pub use colour::{fit_colour_from_unaries, fit_colour_in_box, BoxUse, ColourStageParams};
 pub use joint::{
     joint, joint_from, no_seg_start, JointMethod, JointParams, JointResult, JointStart, Step,
 };

@@ -5,6 +5,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::labels::PixelMask;
+
 /// Intersection and union pixel counts of both classes, summed over a
 /// dataset (the VOC measure: I/U of the sums, not the mean of per-image
 /// ratios).
@@ -146,6 +148,49 @@ pub fn oriented_accuracy(results: &[(f64, f64)]) -> f64 {
 /// The 8-way azimuth class of an azimuth: the nearest of 0°, 45°, …, 315°.
 pub fn azimuth8(a: f64) -> usize {
     ((a.to_degrees() / 45.0).round() as i64).rem_euclid(8) as usize
+}
+
+/// Boundary recall counts `[hits, boundary pixels]`: the true car
+/// boundary's pixels (a car pixel with a 4-neighbour of background, or
+/// the reverse; void pixels left out) that lie within chessboard distance
+/// `tolerance` of the predicted mask's boundary.
+///
+/// # Errors
+/// [`crate::Error::InvalidParameter`] when the masks differ in size.
+pub fn boundary_recall_counts(
+    predicted: &PixelMask,
+    truth: &[bool],
+    void: Option<&[bool]>,
+    tolerance: u32,
+) -> crate::Result<[u64; 2]> {
+    let (w, h) = (predicted.width() as usize, predicted.height() as usize);
+    if truth.len() != w * h || void.is_some_and(|v| v.len() != w * h) {
+        return Err(crate::error::invalid(
+            "boundary recall",
+            format!("truth of {} pixels for a {w}×{h} mask", truth.len()),
+        ));
+    }
+    let near = crate::boundary::boundary_band(predicted, tolerance);
+    let mut counts = [0u64; 2];
+    for y in 0..h {
+        for x in 0..w {
+            let p = y * w + x;
+            if void.is_some_and(|v| v[p]) {
+                continue;
+            }
+            let l = truth[p];
+            let other = |q: usize| truth[q] != l && !void.is_some_and(|v| v[q]);
+            let edge = (x + 1 < w && other(p + 1))
+                || (x > 0 && other(p - 1))
+                || (y + 1 < h && other(p + w))
+                || (y > 0 && other(p - w));
+            if edge {
+                counts[1] += 1;
+                counts[0] += u64::from(near[p]);
+            }
+        }
+    }
+    Ok(counts)
 }
 
 #[cfg(test)]

@@ -361,3 +361,129 @@ fn a_prior_shift_moves_the_log_odds_of_every_superpixel() {
     let i = p.iter().position(|&a| a > 1e-6 && a < 1.0 - 1e-6).unwrap();
     assert!((logit(r[i]) - logit(p[i]) + 2.0).abs() < 1e-5);
 }
+
+mod colour {
+    use appearance::{ColourModel, ColourParams, ColourSpace, Error, Gmm};
+    use image::{Rgb, RgbImage};
+
+    fn noise(seed: u64) -> impl FnMut() -> f64 {
+        let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+        move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// With one component the mixture is the samples' Gaussian: its log
+    /// density is the closed form with the sample mean and covariance
+    /// (plus the variance floor on the diagonal).
+    #[test]
+    fn one_component_is_the_sample_gaussian() {
+        let mut r = noise(3);
+        let z: Vec<[f64; 3]> = (0..500)
+            .map(|_| {
+                let (a, b, c) = (r(), r(), r());
+                [100.0 + 30.0 * a, 50.0 + 10.0 * a + 20.0 * b, 20.0 + 5.0 * c]
+            })
+            .collect();
+        let p = ColourParams { components: 1, min_variance: 0.5, ..ColourParams::default() };
+        let g = Gmm::fit(&z, &p).unwrap();
+        assert_eq!(g.len(), 1);
+        let n = z.len() as f64;
+        let m: [f64; 3] = std::array::from_fn(|a| z.iter().map(|x| x[a]).sum::<f64>() / n);
+        let c: [[f64; 3]; 3] = std::array::from_fn(|a| {
+            std::array::from_fn(|b| {
+                z.iter().map(|x| (x[a] - m[a]) * (x[b] - m[b])).sum::<f64>() / n
+                    + if a == b { 0.5 } else { 0.0 }
+            })
+        });
+        // Inverse and determinant by cofactors.
+        let det = c[0][0] * (c[1][1] * c[2][2] - c[1][2] * c[2][1])
+            - c[0][1] * (c[1][0] * c[2][2] - c[1][2] * c[2][0])
+            + c[0][2] * (c[1][0] * c[2][1] - c[1][1] * c[2][0]);
+        let cof = |i: usize, j: usize| {
+            let rows: Vec<usize> = (0..3).filter(|&k| k != j).collect();
+            let cols: Vec<usize> = (0..3).filter(|&k| k != i).collect();
+            let s = if (i + j) % 2 == 0 { 1.0 } else { -1.0 };
+            s * (c[rows[0]][cols[0]] * c[rows[1]][cols[1]]
+                - c[rows[0]][cols[1]] * c[rows[1]][cols[0]])
+        };
+        for q in [[110.0, 60.0, 22.0], [90.0, 40.0, 30.0], [150.0, 80.0, 10.0]] {
+            let d: [f64; 3] = std::array::from_fn(|a| q[a] - m[a]);
+            let mut maha = 0.0;
+            for i in 0..3 {
+                for j in 0..3 {
+                    maha += d[i] * cof(i, j) / det * d[j];
+                }
+            }
+            let want = -0.5 * maha - 0.5 * det.ln() - 1.5 * (2.0 * std::f64::consts::PI).ln();
+            let got = g.log_likelihood(q);
+            assert!((got - want).abs() < 1e-9 * (1.0 + want.abs()), "{got} vs {want}");
+        }
+    }
+
+    /// Two well-separated clusters: each sample is more likely under the
+    /// mixture than the midpoint between the clusters, and a two-part
+    /// image's costs point each pixel to its side.
+    #[test]
+    fn mixtures_separate_two_clusters_and_costs_point_to_the_right_side() {
+        let mut r = noise(9);
+        let z: Vec<[f64; 3]> = (0..400)
+            .map(|k| {
+                let c = if k % 2 == 0 { 40.0 } else { 200.0 };
+                [c + 8.0 * r(), c + 8.0 * r(), 120.0 + 8.0 * r()]
+            })
+            .collect();
+        let g = Gmm::fit(&z, &ColourParams { components: 2, ..ColourParams::default() }).unwrap();
+        let mid = g.log_likelihood([124.0, 124.0, 124.0]);
+        assert!(g.log_likelihood([44.0, 44.0, 124.0]) > mid + 50.0);
+        assert!(g.log_likelihood([204.0, 204.0, 124.0]) > mid + 50.0);
+        for space in [ColourSpace::Rgb, ColourSpace::Lab] {
+            let img = RgbImage::from_fn(30, 20, |x, y| {
+                let n = ((x * 7 + y * 3) % 9) as u8;
+                if x < 12 {
+                    Rgb([200 + n, 30, 40 + n])
+                } else {
+                    Rgb([30 + n, 90, 200])
+                }
+            });
+            let car: Vec<bool> = (0..600).map(|i| i % 30 < 12).collect();
+            let p = ColourParams { space, ..ColourParams::default() };
+            let m = ColourModel::fit(&img, &car, None, &p).unwrap();
+            let costs = m.costs(&img).unwrap();
+            for (i, c) in costs.iter().enumerate() {
+                assert!(c[0].min(c[1]) == 0.0 && c[0].is_finite() && c[1].is_finite());
+                assert_eq!(c[1] == 0.0, car[i], "pixel {i}: {c:?} ({space:?})");
+            }
+        }
+    }
+
+    #[test]
+    fn bad_colour_inputs_are_typed_errors() {
+        let p = ColourParams::default();
+        assert!(matches!(Gmm::fit(&[], &p), Err(Error::InvalidParameter { .. })));
+        assert!(matches!(
+            Gmm::fit(&[[1.0, f64::NAN, 0.0]], &p),
+            Err(Error::InvalidParameter { .. })
+        ));
+        let bad = ColourParams { components: 0, ..p.clone() };
+        assert!(Gmm::fit(&[[1.0, 2.0, 3.0]], &bad).is_err());
+        let bad = ColourParams { min_variance: f64::NAN, ..p.clone() };
+        assert!(Gmm::fit(&[[1.0, 2.0, 3.0]], &bad).is_err());
+        let img = RgbImage::new(4, 4);
+        assert!(matches!(
+            ColourModel::fit(&img, &[true; 15], None, &p),
+            Err(Error::SizeMismatch { .. })
+        ));
+        // No background pixel.
+        assert!(matches!(
+            ColourModel::fit(&img, &[true; 16], None, &p),
+            Err(Error::InvalidParameter { .. })
+        ));
+        // A flat colour still gives a proper (finite) model.
+        let m = ColourModel::fit(&img, &[[true; 8], [false; 8]].concat(), None, &p).unwrap();
+        assert!(m.costs(&img).unwrap().iter().all(|c| c[0].is_finite() && c[1].is_finite()));
+    }
+}

@@ -47,7 +47,7 @@ fn model(train: &synth::Scene, wireframe: Wireframe) -> Model {
     };
     let up = UnaryParams { rounds: 10, holdout_fraction: 0.0, ..UnaryParams::default() };
     let unary = UnaryModel::train(&[t], &up).unwrap().0;
-    let w = |a| Weights::from_array(a);
+    let w = |a| Weights::paper(a);
     Model {
         frame: FrameParams::default(),
         unary,

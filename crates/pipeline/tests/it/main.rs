@@ -20,6 +20,7 @@ use superpixel::{RegionGraph, Segmentation};
 use synth::{CarParams, SceneOverrides, SceneParams};
 
 mod boxes;
+mod colour;
 
 struct Rng(u64);
 impl Rng {
@@ -50,6 +51,7 @@ fn tiny_frame(r: &mut Rng) -> Frame {
         graph,
         unaries,
         image: img,
+        colour: None,
         timings: FrameTimings::default(),
     }
 }
@@ -67,6 +69,11 @@ fn the_loss_augmented_oracle_is_the_brute_force_argmin() {
             primitives: 10,
         };
         let terms = PoseTerms { outside: terms.inside.iter().map(|&i| 144 - i).collect(), ..terms };
+        let mut frame = frame;
+        // Every third round with the colour term and the box constraint.
+        if round % 3 == 2 {
+            frame.fit_colour([6.0, 5.0, 37.0, 28.0], None, &Default::default()).unwrap();
+        }
         let x = SegExample { frame, terms: Some(terms) };
         let kind =
             [ModelKind::Unary, ModelKind::UnaryPairwise, ModelKind::Shape, ModelKind::Volume]
@@ -80,9 +87,12 @@ fn the_loss_augmented_oracle_is_the_brute_force_argmin() {
             model.joint_feature(&x, y, &mut psi).unwrap();
             psi.iter().zip(&w).map(|(p, w)| p * w).sum::<f64>() - model.loss(&truth, y)
         };
+        // Brute force over the labellings the box allows.
         let best = (0..1u32 << 12)
+            .filter(|m| (0..12).all(|i| m >> i & 1 == 0 || x.frame.may_be_car(i)))
             .map(|m| value(&Labelling::new(&x.frame, (0..12).map(|i| m >> i & 1 == 1).collect())))
             .fold(f64::INFINITY, f64::min);
+        assert!((0..12).all(|i| !got.labels[i] || x.frame.may_be_car(i)));
         assert!(
             (value(&got) - best).abs() < 1e-9,
             "round {round} ({kind:?}): oracle {} vs brute force {best}",
@@ -96,7 +106,7 @@ fn the_loss_augmented_oracle_is_the_brute_force_argmin() {
 fn the_graph_cut_energy_equals_the_feature_energy() {
     let mut r = Rng(5);
     let frame = tiny_frame(&mut r);
-    let w = Weights::from_array([1.0, 2.0, 0.0, 0.0, 0.0]);
+    let w = Weights::paper([1.0, 2.0, 0.0, 0.0, 0.0]);
     let (x, e) = segment_given_pose(&frame, None, &w, None).unwrap();
     assert!((energy(&frame, &x, None, &w).unwrap() - e).abs() < 1e-9);
     // Every other labelling costs at least as much.
@@ -108,7 +118,7 @@ fn the_graph_cut_energy_equals_the_feature_energy() {
     assert!(segment_given_pose(
         &frame,
         None,
-        &Weights::from_array([1.0, -1.0, 0.0, 0.0, 0.0]),
+        &Weights::paper([1.0, -1.0, 0.0, 0.0, 0.0]),
         None
     )
     .is_err());
@@ -189,7 +199,7 @@ fn segmentation_given_the_true_pose_beats_the_unaries() {
         let (x, _, scene) = example(seed);
         let (frame, terms) = (&x.frame, x.terms.as_ref().unwrap());
         let (xu, _) =
-            segment_given_pose(frame, None, &Weights::from_array([1.0, 0.0, 0.0, 0.0, 0.0]), None)
+            segment_given_pose(frame, None, &Weights::paper([1.0, 0.0, 0.0, 0.0, 0.0]), None)
                 .unwrap();
         let (xv, _) = segment_given_pose(frame, Some(terms), &w, None).unwrap();
         u.add(&frame.paint(&xu).unwrap(), &scene.mask, None);
@@ -219,8 +229,8 @@ fn branch_and_bound_equals_exhaustive_search_on_a_coarse_grid() {
     let space = coarse_space();
     let labels = frame.majority(&frame.pixel_mask(scene.mask.clone()).unwrap()).unwrap();
     for w in [
-        Weights::from_array([0.0, 0.0, 1.0, 0.0, 0.0]),
-        Weights::from_array([0.0, 0.0, 1.0, 3.0, 3.0]),
+        Weights::paper([0.0, 0.0, 1.0, 0.0, 0.0]),
+        Weights::paper([0.0, 0.0, 1.0, 3.0, 3.0]),
     ] {
         for seg in [None, Some(&labels)] {
             let pp = PoseParams {
@@ -266,7 +276,7 @@ fn branch_and_bound_equals_exhaustive_search_on_a_coarse_grid() {
 fn alternating_minimisation_never_raises_the_energy() {
     let (scene, frame, model) = own_car_scene(9, (160, 120));
     let space = coarse_space();
-    let w = Weights::from_array([1.0, 1.0, 0.5, 3.0, 3.0]);
+    let w = Weights::paper([1.0, 1.0, 0.5, 3.0, 3.0]);
     let params = JointParams {
         max_iterations: 4,
         pose: PoseParams { max_expansions: Some(400), batch: 4, ..PoseParams::default() },
@@ -356,7 +366,7 @@ fn sector_search_refines_without_losing_score() {
     let (scene, frame, model) = own_car_scene(41, (160, 120));
     let space = coarse_space();
     let labels = frame.majority(&frame.pixel_mask(scene.mask.clone()).unwrap()).unwrap();
-    let w = Weights::from_array([0.0, 0.0, 1.0, 3.0, 3.0]);
+    let w = Weights::paper([0.0, 0.0, 1.0, 3.0, 3.0]);
     let pp = PoseParams { max_expansions: Some(2000), batch: 1, ..PoseParams::default() };
     let obj = PoseObjective::new(&frame, &model, &w, Some(&labels), &pp).unwrap();
     let rp = RefineParams { sectors: 4, rounds: 3 };
@@ -423,7 +433,7 @@ fn pose_given_the_true_mask_finds_the_rendered_azimuth() {
     let space = PoseSpace::default();
     let leaf = space.resolution()[Dim::Azimuth as usize];
     let leaves = (space.root().get(Dim::Azimuth).width() / leaf).round() as i64;
-    let w = Weights::from_array([0.0, 0.0, 1.0, 4.0, 4.0]);
+    let w = Weights::paper([0.0, 0.0, 1.0, 4.0, 4.0]);
     let pp = PoseParams { refine: Some(RefineParams::default()), ..PoseParams::default() };
     let (mut hits, mut depth_err) = (0, [0.0; 2]);
     for s in &scenes {

@@ -1,0 +1,410 @@
+//! Pixel-accurate boundaries: the superpixel segmentation relabelled at
+//! pixel level in a band around its boundary, by a contrast-sensitive
+//! 8-connected graph cut (GrabCut's pairwise term) on the same energy's
+//! terms, read per pixel.
+//!
+//! Per pixel `p` of superpixel `i`, label `l`, in units of the normalised
+//! energy times `|I|`:
+//!
+//! - unary: `w_u · φ_i(l) / |S_i|` (the superpixel's cost, shared evenly);
+//! - colour: `w_c · (−ln p(z_p | l))`, the pixel's own;
+//! - shape: car costs `−w_s · H2(i) · |I| / (M · |S_i|)`;
+//! - volume: car costs `−w_in` inside the projected hull, background costs
+//!   `−w_out` outside it (the pixel's own);
+//! - pairwise: `λ · exp(−β‖z_p − z_q‖²) / dist(p, q)` for the 8 neighbours,
+//!   `β = 1 / (2⟨‖z_p − z_q‖²⟩)` over the image (RGB), and `λ =
+//!   contrast · w_c` (\[DESIGN\]: GrabCut's ratio of its pairwise weight
+//!   to its colour term's, 50 : 1, since the SSVM learns `w_c` on
+//!   superpixels and has no pixel-level pairwise weight to learn).
+//!
+//! Pixels outside the car box are background; pixels farther than `band`
+//! from the superpixel boundary keep their superpixel's label. The cut is
+//! exact on the band given those, so the refined mask's pixel energy is
+//! never above the superpixel mask's (tested). Between cuts the colour
+//! mixtures are re-fitted on the refined mask (GrabCut's EM).
+
+use appearance::{ColourModel, ColourParams};
+use crf_core::BinaryEnergy;
+use serde::{Deserialize, Serialize};
+
+use crate::energy::{PoseTerms, Weights};
+use crate::error::{invalid, Result};
+use crate::frame::{in_box, Frame};
+use crate::labels::{PixelMask, SuperpixelLabels};
+
+/// Where the pixel-level cuts start.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundaryStart {
+    /// As GrabCut: the box is car and the colour mixtures are re-fitted on
+    /// it; every pixel inside the box is free (the superpixel
+    /// segmentation's pose terms and unaries stay in the energy).
+    Box,
+    /// From the superpixel segmentation and the frame's colour model; only
+    /// the pixels within `band` of its boundary are free.
+    Segmentation,
+}
+
+/// How the boundary is refined.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BoundaryParams {
+    /// Where the cuts start.
+    pub start: BoundaryStart,
+    /// With [`BoundaryStart::Segmentation`], pixels within this chessboard
+    /// distance of the superpixel boundary are relabelled.
+    pub band: u32,
+    /// GrabCut's pairwise weight relative to the colour term's (its 50).
+    pub contrast: f64,
+    /// Graph cuts, the colour mixtures re-fitted on each one's result
+    /// before the next (GrabCut's EM).
+    pub rounds: usize,
+    /// The weight of the superpixel model's terms (unary, shape, volume)
+    /// against the colour term at pixel level (\[DESIGN\]: 0.5, chosen on
+    /// IG02 validation among 0, 0.3, 0.5 and 1; docs/experiments.md).
+    pub model_weight: f64,
+}
+
+impl Default for BoundaryParams {
+    fn default() -> Self {
+        BoundaryParams {
+            start: BoundaryStart::Box,
+            band: 8,
+            contrast: 50.0,
+            rounds: 4,
+            model_weight: 0.5,
+        }
+    }
+}
+
+/// The per-pixel energy of a frame's labelling problem (see the module's
+/// documentation).
+#[derive(Clone, Debug)]
+pub struct PixelEnergy {
+    width: u32,
+    height: u32,
+    /// `[bg, car]` per pixel, without the colour term.
+    base: Vec<[f64; 2]>,
+    /// The colour term's `[bg, car]` per pixel, weighted.
+    colour: Vec<[f64; 2]>,
+    /// Inside the car box.
+    inside: Vec<bool>,
+    /// `λ · exp(−β‖Δz‖²) / dist` to the right, down, down-right and
+    /// down-left neighbours (0 off the image).
+    edges: Vec<[f64; 4]>,
+}
+
+/// The forward half of the 8-neighbourhood: right, down, down-right,
+/// down-left.
+const FORWARD: [(i64, i64); 4] = [(1, 0), (0, 1), (1, 1), (-1, 1)];
+
+impl PixelEnergy {
+    /// The pixel energy of a frame with a fitted colour model, the pose's
+    /// terms (or none) and the weights.
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] without a fitted colour model,
+    /// for a negative contrast or invalid weights.
+    pub fn new(
+        frame: &Frame,
+        terms: Option<&PoseTerms>,
+        w: &Weights,
+        params: &BoundaryParams,
+    ) -> Result<PixelEnergy> {
+        w.validate()?;
+        if !(params.contrast.is_finite() && params.contrast >= 0.0) {
+            return Err(invalid("boundary contrast", format!("{} (finite, ≥ 0)", params.contrast)));
+        }
+        if !(params.model_weight.is_finite() && params.model_weight >= 0.0) {
+            return Err(invalid(
+                "boundary model_weight",
+                format!("{} (finite, ≥ 0)", params.model_weight),
+            ));
+        }
+        let colour = frame
+            .colour
+            .as_ref()
+            .ok_or_else(|| invalid("frame", "no colour model fitted (refinement needs a box)"))?;
+        let (width, height) = frame.image.dimensions();
+        let n = frame.pixels() as f64;
+        let labels = frame.segmentation.labels();
+        let area = &frame.graph.area;
+        let primitives = terms.map_or(1.0, |t| t.primitives.max(1) as f64);
+        let base: Vec<[f64; 2]> = labels
+            .iter()
+            .enumerate()
+            .map(|(p, &l)| {
+                let i = l as usize;
+                let a = f64::from(area[i].max(1));
+                let u = frame.unaries[i];
+                let mut e = [w.unary * u[0] / a, w.unary * u[1] / a];
+                if let Some(t) = terms {
+                    e[1] -= w.shape * t.h2[i] * n / (primitives * a);
+                    if t.hull[p] {
+                        e[1] -= w.volume_in;
+                    } else {
+                        e[0] -= w.volume_out;
+                    }
+                }
+                e
+            })
+            .collect();
+        let colour_costs = colour
+            .pixel
+            .iter()
+            .map(|c| [w.colour * f64::from(c[0]), w.colour * f64::from(c[1])])
+            .collect();
+        let inside = (0..height)
+            .flat_map(|y| (0..width).map(move |x| (x, y)))
+            .map(|(x, y)| in_box(&colour.bbox, x, y))
+            .collect();
+        let k = params.model_weight;
+        let base = base.into_iter().map(|e| [k * e[0], k * e[1]]).collect();
+        let edges = contrast_edges(&frame.image, params.contrast * w.colour);
+        Ok(PixelEnergy { width, height, base, colour: colour_costs, inside, edges })
+    }
+
+    /// Replaces the colour term by that of another colour model.
+    ///
+    /// # Errors
+    /// The model's errors.
+    fn set_colour(&mut self, image: &image::RgbImage, model: &ColourModel, w: f64) -> Result<()> {
+        self.colour = model
+            .costs_within(image, Some(&self.inside))?
+            .iter()
+            .map(|c| [w * f64::from(c[0]), w * f64::from(c[1])])
+            .collect();
+        Ok(())
+    }
+
+    /// The energy of a pixel labelling (car pixels outside the box are
+    /// infinite).
+    pub fn energy(&self, mask: &[bool]) -> f64 {
+        let w = self.width as i64;
+        let mut e = 0.0;
+        for (p, &l) in mask.iter().enumerate() {
+            if l && !self.inside[p] {
+                return f64::INFINITY;
+            }
+            let k = usize::from(l);
+            e += self.base[p][k] + self.colour[p][k];
+            let (x, y) = ((p as i64) % w, (p as i64) / w);
+            for (d, &(dx, dy)) in FORWARD.iter().enumerate() {
+                if let Some(q) = self.neighbour(x + dx, y + dy) {
+                    if mask[q] != l {
+                        e += self.edges[p][d];
+                    }
+                }
+            }
+        }
+        e
+    }
+
+    fn neighbour(&self, x: i64, y: i64) -> Option<usize> {
+        (x >= 0 && y >= 0 && x < i64::from(self.width) && y < i64::from(self.height))
+            .then(|| (y * i64::from(self.width) + x) as usize)
+    }
+
+    /// The exact minimiser over the pixels where `free` is true (inside
+    /// the box), the others fixed at `mask`'s labels (outside the box:
+    /// background).
+    ///
+    /// # Errors
+    /// The graph cut's errors (a non-finite term).
+    pub fn cut(&self, mask: &[bool], free: &[bool]) -> Result<Vec<bool>> {
+        let n = mask.len();
+        let mut fixed: Vec<bool> = mask.iter().zip(&self.inside).map(|(&m, &i)| m && i).collect();
+        let mut index = vec![u32::MAX; n];
+        let mut vars = Vec::new();
+        for p in 0..n {
+            if free[p] && self.inside[p] {
+                index[p] = vars.len() as u32;
+                vars.push(p);
+            }
+        }
+        let mut e = BinaryEnergy::new(vars.len());
+        for (v, &p) in vars.iter().enumerate() {
+            e.add_unary(v, self.base[p][0] + self.colour[p][0], self.base[p][1] + self.colour[p][1])?;
+        }
+        let w = self.width as i64;
+        for p in 0..n {
+            let (x, y) = ((p as i64) % w, (p as i64) / w);
+            for (d, &(dx, dy)) in FORWARD.iter().enumerate() {
+                let Some(q) = self.neighbour(x + dx, y + dy) else { continue };
+                let c = self.edges[p][d];
+                match (index[p], index[q]) {
+                    (u32::MAX, u32::MAX) => {}
+                    (u32::MAX, b) => add_to_free(&mut e, b as usize, fixed[p], c)?,
+                    (a, u32::MAX) => add_to_free(&mut e, a as usize, fixed[q], c)?,
+                    (a, b) => e.add_potts(a as usize, b as usize, c)?,
+                }
+            }
+        }
+        let mut g = maxflow::Graph::<f64>::new();
+        let min = e.minimize(&mut g)?;
+        for (v, &p) in vars.iter().enumerate() {
+            fixed[p] = min.labeling.get(v);
+        }
+        Ok(fixed)
+    }
+}
+
+/// A cut edge to a fixed neighbour of label `other`: the free pixel pays
+/// `c` for the other label.
+fn add_to_free(e: &mut BinaryEnergy, v: usize, other: bool, c: f64) -> Result<()> {
+    if other {
+        e.add_unary(v, c, 0.0)?;
+    } else {
+        e.add_unary(v, 0.0, c)?;
+    }
+    Ok(())
+}
+
+/// `λ · exp(−β‖Δz‖²) / dist` to each forward neighbour, `β` from the
+/// image's mean squared neighbour difference (RGB, 0–255).
+fn contrast_edges(image: &image::RgbImage, lambda: f64) -> Vec<[f64; 4]> {
+    let (w, h) = (i64::from(image.width()), i64::from(image.height()));
+    let px = |x: i64, y: i64| image.get_pixel(x as u32, y as u32).0.map(f64::from);
+    let d2 = |a: [f64; 3], b: [f64; 3]| {
+        (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)
+    };
+    let (mut sum, mut count) = (0.0, 0u64);
+    let mut raw = vec![[f64::NAN; 4]; (w * h) as usize];
+    for y in 0..h {
+        for x in 0..w {
+            let a = px(x, y);
+            for (d, &(dx, dy)) in FORWARD.iter().enumerate() {
+                let (qx, qy) = (x + dx, y + dy);
+                if qx >= 0 && qy >= 0 && qx < w && qy < h {
+                    let v = d2(a, px(qx, qy));
+                    raw[(y * w + x) as usize][d] = v;
+                    sum += v;
+                    count += 1;
+                }
+            }
+        }
+    }
+    let mean = if count == 0 { 0.0 } else { sum / count as f64 };
+    let beta = if mean > 0.0 { 0.5 / mean } else { 0.0 };
+    raw.iter()
+        .map(|r| {
+            std::array::from_fn(|d| {
+                let dist = if FORWARD[d].0 != 0 && FORWARD[d].1 != 0 {
+                    std::f64::consts::SQRT_2
+                } else {
+                    1.0
+                };
+                if r[d].is_nan() {
+                    0.0
+                } else {
+                    lambda * (-beta * r[d]).exp() / dist
+                }
+            })
+        })
+        .collect()
+}
+
+/// Pixels within chessboard distance `band` of a pixel whose 4-neighbour
+/// has the other label.
+pub fn boundary_band(mask: &PixelMask, band: u32) -> Vec<bool> {
+    let (w, h) = (mask.width() as usize, mask.height() as usize);
+    let mut dist = vec![u32::MAX; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let p = y * w + x;
+            let l = mask[p];
+            let differs = (x + 1 < w && mask[p + 1] != l)
+                || (x > 0 && mask[p - 1] != l)
+                || (y + 1 < h && mask[p + w] != l)
+                || (y > 0 && mask[p - w] != l);
+            if differs {
+                dist[p] = 0;
+            }
+        }
+    }
+    // Two-pass chessboard distance transform.
+    let relax = |d: &mut Vec<u32>, p: usize, q: usize| {
+        let v = d[q].saturating_add(1);
+        if v < d[p] {
+            d[p] = v;
+        }
+    };
+    for y in 0..h {
+        for x in 0..w {
+            let p = y * w + x;
+            if x > 0 {
+                relax(&mut dist, p, p - 1);
+            }
+            if y > 0 {
+                relax(&mut dist, p, p - w);
+                if x > 0 {
+                    relax(&mut dist, p, p - w - 1);
+                }
+                if x + 1 < w {
+                    relax(&mut dist, p, p - w + 1);
+                }
+            }
+        }
+    }
+    for y in (0..h).rev() {
+        for x in (0..w).rev() {
+            let p = y * w + x;
+            if x + 1 < w {
+                relax(&mut dist, p, p + 1);
+            }
+            if y + 1 < h {
+                relax(&mut dist, p, p + w);
+                if x + 1 < w {
+                    relax(&mut dist, p, p + w + 1);
+                }
+                if x > 0 {
+                    relax(&mut dist, p, p + w - 1);
+                }
+            }
+        }
+    }
+    dist.iter().map(|&d| d <= band).collect()
+}
+
+/// The refined car mask of a superpixel labelling: `params.rounds` graph
+/// cuts on the band around its boundary (see the module's documentation),
+/// the frame's colour mixtures re-fitted on the refined mask between them
+/// with `colour`.
+///
+/// # Errors
+/// [`crate::Error::InvalidParameter`] without a fitted colour model or for
+/// a labelling of the wrong length; the cuts' and fits' errors.
+pub fn refine_boundary(
+    frame: &Frame,
+    labels: &SuperpixelLabels,
+    terms: Option<&PoseTerms>,
+    w: &Weights,
+    colour: &ColourParams,
+    params: &BoundaryParams,
+) -> Result<PixelMask> {
+    let start = frame.paint(labels)?;
+    let mut pe = PixelEnergy::new(frame, terms, w, params)?;
+    let (width, height) = frame.image.dimensions();
+    let inside = pe.inside.clone();
+    // Outside the box is background before anything else.
+    let mut mask: Vec<bool> = start.iter().zip(&inside).map(|(&m, &i)| m && i).collect();
+    let free = match params.start {
+        BoundaryStart::Box => {
+            // GrabCut's start: the box is car, the colour mixtures fitted
+            // on it; every pixel inside the box is free.
+            let model = ColourModel::fit(&frame.image, &inside, None, colour)?;
+            pe.set_colour(&frame.image, &model, w.colour)?;
+            mask.clone_from(&inside);
+            inside.clone()
+        }
+        BoundaryStart::Segmentation => boundary_band(&start, params.band),
+    };
+    for round in 0..params.rounds {
+        if round > 0 && mask.iter().any(|&c| c) && mask.iter().any(|&c| !c) {
+            let model = ColourModel::fit(&frame.image, &mask, None, colour)?;
+            pe.set_colour(&frame.image, &model, w.colour)?;
+        }
+        mask = pe.cut(&mask, &free)?;
+    }
+    PixelMask::new(width, height, mask)
+}
+

@@ -1,0 +1,132 @@
+//! The image-specific colour term inside a car box: how it is initialised
+//! (GrabCut's EM on superpixels) and its settings.
+
+use appearance::ColourParams;
+use serde::{Deserialize, Serialize};
+
+use crate::boundary::BoundaryParams;
+use crate::energy::{segment_given_pose, ModelKind, Weights};
+use crate::error::Result;
+use crate::frame::Frame;
+
+/// What a car box is to the colour term.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoxUse {
+    /// As in GrabCut: the colour model starts from the box, and pixels
+    /// outside it are background.
+    Constraint,
+    /// The colour model starts from the unaries' segmentation; the box
+    /// only restricts the pose (for a detector's box, which may cut the
+    /// car or hold another one).
+    ColourOnly,
+}
+
+/// How the colour term, the box constraint and the boundary refinement
+/// are used inside a car box.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ColourStageParams {
+    /// The mixtures.
+    pub fit: ColourParams,
+    /// Re-fits before the alternation: each after a Unary+Pairwise cut
+    /// with the colour term (GrabCut's EM on superpixels).
+    pub rounds: usize,
+    /// Pixel-level refinement of the final segmentation (`None`: the
+    /// superpixels' boundary).
+    pub boundary: Option<BoundaryParams>,
+    /// What a given box (`infer --box`, the true box) is.
+    #[serde(default = "constraint")]
+    pub given_box: BoxUse,
+    /// What the detector's box is (\[DESIGN\], chosen by measurement on
+    /// IG02 validation, docs/experiments.md).
+    #[serde(default = "colour_only")]
+    pub detector_box: BoxUse,
+}
+
+fn constraint() -> BoxUse {
+    BoxUse::Constraint
+}
+
+fn colour_only() -> BoxUse {
+    BoxUse::ColourOnly
+}
+
+impl Default for ColourStageParams {
+    fn default() -> Self {
+        ColourStageParams {
+            fit: ColourParams::default(),
+            rounds: 2,
+            boundary: Some(BoundaryParams::default()),
+            given_box: BoxUse::Constraint,
+            detector_box: BoxUse::ColourOnly,
+        }
+    }
+}
+
+/// Whether a box leaves pixels on both sides in a `width × height` image
+/// (a colour model needs both).
+pub fn box_splits_image(b: &[f64; 4], width: u32, height: u32) -> bool {
+    let (w, h) = (f64::from(width) - 1.0, f64::from(height) - 1.0);
+    let inside = b[2] >= 0.0 && b[3] >= 0.0 && b[0] <= w && b[1] <= h && b[0] <= b[2] && b[1] <= b[3];
+    let covers = b[0] <= 0.0 && b[1] <= 0.0 && b[2] >= w && b[3] >= h;
+    inside && !covers
+}
+
+/// Fits the frame's colour model for a car box: on the box (car inside,
+/// background outside), then `rounds` times on the car superpixels of a
+/// graph cut with `w` restricted to Unary+Pairwise (the colour term and
+/// the box constraint included). A cut with no car pixel ends the rounds.
+///
+/// # Errors
+/// [`Frame::fit_colour`]'s and the cuts' errors.
+pub fn fit_colour_in_box(
+    frame: &mut Frame,
+    bbox: [f64; 4],
+    w: &Weights,
+    params: &ColourStageParams,
+) -> Result<()> {
+    frame.fit_colour(bbox, None, &params.fit)?;
+    let up = w.restricted(ModelKind::UnaryPairwise);
+    for _ in 0..params.rounds {
+        let (x, _) = segment_given_pose(frame, None, &up, None)?;
+        if !x.iter().any(|&c| c) {
+            break;
+        }
+        let mask = frame.paint(&x)?;
+        frame.fit_colour(bbox, Some(&mask), &params.fit)?;
+    }
+    Ok(())
+}
+
+/// Fits the frame's colour model without a box: on the car superpixels of
+/// a Unary+Pairwise cut without the colour term, then `rounds` times on
+/// those of a cut with it. Nothing is forbidden. A first cut with no car
+/// (or no background) pixel leaves the frame without a colour model.
+///
+/// # Errors
+/// [`Frame::fit_colour`]'s and the cuts' errors.
+pub fn fit_colour_from_unaries(
+    frame: &mut Frame,
+    w: &Weights,
+    params: &ColourStageParams,
+) -> Result<()> {
+    let (iw, ih) = frame.image.dimensions();
+    let whole = [0.0, 0.0, f64::from(iw) - 1.0, f64::from(ih) - 1.0];
+    frame.colour = None;
+    let up = w.restricted(ModelKind::UnaryPairwise);
+    let without = Weights { colour: 0.0, ..up };
+    let (x, _) = segment_given_pose(frame, None, &without, None)?;
+    if !x.iter().any(|&c| c) || x.iter().all(|&c| c) {
+        return Ok(());
+    }
+    frame.fit_colour(whole, Some(&frame.paint(&x)?), &params.fit)?;
+    for _ in 0..params.rounds {
+        let (x, _) = segment_given_pose(frame, None, &up, None)?;
+        if !x.iter().any(|&c| c) || x.iter().all(|&c| c) {
+            break;
+        }
+        let mask = frame.paint(&x)?;
+        frame.fit_colour(whole, Some(&mask), &params.fit)?;
+    }
+    Ok(())
+}

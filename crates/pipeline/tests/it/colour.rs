@@ -1,0 +1,167 @@
+//! The image's own colour term, the box as a constraint and the
+//! pixel-level boundary.
+
+use appearance::ColourParams;
+use image::{Rgb, RgbImage};
+use pipeline::boundary::{boundary_band, PixelEnergy};
+use pipeline::metrics::boundary_recall_counts;
+use pipeline::{
+    refine_boundary, segment_given_pose, BoundaryParams, BoundaryStart, PixelMask, Weights,
+};
+
+use super::{tiny_frame, Rng};
+
+const BOX: [f64; 4] = [6.0, 5.0, 37.0, 28.0];
+
+/// The tiny frame with a red "car" block in the middle of a blue-green
+/// image and its colour model fitted in [`BOX`].
+fn coloured_frame(r: &mut Rng) -> pipeline::Frame {
+    let mut f = tiny_frame(r);
+    f.image = RgbImage::from_fn(48, 36, |x, y| {
+        let n = ((x * 7 + y * 13) % 11) as u8;
+        if (12..36).contains(&x) && (12..24).contains(&y) {
+            Rgb([190 + n, 40, 30 + n])
+        } else {
+            Rgb([40 + n, 120, 150 + n])
+        }
+    });
+    f.fit_colour(BOX, None, &ColourParams::default()).unwrap();
+    f
+}
+
+#[test]
+fn superpixels_mostly_outside_the_box_are_never_car() {
+    let mut r = Rng(23);
+    let mut f = coloured_frame(&mut r);
+    // Unaries that want car everywhere.
+    for u in &mut f.unaries {
+        *u = [500.0, 0.0];
+    }
+    let c = f.colour.as_ref().unwrap();
+    // Blocks of 12×12: the box [6, 37] × [5, 28] holds at least half of
+    // the blocks of columns 1–2 and rows 0–2… except where it does not.
+    let allowed = c.allowed.clone();
+    assert!(allowed.iter().any(|&a| a) && allowed.iter().any(|&a| !a));
+    let w = Weights { colour: 1.0, ..Weights::paper([1.0, 1.0, 0.0, 0.0, 0.0]) };
+    let (x, _) = segment_given_pose(&f, None, &w, None).unwrap();
+    for (i, (&car, &ok)) in x.iter().zip(&allowed).enumerate() {
+        assert!(!car || ok, "superpixel {i} is car outside the box");
+        assert_eq!(car, ok, "superpixel {i}: the unaries want car wherever allowed");
+    }
+    // Bad boxes are typed errors, the frame untouched.
+    for b in [[f64::NAN, 0.0, 5.0, 5.0], [10.0, 0.0, 5.0, 5.0], [0.0, 0.0, 47.0, 35.0]] {
+        assert!(f.fit_colour(b, None, &ColourParams::default()).is_err(), "{b:?}");
+    }
+    assert_eq!(f.colour.as_ref().unwrap().bbox, BOX);
+    let small = PixelMask::empty(10, 10);
+    assert!(f.fit_colour(BOX, Some(&small), &ColourParams::default()).is_err());
+}
+
+/// The band's cut is the exact minimiser of the pixel energy over its free
+/// pixels (brute force over 2¹⁴ labellings of a 4×4 window less corners).
+#[test]
+fn the_pixel_cut_is_the_brute_force_minimum() {
+    let mut r = Rng(31);
+    for round in 0..6 {
+        let f = coloured_frame(&mut r);
+        let w = Weights { colour: 0.2 + r.f64(), ..Weights::paper([r.f64(), 0.0, 0.0, 0.0, 0.0]) };
+        let p = BoundaryParams { contrast: 5.0 + 60.0 * r.f64(), ..BoundaryParams::default() };
+        let pe = PixelEnergy::new(&f, None, &w, &p).unwrap();
+        let start: Vec<bool> = (0..48 * 36).map(|_| r.f64() < 0.5).collect();
+        let start: Vec<bool> = start
+            .iter()
+            .enumerate()
+            .map(|(i, &c)| c && pipeline::in_box(&BOX, (i % 48) as u32, (i / 48) as u32))
+            .collect();
+        // 14 free pixels at the car's corner (inside the box), the rest fixed.
+        let (x0, y0) = (10 + round, 10 + round / 2);
+        let free_px: Vec<usize> = (0..16)
+            .filter(|&k| k != 0 && k != 15)
+            .map(|k| (y0 + k / 4) * 48 + x0 + k % 4)
+            .collect();
+        let mut free = vec![false; 48 * 36];
+        for &p in &free_px {
+            free[p] = true;
+        }
+        let got = pe.cut(&start, &free).unwrap();
+        for (i, (&g, &s)) in got.iter().zip(&start).enumerate() {
+            assert!(free[i] || g == s, "fixed pixel {i} changed");
+        }
+        let mut best = f64::INFINITY;
+        let mut y = start.clone();
+        for m in 0..1u32 << free_px.len() {
+            for (k, &p) in free_px.iter().enumerate() {
+                y[p] = m >> k & 1 == 1;
+            }
+            best = best.min(pe.energy(&y));
+        }
+        let e = pe.energy(&got);
+        assert!((e - best).abs() < 1e-9 * (1.0 + best.abs()), "round {round}: cut {e} vs {best}");
+    }
+}
+
+#[test]
+fn the_refined_boundary_stays_in_the_box_and_never_raises_the_energy() {
+    let mut r = Rng(41);
+    let f = coloured_frame(&mut r);
+    let w = Weights { colour: 0.5, ..Weights::paper([0.3, 0.1, 0.0, 0.0, 0.0]) };
+    // A coarse start: the blocks under the car's centre.
+    let labels: pipeline::SuperpixelLabels = (0..12).map(|i| i == 5 || i == 6).collect();
+    let painted = f.paint(&labels).unwrap();
+    let one = BoundaryParams {
+        start: BoundaryStart::Segmentation,
+        band: 6,
+        rounds: 1,
+        ..BoundaryParams::default()
+    };
+    let pe = PixelEnergy::new(&f, None, &w, &one).unwrap();
+    let cp = ColourParams::default();
+    let m = refine_boundary(&f, &labels, None, &w, &cp, &one).unwrap();
+    let clipped: Vec<bool> = painted
+        .iter()
+        .enumerate()
+        .map(|(i, &c)| c && pipeline::in_box(&BOX, (i % 48) as u32, (i / 48) as u32))
+        .collect();
+    assert!(pe.energy(&m) <= pe.energy(&clipped) + 1e-9);
+    // From the box, as GrabCut: the red block is found to the pixel.
+    let m = refine_boundary(&f, &labels, None, &w, &cp, &BoundaryParams::default()).unwrap();
+    for (i, &c) in m.iter().enumerate() {
+        let (x, y) = ((i % 48) as u32, (i / 48) as u32);
+        assert!(!c || pipeline::in_box(&BOX, x, y), "car pixel ({x}, {y}) outside the box");
+        let red = (12..36).contains(&x) && (12..24).contains(&y);
+        assert_eq!(c, red, "pixel ({x}, {y})");
+    }
+    // Without a colour model, refinement is an error, not a guess.
+    let mut bare = f.clone();
+    bare.colour = None;
+    assert!(refine_boundary(&bare, &labels, None, &w, &cp, &one).is_err());
+    let bad = BoundaryParams { model_weight: -1.0, ..BoundaryParams::default() };
+    assert!(PixelEnergy::new(&f, None, &w, &bad).is_err());
+}
+
+#[test]
+fn boundary_recall_and_the_band_by_hand() {
+    // A 10×8 mask with a 4×4 square at (3, 2).
+    let sq = |x0: u32| {
+        let px = (0..80).map(|i| (x0..x0 + 4).contains(&(i % 10)) && (2..6).contains(&(i / 10)));
+        PixelMask::new(10, 8, px.collect()).unwrap()
+    };
+    let truth = sq(3);
+    // Its boundary: the 12 square pixels on its rim and the 16 outside
+    // pixels 4-adjacent to it.
+    assert_eq!(boundary_recall_counts(&truth, &truth, None, 0).unwrap(), [28, 28]);
+    // Shifted by 2: within 0 px some rim pixels coincide, within 2 all.
+    let moved = sq(5);
+    let [hit0, n] = boundary_recall_counts(&moved, &truth, None, 0).unwrap();
+    assert_eq!(n, 28);
+    assert!(hit0 < 28);
+    assert_eq!(boundary_recall_counts(&moved, &truth, None, 2).unwrap(), [28, 28]);
+    // Void pixels are not boundary.
+    let void: Vec<bool> = (0..80).map(|i| i % 10 < 5).collect();
+    let [_, nv] = boundary_recall_counts(&truth, &truth, Some(&void), 0).unwrap();
+    assert!(nv < 28 && nv > 0);
+    assert!(boundary_recall_counts(&truth, &truth[1..], None, 0).is_err());
+    // The band: the rim and its neighbours within 1.
+    let band = boundary_band(&truth, 1);
+    assert!(band[3 * 10 + 4] && !band[0] && !band[7 * 10 + 9]);
+}
