@@ -526,3 +526,70 @@ fn infer_says_when_there_is_no_car() {
     let mask = image::open(out.join("mask.png")).unwrap().to_luma8();
     assert!(mask.pixels().all(|p| p[0] == 0));
 }
+
+/// `infer --box` with the committed real model (whose colour weight is
+/// above 0): the photo's own colour model, the box as a constraint and the
+/// pixel-level boundary — no car pixel outside the box, the car found
+/// inside it; bad boxes are named.
+#[test]
+fn infer_with_a_box_keeps_the_car_inside_it() {
+    let dir = tmp("infer-box");
+    let real = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/models/real");
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(real.join("model.json")).unwrap()).unwrap();
+    assert!(m["weights"]["volume"]["colour"].as_f64().unwrap() > 0.0);
+    let params = synth::SceneParams {
+        width: 320,
+        height: 240,
+        occluder_probability: 0.0,
+        truncation_probability: 0.0,
+        min_car_pixels: 3000,
+        ..synth::SceneParams::default()
+    };
+    let s = synth::render_scene(&params, 77).unwrap();
+    let img = dir.join("scene.png");
+    s.image.save(&img).unwrap();
+    let truth = s.mask.clone();
+    let (mut x0, mut y0, mut x1, mut y1) = (u32::MAX, u32::MAX, 0, 0);
+    for (i, _) in truth.iter().enumerate().filter(|(_, &c)| c) {
+        let (x, y) = ((i % 320) as u32, (i / 320) as u32);
+        (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
+    }
+    let bx = format!("{x0},{y0},{x1},{y1}");
+    let out = dir.join("out");
+    let (ok, err) = xtask(&[
+        "infer",
+        "--image",
+        img.to_str().unwrap(),
+        "--model",
+        real.to_str().unwrap(),
+        "--box",
+        &bx,
+        "--max-expansions",
+        "300",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let mask = image::open(out.join("mask.png")).unwrap().to_luma8();
+    let (mut inter, mut union, mut car) = (0u64, 0u64, 0u64);
+    for (x, y, p) in mask.enumerate_pixels() {
+        let ours = p[0] > 127;
+        let t = truth[(y * 320 + x) as usize];
+        assert!(!ours || (x0..=x1).contains(&x) && (y0..=y1).contains(&y), "car at ({x}, {y})");
+        car += u64::from(ours);
+        inter += u64::from(ours && t);
+        union += u64::from(ours || t);
+    }
+    // A rendered car on a rendered street is not what the real model learnt
+    // (its grey body is the road's colour; measured I/U 0.39): part of it
+    // is found, nothing outside the box.
+    let iou = inter as f64 / union as f64;
+    assert!(car > 0 && iou > 0.3, "car pixels {car}, I/U {iou:.3}");
+    for bad in ["10,10,5,50", "0,0,NaN,9", "1,2,3"] {
+        assert_clean_failure(
+            &["infer", "--image", img.to_str().unwrap(), "--box", bad, "--out", out.to_str().unwrap()],
+            "--box",
+        );
+    }
+}
