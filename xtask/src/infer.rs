@@ -107,11 +107,11 @@ fn parse_box(s: &str) -> Result<[f64; 4]> {
         .map(|t| t.trim().parse::<f64>())
         .collect::<std::result::Result<_, _>>()
         .map_err(|_| format!("--box {s}: expected four numbers x0,y0,x1,y1"))?;
-    match v.as_slice() {
-        &[a, b, c, d] if [a, b, c, d].iter().all(|v| v.is_finite()) && a <= c && b <= d => {
+    match *v.as_slice() {
+        [a, b, c, d] if [a, b, c, d].iter().all(|v| v.is_finite()) && a <= c && b <= d => {
             Ok([a, b, c, d])
         }
-        &[_, _, _, _] => Err(format!("--box {s}: expected finite x0 ≤ x1 and y0 ≤ y1")),
+        [_, _, _, _] => Err(format!("--box {s}: expected finite x0 ≤ x1 and y0 ≤ y1")),
         _ => Err(format!("--box {s}: expected four numbers x0,y0,x1,y1")),
     }
 }
