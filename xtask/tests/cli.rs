@@ -588,7 +588,15 @@ fn infer_with_a_box_keeps_the_car_inside_it() {
     assert!(car > 0 && iou > 0.3, "car pixels {car}, I/U {iou:.3}");
     for bad in ["10,10,5,50", "0,0,NaN,9", "1,2,3"] {
         assert_clean_failure(
-            &["infer", "--image", img.to_str().unwrap(), "--box", bad, "--out", out.to_str().unwrap()],
+            &[
+                "infer",
+                "--image",
+                img.to_str().unwrap(),
+                "--box",
+                bad,
+                "--out",
+                out.to_str().unwrap(),
+            ],
             "--box",
         );
     }

@@ -101,13 +101,8 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     for s in &scenes {
         let frame = Frame::new(s.image.clone(), &unary, &fp)?;
         let labels = frame.majority(&frame.pixel_mask(s.mask.clone())?)?;
-        let w = Weights::paper([
-            0.0,
-            0.0,
-            get_f("--w3", 1.0),
-            get_f("--w4", 4.0),
-            get_f("--w5", 4.0),
-        ]);
+        let w =
+            Weights::paper([0.0, 0.0, get_f("--w3", 1.0), get_f("--w4", 4.0), get_f("--w5", 4.0)]);
         let leaf_value = if args.iter().any(|a| a == "--exact-leaves") {
             pipeline::LeafValue::CentreScore
         } else if args.iter().any(|a| a == "--pooled") {

@@ -106,12 +106,8 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         std::fs::create_dir_all(&dir)?;
         for (k, (f, s)) in fval.iter().zip(&val).take(3).enumerate() {
             let p = model.predict(&f.image, &f.segmentation, &f.graph)?;
-            let (x, _) = segment_given_pose(
-                f,
-                None,
-                &Weights::paper([1.0, best.1, 0.0, 0.0, 0.0]),
-                None,
-            )?;
+            let (x, _) =
+                segment_given_pose(f, None, &Weights::paper([1.0, best.1, 0.0, 0.0, 0.0]), None)?;
             let heat = f.segmentation.paint(&p)?;
             let mask = f.paint(&x)?;
             let (w, h) = f.image.dimensions();

@@ -223,7 +223,11 @@ impl PixelEnergy {
         }
         let mut e = BinaryEnergy::new(vars.len());
         for (v, &p) in vars.iter().enumerate() {
-            e.add_unary(v, self.base[p][0] + self.colour[p][0], self.base[p][1] + self.colour[p][1])?;
+            e.add_unary(
+                v,
+                self.base[p][0] + self.colour[p][0],
+                self.base[p][1] + self.colour[p][1],
+            )?;
         }
         let w = self.width as i64;
         for p in 0..n {
@@ -407,4 +411,3 @@ pub fn refine_boundary(
     }
     PixelMask::new(width, height, mask)
 }
-

@@ -67,7 +67,8 @@ impl Default for ColourStageParams {
 /// (a colour model needs both).
 pub fn box_splits_image(b: &[f64; 4], width: u32, height: u32) -> bool {
     let (w, h) = (f64::from(width) - 1.0, f64::from(height) - 1.0);
-    let inside = b[2] >= 0.0 && b[3] >= 0.0 && b[0] <= w && b[1] <= h && b[0] <= b[2] && b[1] <= b[3];
+    let inside =
+        b[2] >= 0.0 && b[3] >= 0.0 && b[0] <= w && b[1] <= h && b[0] <= b[2] && b[1] <= b[3];
     let covers = b[0] <= 0.0 && b[1] <= 0.0 && b[2] >= w && b[3] >= h;
     inside && !covers
 }

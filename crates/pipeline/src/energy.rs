@@ -131,8 +131,14 @@ impl<'de> Deserialize<'de> for Terms {
 impl Terms {
     /// The No-Seg model: `f_det` alone, weight 1 (its argmax does not
     /// depend on the weight).
-    pub const NO_SEG: Weights =
-        Terms { unary: 0.0, pairwise: 0.0, shape: 1.0, volume_in: 0.0, volume_out: 0.0, colour: 0.0 };
+    pub const NO_SEG: Weights = Terms {
+        unary: 0.0,
+        pairwise: 0.0,
+        shape: 1.0,
+        volume_in: 0.0,
+        volume_out: 0.0,
+        colour: 0.0,
+    };
 
     /// The terms in the order of the paper's `Ψ`, then the colour term
     /// (the learner's vectors).

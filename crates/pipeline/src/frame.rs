@@ -212,7 +212,8 @@ impl Frame {
                 ));
             }
         }
-        let inside: Vec<bool> = (0..h).flat_map(|y| (0..w).map(move |x| in_box(&b, x, y))).collect();
+        let inside: Vec<bool> =
+            (0..h).flat_map(|y| (0..w).map(move |x| in_box(&b, x, y))).collect();
         let fg: Vec<bool> = match car {
             Some(m) => inside.iter().zip(m.iter()).map(|(&i, &c)| i && c).collect(),
             None => inside.clone(),

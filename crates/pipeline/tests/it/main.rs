@@ -115,13 +115,8 @@ fn the_graph_cut_energy_equals_the_feature_energy() {
         assert!(energy(&frame, &y, None, &w).unwrap() >= e - 1e-9);
     }
     assert!(features(&frame, &x[1..].to_vec().into(), None).is_err());
-    assert!(segment_given_pose(
-        &frame,
-        None,
-        &Weights::paper([1.0, -1.0, 0.0, 0.0, 0.0]),
-        None
-    )
-    .is_err());
+    assert!(segment_given_pose(&frame, None, &Weights::paper([1.0, -1.0, 0.0, 0.0, 0.0]), None)
+        .is_err());
 }
 
 /// A weak unary model: `rounds` of boosting on one scene.
@@ -228,10 +223,8 @@ fn branch_and_bound_equals_exhaustive_search_on_a_coarse_grid() {
     let (scene, frame, model) = own_car_scene(7, (160, 120));
     let space = coarse_space();
     let labels = frame.majority(&frame.pixel_mask(scene.mask.clone()).unwrap()).unwrap();
-    for w in [
-        Weights::paper([0.0, 0.0, 1.0, 0.0, 0.0]),
-        Weights::paper([0.0, 0.0, 1.0, 3.0, 3.0]),
-    ] {
+    for w in [Weights::paper([0.0, 0.0, 1.0, 0.0, 0.0]), Weights::paper([0.0, 0.0, 1.0, 3.0, 3.0])]
+    {
         for seg in [None, Some(&labels)] {
             let pp = PoseParams {
                 max_expansions: None,
