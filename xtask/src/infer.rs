@@ -1,4 +1,5 @@
-//! `cargo xtask infer`: one image through `pipeline::Estimator` (the
+//! `cargo xtask infer`: one image (or, with `--images`, many, in
+//! parallel, resumable) through `pipeline::Estimator` (the
 //! library's one entry point, with its defaults). With `--pose`, the
 //! segmentation given that pose; with `--mask`, the pose given that
 //! segmentation (inside the box prior of the mask's box); with neither,
@@ -23,13 +24,25 @@ use crate::modelfile::ModelDir;
 #[derive(Args, Clone, Debug)]
 pub(crate) struct InferArgs {
     /// The image (PNG or JPEG).
-    #[arg(long)]
-    pub(crate) image: PathBuf,
+    #[arg(long, required_unless_present = "images", conflicts_with = "images")]
+    pub(crate) image: Option<PathBuf>,
+    /// Many photos: image files and folders (every `.png`, `.jpg` and
+    /// `.jpeg` in a folder, by name). Each gets `OUT/<name>/` with its
+    /// mask, pose and overlay; `OUT/results.jsonl` has one line per photo
+    /// (file, car, box, pose, seconds, error). A photo that fails is
+    /// reported on its line and the others go on; run again with the same
+    /// arguments, the photos already done are skipped. Exits non-zero when
+    /// any photo failed.
+    #[arg(long, num_args = 1.., value_name = "PATH")]
+    pub(crate) images: Vec<PathBuf>,
+    /// Threads for `--images` (photos in parallel; default: every core).
+    #[arg(long, requires = "images")]
+    pub(crate) threads: Option<usize>,
     /// A car mask (PNG, 0/255, the image's size): estimate the pose given it.
-    #[arg(long, conflicts_with = "pose")]
+    #[arg(long, conflicts_with_all = ["pose", "images"])]
     pub(crate) mask: Option<PathBuf>,
     /// A pose (JSON as written by infer): segment given it.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "images")]
     pub(crate) pose: Option<PathBuf>,
     /// Model folder (default: the committed fixtures/models/real, learnt
     /// from real photos; fixtures/models/default, learnt from synthetic
@@ -196,8 +209,191 @@ fn read_mask(path: &Path, w: u32, h: u32) -> Result<PixelMask> {
         .map_err(|e| format!("{}: {e}", path.display()))
 }
 
+/// What one photo gave (a line of `results.jsonl`).
+#[derive(Serialize, Deserialize, Debug)]
+struct ResultLine {
+    /// The photo.
+    file: String,
+    /// Its result folder's name.
+    name: String,
+    /// Whether a car was found (`None` after an error).
+    car: Option<bool>,
+    /// The box the searches used and the detector's score.
+    #[serde(rename = "box")]
+    bbox: Option<[f64; 4]>,
+    /// The detector's score of that box.
+    score: Option<f64>,
+    /// The pose (with `car: true`).
+    pose: Option<PoseFile>,
+    /// Car pixels of the mask.
+    car_pixels: Option<usize>,
+    /// Seconds.
+    seconds: f64,
+    /// What went wrong.
+    error: Option<String>,
+}
+
+/// The photos of `--images`: files as given, folders' images by name.
+fn list_images(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let is_image = |p: &Path| {
+        p.extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "png" | "jpg" | "jpeg"))
+    };
+    let mut out = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            let mut v: Vec<PathBuf> = std::fs::read_dir(p)
+                .map_err(|e| format!("{}: {e}", p.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.is_file() && is_image(f))
+                .collect();
+            v.sort();
+            if v.is_empty() {
+                return Err(format!("{}: no .png, .jpg or .jpeg files", p.display()));
+            }
+            out.extend(v);
+        } else if p.exists() {
+            out.push(p.clone());
+        } else {
+            return Err(format!("{}: no such file or folder", p.display()));
+        }
+    }
+    Ok(out)
+}
+
+/// Each photo's result folder name: its file stem, with `_2`, `_3`, … for
+/// repeated stems.
+fn result_names(files: &[PathBuf]) -> Vec<String> {
+    let mut seen: std::collections::BTreeMap<String, usize> = Default::default();
+    files
+        .iter()
+        .map(|f| {
+            let stem = f.file_stem().map_or("image".into(), |s| s.to_string_lossy().into_owned());
+            let n = seen.entry(stem.clone()).or_insert(0);
+            *n += 1;
+            if *n == 1 {
+                stem
+            } else {
+                format!("{stem}_{n}")
+            }
+        })
+        .collect()
+}
+
+/// `infer --images`: every photo through one estimator, in parallel, with
+/// a progress bar, one result folder and line each, resumable.
+fn run_many(args: &InferArgs, model: pipeline::Model, out: &Path) -> Result<()> {
+    let files = list_images(&args.images)?;
+    let names = result_names(&files);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads.unwrap_or(0))
+        .build()
+        .map_err(|e| format!("--threads: {e}"))?;
+    let base = estimator_params(args);
+    let est = Estimator::new(model, base).map_err(|e| e.to_string())?;
+    let b = crate::common::bar(files.len(), "infer");
+    let lines: Vec<ResultLine> = pool.install(|| {
+        use rayon::prelude::*;
+        files
+            .par_iter()
+            .zip(&names)
+            .map(|(f, name)| {
+                let dir = out.join(name);
+                let done = dir.join("result.json");
+                if let Some(line) = std::fs::read_to_string(&done)
+                    .ok()
+                    .and_then(|t| serde_json::from_str::<ResultLine>(&t).ok())
+                    .filter(|l| l.error.is_none() && l.file == f.display().to_string())
+                {
+                    b.inc(1);
+                    return line;
+                }
+                let t = Instant::now();
+                let line = match infer_one(args, &est, f, &dir, true) {
+                    Ok(r) => ResultLine {
+                        file: f.display().to_string(),
+                        name: name.clone(),
+                        car: Some(r.car),
+                        bbox: r.bbox,
+                        score: r.score,
+                        pose: r.car.then_some(r.pose),
+                        car_pixels: Some(r.car_pixels),
+                        seconds: t.elapsed().as_secs_f64(),
+                        error: None,
+                    },
+                    Err(e) => ResultLine {
+                        file: f.display().to_string(),
+                        name: name.clone(),
+                        car: None,
+                        bbox: None,
+                        score: None,
+                        pose: None,
+                        car_pixels: None,
+                        seconds: t.elapsed().as_secs_f64(),
+                        error: Some(e),
+                    },
+                };
+                // The line is written last: a photo killed half-way is
+                // done again on the next run.
+                if line.error.is_none() {
+                    if let Err(e) = serde_json::to_string(&line)
+                        .map_err(|e| e.to_string())
+                        .and_then(|t| write_atomic(&done, t.as_bytes()))
+                    {
+                        b.inc(1);
+                        return ResultLine { error: Some(e), ..line };
+                    }
+                }
+                b.inc(1);
+                line
+            })
+            .collect()
+    });
+    b.finish_and_clear();
+    let mut text = String::new();
+    for l in &lines {
+        text += &serde_json::to_string(l).map_err(|e| e.to_string())?;
+        text.push('\n');
+        if let Some(e) = &l.error {
+            eprintln!("infer: {e}");
+        }
+    }
+    write_atomic(&out.join("results.jsonl"), text.as_bytes())?;
+    let failed = lines.iter().filter(|l| l.error.is_some()).count();
+    let cars = lines.iter().filter(|l| l.car == Some(true)).count();
+    println!(
+        "images={} cars={cars} failed={failed} results={}",
+        lines.len(),
+        out.join("results.jsonl").display()
+    );
+    if failed > 0 {
+        return Err(format!("{failed} of {} images failed (see results.jsonl)", lines.len()));
+    }
+    Ok(())
+}
+
+/// The estimator settings of the arguments (the camera's pose space is
+/// set per photo).
+fn estimator_params(args: &InferArgs) -> EstimatorParams {
+    let mut params = EstimatorParams { use_detector: !args.no_box, ..EstimatorParams::default() };
+    if let Some(n) = args.max_expansions {
+        params.joint.pose.max_expansions = Some(n);
+    }
+    params
+}
+
+/// What one photo gave.
+struct OneResult {
+    car: bool,
+    bbox: Option<[f64; 4]>,
+    score: Option<f64>,
+    pose: PoseFile,
+    car_pixels: usize,
+    seconds: f64,
+}
+
 pub(crate) fn run(args: &InferArgs) -> Result<()> {
-    let start = Instant::now();
     let model_dir = args.model.clone().unwrap_or_else(|| {
         let real = crate::modelfile::real_model_dir();
         if real.is_dir() {
@@ -207,7 +403,36 @@ pub(crate) fn run(args: &InferArgs) -> Result<()> {
         }
     });
     let ModelDir { model, .. } = ModelDir::load(&model_dir)?;
-    let img = read_image(&args.image)?;
+    let out = args.out.clone().unwrap_or_else(|| workspace_root().join("target").join("infer"));
+    let Some(image) = &args.image else {
+        return run_many(args, model, &out);
+    };
+    let est = Estimator::new(model, estimator_params(args)).map_err(|e| e.to_string())?;
+    let r = infer_one(args, &est, image, &out, false)?;
+    if !r.car {
+        let score = r.score.unwrap_or(f64::NEG_INFINITY);
+        let threshold = est.model().detector.as_ref().and_then(|d| d.threshold).unwrap_or(f64::NAN);
+        eprintln!("infer: no car (the detector's best score {score:.3} is below its threshold {threshold:.3})");
+        println!("car=false score={score:.3} threshold={threshold:.3} seconds={:.2}", r.seconds);
+        return Ok(());
+    }
+    println!(
+        "car=true azimuth_deg={:.1} depth_m={:.2} car_pixels={} seconds={:.2}",
+        r.pose.azimuth_deg, r.pose.depth_m, r.car_pixels, r.seconds
+    );
+    Ok(())
+}
+
+/// One photo through the estimator, its results written to `out`.
+fn infer_one(
+    args: &InferArgs,
+    est: &Estimator,
+    image: &Path,
+    out: &Path,
+    quiet: bool,
+) -> Result<OneResult> {
+    let start = Instant::now();
+    let img = read_image(image)?;
     let (w, h) = img.dimensions();
     let given_mask = args.mask.as_ref().map(|p| read_mask(p, w, h)).transpose()?;
     let given_pose = match &args.pose {
@@ -220,16 +445,18 @@ pub(crate) fn run(args: &InferArgs) -> Result<()> {
         }
         None => None,
     };
-    let out = args.out.clone().unwrap_or_else(|| workspace_root().join("target").join("infer"));
-    let mut params = EstimatorParams { use_detector: !args.no_box, ..EstimatorParams::default() };
-    if let Some(n) = args.max_expansions {
-        params.joint.pose.max_expansions = Some(n);
-    }
     let cam = camera(args, w, h)?;
-    if let Some((c, _, depth)) = &cam {
-        params.space = PoseSpace::for_camera(c, *depth).map_err(|e| e.to_string())?;
-    }
-    let est = Estimator::new(model, params).map_err(|e| e.to_string())?;
+    let own;
+    let est = match &cam {
+        Some((c, _, depth)) => {
+            let space = PoseSpace::for_camera(c, *depth).map_err(|e| e.to_string())?;
+            own = est
+                .with_params(EstimatorParams { space, ..est.params().clone() })
+                .map_err(|e| e.to_string())?;
+            &own
+        }
+        None => est,
+    };
     let user_box = args.r#box.as_deref().map(parse_box).transpose()?;
     let given = match (&given_pose, &given_mask, user_box) {
         (Some(p), _, _) => Given::Pose(*p),
@@ -244,9 +471,9 @@ pub(crate) fn run(args: &InferArgs) -> Result<()> {
             Given::Pose(_) => "--pose",
             Given::Nothing => "infer",
         };
-        format!("{}: {what}: {e}", args.image.display())
+        format!("{}: {what}: {e}", image.display())
     })?;
-    if let Some((b, score)) = e.bbox {
+    if let (false, Some((b, score))) = (quiet, e.bbox) {
         let from = match (given, score) {
             (Given::Nothing, Some(s)) => format!("the detector's box (score {s:.2})"),
             (Given::Mask(_), _) => "the mask's box".to_string(),
@@ -254,12 +481,14 @@ pub(crate) fn run(args: &InferArgs) -> Result<()> {
         };
         eprintln!("infer: searching inside the box prior of {from} {:?}", b.map(f64::round));
     }
-    eprintln!("infer: {} step(s), {} cells expanded", e.iterations, e.expanded);
     let t = &e.times;
-    eprintln!(
+    if !quiet {
+        eprintln!("infer: {} step(s), {} cells expanded", e.iterations, e.expanded);
+        eprintln!(
         "infer: seconds: superpixels {:.3}, unaries {:.3}, HOG {:.3}, detector {:.3}, segmentation {:.3}, pose {:.3}",
-        t.superpixels, t.unaries, t.hog, t.detection, t.segmentation, t.pose
-    );
+            t.superpixels, t.unaries, t.hog, t.detection, t.segmentation, t.pose
+        );
+    }
     let seconds = start.elapsed().as_secs_f64();
     let car_pixels = e.mask.iter().filter(|&&c| c).count();
     let pose = e.pose;
@@ -299,16 +528,12 @@ pub(crate) fn run(args: &InferArgs) -> Result<()> {
         &out.join("pose.json"),
         serde_json::to_string_pretty(&pf).map_err(|e| e.to_string())?.as_bytes(),
     )?;
-    if !e.car {
-        let score = detection.map_or(f64::NEG_INFINITY, |d| d.1);
-        let threshold = est.model().detector.as_ref().and_then(|d| d.threshold).unwrap_or(f64::NAN);
-        eprintln!("infer: no car (the detector's best score {score:.3} is below its threshold {threshold:.3})");
-        println!("car=false score={score:.3} threshold={threshold:.3} seconds={seconds:.2}");
-        return Ok(());
-    }
-    println!(
-        "car=true azimuth_deg={:.1} depth_m={:.2} car_pixels={car_pixels} seconds={seconds:.2}",
-        pf.azimuth_deg, pf.depth_m
-    );
-    Ok(())
+    Ok(OneResult {
+        car: e.car,
+        bbox: e.bbox.map(|b| b.0),
+        score: detection.map(|d| d.1),
+        pose: pf,
+        car_pixels,
+        seconds,
+    })
 }

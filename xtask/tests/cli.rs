@@ -601,3 +601,71 @@ fn infer_with_a_box_keeps_the_car_inside_it() {
         );
     }
 }
+
+/// `infer --images`: a folder of photos, one of them not an image — each
+/// photo gets its folder and a line of `results.jsonl` (the bad one its
+/// error, naming the file), the run exits non-zero with the count, and a
+/// second run with the same arguments skips what is done.
+#[test]
+fn infer_runs_a_folder_of_photos_and_resumes() {
+    let dir = tmp("infer-many");
+    let photos = dir.join("photos");
+    std::fs::create_dir_all(&photos).unwrap();
+    let params = synth::SceneParams { width: 160, height: 120, ..synth::SceneParams::default() };
+    for k in 0..2u64 {
+        let s = synth::render_scene(&params, 40 + k).unwrap();
+        s.image.save(photos.join(format!("street{k}.png"))).unwrap();
+    }
+    std::fs::write(photos.join("broken.jpg"), b"not a jpeg").unwrap();
+    std::fs::write(photos.join("notes.txt"), b"skipped: not an image name").unwrap();
+    let out = dir.join("out");
+    let model = committed_model();
+    let args = [
+        "infer",
+        "--images",
+        photos.to_str().unwrap(),
+        "--model",
+        model.to_str().unwrap(),
+        "--max-expansions",
+        "200",
+        "--threads",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let (ok, err) = xtask(&args);
+    assert!(!ok, "a bad photo must fail the run");
+    assert!(err.lines().last().unwrap().contains("1 of 3 images failed"), "{err}");
+    let lines: Vec<serde_json::Value> = std::fs::read_to_string(out.join("results.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 3);
+    assert!(lines[0]["file"].as_str().unwrap().ends_with("broken.jpg"));
+    assert!(lines[0]["error"].as_str().unwrap().contains("broken.jpg"));
+    for l in &lines[1..] {
+        assert!(l["error"].is_null() && l["car"].is_boolean(), "{l}");
+        let name = l["name"].as_str().unwrap();
+        for f in ["mask.png", "pose.json", "overlay.png", "result.json"] {
+            assert!(out.join(name).join(f).exists(), "{name}/{f}");
+        }
+    }
+    // Again: the two done are skipped (their result files untouched), the
+    // bad one fails again.
+    let stamp =
+        |n: &str| std::fs::metadata(out.join(n).join("mask.png")).unwrap().modified().unwrap();
+    let before = stamp("street0");
+    let (ok, _) = xtask(&args);
+    assert!(!ok);
+    assert_eq!(stamp("street0"), before);
+    // Without the bad photo, and one result removed: redone, exit 0.
+    std::fs::remove_file(photos.join("broken.jpg")).unwrap();
+    std::fs::remove_file(out.join("street1").join("result.json")).unwrap();
+    let (ok, err) = xtask(&args);
+    assert!(ok, "{err}");
+    assert!(out.join("street1").join("result.json").exists());
+    let text = std::fs::read_to_string(out.join("results.jsonl")).unwrap();
+    assert_eq!(text.lines().count(), 2);
+    assert_clean_failure(&["infer", "--images", dir.join("nowhere").to_str().unwrap()], "no such");
+}
