@@ -73,8 +73,10 @@ pub(crate) struct InferArgs {
     #[arg(long, value_name = "PX", conflicts_with = "hfov")]
     pub(crate) focal: Option<f64>,
     /// The horizontal field of view in degrees (principal point at the
-    /// centre). Without --calib, --focal or --hfov: the model's (55°, the
-    /// paper's).
+    /// centre). Without --calib, --focal or --hfov: the photo's EXIF 35 mm
+    /// equivalent focal length when it has one, else the model's (55°, the
+    /// paper's). A photo's EXIF orientation is always applied: the mask
+    /// and overlay are of the upright photo.
     #[arg(long, value_name = "DEG")]
     pub(crate) hfov: Option<f64>,
 }
@@ -109,7 +111,8 @@ pub(crate) struct CameraFile {
     fy: f64,
     cx: f64,
     cy: f64,
-    /// `calib`, `focal`, `hfov` or `model` (the model's default).
+    /// `calib`, `focal`, `hfov`, `exif` (the photo's 35 mm equivalent focal
+    /// length) or `model` (the model's default).
     from: String,
 }
 
@@ -175,14 +178,61 @@ impl PoseFile {
     }
 }
 
-fn read_image(path: &Path) -> Result<image::RgbImage> {
+/// What a photo's EXIF block says (through `kamadak-exif`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct ExifFacts {
+    /// The orientation tag, 1–8 (1: stored upright).
+    orientation: u32,
+    /// The 35 mm equivalent focal length, millimetres.
+    focal_35mm: Option<f64>,
+}
+
+/// The EXIF facts of an image file's bytes (orientation 1 and no focal
+/// length when there is no EXIF block or it does not parse).
+fn exif_facts(bytes: &[u8]) -> ExifFacts {
+    let none = ExifFacts { orientation: 1, focal_35mm: None };
+    let Ok(exif) = exif::Reader::new().read_from_container(&mut std::io::Cursor::new(bytes)) else {
+        return none;
+    };
+    let uint = |t| exif.get_field(t, exif::In::PRIMARY).and_then(|f| f.value.get_uint(0));
+    ExifFacts {
+        orientation: uint(exif::Tag::Orientation).filter(|o| (1..=8).contains(o)).unwrap_or(1),
+        focal_35mm: uint(exif::Tag::FocalLengthIn35mmFilm).filter(|&f| f > 0).map(f64::from),
+    }
+}
+
+/// An image turned upright by its EXIF orientation (the tag's eight
+/// cases: mirrors and quarter turns).
+fn upright(img: image::DynamicImage, orientation: u32) -> image::DynamicImage {
+    match orientation {
+        2 => img.fliph(),
+        3 => img.rotate180(),
+        4 => img.flipv(),
+        5 => img.rotate90().fliph(),
+        6 => img.rotate90(),
+        7 => img.rotate270().fliph(),
+        8 => img.rotate270(),
+        _ => img,
+    }
+}
+
+/// The focal length in pixels of a 35 mm equivalent focal length for a
+/// `w × h` image (the equivalence is by the diagonal, 43.27 mm on 35 mm
+/// film).
+fn focal_px_of_35mm(f35: f64, w: u32, h: u32) -> f64 {
+    f35 / 36f64.hypot(24.0) * f64::from(w).hypot(f64::from(h))
+}
+
+/// Reads a photo, upright by its EXIF orientation, with its EXIF facts.
+fn read_image(path: &Path) -> Result<(image::RgbImage, ExifFacts)> {
     let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
     if bytes.is_empty() {
         return Err(format!("{}: empty file", path.display()));
     }
-    image::load_from_memory(&bytes)
-        .map(|i| i.to_rgb8())
-        .map_err(|e| format!("{}: not an image ({e})", path.display()))
+    let facts = exif_facts(&bytes);
+    let img = image::load_from_memory(&bytes)
+        .map_err(|e| format!("{}: not an image ({e})", path.display()))?;
+    Ok((upright(img, facts.orientation).to_rgb8(), facts))
 }
 
 fn read_mask(path: &Path, w: u32, h: u32) -> Result<PixelMask> {
@@ -432,7 +482,7 @@ fn infer_one(
     quiet: bool,
 ) -> Result<OneResult> {
     let start = Instant::now();
-    let img = read_image(image)?;
+    let (img, exif) = read_image(image)?;
     let (w, h) = img.dimensions();
     let given_mask = args.mask.as_ref().map(|p| read_mask(p, w, h)).transpose()?;
     let given_pose = match &args.pose {
@@ -445,7 +495,20 @@ fn infer_one(
         }
         None => None,
     };
-    let cam = camera(args, w, h)?;
+    let cam = match camera(args, w, h)? {
+        Some(c) => Some(c),
+        // No camera given: the photo's own focal length, when its EXIF
+        // block has one.
+        None => match exif.focal_35mm {
+            Some(f35) => {
+                let f = focal_px_of_35mm(f35, w, h);
+                let cam = Camera::pinhole(w, h, f, f, f64::from(w) / 2.0, f64::from(h) / 2.0)
+                    .map_err(|e| format!("{}: EXIF focal length {f35} mm: {e}", image.display()))?;
+                Some((cam, "exif", [4.0, 50.0]))
+            }
+            None => None,
+        },
+    };
     let own;
     let est = match &cam {
         Some((c, _, depth)) => {

@@ -669,3 +669,108 @@ fn infer_runs_a_folder_of_photos_and_resumes() {
     assert_eq!(text.lines().count(), 2);
     assert_clean_failure(&["infer", "--images", dir.join("nowhere").to_str().unwrap()], "no such");
 }
+
+/// A JPEG with an EXIF block: orientation `orientation` and a 35 mm
+/// equivalent focal length `f35` (the APP1 segment written by hand:
+/// IFD0 with the orientation and the Exif IFD pointer, the Exif IFD with
+/// `FocalLengthIn35mmFilm`).
+fn jpeg_with_exif(img: &image::RgbImage, orientation: u16, f35: u16) -> Vec<u8> {
+    let mut jpeg = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut jpeg), image::ImageFormat::Jpeg).unwrap();
+    let entry = |tag: u16, kind: u16, value: u32| {
+        let mut e = Vec::new();
+        e.extend(tag.to_le_bytes());
+        e.extend(kind.to_le_bytes());
+        e.extend(1u32.to_le_bytes());
+        e.extend(value.to_le_bytes());
+        e
+    };
+    let mut tiff = b"II\x2a\x00\x08\x00\x00\x00".to_vec();
+    tiff.extend(2u16.to_le_bytes());
+    tiff.extend(entry(0x0112, 3, u32::from(orientation)));
+    tiff.extend(entry(0x8769, 4, 38));
+    tiff.extend(0u32.to_le_bytes());
+    tiff.extend(1u16.to_le_bytes());
+    tiff.extend(entry(0xa405, 3, u32::from(f35)));
+    tiff.extend(0u32.to_le_bytes());
+    let mut app1 = b"Exif\x00\x00".to_vec();
+    app1.extend(tiff);
+    let mut out = jpeg[..2].to_vec();
+    out.extend([0xff, 0xe1]);
+    out.extend(((app1.len() + 2) as u16).to_be_bytes());
+    out.extend(app1);
+    out.extend(&jpeg[2..]);
+    out
+}
+
+/// A phone's portrait JPEG (stored sideways, EXIF orientation 6) comes
+/// out upright, and its EXIF focal length is the camera `pose.json`
+/// names; `--hfov` still wins over it.
+#[test]
+fn infer_turns_exif_photos_upright_and_uses_their_focal_length() {
+    let dir = tmp("exif");
+    // Stored 96×64: the left half red, the right half blue.
+    let img = image::RgbImage::from_fn(96, 64, |x, _| {
+        if x < 48 {
+            image::Rgb([220, 30, 30])
+        } else {
+            image::Rgb([30, 30, 220])
+        }
+    });
+    let photo = dir.join("portrait.jpg");
+    std::fs::write(&photo, jpeg_with_exif(&img, 6, 28)).unwrap();
+    let out = dir.join("out");
+    let model = committed_model();
+    let run = |extra: &[&str]| {
+        let mut a = vec![
+            "infer",
+            "--image",
+            photo.to_str().unwrap(),
+            "--model",
+            model.to_str().unwrap(),
+            "--max-expansions",
+            "100",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        a.extend_from_slice(extra);
+        let (ok, err) = xtask(&a);
+        assert!(ok, "{err}");
+        let pose: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("pose.json")).unwrap()).unwrap();
+        pose["camera"].clone()
+    };
+    let cam = run(&[]);
+    // Upright: 64 wide, 96 tall; the stored left (red) half is now on top.
+    let mask = image::open(out.join("mask.png")).unwrap();
+    assert_eq!((mask.width(), mask.height()), (64, 96));
+    let ov = image::open(out.join("overlay.png")).unwrap().to_rgb8();
+    assert_eq!(ov.dimensions(), (64, 96));
+    let (top, bottom) = (ov.get_pixel(2, 2).0, ov.get_pixel(2, 93).0);
+    assert!(top[0] > top[2] && bottom[2] > bottom[0], "top {top:?}, bottom {bottom:?}");
+    assert_eq!(cam["from"], "exif");
+    let want = 28.0 / 36f64.hypot(24.0) * 64f64.hypot(96.0);
+    assert!((cam["fx"].as_f64().unwrap() - want).abs() < 1e-9, "{cam}");
+    assert_eq!((cam["cx"].as_f64().unwrap(), cam["cy"].as_f64().unwrap()), (32.0, 48.0));
+    let cam = run(&["--hfov", "60"]);
+    assert_eq!(cam["from"], "hfov");
+    // Without EXIF: the model's camera, the image as stored.
+    let plain = dir.join("plain.png");
+    img.save(&plain).unwrap();
+    let (ok, err) = xtask(&[
+        "infer",
+        "--image",
+        plain.to_str().unwrap(),
+        "--model",
+        model.to_str().unwrap(),
+        "--max-expansions",
+        "100",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let pose: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("pose.json")).unwrap()).unwrap();
+    assert_eq!(pose["camera"]["from"], "model");
+    assert_eq!(image::open(out.join("mask.png")).unwrap().width(), 96);
+}
