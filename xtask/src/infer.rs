@@ -35,6 +35,11 @@ pub(crate) struct InferArgs {
     /// any photo failed.
     #[arg(long, num_args = 1.., value_name = "PATH")]
     pub(crate) images: Vec<PathBuf>,
+    /// The working resolution: a photo whose longer side is above this is
+    /// processed scaled down to it (the camera scaled with it); the mask,
+    /// overlay, boxes and camera written are at the input's size.
+    #[arg(long, default_value_t = 1280, value_parser = clap::value_parser!(u32).range(64..))]
+    pub(crate) max_side: u32,
     /// Threads for `--images` (photos in parallel; default: every core).
     #[arg(long, requires = "images")]
     pub(crate) threads: Option<usize>,
@@ -482,9 +487,44 @@ fn infer_one(
     quiet: bool,
 ) -> Result<OneResult> {
     let start = Instant::now();
-    let (img, exif) = read_image(image)?;
-    let (w, h) = img.dimensions();
-    let given_mask = args.mask.as_ref().map(|p| read_mask(p, w, h)).transpose()?;
+    let (full, exif) = read_image(image)?;
+    let (fw, fh) = full.dimensions();
+    // The working resolution: the longer side at most --max-side.
+    let scale = (f64::from(args.max_side) / f64::from(fw.max(fh))).min(1.0);
+    let (w, h) = if scale < 1.0 {
+        (
+            (f64::from(fw) * scale).round().max(1.0) as u32,
+            (f64::from(fh) * scale).round().max(1.0) as u32,
+        )
+    } else {
+        (fw, fh)
+    };
+    let (sx, sy) = (f64::from(w) / f64::from(fw), f64::from(h) / f64::from(fh));
+    let img = if (w, h) == (fw, fh) {
+        full.clone()
+    } else {
+        image::imageops::resize(&full, w, h, image::imageops::FilterType::Triangle)
+    };
+    // A full-size camera seen at the working size, and back.
+    let rescale = |c: &Camera, ax: f64, ay: f64, cw: u32, ch: u32| {
+        let (f, p) = (c.focal(), c.principal_point());
+        Camera::pinhole(cw, ch, f.x * ax, f.y * ay, p.x * ax, p.y * ay).map_err(|e| e.to_string())
+    };
+    let given_mask = match &args.mask {
+        Some(p) => {
+            let m = read_mask(p, fw, fh)?;
+            let px = (0..h)
+                .flat_map(|y| (0..w).map(move |x| (x, y)))
+                .map(|(x, y)| {
+                    let fx = ((f64::from(x) + 0.5) / sx).floor().min(f64::from(fw) - 1.0) as u32;
+                    let fy = ((f64::from(y) + 0.5) / sy).floor().min(f64::from(fh) - 1.0) as u32;
+                    m[(fy * fw + fx) as usize]
+                })
+                .collect();
+            Some(PixelMask::new(w, h, px).map_err(|e| format!("{}: {e}", p.display()))?)
+        }
+        None => None,
+    };
     let given_pose = match &args.pose {
         Some(p) => {
             let f: PoseFile = serde_json::from_str(&read_text(p)?)
@@ -495,19 +535,27 @@ fn infer_one(
         }
         None => None,
     };
-    let cam = match camera(args, w, h)? {
+    let cam = match camera(args, fw, fh)? {
         Some(c) => Some(c),
         // No camera given: the photo's own focal length, when its EXIF
         // block has one.
         None => match exif.focal_35mm {
             Some(f35) => {
-                let f = focal_px_of_35mm(f35, w, h);
-                let cam = Camera::pinhole(w, h, f, f, f64::from(w) / 2.0, f64::from(h) / 2.0)
-                    .map_err(|e| format!("{}: EXIF focal length {f35} mm: {e}", image.display()))?;
+                let f = focal_px_of_35mm(f35, fw, fh);
+                let cam = Camera::pinhole(fw, fh, f, f, f64::from(fw) / 2.0, f64::from(fh) / 2.0)
+                    .map_err(|e| {
+                    format!("{}: EXIF focal length {f35} mm: {e}", image.display())
+                })?;
                 Some((cam, "exif", [4.0, 50.0]))
             }
             None => None,
         },
+    };
+    let cam = match cam {
+        Some((c, from, depth)) if (w, h) != (fw, fh) => {
+            Some((rescale(&c, sx, sy, w, h)?, from, depth))
+        }
+        c => c,
     };
     let own;
     let est = match &cam {
@@ -520,7 +568,12 @@ fn infer_one(
         }
         None => est,
     };
-    let user_box = args.r#box.as_deref().map(parse_box).transpose()?;
+    let user_box = args
+        .r#box
+        .as_deref()
+        .map(parse_box)
+        .transpose()?
+        .map(|b| [b[0] * sx, b[1] * sy, b[2] * sx, b[3] * sy]);
     let given = match (&given_pose, &given_mask, user_box) {
         (Some(p), _, _) => Given::Pose(*p),
         (None, Some(m), _) => Given::Mask(m),
@@ -552,10 +605,20 @@ fn infer_one(
             t.superpixels, t.unaries, t.hog, t.detection, t.segmentation, t.pose
         );
     }
-    let seconds = start.elapsed().as_secs_f64();
-    let car_pixels = e.mask.iter().filter(|&&c| c).count();
     let pose = e.pose;
-    let detection = e.bbox.and_then(|(b, s)| Some((b, s?)));
+    // Back to the input's size: the mask (nearest working pixel), the
+    // boxes and the camera.
+    let full_box = |b: [f64; 4]| [b[0] / sx, b[1] / sy, b[2] / sx, b[3] / sy];
+    let detection = e.bbox.and_then(|(b, s)| Some((full_box(b), s?)));
+    let camera_full = rescale(&e.camera, 1.0 / sx, 1.0 / sy, fw, fh)?;
+    let at_work = |x: u32, y: u32| {
+        let wx = ((f64::from(x) + 0.5) * sx).floor().min(f64::from(w) - 1.0) as u32;
+        let wy = ((f64::from(y) + 0.5) * sy).floor().min(f64::from(h) - 1.0) as u32;
+        e.mask[(wy * w + wx) as usize]
+    };
+    let m_img = GrayImage::from_fn(fw, fh, |x, y| Luma([if at_work(x, y) { 255 } else { 0 }]));
+    let car_pixels = m_img.pixels().filter(|p| p[0] == 255).count();
+    let seconds = start.elapsed().as_secs_f64();
     let pf = PoseFile {
         car: e.car,
         detection,
@@ -570,20 +633,24 @@ fn infer_one(
         iterations: Some(e.iterations),
         seconds: Some(seconds),
         camera: Some(CameraFile {
-            fx: e.camera.focal().x,
-            fy: e.camera.focal().y,
-            cx: e.camera.principal_point().x,
-            cy: e.camera.principal_point().y,
+            fx: camera_full.focal().x,
+            fy: camera_full.focal().y,
+            cx: camera_full.principal_point().x,
+            cy: camera_full.principal_point().y,
             from: cam.map_or("model", |c| c.1).to_string(),
         }),
     };
-    let m_img =
-        GrayImage::from_fn(w, h, |x, y| Luma([if e.mask[(y * w + x) as usize] { 255 } else { 0 }]));
     let cm = est.car_model(e.camera).map_err(|e| e.to_string())?;
     let ov = if e.car {
-        pipeline::overlay::result_overlay(&img, &e.mask, &cm, &pose).map_err(|e| e.to_string())?
+        let ov = pipeline::overlay::result_overlay(&img, &e.mask, &cm, &pose)
+            .map_err(|e| e.to_string())?;
+        if (w, h) == (fw, fh) {
+            ov
+        } else {
+            image::imageops::resize(&ov, fw, fh, image::imageops::FilterType::Triangle)
+        }
     } else {
-        img.clone()
+        full
     };
     write_png(&out.join("mask.png"), &m_img)?;
     write_png(&out.join("overlay.png"), &ov)?;
@@ -593,7 +660,7 @@ fn infer_one(
     )?;
     Ok(OneResult {
         car: e.car,
-        bbox: e.bbox.map(|b| b.0),
+        bbox: e.bbox.map(|b| full_box(b.0)),
         score: detection.map(|d| d.1),
         pose: pf,
         car_pixels,

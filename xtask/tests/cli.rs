@@ -774,3 +774,53 @@ fn infer_turns_exif_photos_upright_and_uses_their_focal_length() {
     assert_eq!(pose["camera"]["from"], "model");
     assert_eq!(image::open(out.join("mask.png")).unwrap().width(), 96);
 }
+
+/// A photo larger than `--max-side` is processed at the working size and
+/// written at its own: the mask and overlay at the input's size, the
+/// camera in `pose.json` the full-size one, a `--box` in the input's
+/// pixels (the real model, whose colour term makes the box a constraint).
+#[test]
+fn infer_works_at_a_working_size_and_writes_at_the_inputs() {
+    let dir = tmp("max-side");
+    let params = synth::SceneParams { width: 320, height: 240, ..synth::SceneParams::default() };
+    let s = synth::render_scene(&params, 5).unwrap();
+    let big = image::imageops::resize(&s.image, 960, 720, image::imageops::FilterType::Triangle);
+    let photo = dir.join("big.png");
+    big.save(&photo).unwrap();
+    let out = dir.join("out");
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/models/real");
+    let (ok, err) = xtask(&[
+        "infer",
+        "--image",
+        photo.to_str().unwrap(),
+        "--model",
+        model.to_str().unwrap(),
+        "--max-side",
+        "320",
+        "--box",
+        "300,240,659,539",
+        "--max-expansions",
+        "200",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let mask = image::open(out.join("mask.png")).unwrap().to_luma8();
+    assert_eq!(mask.dimensions(), (960, 720));
+    assert_eq!(image::open(out.join("overlay.png")).unwrap().width(), 960);
+    // Every car pixel inside the box (up to a working pixel, 3 px here).
+    for (x, y, p) in mask.enumerate_pixels() {
+        if p[0] == 255 {
+            assert!((297..=662).contains(&x) && (237..=542).contains(&y), "car at ({x}, {y})");
+        }
+    }
+    let pose: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("pose.json")).unwrap()).unwrap();
+    let cam = &pose["camera"];
+    // The model's camera (55° across) of the 960-pixel-wide input.
+    let want = 480.0 / (27.5f64).to_radians().tan();
+    assert!((cam["fx"].as_f64().unwrap() - want).abs() < 1e-6, "{cam}");
+    assert_eq!((cam["cx"].as_f64().unwrap(), cam["cy"].as_f64().unwrap()), (480.0, 360.0));
+    let (ok, err) = xtask(&["infer", "--image", photo.to_str().unwrap(), "--max-side", "10"]);
+    assert!(!ok && err.contains("--max-side") && !err.contains("panicked"), "{err}");
+}
