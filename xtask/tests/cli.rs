@@ -824,3 +824,50 @@ fn infer_works_at_a_working_size_and_writes_at_the_inputs() {
     let (ok, err) = xtask(&["infer", "--image", photo.to_str().unwrap(), "--max-side", "10"]);
     assert!(!ok && err.contains("--max-side") && !err.contains("panicked"), "{err}");
 }
+
+/// Grayscale, RGBA and 16-bit PNGs and a lossless WebP are read (as RGB);
+/// a truncated WebP is an error naming the file.
+#[test]
+fn infer_reads_grey_rgba_16_bit_and_webp_photos() {
+    let dir = tmp("formats");
+    let params = synth::SceneParams { width: 160, height: 120, ..synth::SceneParams::default() };
+    let rgb = synth::render_scene(&params, 11).unwrap().image;
+    let dynamic = image::DynamicImage::ImageRgb8(rgb);
+    let files = [
+        ("grey.png", dynamic.to_luma8().into()),
+        ("rgba.png", dynamic.to_rgba8().into()),
+        ("deep.png", dynamic.to_rgb16().into()),
+    ];
+    let model = committed_model();
+    let run = |photo: &Path| {
+        let out = dir.join(photo.file_stem().unwrap());
+        let o = Command::new(env!("CARGO_BIN_EXE_xtask"))
+            .args(["infer", "--image", photo.to_str().unwrap(), "--model"])
+            .args([model.to_str().unwrap(), "--no-box", "--max-expansions", "100", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        (o.status.success(), String::from_utf8_lossy(&o.stderr).into_owned(), out)
+    };
+    for (name, img) in files {
+        let img: image::DynamicImage = img;
+        let p = dir.join(name);
+        img.save(&p).unwrap();
+        let (ok, err, out) = run(&p);
+        assert!(ok, "{name}: {err}");
+        assert_eq!(image::open(out.join("mask.png")).unwrap().width(), 160, "{name}");
+    }
+    let mut webp = Vec::new();
+    image::codecs::webp::WebPEncoder::new_lossless(&mut webp)
+        .encode(dynamic.as_bytes(), 160, 120, image::ExtendedColorType::Rgb8)
+        .unwrap();
+    let p = dir.join("photo.webp");
+    std::fs::write(&p, &webp).unwrap();
+    let (ok, err, out) = run(&p);
+    assert!(ok, "webp: {err}");
+    assert_eq!(image::open(out.join("mask.png")).unwrap().height(), 120);
+    let cut = dir.join("cut.webp");
+    std::fs::write(&cut, &webp[..webp.len() / 2]).unwrap();
+    let (ok, err, _) = run(&cut);
+    assert!(!ok && err.contains("cut.webp") && !err.contains("panicked"), "{err}");
+}
