@@ -40,6 +40,14 @@ pub(crate) struct InferArgs {
     /// overlay, boxes and camera written are at the input's size.
     #[arg(long, default_value_t = 1280, value_parser = clap::value_parser!(u32).range(64..))]
     pub(crate) max_side: u32,
+    /// Every car in the frame: the detector's boxes (after its non-maximum
+    /// suppression) scoring at least its threshold, each car estimated
+    /// inside its box (the box a constraint, as with `--box`); writes
+    /// `instances.png` (0 background, k car k; a pixel two cars claim is
+    /// the nearer one's), `cars.json` (each car's box, score, pose, pixel
+    /// count and energy) and one overlay with every car.
+    #[arg(long, conflicts_with_all = ["mask", "pose", "box", "no_box"])]
+    pub(crate) all_cars: bool,
     /// Threads for `--images` (photos in parallel; default: every core).
     #[arg(long, requires = "images")]
     pub(crate) threads: Option<usize>,
@@ -168,6 +176,27 @@ pub(crate) struct PoseFile {
 
 fn yes() -> bool {
     true
+}
+
+impl PoseFile {
+    /// A bare pose record (no detection, score, energy or camera).
+    fn of(p: &geometry::Pose, car: bool) -> PoseFile {
+        PoseFile {
+            car,
+            detection: None,
+            azimuth_deg: p.azimuth.to_degrees(),
+            elevation_m: p.elevation,
+            tilt_deg: p.tilt.to_degrees(),
+            depth_m: p.depth,
+            u_deg: p.u.to_degrees(),
+            v_deg: p.v.to_degrees(),
+            score: None,
+            energy: None,
+            iterations: None,
+            seconds: None,
+            camera: None,
+        }
+    }
 }
 
 impl PoseFile {
@@ -568,6 +597,9 @@ fn infer_one(
         }
         None => est,
     };
+    if args.all_cars {
+        return all_cars(est, &img, cam.map(|c| c.0), (fw, fh), out, image, start);
+    }
     let user_box = args
         .r#box
         .as_deref()
@@ -664,6 +696,166 @@ fn infer_one(
         score: detection.map(|d| d.1),
         pose: pf,
         car_pixels,
+        seconds,
+    })
+}
+
+/// `--all-cars`: the largest VOC overlap of two kept boxes (\[DESIGN\]).
+const ALL_CARS_OVERLAP: f64 = 0.3;
+
+/// `--all-cars`: the largest share of the smaller of two kept boxes that
+/// may lie inside the other (\[DESIGN\]).
+const ALL_CARS_INSIDE: f64 = 0.7;
+
+/// One car of `cars.json`.
+#[derive(Serialize, Debug)]
+struct CarLine {
+    /// Its label in `instances.png`.
+    k: usize,
+    /// The detector's box (input pixels).
+    #[serde(rename = "box")]
+    bbox: [f64; 4],
+    /// The detector's score.
+    score: f64,
+    azimuth_deg: f64,
+    elevation_m: f64,
+    tilt_deg: f64,
+    depth_m: f64,
+    u_deg: f64,
+    v_deg: f64,
+    /// Its pixels in `instances.png`.
+    car_pixels: usize,
+    /// `E(X, T)` of its segmentation and pose.
+    energy: f64,
+}
+
+/// `infer --all-cars` on a prepared working-size image: every detection
+/// at or above the threshold, each estimated in its own box; the outputs
+/// written at the input's size `full`.
+fn all_cars(
+    est: &Estimator,
+    img: &image::RgbImage,
+    camera: Option<Camera>,
+    (fw, fh): (u32, u32),
+    out: &Path,
+    image: &Path,
+    start: Instant,
+) -> Result<OneResult> {
+    let err = |e: pipeline::Error| format!("{}: --all-cars: {e}", image.display());
+    let (w, h) = img.dimensions();
+    let (sx, sy) = (f64::from(w) / f64::from(fw), f64::from(h) / f64::from(fh));
+    let threshold = est.model().detector.as_ref().and_then(|d| d.threshold);
+    let boxes: Vec<detector::Detection> = est
+        .detections(img)
+        .map_err(err)?
+        .into_iter()
+        .filter(|d| threshold.is_none_or(|t| d.score >= t))
+        .collect();
+    // One box per car: the detector's suppression keeps overlapping boxes
+    // of one car (parts, other templates); a box overlapping a better one
+    // by more than ALL_CARS_OVERLAP (VOC overlap), or lying mostly inside
+    // it, is dropped.
+    let mut kept: Vec<detector::Detection> = Vec::new();
+    for d in boxes {
+        let area = |b: &[f64; 4]| (b[2] - b[0] + 1.0).max(0.0) * (b[3] - b[1] + 1.0).max(0.0);
+        let clash = kept.iter().any(|k| {
+            let (a, b) = (&d.bbox, &k.bbox);
+            let iw = (a[2].min(b[2]) - a[0].max(b[0]) + 1.0).max(0.0);
+            let ih = (a[3].min(b[3]) - a[1].max(b[1]) + 1.0).max(0.0);
+            let inside = iw * ih / area(a).min(area(b)).max(1.0);
+            detector::voc_overlap(*a, *b) > ALL_CARS_OVERLAP || inside > ALL_CARS_INSIDE
+        });
+        if !clash {
+            kept.push(d);
+        }
+    }
+    let boxes = kept;
+    let frame = est.frame_with(img.clone(), camera).map_err(err)?;
+    let cm = est.car_model(frame.camera).map_err(err)?;
+    let mut cars = Vec::new();
+    for d in &boxes {
+        let mut f = frame.clone();
+        let prior = est.prior(&f, d.bbox).map_err(err)?;
+        let bj = est
+            .joint_in_box(
+                &mut f,
+                est.params().kind,
+                est.params().method,
+                Some((d.bbox, est.params().colour.given_box)),
+                Some(prior),
+                None,
+            )
+            .map_err(err)?;
+        cars.push((d, bj));
+    }
+    // Nearer cars claim their pixels first.
+    let mut order: Vec<usize> = (0..cars.len()).collect();
+    order.sort_by(|&a, &b| cars[a].1.joint.pose.depth.total_cmp(&cars[b].1.joint.pose.depth));
+    let mut labels = vec![0u8; (w * h) as usize];
+    for &i in &order {
+        for (l, &c) in labels.iter_mut().zip(cars[i].1.mask.iter()) {
+            if c && *l == 0 {
+                *l = u8::try_from(i + 1).unwrap_or(u8::MAX);
+            }
+        }
+    }
+    let at_work = |x: u32, y: u32| {
+        let wx = ((f64::from(x) + 0.5) * sx).floor().min(f64::from(w) - 1.0) as u32;
+        let wy = ((f64::from(y) + 0.5) * sy).floor().min(f64::from(h) - 1.0) as u32;
+        labels[(wy * w + wx) as usize]
+    };
+    let instances = GrayImage::from_fn(fw, fh, |x, y| Luma([at_work(x, y)]));
+    let mut counts = vec![0usize; cars.len() + 1];
+    for p in instances.pixels() {
+        counts[usize::from(p[0]).min(cars.len())] += 1;
+    }
+    let mut ov = img.clone();
+    for (i, (_, bj)) in cars.iter().enumerate() {
+        let mine: Vec<bool> = labels.iter().map(|&l| usize::from(l) == i + 1).collect();
+        ov = pipeline::overlay::result_overlay(&ov, &mine, &cm, &bj.joint.pose).map_err(err)?;
+        pipeline::overlay::draw_box(&mut ov, cars[i].0.bbox, [255, 0, 255], 1);
+    }
+    if (w, h) != (fw, fh) {
+        ov = image::imageops::resize(&ov, fw, fh, image::imageops::FilterType::Triangle);
+    }
+    let full_box = |b: [f64; 4]| [b[0] / sx, b[1] / sy, b[2] / sx, b[3] / sy];
+    let lines: Vec<CarLine> = cars
+        .iter()
+        .enumerate()
+        .map(|(i, (d, bj))| {
+            let p = bj.joint.pose;
+            CarLine {
+                k: i + 1,
+                bbox: full_box(d.bbox),
+                score: d.score,
+                azimuth_deg: p.azimuth.to_degrees(),
+                elevation_m: p.elevation,
+                tilt_deg: p.tilt.to_degrees(),
+                depth_m: p.depth,
+                u_deg: p.u.to_degrees(),
+                v_deg: p.v.to_degrees(),
+                car_pixels: counts[i + 1],
+                energy: bj.joint.energy,
+            }
+        })
+        .collect();
+    let seconds = start.elapsed().as_secs_f64();
+    write_png(&out.join("instances.png"), &instances)?;
+    write_png(&out.join("overlay.png"), &ov)?;
+    let json = serde_json::json!({ "file": image.display().to_string(), "threshold": threshold, "cars": lines, "seconds": seconds });
+    write_atomic(
+        &out.join("cars.json"),
+        serde_json::to_string_pretty(&json).map_err(|e| e.to_string())?.as_bytes(),
+    )?;
+    eprintln!("infer: {} car(s) at or above the threshold {threshold:?}", lines.len());
+    let best = cars.first();
+    let pose = best.map_or(geometry::Pose::from_array([0.0; 6]), |c| c.1.joint.pose);
+    Ok(OneResult {
+        car: !cars.is_empty(),
+        bbox: best.map(|c| full_box(c.0.bbox)),
+        score: best.map(|c| c.0.score),
+        pose: PoseFile::of(&pose, !cars.is_empty()),
+        car_pixels: counts[1..].iter().sum(),
         seconds,
     })
 }

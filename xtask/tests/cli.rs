@@ -871,3 +871,59 @@ fn infer_reads_grey_rgba_16_bit_and_webp_photos() {
     let (ok, err, _) = run(&cut);
     assert!(!ok && err.contains("cut.webp") && !err.contains("panicked"), "{err}");
 }
+
+/// `infer --all-cars` on a KITTI frame: at least two cars, an instance
+/// mask at the input's size whose labels are the cars of `cars.json`, each
+/// car's pixel count its label's, and no two kept boxes overlapping by
+/// more than 0.3.
+#[test]
+fn infer_finds_every_car_of_a_frame() {
+    let dir = tmp("all-cars");
+    // The attributed KITTI sample frame (fixtures/kitti): cars at several
+    // depths on both sides of the street.
+    let kitti = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/kitti/training");
+    let photo = kitti.join("image_2/000010.png");
+    let calib = kitti.join("calib/000010.txt");
+    let out = dir.join("out");
+    let real = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/models/real");
+    let (ok, err) = xtask(&[
+        "infer",
+        "--image",
+        photo.to_str().unwrap(),
+        "--model",
+        real.to_str().unwrap(),
+        "--all-cars",
+        "--calib",
+        calib.to_str().unwrap(),
+        "--max-expansions",
+        "200",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let cars: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("cars.json")).unwrap()).unwrap();
+    let cars = cars["cars"].as_array().unwrap().clone();
+    assert!(cars.len() >= 2, "{cars:?}");
+    let inst = image::open(out.join("instances.png")).unwrap().to_luma8();
+    assert_eq!(inst.dimensions(), (1242, 375));
+    let mut counts = vec![0usize; 256];
+    for p in inst.pixels() {
+        counts[usize::from(p[0])] += 1;
+    }
+    assert!(counts[cars.len() + 1..].iter().all(|&c| c == 0), "labels beyond the cars");
+    for c in &cars {
+        let k = c["k"].as_u64().unwrap() as usize;
+        assert_eq!(c["car_pixels"].as_u64().unwrap() as usize, counts[k], "car {k}");
+        assert!(c["score"].as_f64().unwrap() >= 0.408, "{c}");
+    }
+    let b = |c: &serde_json::Value| -> [f64; 4] {
+        std::array::from_fn(|i| c["box"][i].as_f64().unwrap())
+    };
+    for (i, a) in cars.iter().enumerate() {
+        for c in &cars[i + 1..] {
+            assert!(detector::voc_overlap(b(a), b(c)) <= 0.3);
+        }
+    }
+    assert!(out.join("overlay.png").exists());
+}
