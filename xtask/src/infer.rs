@@ -652,14 +652,7 @@ fn infer_one(
     let car_pixels = m_img.pixels().filter(|p| p[0] == 255).count();
     let seconds = start.elapsed().as_secs_f64();
     let pf = PoseFile {
-        car: e.car,
         detection,
-        azimuth_deg: pose.azimuth.to_degrees(),
-        elevation_m: pose.elevation,
-        tilt_deg: pose.tilt.to_degrees(),
-        depth_m: pose.depth,
-        u_deg: pose.u.to_degrees(),
-        v_deg: pose.v.to_degrees(),
         score: e.score,
         energy: e.energy,
         iterations: Some(e.iterations),
@@ -671,6 +664,7 @@ fn infer_one(
             cy: camera_full.principal_point().y,
             from: cam.map_or("model", |c| c.1).to_string(),
         }),
+        ..PoseFile::of(&pose, e.car)
     };
     let cm = est.car_model(e.camera).map_err(|e| e.to_string())?;
     let ov = if e.car {
