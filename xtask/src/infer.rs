@@ -764,23 +764,17 @@ fn all_cars(
         }
     }
     let boxes = kept;
-    let frame = est.frame_with(img.clone(), camera).map_err(err)?;
-    let cm = est.car_model(frame.camera).map_err(err)?;
+    let camera = match camera {
+        Some(c) => c,
+        None => est.default_camera(w, h).map_err(err)?,
+    };
+    let cm = est.car_model(camera).map_err(err)?;
     let mut cars = Vec::new();
     for d in &boxes {
-        let mut f = frame.clone();
-        let prior = est.prior(&f, d.bbox).map_err(err)?;
-        let bj = est
-            .joint_in_box(
-                &mut f,
-                est.params().kind,
-                est.params().method,
-                Some((d.bbox, est.params().colour.given_box)),
-                Some(prior),
-                None,
-            )
-            .map_err(err)?;
-        cars.push((d, bj));
+        // Each car from the frame of its box's crop, the box a constraint.
+        let (kind, method) = (est.params().kind, est.params().method);
+        let r = est.car_in_box(img, Some(camera), d.bbox, kind, method).map_err(err)?;
+        cars.push((d, r.joint));
     }
     // Nearer cars claim their pixels first.
     let mut order: Vec<usize> = (0..cars.len()).collect();

@@ -91,8 +91,9 @@ pub struct Ig02Record {
     /// (every run of `seg`).
     #[serde(default)]
     pub boundary: BTreeMap<String, [u64; 2]>,
-    /// Seconds of the true-box run (preparing the frame and
-    /// `joint_in_box`), on photos of one car.
+    /// Seconds of the true-box run from the image
+    /// ([`pipeline::Estimator::car_in_box`]: the crop's frame and the
+    /// inference), on photos of one car.
     #[serde(default)]
     pub true_box_seconds: Option<f64>,
 }
@@ -129,7 +130,6 @@ pub fn ig02_image(est: &Estimator, img: &Ig02Image) -> Result<Ig02Result> {
 fn ig02_inner(est: &Estimator, img: &Ig02Image) -> Result<Ig02Result> {
     let t = Instant::now();
     let frame = est.frame(img.image.clone())?;
-    let frame_s = t.elapsed().as_secs_f64();
     let model = est.model();
     let mut seg = BTreeMap::new();
     let mut boundary = BTreeMap::new();
@@ -205,21 +205,20 @@ fn ig02_inner(est: &Estimator, img: &Ig02Image) -> Result<Ig02Result> {
         }
         let (x, _) = segment_given_pose(&f, None, &w.restricted(ModelKind::UnaryPairwise), None)?;
         masks.push((BOX_RUNS[2], f.paint(&x)?));
+        // From the image, as `infer --box` runs: the frame of the box's
+        // crop, the box a constraint.
         let tj = Instant::now();
-        let mut f = frame.clone();
-        let prior = est.prior(&f, b)?;
-        let r = est.joint_in_box(
-            &mut f,
+        let r = est.car_in_box(
+            &frame.image,
+            Some(frame.camera),
+            b,
             ModelKind::Volume,
             JointMethod::Alternating,
-            Some((b, est.params().colour.given_box)),
-            Some(prior),
-            None,
         )?;
-        true_box_seconds = Some(frame_s + tj.elapsed().as_secs_f64());
-        masks.push((BOX_RUNS[3], f.paint(&r.joint.labels)?));
-        masks.push((BOX_RUNS[4], r.mask.clone()));
-        true_box_mask = Some(r.mask);
+        true_box_seconds = Some(tj.elapsed().as_secs_f64());
+        masks.push((BOX_RUNS[3], r.superpixels));
+        masks.push((BOX_RUNS[4], r.joint.mask.clone()));
+        true_box_mask = Some(r.joint.mask);
     }
     for (key, m) in &masks {
         seg.entry((*key).to_string()).or_insert_with(IouCounts::default).add(

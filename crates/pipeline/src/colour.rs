@@ -41,6 +41,63 @@ pub struct ColourStageParams {
     /// IG02 validation, docs/experiments.md).
     #[serde(default = "colour_only")]
     pub detector_box: BoxUse,
+    /// With a box that is a constraint, prepare only the box and a margin
+    /// around it ([`crate::Estimator::car_in_box`]; `None`: the whole image).
+    #[serde(default = "default_crop")]
+    pub crop: Option<BoxCrop>,
+}
+
+/// The part of an image prepared for a box that is a constraint: the box
+/// grown by `margin` times its longer side on every side (at least
+/// `min_margin` pixels), clamped to the image. Pixels outside the box are
+/// background in every labelling either way; what the crop changes is
+/// where the colour model's background samples come from (the margin, not
+/// the whole image) and that superpixels, unaries and HOG are computed on
+/// fewer pixels. The pose is the same pose in the whole image: the crop's
+/// camera is the image's with its principal point moved by the crop's
+/// origin. \[DESIGN\]: the margin was chosen by measurement on IG02
+/// validation (docs/experiments.md).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BoxCrop {
+    /// The margin on each side, a fraction of the box's longer side.
+    pub margin: f64,
+    /// The least margin on each side, pixels.
+    pub min_margin: u32,
+}
+
+impl Default for BoxCrop {
+    fn default() -> Self {
+        BoxCrop { margin: 0.5, min_margin: 32 }
+    }
+}
+
+impl BoxCrop {
+    /// The crop `[x0, y0, width, height]` (pixels) of a `width × height`
+    /// image for the box `bbox` (`[x0, y0, x1, y1]`, inclusive), or `None`
+    /// when the box does not meet the image or the parameters are not
+    /// usable (a negative or non-finite margin).
+    pub fn rect(&self, bbox: [f64; 4], width: u32, height: u32) -> Option<[u32; 4]> {
+        if !(self.margin.is_finite() && self.margin >= 0.0)
+            || bbox.iter().any(|v| !v.is_finite())
+            || bbox[2] < bbox[0]
+            || bbox[3] < bbox[1]
+        {
+            return None;
+        }
+        let side = (bbox[2] - bbox[0]).max(bbox[3] - bbox[1]) + 1.0;
+        let m = (self.margin * side).max(f64::from(self.min_margin));
+        let (w, h) = (f64::from(width), f64::from(height));
+        let x0 = (bbox[0] - m).floor().max(0.0);
+        let y0 = (bbox[1] - m).floor().max(0.0);
+        let x1 = (bbox[2] + m).ceil().min(w - 1.0);
+        let y1 = (bbox[3] + m).ceil().min(h - 1.0);
+        (x1 >= x0 && y1 >= y0)
+            .then(|| [x0 as u32, y0 as u32, (x1 - x0) as u32 + 1, (y1 - y0) as u32 + 1])
+    }
+}
+
+fn default_crop() -> Option<BoxCrop> {
+    Some(BoxCrop::default())
 }
 
 fn constraint() -> BoxUse {
@@ -59,6 +116,7 @@ impl Default for ColourStageParams {
             boundary: Some(BoundaryParams::default()),
             given_box: BoxUse::Constraint,
             detector_box: BoxUse::ColourOnly,
+            crop: default_crop(),
         }
     }
 }

@@ -71,6 +71,9 @@ impl Model {
     }
 }
 
+/// The most cameras [`CarModels`] keeps models for.
+const MAX_CACHED_CAMERAS: usize = 64;
+
 /// A camera as a map key: its size and its intrinsics' bits.
 type CameraKey = (u32, u32, [u64; 4]);
 
@@ -104,6 +107,10 @@ impl CarModels {
             return Ok(m.clone());
         }
         let m = Arc::new(CarModel3d::for_frames(&self.wireframe, camera, &self.frame)?);
+        // Crops give each box its own camera: keep the cache bounded.
+        if built.len() >= MAX_CACHED_CAMERAS {
+            built.clear();
+        }
         built.insert(key, m.clone());
         Ok(m)
     }
@@ -144,6 +151,40 @@ pub struct BoxJoint {
     pub mask: PixelMask,
     /// Whether the colour term was used.
     pub colour: bool,
+}
+
+/// A crop's mask placed in a `width × height` image (background outside
+/// the crop `[x0, y0, cw, ch]`).
+fn paste(mask: &PixelMask, crop: [u32; 4], width: u32, height: u32) -> Result<PixelMask> {
+    let [x0, y0, cw, _] = crop.map(|v| v as usize);
+    let mut pixels = vec![false; (width as usize) * (height as usize)];
+    for (i, &c) in mask.iter().enumerate() {
+        if c {
+            let (x, y) = (i % cw, i / cw);
+            pixels[(y + y0) * width as usize + x + x0] = true;
+        }
+    }
+    PixelMask::new(width, height, pixels)
+}
+
+/// The result of [`Estimator::car_in_box`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct CarInBox {
+    /// The joint result on the crop's frame; its `mask` is of the whole
+    /// image (the car pixels inside the crop, background elsewhere), its
+    /// labels are the crop frame's superpixels.
+    pub joint: BoxJoint,
+    /// The car superpixels painted (the whole image's size): the
+    /// segmentation before the pixel-level boundary.
+    pub superpixels: PixelMask,
+    /// The crop `[x0, y0, width, height]` the frame was prepared on.
+    pub crop: [u32; 4],
+    /// The whole image's camera (the pose is in it).
+    pub camera: Camera,
+    /// The box prior the searches stayed in.
+    pub restrict: PoseCell,
+    /// The crop frame's preparation times.
+    pub timings: crate::frame::FrameTimings,
 }
 
 impl Default for EstimatorParams {
@@ -206,7 +247,8 @@ pub struct StageTimes {
 /// The result of [`Estimator::estimate`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct Estimate {
-    /// Car superpixels of the frame.
+    /// Car superpixels of the frame (of the crop's frame when `crop` is
+    /// set).
     pub labels: SuperpixelLabels,
     /// Car pixels (the image's size).
     pub mask: PixelMask,
@@ -233,6 +275,10 @@ pub struct Estimate {
     /// the mask is empty, `energy` is `None` and `pose` is the No-Seg pose
     /// inside that box's prior (what the car would be, were it one).
     pub car: bool,
+    /// The part `[x0, y0, width, height]` of the image the frame was
+    /// prepared on, when a given box that is a constraint let it be cut
+    /// down ([`Estimator::car_in_box`]); `None`: the whole image.
+    pub crop: Option<[u32; 4]>,
     /// Per-stage timings.
     pub times: StageTimes,
 }
@@ -465,6 +511,77 @@ impl Estimator {
         Ok(BoxJoint { joint, mask, colour: true })
     }
 
+    /// Joint inference of the car inside `bbox` (`[x0, y0, x1, y1]`,
+    /// pixels, inclusive), the box a constraint ([`BoxUse::Constraint`]:
+    /// pixels outside it are background), from the image itself: the frame
+    /// is prepared on the box and a margin around it
+    /// ([`ColourStageParams::crop`]; the whole image when that is `None`),
+    /// its camera the image's (`camera`, or the model's default for the
+    /// image's size) with the principal point moved by the crop's origin,
+    /// and its energies normalised by the whole image's pixels, so the pose
+    /// is the car's pose in the whole image and the terms weigh as they do
+    /// there. The searches stay inside the box's prior. `infer --box`,
+    /// `infer --all-cars` and the evaluation's true-box runs call this.
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] for a box that is not finite,
+    /// inverted or outside the image; the frame's and the stages' errors.
+    pub fn car_in_box(
+        &self,
+        image: &RgbImage,
+        camera: Option<Camera>,
+        bbox: [f64; 4],
+        kind: ModelKind,
+        method: JointMethod,
+    ) -> Result<CarInBox> {
+        let (w, h) = image.dimensions();
+        if bbox.iter().any(|v| !v.is_finite()) || bbox[2] < bbox[0] || bbox[3] < bbox[1] {
+            return Err(invalid("car box", format!("{bbox:?} (need finite x0 ≤ x1, y0 ≤ y1)")));
+        }
+        let (wf, hf) = (f64::from(w), f64::from(h));
+        if bbox[2] < 0.0 || bbox[3] < 0.0 || bbox[0] > wf - 1.0 || bbox[1] > hf - 1.0 {
+            return Err(invalid("car box", format!("{bbox:?} is outside the {w}×{h} image")));
+        }
+        let camera = match camera {
+            Some(c) => c,
+            None => self.default_camera(w, h)?,
+        };
+        let crop = match &self.params.colour.crop {
+            Some(c) => c.rect(bbox, w, h).ok_or_else(|| {
+                invalid("crop", format!("{c:?} gives no crop of the {w}×{h} image for {bbox:?}"))
+            })?,
+            None => [0, 0, w, h],
+        };
+        let [x0, y0, cw, ch] = crop;
+        let whole = crop == [0, 0, w, h];
+        let (sub, sub_camera) = if whole {
+            (image.clone(), camera)
+        } else {
+            let (f, c) = (camera.focal(), camera.principal_point());
+            let cam = Camera::pinhole(cw, ch, f.x, f.y, c.x - f64::from(x0), c.y - f64::from(y0))?;
+            (image::imageops::crop_imm(image, x0, y0, cw, ch).to_image(), cam)
+        };
+        let mut frame =
+            self.frame_with(sub, Some(sub_camera))?.normalised_as((w as usize) * (h as usize))?;
+        let (ox, oy) = (f64::from(x0), f64::from(y0));
+        let b = [bbox[0] - ox, bbox[1] - oy, bbox[2] - ox, bbox[3] - oy];
+        let restrict = self.prior(&frame, b)?;
+        let mut joint = self.joint_in_box(
+            &mut frame,
+            kind,
+            method,
+            Some((b, BoxUse::Constraint)),
+            Some(restrict),
+            None,
+        )?;
+        let mut superpixels = frame.paint(&joint.joint.labels)?;
+        if !whole {
+            joint.mask = paste(&joint.mask, crop, w, h)?;
+            superpixels = paste(&superpixels, crop, w, h)?;
+        }
+        Ok(CarInBox { joint, superpixels, crop, camera, restrict, timings: frame.timings })
+    }
+
     /// `T⁰` on a prepared frame inside `restrict`: the No-Seg search that
     /// B2 and the alternation start from.
     ///
@@ -504,6 +621,41 @@ impl Estimator {
         }
         if let Given::Pose(p) = given {
             p.validate()?;
+        }
+        if let Given::Box(b) = given {
+            let kind = self.params.kind;
+            let cropped = self.params.colour.crop.is_some()
+                && self.params.colour.given_box == BoxUse::Constraint
+                && self.model.weights(kind)?.colour > 0.0;
+            if cropped {
+                let r = self.car_in_box(image, camera, b, kind, self.params.method)?;
+                let j = &r.joint.joint;
+                let t = r.timings;
+                let times = StageTimes {
+                    superpixels: t.superpixels,
+                    unaries: t.unaries,
+                    hog: t.hog,
+                    detection: 0.0,
+                    segmentation: j.seconds[0],
+                    pose: j.seconds[1],
+                    total: start.elapsed().as_secs_f64(),
+                };
+                return Ok(Estimate {
+                    labels: j.labels.clone(),
+                    mask: r.joint.mask,
+                    pose: j.pose,
+                    score: None,
+                    energy: Some(j.energy),
+                    iterations: j.iterations,
+                    expanded: j.expanded,
+                    bbox: Some((b, None)),
+                    restrict: Some(r.restrict),
+                    camera: r.camera,
+                    car: true,
+                    crop: Some(r.crop),
+                    times,
+                });
+            }
         }
         let mut frame = self.frame_with(image.clone(), camera)?;
         let cm = self.car_model(frame.camera)?;
@@ -598,6 +750,7 @@ impl Estimator {
             restrict,
             camera: frame.camera,
             car: !no_car,
+            crop: None,
             times,
         })
     }

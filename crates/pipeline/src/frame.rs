@@ -85,6 +85,11 @@ pub struct Frame {
     pub colour: Option<FrameColour>,
     /// Timings.
     pub timings: FrameTimings,
+    /// `|I|`, the pixels the energies are normalised by: the image's own,
+    /// or the whole photo's when the frame is a crop of it
+    /// ([`Frame::normalised_as`]), so a crop's energies weigh the terms as
+    /// the whole photo's do.
+    pub norm_pixels: usize,
 }
 
 /// A colour model fitted on a frame's image inside a car box, and what the
@@ -166,6 +171,7 @@ impl Frame {
         let map = MatchMap::new(&hog(&image, &HogParams { cell_size: params.cell_size })?, None);
         let hog_s = t.elapsed().as_secs_f64();
         let pairs = pairwise(&graph, params.gamma);
+        let norm_pixels = (image.width() as usize) * (image.height() as usize);
         Ok(Frame {
             image,
             camera,
@@ -176,7 +182,26 @@ impl Frame {
             map,
             colour: None,
             timings: FrameTimings { superpixels, unaries: unaries_s, hog: hog_s },
+            norm_pixels,
         })
+    }
+
+    /// The frame with its energies normalised by `pixels` (the whole
+    /// photo's `|I|` for a crop of it) instead of its own pixel count.
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] for fewer pixels than the frame
+    /// has.
+    pub fn normalised_as(mut self, pixels: usize) -> Result<Frame> {
+        let own = (self.image.width() as usize) * (self.image.height() as usize);
+        if pixels < own {
+            return Err(invalid(
+                "normaliser",
+                format!("{pixels} pixels for a frame of {own} (at least its own)"),
+            ));
+        }
+        self.norm_pixels = pixels;
+        Ok(self)
     }
 
     /// Fits the image's colour model for a car box: the car's mixture on
@@ -264,9 +289,10 @@ impl Frame {
         self.graph.is_empty()
     }
 
-    /// Pixels of the image.
+    /// `|I|`, the energies' normaliser: the image's pixels, unless the
+    /// frame is a crop normalised as its photo ([`Frame::normalised_as`]).
     pub fn pixels(&self) -> usize {
-        (self.image.width() * self.image.height()) as usize
+        self.norm_pixels
     }
 
     /// A superpixel labelling painted back to pixels.

@@ -245,8 +245,15 @@ pub fn joint_from(
                 // Segmentation given the pose: exact, so E cannot rise.
                 let (x, t) = seg_for(&pose, &mut seg_s)?;
                 let overlap = iou(&x, &labels, &frame.graph.area);
+                let same = x == labels;
                 labels = x;
                 terms = t;
+                if same && it > 1 {
+                    // The segmentation the pose was searched for, again:
+                    // the same search would return the same pose.
+                    steps.push(Step { energy: e, iou_with_previous: overlap, expanded: 0 });
+                    break;
+                }
                 // Pose given the segmentation: keep the current pose unless
                 // the search finds a better one (refinement: E never rises).
                 let obj = objective(Some(&labels))?;

@@ -55,11 +55,11 @@ mod turn;
 
 pub use boundary::{refine_boundary, BoundaryParams, BoundaryStart};
 pub use boxprior::{box_prior, model_box, BoxPriorParams};
-pub use colour::{fit_colour_from_unaries, fit_colour_in_box, BoxUse, ColourStageParams};
+pub use colour::{fit_colour_from_unaries, fit_colour_in_box, BoxCrop, BoxUse, ColourStageParams};
 pub use energy::{segment_given_pose, ModelKind, PoseTerms, Weights};
 pub use error::{Error, Result};
 pub use estimate::{
-    BoxJoint, CarModels, Estimate, Estimator, EstimatorParams, Given, Model, StageTimes,
+    BoxJoint, CarInBox, CarModels, Estimate, Estimator, EstimatorParams, Given, Model, StageTimes,
 };
 pub use frame::{
     in_box, pairwise, superpixels, train_unaries, Frame, FrameColour, FrameParams, FrameTimings,

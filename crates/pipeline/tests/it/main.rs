@@ -53,6 +53,7 @@ fn tiny_frame(r: &mut Rng) -> Frame {
         image: img,
         colour: None,
         timings: FrameTimings::default(),
+        norm_pixels: 48 * 36,
     }
 }
 
