@@ -21,6 +21,7 @@ use synth::{CarParams, SceneOverrides, SceneParams};
 
 mod boxes;
 mod colour;
+mod crop;
 
 struct Rng(u64);
 impl Rng {
