@@ -598,7 +598,7 @@ fn infer_one(
         None => est,
     };
     if args.all_cars {
-        return all_cars(est, &img, cam.map(|c| c.0), (fw, fh), out, image, start);
+        return all_cars(est, (&img, &full), cam.map(|c| c.0), out, image, start);
     }
     let user_box = args
         .r#box
@@ -668,18 +668,18 @@ fn infer_one(
     };
     let cm = est.car_model(e.camera).map_err(|e| e.to_string())?;
     let ov = if e.car {
-        let ov = pipeline::overlay::result_overlay(&img, &e.mask, &cm, &pose)
-            .map_err(|e| e.to_string())?;
-        if (w, h) == (fw, fh) {
-            ov
-        } else {
-            image::imageops::resize(&ov, fw, fh, image::imageops::FilterType::Triangle)
-        }
+        let car: Vec<bool> = m_img.pixels().map(|p| p[0] == 255).collect();
+        let dots = pipeline::overlay::wireframe_pixels(&cm, &pose, w, h);
+        full_size_overlay(&full, &[(&car, pipeline::overlay::GREEN)], &dots, (sx, sy))?
     } else {
         full
     };
     write_png(&out.join("mask.png"), &m_img)?;
     write_png(&out.join("overlay.png"), &ov)?;
+    // The time of the whole photo: reading it, the inference, the mask
+    // and overlay at the input's size, written.
+    let seconds = start.elapsed().as_secs_f64();
+    let pf = PoseFile { seconds: Some(seconds), ..pf };
     write_atomic(
         &out.join("pose.json"),
         serde_json::to_string_pretty(&pf).map_err(|e| e.to_string())?.as_bytes(),
@@ -692,6 +692,35 @@ fn infer_one(
         car_pixels,
         seconds,
     })
+}
+
+/// The overlay at the input's size: each mask (row-major, the input's
+/// size) tinted over the photo, and the wireframe's dots (working-size
+/// pixels) drawn as squares of about one working pixel, so the photo stays
+/// sharp and the wireframe shows on a large photo.
+fn full_size_overlay(
+    full: &image::RgbImage,
+    masks: &[(&[bool], [u8; 3])],
+    dots: &[(u32, u32)],
+    (sx, sy): (f64, f64),
+) -> Result<image::RgbImage> {
+    let mut ov = full.clone();
+    for (m, tint) in masks {
+        ov = pipeline::overlay::tinted(&ov, m, *tint, false).map_err(|e| e.to_string())?;
+    }
+    let (fw, fh) = full.dimensions();
+    let at = |v: u32, s: f64, side: u32| {
+        (((f64::from(v) + 0.5) / s).floor() as u32).min(side.saturating_sub(1))
+    };
+    let full_dots: Vec<(u32, u32)> =
+        dots.iter().map(|&(x, y)| (at(x, sx, fw), at(y, sy, fh))).collect();
+    let r = (0.5 / sx.min(sy)).floor().max(0.0) as u32;
+    if r == 0 {
+        pipeline::overlay::draw_pixels(&mut ov, &full_dots, pipeline::overlay::YELLOW);
+    } else {
+        pipeline::overlay::draw_dots(&mut ov, &full_dots, pipeline::overlay::YELLOW, r);
+    }
+    Ok(ov)
 }
 
 /// `--all-cars`: the largest VOC overlap of two kept boxes (\[DESIGN\]).
@@ -728,15 +757,15 @@ struct CarLine {
 /// written at the input's size `full`.
 fn all_cars(
     est: &Estimator,
-    img: &image::RgbImage,
+    (img, full): (&image::RgbImage, &image::RgbImage),
     camera: Option<Camera>,
-    (fw, fh): (u32, u32),
     out: &Path,
     image: &Path,
     start: Instant,
 ) -> Result<OneResult> {
     let err = |e: pipeline::Error| format!("{}: --all-cars: {e}", image.display());
     let (w, h) = img.dimensions();
+    let (fw, fh) = full.dimensions();
     let (sx, sy) = (f64::from(w) / f64::from(fw), f64::from(h) / f64::from(fh));
     let threshold = est.model().detector.as_ref().and_then(|d| d.threshold);
     let boxes: Vec<detector::Detection> = est
@@ -797,16 +826,21 @@ fn all_cars(
     for p in instances.pixels() {
         counts[usize::from(p[0]).min(cars.len())] += 1;
     }
-    let mut ov = img.clone();
-    for (i, (_, bj)) in cars.iter().enumerate() {
-        let mine: Vec<bool> = labels.iter().map(|&l| usize::from(l) == i + 1).collect();
-        ov = pipeline::overlay::result_overlay(&ov, &mine, &cm, &bj.joint.pose).map_err(err)?;
-        pipeline::overlay::draw_box(&mut ov, cars[i].0.bbox, [255, 0, 255], 1);
-    }
-    if (w, h) != (fw, fh) {
-        ov = image::imageops::resize(&ov, fw, fh, image::imageops::FilterType::Triangle);
-    }
     let full_box = |b: [f64; 4]| [b[0] / sx, b[1] / sy, b[2] / sx, b[3] / sy];
+    let mine: Vec<Vec<bool>> = (0..cars.len())
+        .map(|i| instances.pixels().map(|p| usize::from(p[0]) == i + 1).collect())
+        .collect();
+    let tints: Vec<(&[bool], [u8; 3])> =
+        mine.iter().map(|m| (m.as_slice(), pipeline::overlay::GREEN)).collect();
+    let dots: Vec<(u32, u32)> = cars
+        .iter()
+        .flat_map(|(_, bj)| pipeline::overlay::wireframe_pixels(&cm, &bj.joint.pose, w, h))
+        .collect();
+    let mut ov = full_size_overlay(full, &tints, &dots, (sx, sy))?;
+    let thick = (1.0 / sx.min(sy)).round().max(1.0) as u32;
+    for (d, _) in &cars {
+        pipeline::overlay::draw_box(&mut ov, full_box(d.bbox), [255, 0, 255], thick);
+    }
     let lines: Vec<CarLine> = cars
         .iter()
         .enumerate()
@@ -827,9 +861,9 @@ fn all_cars(
             }
         })
         .collect();
-    let seconds = start.elapsed().as_secs_f64();
     write_png(&out.join("instances.png"), &instances)?;
     write_png(&out.join("overlay.png"), &ov)?;
+    let seconds = start.elapsed().as_secs_f64();
     let json = serde_json::json!({ "file": image.display().to_string(), "threshold": threshold, "cars": lines, "seconds": seconds });
     write_atomic(
         &out.join("cars.json"),
