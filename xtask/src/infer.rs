@@ -23,7 +23,8 @@ use crate::modelfile::ModelDir;
 /// `cargo xtask infer`.
 #[derive(Args, Clone, Debug)]
 pub(crate) struct InferArgs {
-    /// The image (PNG, JPEG or WebP; grey, RGBA and 16-bit are read as RGB).
+    /// The image (PNG, JPEG or WebP; grey, RGBA, palette and 16-bit PNGs
+    /// and CMYK JPEGs are read as RGB).
     #[arg(long, required_unless_present = "images", conflicts_with = "images")]
     pub(crate) image: Option<PathBuf>,
     /// Many photos: image files and folders (every `.png`, `.jpg` and

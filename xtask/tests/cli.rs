@@ -927,3 +927,102 @@ fn infer_finds_every_car_of_a_frame() {
     }
     assert!(out.join("overlay.png").exists());
 }
+
+/// A 16×16 baseline JPEG of four components (CMYK, with an Adobe APP14
+/// marker, as Photoshop writes them), every block flat: written here byte
+/// by byte, since the `image` crate encodes only grey and RGB JPEGs.
+fn cmyk_jpeg() -> Vec<u8> {
+    let mut j = vec![0xFF, 0xD8];
+    // APP14 "Adobe": version 100, no flags, transform 0 (CMYK as stored).
+    j.extend([0xFF, 0xEE, 0x00, 0x0E]);
+    j.extend(b"Adobe");
+    j.extend([0x00, 0x64, 0x00, 0x00, 0x00, 0x00, 0x00]);
+    // One quantisation table of ones.
+    j.extend([0xFF, 0xDB, 0x00, 0x43, 0x00]);
+    j.extend([1u8; 64]);
+    // SOF0: 8 bits, 16×16, four components sampled 1×1, table 0.
+    j.extend([0xFF, 0xC0, 0x00, 0x14, 0x08, 0x00, 0x10, 0x00, 0x10, 0x04]);
+    for id in 1..=4u8 {
+        j.extend([id, 0x11, 0x00]);
+    }
+    // DC table 0: the standard luminance table (category 0 is `00`).
+    j.extend([0xFF, 0xC4, 0x00, 0x1F, 0x00]);
+    j.extend([0, 1, 5, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0]);
+    j.extend(0..12u8);
+    // AC table 0: one code, `00`, end of block.
+    j.extend([0xFF, 0xC4, 0x00, 0x14, 0x10]);
+    j.extend([0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]);
+    j.push(0x00);
+    // SOS: the four components, full spectrum.
+    j.extend([0xFF, 0xDA, 0x00, 0x0E, 0x04]);
+    for id in 1..=4u8 {
+        j.extend([id, 0x00]);
+    }
+    j.extend([0x00, 0x3F, 0x00]);
+    // 4 MCUs × 4 blocks × (DC `00` + EOB `00`) = 64 zero bits.
+    j.extend([0u8; 8]);
+    j.extend([0xFF, 0xD9]);
+    j
+}
+
+/// A CMYK JPEG and a palette PNG are read (as RGB) and processed; a CMYK
+/// JPEG cut short is an error naming the file.
+#[test]
+fn infer_reads_cmyk_jpegs_and_palette_pngs() {
+    let dir = tmp("cmyk-palette");
+    let model = committed_model();
+    let run = |photo: &Path| {
+        let out = dir.join(format!("out-{}", photo.file_stem().unwrap().to_string_lossy()));
+        let o = Command::new(env!("CARGO_BIN_EXE_xtask"))
+            .args(["infer", "--image", photo.to_str().unwrap(), "--model"])
+            .args([model.to_str().unwrap(), "--no-box", "--max-expansions", "100", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        (o.status.success(), String::from_utf8_lossy(&o.stderr).into_owned(), out)
+    };
+    let jpeg = cmyk_jpeg();
+    // The file is what it says: four components, decoded to RGB.
+    let decoded = image::load_from_memory(&jpeg).unwrap();
+    assert_eq!((decoded.width(), decoded.height()), (16, 16));
+    let p = dir.join("cmyk.jpg");
+    std::fs::write(&p, &jpeg).unwrap();
+    let (ok, err, out) = run(&p);
+    assert!(ok, "cmyk: {err}");
+    let mask = image::open(out.join("mask.png")).unwrap();
+    assert_eq!((mask.width(), mask.height()), (16, 16));
+    let cut = dir.join("cmyk-cut.jpg");
+    std::fs::write(&cut, &jpeg[..jpeg.len() - 12]).unwrap();
+    let (ok, err, _) = run(&cut);
+    assert!(!ok && err.contains("cmyk-cut.jpg") && !err.contains("panicked"), "{err}");
+    // A palette PNG: the VOC colour map, a "car" block (class 7) on
+    // background (0) and road-like class 15.
+    let (w, h) = (96usize, 72usize);
+    let labels = (0..w * h)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            if (24..72).contains(&x) && (30..54).contains(&y) {
+                7
+            } else if y >= 54 {
+                15
+            } else {
+                0
+            }
+        })
+        .collect();
+    let png = datasets::voc::LabelMap { width: w, height: h, labels }.to_png();
+    let p = dir.join("palette.png");
+    std::fs::write(&p, &png).unwrap();
+    assert_eq!(image::load_from_memory(&png).unwrap().color(), image::ColorType::Rgb8);
+    let (ok, err, out) = run(&p);
+    assert!(ok, "palette: {err}");
+    let overlay = image::open(out.join("overlay.png")).unwrap().to_rgb8();
+    assert_eq!(overlay.dimensions(), (96, 72));
+    // The overlay is the photo's colours where no car is drawn: the VOC
+    // colour of class 15 (192, 128, 128) in the bottom rows somewhere.
+    let mask = image::open(out.join("mask.png")).unwrap().to_luma8();
+    let kept = (54..72u32)
+        .flat_map(|y| (0..96u32).map(move |x| (x, y)))
+        .any(|(x, y)| mask.get_pixel(x, y)[0] == 0 && overlay.get_pixel(x, y).0 == [192, 128, 128]);
+    assert!(kept, "the palette's colours are read");
+}
