@@ -163,13 +163,24 @@ impl PixelEnergy {
         Ok(PixelEnergy { width, height, base, colour: colour_costs, inside, edges })
     }
 
-    /// Replaces the colour term by that of another colour model.
+    /// Replaces the colour term by that of another colour model, on the
+    /// pixels of `within` that are inside the box (the pixels a cut may
+    /// change; every other pixel's colour cost is a constant of the cut and
+    /// is left at 0, as [`crate::Frame::fit_colour`] leaves the pixels no
+    /// cut can change).
     ///
     /// # Errors
     /// The model's errors.
-    fn set_colour(&mut self, image: &image::RgbImage, model: &ColourModel, w: f64) -> Result<()> {
+    fn set_colour(
+        &mut self,
+        image: &image::RgbImage,
+        model: &ColourModel,
+        w: f64,
+        within: &[bool],
+    ) -> Result<()> {
+        let needed: Vec<bool> = within.iter().zip(&self.inside).map(|(&a, &b)| a && b).collect();
         self.colour = model
-            .costs_within(image, Some(&self.inside))?
+            .costs_within(image, Some(&needed))?
             .iter()
             .map(|c| [w * f64::from(c[0]), w * f64::from(c[1])])
             .collect();
@@ -396,7 +407,7 @@ pub fn refine_boundary(
             // GrabCut's start: the box is car, the colour mixtures fitted
             // on it; every pixel inside the box is free.
             let model = ColourModel::fit(&frame.image, &inside, None, colour)?;
-            pe.set_colour(&frame.image, &model, w.colour)?;
+            pe.set_colour(&frame.image, &model, w.colour, &inside)?;
             mask.clone_from(&inside);
             inside.clone()
         }
@@ -405,7 +416,7 @@ pub fn refine_boundary(
     for round in 0..params.rounds {
         if round > 0 && mask.iter().any(|&c| c) && mask.iter().any(|&c| !c) {
             let model = ColourModel::fit(&frame.image, &mask, None, colour)?;
-            pe.set_colour(&frame.image, &model, w.colour)?;
+            pe.set_colour(&frame.image, &model, w.colour, &free)?;
         }
         mask = pe.cut(&mask, &free)?;
     }
