@@ -316,3 +316,106 @@ impl Timing {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::run::DetectionRecord;
+
+    fn counts(i: [u64; 2], u: [u64; 2]) -> IouCounts {
+        IouCounts { intersection: i, union: u }
+    }
+
+    fn pose(overlap: f64, err: f64, score: f64, expanded: u64) -> PoseRecord {
+        PoseRecord {
+            azimuth_deg: 0.0,
+            overlap,
+            azimuth_error_deg: err,
+            score,
+            expanded,
+            seconds: 0.1,
+        }
+    }
+
+    /// The tables of hand-built records, every value worked out by hand:
+    /// pooled I/U, the pose row's oriented accuracy, median (upper, for
+    /// an even count), detection accuracy and AP, the detector's row, the
+    /// joint row, Table 3, and the order of the records not mattering.
+    #[test]
+    fn summarize_gives_the_tables_worked_out_by_hand() {
+        let key = "shape".to_string();
+        let joint = |c: IouCounts, overlap: f64, err: f64, it: usize| JointRecord {
+            counts: c,
+            overlap,
+            azimuth_error_deg: err,
+            energy: -1.0,
+            iterations: it,
+            expanded: 10 * it as u64,
+            seconds: 0.2,
+        };
+        let mut a = ImageRecord { index: 0, id: "a".into(), ..ImageRecord::default() };
+        a.seg.insert("volume".into(), counts([90, 10], [100, 20]));
+        a.pose.insert(key.clone(), pose(0.8, 10.0, 0.9, 100));
+        a.joint.insert("am".into(), joint(counts([50, 30], [60, 40]), 0.6, 5.0, 2));
+        a.detection = Some(DetectionRecord { bbox: [0.0; 4], score: 2.0, overlap: 0.7 });
+        let mut b = ImageRecord { index: 1, id: "b".into(), ..ImageRecord::default() };
+        b.seg.insert("volume".into(), counts([10, 30], [20, 80]));
+        b.pose.insert(key.clone(), pose(0.4, 30.0, 0.95, 300));
+        b.joint.insert("am".into(), joint(counts([20, 10], [40, 10]), 0.5, 1.0, 4));
+        b.detection = Some(DetectionRecord { bbox: [0.0; 4], score: 1.0, overlap: 0.2 });
+        let views = [
+            ViewRecord { index: 0, label: 3, found: BTreeMap::new() },
+            ViewRecord { index: 1, label: 5, found: BTreeMap::new() },
+        ];
+        let mut views = views.to_vec();
+        let k8 = azimuth8_key(AZIMUTH8_RUNS[0]);
+        views[0].found.insert(k8.clone(), 3);
+        views[1].found.insert(k8.clone(), 4);
+        let t = summarize(&[b.clone(), a.clone()], &views, 5);
+        // Table 1 pools the counts: bg (90+10)/(100+20), car (10+30)/(20+80).
+        let v = t.seg_given_gt_pose["volume"];
+        assert!((v.bg - 100.0 * 100.0 / 120.0).abs() < 1e-9);
+        assert!((v.car - 40.0).abs() < 1e-9);
+        assert!((v.mean - 0.5 * (v.bg + v.car)).abs() < 1e-12);
+        // Table 4: one of two oriented (a: 0.8 > 0.5 and 10° < 20°), the
+        // upper median of {10, 30} is 30, one of two at overlap ≥ 0.5.
+        let p = &t.pose_given_gt_seg.runs[&key];
+        assert_eq!(p.images, 2);
+        assert_eq!(p.oriented_accuracy, 50.0);
+        assert_eq!(p.azimuth_median_error_deg, 30.0);
+        assert_eq!(at(&p.detection_accuracy, 0.5), Some(50.0));
+        assert_eq!(at(&p.detection_accuracy, 0.3), Some(100.0));
+        // AP at 0.5 ranks b (0.95, a miss) above a (0.9, a hit): rec 0, ½;
+        // prec 0, ½ → ½·½ = 25.
+        assert!((at(&p.ap, 0.5).unwrap() - 25.0).abs() < 1e-9);
+        assert!((at(&p.ap, 0.3).unwrap() - 100.0).abs() < 1e-9);
+        assert_eq!(p.expanded_median, 300.0);
+        assert_eq!(p.detection_accuracy_curve.len(), CURVE_POINTS);
+        assert_eq!(p.detection_accuracy_curve[0], 100.0);
+        assert_eq!(p.detection_accuracy_curve[CURVE_POINTS - 1], 0.0);
+        // The detector's row: its boxes overlap 0.7 and 0.2, a scoring
+        // above b: AP at 0.5 is ½ (found first, half the positives).
+        let d = t.pose_given_gt_seg.detector.as_ref().unwrap();
+        assert_eq!(at(&d.detection_accuracy, 0.5), Some(50.0));
+        assert!((at(&d.ap, 0.5).unwrap() - 50.0).abs() < 1e-9);
+        // Table 5 pools counts: bg 70/100, car 40/50; detection at 0.5
+        // counts b's 0.5, oriented does not (> 0.5).
+        let j = &t.joint.runs["am"];
+        assert!((j.bg - 70.0).abs() < 1e-9 && (j.car - 80.0).abs() < 1e-9);
+        assert_eq!((j.detection, j.oriented), (100.0, 50.0));
+        assert_eq!((j.iterations_mean, j.expanded_median), (3.0, 40.0));
+        // Table 3: one view of two right, five chosen in all.
+        assert_eq!(t.azimuth8.runs[&k8], 50.0);
+        assert_eq!((t.azimuth8.images, t.azimuth8.chosen), (Some(2), Some(5)));
+        // The same tables whatever the records' order.
+        assert_eq!(summarize(&[a, b], &views, 5), t);
+        // Medians: upper for even counts, NaN for none.
+        assert_eq!(median(vec![4.0, 1.0, 3.0, 2.0]), 3.0);
+        assert_eq!(median(vec![2.0, 1.0, 3.0]), 2.0);
+        assert!(median(Vec::new()).is_nan());
+        // Nothing run: each table says why.
+        let empty = summarize(&[], &[], 0);
+        assert!(empty.pose_given_gt_seg.status.is_some() && empty.joint.status.is_some());
+        assert!(empty.azimuth8.status.is_some() && empty.seg_given_gt_pose.is_empty());
+    }
+}

@@ -145,9 +145,13 @@ pub fn oriented_accuracy(results: &[(f64, f64)]) -> f64 {
         / results.len() as f64
 }
 
-/// The 8-way azimuth class of an azimuth: the nearest of 0°, 45°, …, 315°.
+/// The 8-way azimuth class of an azimuth (radians, any turn): the nearest
+/// of 0°, 45°, …, 315°. An azimuth half-way between two (22.5° + k·45°)
+/// goes to the larger, the same for every representation of the angle
+/// (−22.5° and 337.5° are both class 0).
 pub fn azimuth8(a: f64) -> usize {
-    ((a.to_degrees() / 45.0).round() as i64).rem_euclid(8) as usize
+    let d = a.to_degrees().rem_euclid(360.0);
+    ((d / 45.0 + 0.5).floor() as i64).rem_euclid(8) as usize
 }
 
 /// Boundary recall counts `[hits, boundary pixels]`: the true car
@@ -221,6 +225,45 @@ mod tests {
             (azimuth8(0.0), azimuth8(100f64.to_radians()), azimuth8((-30f64).to_radians())),
             (0, 2, 7)
         );
+    }
+
+    /// Hand-built cases with known answers, at the edges the tables rely
+    /// on.
+    #[test]
+    fn golden_cases_at_the_edges() {
+        // AP with a three-way tie: ties keep their order (TP, FP, TP of 2
+        // positives): rec ½, ½, 1; prec 1, ½, ⅔; envelope 1, ⅔, ⅔ →
+        // ½·1 + ½·⅔ = ⅚.
+        let tie = [(0.9, 0.8, false), (0.9, 0.1, false), (0.9, 0.7, false)];
+        assert!((average_precision(&tie, 2, 0.5) - 250.0 / 3.0).abs() < 1e-9);
+        // The other order of the same scores would give 100: the order is
+        // the input's, not the overlaps'.
+        let tie2 = [(0.9, 0.8, false), (0.9, 0.7, false), (0.9, 0.1, false)];
+        assert!((average_precision(&tie2, 2, 0.5) - 100.0).abs() < 1e-9);
+        // No positives, no detections, or only false ones: 0.
+        assert_eq!(average_precision(&tie, 0, 0.5), 0.0);
+        assert_eq!(average_precision(&[], 3, 0.5), 0.0);
+        assert_eq!(average_precision(&[(0.5, 0.2, false), (0.4, 0.0, false)], 2, 0.5), 0.0);
+        // Half the positives found, each first: AP ½.
+        assert!((average_precision(&[(0.9, 0.9, false)], 2, 0.5) - 50.0).abs() < 1e-9);
+        // An overlap exactly at the threshold counts, for AP and accuracy.
+        assert_eq!(average_precision(&[(0.9, 0.5, false)], 1, 0.5), 100.0);
+        assert_eq!(detection_accuracy(&[0.5, 0.4999, 0.7], 0.5), 200.0 / 3.0);
+        assert_eq!(detection_accuracy(&[], 0.5), 0.0);
+        // Oriented accuracy: overlap strictly above 0.5 and error strictly
+        // below 20° (specs/09 §3).
+        assert_eq!(oriented_accuracy(&[(0.5, 0.0)]), 0.0);
+        assert_eq!(oriented_accuracy(&[(0.9, 20.0)]), 0.0);
+        assert_eq!(oriented_accuracy(&[(0.5001, 19.999)]), 100.0);
+        assert_eq!(oriented_accuracy(&[]), 0.0);
+        // The circular error wraps at ±180°.
+        assert!((azimuth_error_deg(0.0, 190f64.to_radians()) - 170.0).abs() < 1e-9);
+        assert!((azimuth_error_deg(3.0 * std::f64::consts::PI, 0.0) - 180.0).abs() < 1e-9);
+        // The 8-way class at the ±22.5° edges, in every turn.
+        let c = |deg: f64| azimuth8(deg.to_radians());
+        assert_eq!([c(22.4), c(22.6), c(-22.4), c(-22.6)], [0, 1, 0, 7]);
+        assert_eq!([c(22.5), c(67.5), c(-22.5), c(337.5), c(337.4)], [1, 2, 0, 0, 7]);
+        assert_eq!([c(360.0), c(720.0 + 90.0), c(-180.0), c(180.0)], [0, 2, 4, 4]);
     }
 
     #[test]
