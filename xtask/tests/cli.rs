@@ -1026,3 +1026,109 @@ fn infer_reads_cmyk_jpegs_and_palette_pngs() {
         .any(|(x, y)| mask.get_pixel(x, y)[0] == 0 && overlay.get_pixel(x, y).0 == [192, 128, 128]);
     assert!(kept, "the palette's colours are read");
 }
+
+/// The success paths of `--mask` and `--pose` on a rendered scene: given
+/// the true mask, the pose found puts the model's box on the car's and
+/// `pose.json` carries its score; given that pose back, the mask found
+/// overlaps the true one; given the true pose itself (written as infer
+/// writes poses), the mask overlaps it better than an empty guess would.
+#[test]
+fn infer_estimates_the_pose_given_a_mask_and_the_mask_given_a_pose() {
+    let dir = tmp("mask-pose");
+    let params = synth::SceneParams { width: 200, height: 150, ..synth::SceneParams::default() };
+    let scene = synth::render_scene(&params, 3).unwrap();
+    let photo = dir.join("scene.png");
+    scene.image.save(&photo).unwrap();
+    let mask = dir.join("mask.png");
+    image::GrayImage::from_fn(200, 150, |x, y| {
+        image::Luma([if scene.mask[(y * 200 + x) as usize] { 255 } else { 0 }])
+    })
+    .save(&mask)
+    .unwrap();
+    let model = committed_model();
+    let m = model.to_str().unwrap();
+    let p = photo.to_str().unwrap();
+    let iou = |found: &Path| {
+        let f = image::open(found).unwrap().to_luma8();
+        let (mut i, mut u) = (0usize, 0usize);
+        for (k, px) in f.pixels().enumerate() {
+            let (a, b) = (px[0] == 255, scene.mask[k]);
+            i += usize::from(a && b);
+            u += usize::from(a || b);
+        }
+        i as f64 / u.max(1) as f64
+    };
+    let given_mask = dir.join("given-mask");
+    let (ok, err) = xtask(&[
+        "infer",
+        "--image",
+        p,
+        "--model",
+        m,
+        "--mask",
+        mask.to_str().unwrap(),
+        "--out",
+        given_mask.to_str().unwrap(),
+    ]);
+    assert!(ok, "--mask: {err}");
+    let pose: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(given_mask.join("pose.json")).unwrap())
+            .unwrap();
+    assert!(pose["score"].as_f64().is_some_and(f64::is_finite), "{pose}");
+    assert_eq!(pose["car"], serde_json::Value::Bool(true));
+    // The mask written is the given one (estimating the pose changes no
+    // pixel's label beyond the superpixels' majority).
+    assert!(iou(&given_mask.join("mask.png")) > 0.8);
+    // The pose's depth within the search's range and near the truth's.
+    let depth = pose["depth_m"].as_f64().unwrap();
+    assert!(
+        (depth - scene.pose.depth).abs() < 0.5 * scene.pose.depth,
+        "{depth} vs {}",
+        scene.pose.depth
+    );
+    // The pose back: segmentation given it.
+    let given_pose = dir.join("given-pose");
+    let (ok, err) = xtask(&[
+        "infer",
+        "--image",
+        p,
+        "--model",
+        m,
+        "--pose",
+        given_mask.join("pose.json").to_str().unwrap(),
+        "--out",
+        given_pose.to_str().unwrap(),
+    ]);
+    assert!(ok, "--pose: {err}");
+    assert!(iou(&given_pose.join("mask.png")) > 0.4, "{}", iou(&given_pose.join("mask.png")));
+    // The true pose, in infer's pose file format.
+    let t = scene.pose;
+    let truth = dir.join("truth.json");
+    let json = serde_json::json!({
+        "azimuth_deg": t.azimuth.to_degrees(), "elevation_m": t.elevation,
+        "tilt_deg": t.tilt.to_degrees(), "depth_m": t.depth,
+        "u_deg": t.u.to_degrees(), "v_deg": t.v.to_degrees(),
+    });
+    std::fs::write(&truth, json.to_string()).unwrap();
+    let given_truth = dir.join("given-truth");
+    let (ok, err) = xtask(&[
+        "infer",
+        "--image",
+        p,
+        "--model",
+        m,
+        "--pose",
+        truth.to_str().unwrap(),
+        "--out",
+        given_truth.to_str().unwrap(),
+    ]);
+    assert!(ok, "--pose truth: {err}");
+    eprintln!(
+        "I/U given the mask {:.3}, its pose {:.3}, the true pose {:.3}; depth {depth:.2} (true {:.2})",
+        iou(&given_mask.join("mask.png")),
+        iou(&given_pose.join("mask.png")),
+        iou(&given_truth.join("mask.png")),
+        scene.pose.depth
+    );
+    assert!(iou(&given_truth.join("mask.png")) > 0.5, "{}", iou(&given_truth.join("mask.png")));
+}
