@@ -22,6 +22,7 @@ use synth::{CarParams, SceneOverrides, SceneParams};
 mod boxes;
 mod colour;
 mod crop;
+mod soundness;
 
 struct Rng(u64);
 impl Rng {
