@@ -38,6 +38,16 @@ pub struct PoseParams {
     /// lowers the detection accuracy (docs/experiments.md).
     #[serde(default)]
     pub refine: Option<RefineParams>,
+    /// Make a centre score above its cell's bound an error
+    /// ([`bnb_pose::Error::UnsoundBound`]) instead of a count in the
+    /// search's statistics. On in debug builds (every test's search), off
+    /// in release builds, as [`bnb_pose::SearchParams`]'s default.
+    #[serde(default = "debug_build")]
+    pub fail_on_unsound_bound: bool,
+}
+
+fn debug_build() -> bool {
+    cfg!(debug_assertions)
 }
 
 /// The value branch and bound gives a leaf cell of the pose grid.
@@ -70,6 +80,7 @@ impl Default for PoseParams {
             score_leaves_only: true,
             leaf_value: LeafValue::Bound,
             refine: None,
+            fail_on_unsound_bound: debug_build(),
         }
     }
 }
@@ -281,7 +292,7 @@ pub fn best_pose<O: Objective<Error = crate::Error> + ?Sized>(
         restrict,
         stop_above,
         batch: params.batch,
-        fail_on_unsound_bound: false,
+        fail_on_unsound_bound: params.fail_on_unsound_bound,
         ..SearchParams::default()
     };
     let (sol, info) = search(objective, space, &sp)?;

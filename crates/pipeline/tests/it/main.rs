@@ -221,9 +221,18 @@ fn coarse_space() -> PoseSpace {
         .unwrap()
 }
 
+/// On five rendered scenes, with and without segmentation, for batches of
+/// 1 and 4 cells, every centre scored (so an unsound bound would be seen,
+/// and with the debug builds' `fail_on_unsound_bound` it is an error).
 #[test]
 fn branch_and_bound_equals_exhaustive_search_on_a_coarse_grid() {
-    let (scene, frame, model) = own_car_scene(7, (160, 120));
+    for seed in [7u64, 3, 8, 11, 13] {
+        bnb_equals_exhaustive_on(seed);
+    }
+}
+
+fn bnb_equals_exhaustive_on(seed: u64) {
+    let (scene, frame, model) = own_car_scene(seed, (160, 120));
     let space = coarse_space();
     let labels = frame.majority(&frame.pixel_mask(scene.mask.clone()).unwrap()).unwrap();
     for w in [Weights::paper([0.0, 0.0, 1.0, 0.0, 0.0]), Weights::paper([0.0, 0.0, 1.0, 3.0, 3.0])]
@@ -233,17 +242,35 @@ fn branch_and_bound_equals_exhaustive_search_on_a_coarse_grid() {
                 max_expansions: None,
                 batch: 1,
                 leaf_value: LeafValue::CentreScore,
+                fail_on_unsound_bound: true,
                 ..PoseParams::default()
             };
             let obj = PoseObjective::new(&frame, &model, &w, seg, &pp).unwrap();
-            let (pose, score, _) = best_pose(&obj, &space, &pp, None, None).unwrap();
             let ex = bnb_pose::exhaustive(&obj, &space, 1 << 20).unwrap();
-            assert!(
-                (score - ex.score).abs() < 1e-9,
-                "{w:?}: B&B {score} at {pose:?}, exhaustive {} at {:?}",
-                ex.score,
-                ex.pose
-            );
+            for batch in [1, 4] {
+                // Leaves only: the best leaf centre, as exhaustive search.
+                let pb = PoseParams { batch, ..pp.clone() };
+                let (pose, score, info) = best_pose(&obj, &space, &pb, None, None).unwrap();
+                assert_eq!(info.bound_violations, 0);
+                assert!(
+                    (score - ex.score).abs() < 1e-9,
+                    "seed {seed}, batch {batch}, {w:?}: B&B {score} at {pose:?}, exhaustive {} at {:?}",
+                    ex.score,
+                    ex.pose
+                );
+                // Every centre scored: each is checked against its cell's
+                // bound (an error if above it), and the best centre seen
+                // is at least the best leaf centre.
+                let every = PoseParams { score_leaves_only: false, ..pb };
+                let obj2 = PoseObjective::new(&frame, &model, &w, seg, &every).unwrap();
+                let (_, s2, info) = best_pose(&obj2, &space, &every, None, None).unwrap();
+                assert_eq!(info.bound_violations, 0);
+                assert!(
+                    s2 >= ex.score - 1e-9,
+                    "seed {seed}: {s2} below the best leaf's {}",
+                    ex.score
+                );
+            }
             assert!((ex.bound - ex.score).abs() < 1e-9, "a leaf's bound is its centre's score");
             // The paper's search (a leaf is worth its bound) and the pooled
             // one (shape bound + exact volume): the search returns the leaf
