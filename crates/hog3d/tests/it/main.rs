@@ -294,6 +294,10 @@ fn detection_bound_is_never_below_the_score() {
         n += 1;
     }
     println!("mean bound − sampled max over {n} cells: {:.2}", slack / n as f64);
+    // Measured 150.3 (of bounds in the hundreds to thousands on these
+    // cells of up to 8 leaves a side): a bound of +∞, or one loosened,
+    // fails here.
+    assert!(slack / n as f64 <= 155.0, "mean slack {:.1}", slack / n as f64);
 }
 
 /// The cached bound is the bound, to the bit, for cells that share their

@@ -144,5 +144,8 @@ fn tightness_at_leaf_cells() {
         q(0.9),
         q(1.0)
     );
+    // The figures docs/benchmarks.md reports (median 1.61, p90 1.79): a
+    // looser bound fails here; a tighter one should lower these.
     assert!(q(0.5) >= 1.0);
+    assert!(q(0.5) <= 1.62 && q(0.9) <= 1.80, "looser than documented");
 }
