@@ -82,3 +82,53 @@ fn the_real_objectives_bound_is_never_below_its_score() {
     eprintln!("{checked} poses checked; least slack {worst_slack:.3e}");
     assert!(checked > 10_000, "{checked}");
 }
+
+/// What the default path achieves: the committed default model and
+/// [`pipeline::EstimatorParams::default`] (the paper's search: a leaf is
+/// worth its bound; the box prior of the mask's box; a 3 000-cell budget)
+/// given the true mask, on eight clean scenes of the model's own car (the
+/// mean sedan, no occluder, not truncated). Measured when written: the
+/// azimuth within 20° on 1 of 8, within 20° of the azimuth or its
+/// front/back flip on 3 of 8 (five errors are 148–173°: the front/back
+/// confusion of issue 21), the depth within 25 % on 6 of 8. Asserted with a
+/// margin of one scene where there is room (the flip-aware count and the
+/// depth), and as measured for the azimuth itself, so a worse default path
+/// fails here; the tuned search (the hatchback's own wireframe, sectors,
+/// inset) is tested beside it in
+/// `pose_given_the_true_mask_finds_the_rendered_azimuth`.
+#[test]
+fn the_default_path_given_the_true_mask_on_the_models_own_car() {
+    use synth::{CarParams, SceneOverrides};
+    let model = default_model();
+    let est = pipeline::Estimator::new(model, Default::default()).unwrap();
+    let car = CarParams::mean_sedan().build().unwrap();
+    let params = SceneParams {
+        width: 320,
+        height: 240,
+        occluder_probability: 0.0,
+        truncation_probability: 0.0,
+        min_car_pixels: 600,
+        ..SceneParams::default()
+    };
+    let fixed =
+        SceneOverrides { car: Some((car, Some(CarParams::mean_sedan()))), ..Default::default() };
+    let (mut within20, mut flip20, mut depth_ok) = (0, 0, 0);
+    for seed in 1..=8u64 {
+        let s = synth::render_scene_with(&params, seed, &fixed).unwrap();
+        let mask = pipeline::PixelMask::new(320, 240, s.mask.clone()).unwrap();
+        let e = est.estimate(&s.image, pipeline::Given::Mask(&mask)).unwrap();
+        let err = pipeline::metrics::azimuth_error_deg(e.pose.azimuth, s.pose.azimuth);
+        let derr = (e.pose.depth - s.pose.depth).abs() / s.pose.depth;
+        eprintln!(
+            "seed {seed}: azimuth error {err:.1}°, depth {:.2} (true {:.2})",
+            e.pose.depth, s.pose.depth
+        );
+        within20 += usize::from(err < 20.0);
+        flip20 += usize::from(!(20.0..=160.0).contains(&err));
+        depth_ok += usize::from(derr < 0.25);
+    }
+    eprintln!(
+        "within 20°: {within20}/8, or of its flip: {flip20}/8, depth within 25 %: {depth_ok}/8"
+    );
+    assert!(within20 >= 1 && flip20 >= 2 && depth_ok >= 5, "{within20} {flip20} {depth_ok}");
+}
