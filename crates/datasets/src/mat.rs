@@ -826,7 +826,8 @@ mod tests {
         for compress in [false, true] {
             let bytes = write_mat(&[("record", &v)], compress);
             for cut in 0..bytes.len() {
-                assert!(read_mat(&bytes[..cut]).is_err() || cut <= 128, "cut at {cut} read fine");
+                // Only the whole 128-byte header alone is a valid (empty) file.
+                assert!(read_mat(&bytes[..cut]).is_err() || cut == 128, "cut at {cut} read fine");
             }
             let mut seed = 12345u64;
             for _ in 0..3000 {
@@ -834,7 +835,9 @@ mod tests {
                 seed ^= seed >> 7;
                 seed ^= seed << 17;
                 let mut b = bytes.clone();
-                let i = 128 + (seed as usize >> 3) % (b.len() - 128);
+                // Anywhere, the 128-byte header (text, version, endian
+                // mark) included.
+                let i = (seed as usize >> 3) % b.len();
                 b[i] ^= 1 << (seed % 8);
                 let _ = read_mat(&b);
             }
@@ -843,5 +846,15 @@ mod tests {
         let mut bad = write_mat(&[], false);
         bad[126] = b'X';
         assert!(read_mat(&bad).unwrap_err().message.contains("endian"));
+        // Every flip of the endian mark or the version is an error or a
+        // value, never a panic, even with data after it.
+        let bytes = write_mat(&[("record", &v)], false);
+        for i in 124..128 {
+            for bit in 0..8 {
+                let mut b = bytes.clone();
+                b[i] ^= 1 << bit;
+                let _ = read_mat(&b);
+            }
+        }
     }
 }
