@@ -179,9 +179,13 @@ fn model_files_round_trip_and_bad_ones_are_typed_errors() {
 #[test]
 fn training_is_deterministic_on_one_thread_or_many() {
     let train: Vec<Prepared> = (0..4).map(prepare).collect();
-    let (a, _) = UnaryModel::train(&training(&train), &small_params()).unwrap();
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-    let (b, _) = pool.install(|| UnaryModel::train(&training(&train), &small_params())).unwrap();
+    // Explicit pools of 1 and 3 threads (the default pool is the
+    // machine's, which may itself be one thread).
+    let on = |n: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap();
+        pool.install(|| UnaryModel::train(&training(&train), &small_params())).unwrap().0
+    };
+    let (a, b) = (on(3), on(1));
     assert_eq!(a.to_json(), b.to_json());
     let (c, _) =
         UnaryModel::train(&training(&train), &UnaryParams { seed: 2, ..small_params() }).unwrap();
@@ -224,11 +228,14 @@ fn bad_inputs_are_typed_errors() {
     }
     let (model, _) =
         UnaryModel::train(&training(std::slice::from_ref(&p)), &small_params()).unwrap();
-    let other = prepare(2);
+    // A graph of another segmentation (with another number of regions:
+    // checked, so the assertion always runs) is a size mismatch.
+    let other = (2..20)
+        .map(prepare)
+        .find(|o| o.seg.count() != p.seg.count())
+        .expect("a segmentation with another number of superpixels");
     let wrong = RegionGraph::build(&other.seg, &other.img).unwrap();
-    if other.seg.count() != p.seg.count() {
-        assert!(matches!(model.predict(&p.img, &p.seg, &wrong), Err(Error::SizeMismatch { .. })));
-    }
+    assert!(matches!(model.predict(&p.img, &p.seg, &wrong), Err(Error::SizeMismatch { .. })));
     let big = RgbImage::new(10, 10);
     assert!(matches!(model.predict(&big, &p.seg, &p.graph), Err(Error::SizeMismatch { .. })));
 }
