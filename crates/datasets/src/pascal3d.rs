@@ -543,11 +543,14 @@ mod tests {
             for viewport in [2000.0, conv.exact_viewport(640)] {
                 let vp = conv.to_viewpoint(&pose, 640, 480, 1.0, viewport);
                 let back = conv.to_pose(&vp, 640, 480).unwrap();
-                let d = (back.to_array().iter().zip(pose.to_array()))
-                    .map(|(a, b)| (a - b).abs())
-                    .fold(0.0, f64::max);
+                // The azimuth compared on the circle (±π are one angle),
+                // every other parameter as a number: all within 1e-9.
                 let da = Pose::wrap_angle(back.azimuth - pose.azimuth).abs();
-                assert!(d < 1e-9 || (da < 1e-9 && d > 6.0), "{pose:?} → {vp:?} → {back:?}");
+                let d = (back.to_array().iter().zip(pose.to_array()))
+                    .skip(1)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(da, f64::max);
+                assert!(d < 1e-9, "{pose:?} → {vp:?} → {back:?}");
             }
         }
         let coarse = Viewpoint {
