@@ -37,9 +37,12 @@ fn the_prior_of_the_true_box_holds_the_true_pose() {
     let full = space.root();
     for seed in 1..=6u64 {
         let s = synth::render_scene_with(&params, seed, &fixed).unwrap();
-        // The model's own box at the true pose (the visible mask's box is
-        // the same up to a pixel for an unoccluded car).
-        let bbox = model_box(&model, &s.pose).unwrap();
+        // The rendered car's visible box, as a user or a dataset gives it
+        // (not the model's box at the true pose: the wireframe's points and
+        // the rendered surface differ by a pixel or two).
+        let bbox = s.bbox.unwrap().map(f64::from);
+        let mb = model_box(&model, &s.pose).unwrap();
+        assert!(pipeline::metrics::voc_overlap(bbox, mb) > 0.8, "seed {seed}: {bbox:?} {mb:?}");
         let cell = box_prior(&model, &space, bbox, &BoxPriorParams::default()).unwrap();
         for d in [Dim::Depth, Dim::U, Dim::V] {
             let (iv, x) = (cell.get(d), s.pose.get(d));
