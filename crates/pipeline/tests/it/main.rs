@@ -314,11 +314,24 @@ fn alternating_minimisation_never_raises_the_energy() {
         energy(&frame, &am.labels, Some(&PoseTerms::new(&frame, &model, &am.pose).unwrap()), &w)
             .unwrap();
     assert!((e - am.energy).abs() < 1e-9);
-    // The baselines run and are no better than the alternation's start.
-    for m in [JointMethod::B1, JointMethod::B2] {
-        let b = joint(&frame, &model, &w, m, &space, None, &params).unwrap();
-        assert!(b.energy.is_finite() && b.iterations == 1);
-    }
+    // The order the construction guarantees: with X⁰ the Unary+Pairwise
+    // cut and T⁰ the No-Seg pose, E(X⁰, T⁰) ≥ E_B2 (B2's cut is the exact
+    // minimiser given T⁰) ≥ E_AM (the alternation starts with that cut and
+    // never rises). B1 runs and is finite (its pose is searched given X⁰,
+    // which bounds nothing).
+    let t0 = pipeline::no_seg_start(&frame, &model, &space, None, &params).unwrap().pose;
+    let up = w.restricted(ModelKind::UnaryPairwise);
+    let (x0, _) = segment_given_pose(&frame, None, &up, None).unwrap();
+    let e_start =
+        energy(&frame, &x0, Some(&PoseTerms::new(&frame, &model, &t0).unwrap()), &w).unwrap();
+    let b2 = joint(&frame, &model, &w, JointMethod::B2, &space, None, &params).unwrap();
+    assert_eq!(b2.pose, t0);
+    assert!(b2.energy <= e_start + 1e-9, "B2 {} above the start {e_start}", b2.energy);
+    assert!(am.energy <= b2.energy + 1e-9, "AM {} above B2 {}", am.energy, b2.energy);
+    assert!(am.steps[0].energy <= b2.energy + 1e-9);
+    let b1 = joint(&frame, &model, &w, JointMethod::B1, &space, None, &params).unwrap();
+    assert!(b1.energy.is_finite() && b1.iterations == 1 && b2.iterations == 1);
+    assert_eq!(b1.labels, x0, "B1 keeps the Unary+Pairwise cut");
     // A T⁰ searched once gives the runs that search it themselves.
     let start = pipeline::no_seg_start(&frame, &model, &space, None, &params).unwrap();
     for m in [JointMethod::B2, JointMethod::Alternating] {
