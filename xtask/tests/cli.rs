@@ -827,6 +827,19 @@ fn infer_works_at_a_working_size_and_writes_at_the_inputs() {
 
 /// Grayscale, RGBA and 16-bit PNGs and a lossless WebP are read (as RGB);
 /// a truncated WebP is an error naming the file.
+/// `infer` on a photo with the committed model, the whole pose space and a
+/// small budget, outputs in `out`: (success, stderr, out).
+fn quick_infer(photo: &Path, out: &Path) -> (bool, String, PathBuf) {
+    let model = committed_model();
+    let o = Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args(["infer", "--image", photo.to_str().unwrap(), "--model"])
+        .args([model.to_str().unwrap(), "--no-box", "--max-expansions", "100", "--out"])
+        .arg(out)
+        .output()
+        .unwrap();
+    (o.status.success(), String::from_utf8_lossy(&o.stderr).into_owned(), out.to_path_buf())
+}
+
 #[test]
 fn infer_reads_grey_rgba_16_bit_and_webp_photos() {
     let dir = tmp("formats");
@@ -838,17 +851,7 @@ fn infer_reads_grey_rgba_16_bit_and_webp_photos() {
         ("rgba.png", dynamic.to_rgba8().into()),
         ("deep.png", dynamic.to_rgb16().into()),
     ];
-    let model = committed_model();
-    let run = |photo: &Path| {
-        let out = dir.join(photo.file_stem().unwrap());
-        let o = Command::new(env!("CARGO_BIN_EXE_xtask"))
-            .args(["infer", "--image", photo.to_str().unwrap(), "--model"])
-            .args([model.to_str().unwrap(), "--no-box", "--max-expansions", "100", "--out"])
-            .arg(&out)
-            .output()
-            .unwrap();
-        (o.status.success(), String::from_utf8_lossy(&o.stderr).into_owned(), out)
-    };
+    let run = |photo: &Path| quick_infer(photo, &dir.join(photo.file_stem().unwrap()));
     for (name, img) in files {
         let img: image::DynamicImage = img;
         let p = dir.join(name);
@@ -970,16 +973,9 @@ fn cmyk_jpeg() -> Vec<u8> {
 #[test]
 fn infer_reads_cmyk_jpegs_and_palette_pngs() {
     let dir = tmp("cmyk-palette");
-    let model = committed_model();
     let run = |photo: &Path| {
-        let out = dir.join(format!("out-{}", photo.file_stem().unwrap().to_string_lossy()));
-        let o = Command::new(env!("CARGO_BIN_EXE_xtask"))
-            .args(["infer", "--image", photo.to_str().unwrap(), "--model"])
-            .args([model.to_str().unwrap(), "--no-box", "--max-expansions", "100", "--out"])
-            .arg(&out)
-            .output()
-            .unwrap();
-        (o.status.success(), String::from_utf8_lossy(&o.stderr).into_owned(), out)
+        let stem = photo.file_stem().unwrap().to_string_lossy();
+        quick_infer(photo, &dir.join(format!("out-{stem}")))
     };
     let jpeg = cmyk_jpeg();
     // The file is what it says: four components, decoded to RGB.
@@ -1058,19 +1054,25 @@ fn infer_estimates_the_pose_given_a_mask_and_the_mask_given_a_pose() {
         }
         i as f64 / u.max(1) as f64
     };
-    let given_mask = dir.join("given-mask");
-    let (ok, err) = xtask(&[
-        "infer",
-        "--image",
-        p,
-        "--model",
-        m,
-        "--mask",
-        mask.to_str().unwrap(),
-        "--out",
-        given_mask.to_str().unwrap(),
-    ]);
-    assert!(ok, "--mask: {err}");
+    // `infer` on the scene with one given thing (`--mask F` or `--pose F`),
+    // its outputs in `dir/out`.
+    let given = |flag: &str, file: &Path, out: &str| {
+        let out = dir.join(out);
+        let (ok, err) = xtask(&[
+            "infer",
+            "--image",
+            p,
+            "--model",
+            m,
+            flag,
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(ok, "{flag} {}: {err}", file.display());
+        out
+    };
+    let given_mask = given("--mask", &mask, "given-mask");
     let pose: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(given_mask.join("pose.json")).unwrap())
             .unwrap();
@@ -1087,19 +1089,7 @@ fn infer_estimates_the_pose_given_a_mask_and_the_mask_given_a_pose() {
         scene.pose.depth
     );
     // The pose back: segmentation given it.
-    let given_pose = dir.join("given-pose");
-    let (ok, err) = xtask(&[
-        "infer",
-        "--image",
-        p,
-        "--model",
-        m,
-        "--pose",
-        given_mask.join("pose.json").to_str().unwrap(),
-        "--out",
-        given_pose.to_str().unwrap(),
-    ]);
-    assert!(ok, "--pose: {err}");
+    let given_pose = given("--pose", &given_mask.join("pose.json"), "given-pose");
     assert!(iou(&given_pose.join("mask.png")) > 0.4, "{}", iou(&given_pose.join("mask.png")));
     // The true pose, in infer's pose file format.
     let t = scene.pose;
@@ -1110,19 +1100,7 @@ fn infer_estimates_the_pose_given_a_mask_and_the_mask_given_a_pose() {
         "u_deg": t.u.to_degrees(), "v_deg": t.v.to_degrees(),
     });
     std::fs::write(&truth, json.to_string()).unwrap();
-    let given_truth = dir.join("given-truth");
-    let (ok, err) = xtask(&[
-        "infer",
-        "--image",
-        p,
-        "--model",
-        m,
-        "--pose",
-        truth.to_str().unwrap(),
-        "--out",
-        given_truth.to_str().unwrap(),
-    ]);
-    assert!(ok, "--pose truth: {err}");
+    let given_truth = given("--pose", &truth, "given-truth");
     eprintln!(
         "I/U given the mask {:.3}, its pose {:.3}, the true pose {:.3}; depth {depth:.2} (true {:.2})",
         iou(&given_mask.join("mask.png")),

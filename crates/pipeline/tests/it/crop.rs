@@ -6,13 +6,7 @@ use geometry::{Camera, Dim, Pose};
 use pipeline::{BoxCrop, CarModel3d, ColourStageParams, EstimatorParams, JointMethod, ModelKind};
 use synth::SceneParams;
 
-fn default_model() -> pipeline::Model {
-    let dir =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/models/default");
-    let read = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap();
-    let [m, w, u, d] = pipeline::MODEL_FILES;
-    pipeline::Model::from_files(&read(m), &read(w), &read(u), Some(&read(d))).unwrap().0
-}
+use super::default_model;
 
 #[test]
 fn the_crop_rectangle_grows_the_box_and_stays_in_the_image() {

@@ -508,14 +508,18 @@ fn pose_given_the_true_mask_finds_the_rendered_azimuth() {
 /// no car (empty mask, no energy, the pose inside the best box's prior);
 /// below every score, joint inference runs as before; a given box always
 /// runs it.
-#[test]
-fn a_detector_threshold_says_no_car() {
+/// The committed default model (`fixtures/models/default`).
+fn default_model() -> pipeline::Model {
     let dir =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/models/default");
     let read = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap();
     let [m, w, u, d] = pipeline::MODEL_FILES;
-    let (model, _) =
-        pipeline::Model::from_files(&read(m), &read(w), &read(u), Some(&read(d))).unwrap();
+    pipeline::Model::from_files(&read(m), &read(w), &read(u), Some(&read(d))).unwrap().0
+}
+
+#[test]
+fn a_detector_threshold_says_no_car() {
+    let model = default_model();
     let scene =
         synth::render_scene(&SceneParams { width: 200, height: 150, ..SceneParams::default() }, 3)
             .unwrap();

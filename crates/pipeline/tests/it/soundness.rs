@@ -8,15 +8,9 @@ use geometry::{Dim, Interval, PoseSpace};
 use pipeline::{CarModel3d, PoseObjective, PoseParams, Weights};
 use synth::SceneParams;
 
-use super::Rng;
+use super::default_model;
 
-fn default_model() -> pipeline::Model {
-    let dir =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/models/default");
-    let read = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap();
-    let [m, w, u, d] = pipeline::MODEL_FILES;
-    pipeline::Model::from_files(&read(m), &read(w), &read(u), Some(&read(d))).unwrap().0
-}
+use super::Rng;
 
 #[test]
 fn the_real_objectives_bound_is_never_below_its_score() {
