@@ -1,34 +1,47 @@
-//! An 8-bit indexed (palette) PNG encoder: VOC's `SegmentationClass` files
-//! are palette PNGs, which the `image` crate does not write.
-
-use std::io::Write;
-
-fn chunk(out: &mut Vec<u8>, kind: &[u8; 4], data: &[u8]) {
-    out.extend_from_slice(&(data.len() as u32).to_be_bytes());
-    let mut crc = flate2::Crc::new();
-    crc.update(kind);
-    crc.update(data);
-    out.extend_from_slice(kind);
-    out.extend_from_slice(data);
-    out.extend_from_slice(&crc.sum().to_be_bytes());
-}
+//! 8-bit indexed (palette) PNGs: VOC's `SegmentationClass` files are
+//! palette PNGs, which the `image` crate reads but does not write; the `png`
+//! crate (the one `image` itself uses) writes them.
 
 /// A palette PNG of `w × h` indices (row-major) with `palette` (RGB
 /// triplets, up to 256).
+///
+/// # Panics
+/// Never for `indices` of `w × h` values and a palette of at most 256
+/// triplets (the callers' invariants); encoding into memory cannot fail
+/// otherwise.
 pub(crate) fn indexed(w: u32, h: u32, indices: &[u8], palette: &[u8]) -> Vec<u8> {
-    let mut out = b"\x89PNG\r\n\x1a\n".to_vec();
-    let mut ihdr = Vec::with_capacity(13);
-    ihdr.extend_from_slice(&w.to_be_bytes());
-    ihdr.extend_from_slice(&h.to_be_bytes());
-    ihdr.extend_from_slice(&[8, 3, 0, 0, 0]); // depth 8, palette, deflate, no filter, no interlace
-    chunk(&mut out, b"IHDR", &ihdr);
-    chunk(&mut out, b"PLTE", palette);
-    let mut z = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::default());
-    for row in indices.chunks(w.max(1) as usize) {
-        z.write_all(&[0]).expect("writing to a Vec cannot fail"); // filter: none
-        z.write_all(row).expect("writing to a Vec cannot fail");
+    let mut out = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut out, w, h);
+        enc.set_color(png::ColorType::Indexed);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_palette(palette.to_vec());
+        let mut writer = enc.write_header().expect("a valid palette PNG header");
+        writer.write_image_data(indices).expect("w × h indices encode into memory");
+        writer.finish().expect("writing to a Vec cannot fail");
     }
-    chunk(&mut out, b"IDAT", &z.finish().expect("writing to a Vec cannot fail"));
-    chunk(&mut out, b"IEND", &[]);
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The file is a palette PNG (colour type 3 in its header) and decodes
+    /// to the palette's colours at every index.
+    #[test]
+    fn a_palette_png_round_trips() {
+        let (w, h) = (7u32, 5u32);
+        let palette: Vec<u8> = (0..4u8).flat_map(|k| [k * 60, 255 - k * 60, k * 10]).collect();
+        let indices: Vec<u8> = (0..w * h).map(|i| (i % 4) as u8).collect();
+        let bytes = indexed(w, h, &indices, &palette);
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+        assert_eq!(bytes[25], 3, "colour type: palette");
+        let rgb = image::load_from_memory(&bytes).unwrap().to_rgb8();
+        assert_eq!(rgb.dimensions(), (w, h));
+        for (i, p) in rgb.pixels().enumerate() {
+            let k = indices[i] as usize * 3;
+            assert_eq!(p.0, [palette[k], palette[k + 1], palette[k + 2]], "pixel {i}");
+        }
+    }
 }
