@@ -45,7 +45,9 @@ pub struct VocAnnotation {
     pub objects: Vec<VocObject>,
 }
 
-/// A node of a (small, attribute-free) XML document.
+/// An element of an annotation: its name, its text (the trimmed text
+/// pieces directly inside it, joined by a space) and its child elements;
+/// attributes, comments and declarations are not kept.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub(crate) struct Node {
     pub(crate) name: String,
@@ -59,86 +61,43 @@ impl Node {
     }
 }
 
-fn unescape(s: &str) -> String {
-    s.replace("&lt;", "<")
-        .replace("&gt;", ">")
-        .replace("&quot;", "\"")
-        .replace("&apos;", "'")
-        .replace("&amp;", "&")
-}
-
 fn escape(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
 
-/// Parses the XML subset of VOC annotations: nested elements with text,
-/// attributes ignored, declarations and comments skipped.
+/// The deepest element nesting an annotation may have (VOC's is 3).
+const MAX_DEPTH: usize = 64;
+
+/// Parses an annotation's XML (with `roxmltree`) into its element tree.
 ///
 /// # Errors
-/// A message with the byte offset for unbalanced or malformed tags.
+/// The parser's message (with line and column) for malformed XML, or a
+/// nesting deeper than [`MAX_DEPTH`].
 pub(crate) fn parse_xml(s: &str) -> std::result::Result<Node, String> {
-    let b = s.as_bytes();
-    let mut stack: Vec<Node> = vec![Node::default()];
-    let mut i = 0;
-    while i < b.len() {
-        if b[i] == b'<' {
-            let rest = &s[i..];
-            if rest.starts_with("<?") || rest.starts_with("<!") {
-                let end = if rest.starts_with("<!--") {
-                    rest.find("-->").map(|k| k + 3)
-                } else {
-                    rest.find('>').map(|k| k + 1)
-                };
-                i += end.ok_or_else(|| format!("byte {i}: unterminated declaration or comment"))?;
-                continue;
-            }
-            let close = rest.find('>').ok_or_else(|| format!("byte {i}: unterminated tag"))?;
-            let inner = &rest[1..close];
-            i += close + 1;
-            if let Some(name) = inner.strip_prefix('/') {
-                let name = name.trim();
-                let node = stack.pop().ok_or_else(|| format!("byte {i}: stray </{name}>"))?;
-                if node.name != name || stack.is_empty() {
-                    return Err(format!("byte {i}: </{name}> closes <{}>", node.name));
-                }
-                stack.last_mut().expect("checked non-empty").children.push(node);
-            } else {
-                let self_closing = inner.ends_with('/');
-                let inner = inner.trim_end_matches('/');
-                let name = inner.split_whitespace().next().unwrap_or("").to_string();
-                if name.is_empty()
-                    || !name.chars().all(|c| c.is_alphanumeric() || "_-.:".contains(c))
-                {
-                    return Err(format!("byte {i}: bad tag name {name:?}"));
-                }
-                let node = Node { name, ..Node::default() };
-                if self_closing {
-                    stack.last_mut().expect("root is never popped").children.push(node);
-                } else {
-                    if stack.len() > 64 {
-                        return Err(format!("byte {i}: nesting deeper than 64"));
-                    }
-                    stack.push(node);
-                }
-            }
-        } else {
-            let end = s[i..].find('<').map_or(b.len(), |k| i + k);
-            let text = unescape(s[i..end].trim());
-            if !text.is_empty() {
-                let top = stack.last_mut().expect("root is never popped");
-                if !top.text.is_empty() {
-                    top.text.push(' ');
-                }
-                top.text.push_str(&text);
-            }
-            i = end;
+    let doc = roxmltree::Document::parse(s).map_err(|e| e.to_string())?;
+    fn convert(n: roxmltree::Node<'_, '_>, depth: usize) -> std::result::Result<Node, String> {
+        let name = n.tag_name().name().to_string();
+        if depth > MAX_DEPTH {
+            let p = n.document().text_pos_at(n.range().start);
+            return Err(format!("{p}: <{name}> is nested deeper than {MAX_DEPTH}"));
         }
+        let mut node = Node { name, ..Node::default() };
+        for c in n.children() {
+            if c.is_element() {
+                node.children.push(convert(c, depth + 1)?);
+            } else if let Some(t) = c.text().filter(|_| c.is_text()) {
+                let t = t.trim();
+                if !t.is_empty() {
+                    if !node.text.is_empty() {
+                        node.text.push(' ');
+                    }
+                    node.text.push_str(t);
+                }
+            }
+        }
+        Ok(node)
     }
-    if stack.len() != 1 {
-        return Err(format!("unclosed <{}>", stack.last().map_or("", |n| n.name.as_str())));
-    }
-    let root = stack.pop().expect("one left");
-    root.children.into_iter().next().ok_or_else(|| "no element".to_string())
+    convert(doc.root_element(), 1)
 }
 
 impl VocAnnotation {
@@ -422,6 +381,26 @@ mod tests {
             let e = VocAnnotation::parse(bad, Path::new("bad.xml")).unwrap_err();
             assert!(e.to_string().starts_with("bad.xml: "), "{e}");
         }
+        // Errors name the element, and the parser's say where.
+        let e = VocAnnotation::parse(
+            "<annotation><size><width>5</width><height>q</height></size></annotation>",
+            Path::new("h.xml"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("h.xml") && e.contains("<height>"), "{e}");
+        let e =
+            VocAnnotation::parse("<annotation>\n<size></width></annotation>", Path::new("t.xml"))
+                .unwrap_err()
+                .to_string();
+        assert!(e.contains("t.xml") && e.contains("2:"), "line 2 named: {e}");
+        // Entities are read; a nesting deeper than 64 is refused.
+        let amp = text.replace("<name>car</name>", "<name>car &amp; van</name>");
+        let a = VocAnnotation::parse(&amp, Path::new("a.xml")).unwrap();
+        assert_eq!(a.objects[0].name, "car & van");
+        let deep = format!("<annotation>{}{}</annotation>", "<a>".repeat(70), "</a>".repeat(70));
+        let e = VocAnnotation::parse(&deep, Path::new("d.xml")).unwrap_err().to_string();
+        assert!(e.contains("deeper than 64"), "{e}");
     }
 
     /// The fuzz target's property on stable: mutated annotations parse or
