@@ -157,12 +157,8 @@ pub(crate) struct PoseFile {
     /// The detector's best box and its score, when it was asked.
     #[serde(default)]
     detection: Option<([f64; 4], f64)>,
-    azimuth_deg: f64,
-    elevation_m: f64,
-    tilt_deg: f64,
-    depth_m: f64,
-    u_deg: f64,
-    v_deg: f64,
+    #[serde(flatten)]
+    pose: PoseFields,
     #[serde(default)]
     score: Option<f64>,
     #[serde(default)]
@@ -179,28 +175,30 @@ fn yes() -> bool {
     true
 }
 
-impl PoseFile {
-    /// A bare pose record (no detection, score, energy or camera).
-    fn of(p: &geometry::Pose, car: bool) -> PoseFile {
-        PoseFile {
-            car,
-            detection: None,
+/// A pose as `pose.json` and `cars.json` write it: angles in degrees,
+/// lengths in metres.
+#[derive(Serialize, Deserialize, Debug, Clone, Copy)]
+pub(crate) struct PoseFields {
+    azimuth_deg: f64,
+    elevation_m: f64,
+    tilt_deg: f64,
+    depth_m: f64,
+    u_deg: f64,
+    v_deg: f64,
+}
+
+impl PoseFields {
+    fn of(p: &Pose) -> PoseFields {
+        PoseFields {
             azimuth_deg: p.azimuth.to_degrees(),
             elevation_m: p.elevation,
             tilt_deg: p.tilt.to_degrees(),
             depth_m: p.depth,
             u_deg: p.u.to_degrees(),
             v_deg: p.v.to_degrees(),
-            score: None,
-            energy: None,
-            iterations: None,
-            seconds: None,
-            camera: None,
         }
     }
-}
 
-impl PoseFile {
     fn pose(&self) -> Pose {
         Pose {
             azimuth: self.azimuth_deg.to_radians(),
@@ -209,6 +207,22 @@ impl PoseFile {
             depth: self.depth_m,
             u: self.u_deg.to_radians(),
             v: self.v_deg.to_radians(),
+        }
+    }
+}
+
+impl PoseFile {
+    /// A bare pose record (no detection, score, energy or camera).
+    fn of(p: &geometry::Pose, car: bool) -> PoseFile {
+        PoseFile {
+            car,
+            detection: None,
+            pose: PoseFields::of(p),
+            score: None,
+            energy: None,
+            iterations: None,
+            seconds: None,
+            camera: None,
         }
     }
 }
@@ -503,7 +517,7 @@ pub(crate) fn run(args: &InferArgs) -> Result<()> {
     }
     println!(
         "car=true azimuth_deg={:.1} depth_m={:.2} car_pixels={} seconds={:.2}",
-        r.pose.azimuth_deg, r.pose.depth_m, r.car_pixels, r.seconds
+        r.pose.pose.azimuth_deg, r.pose.pose.depth_m, r.car_pixels, r.seconds
     );
     Ok(())
 }
@@ -559,7 +573,7 @@ fn infer_one(
         Some(p) => {
             let f: PoseFile = serde_json::from_str(&read_text(p)?)
                 .map_err(|e| format!("{}: {e}", p.display()))?;
-            let pose = f.pose();
+            let pose = f.pose.pose();
             pose.validate().map_err(|e| format!("{}: {e}", p.display()))?;
             Some(pose)
         }
@@ -741,12 +755,8 @@ struct CarLine {
     bbox: [f64; 4],
     /// The detector's score.
     score: f64,
-    azimuth_deg: f64,
-    elevation_m: f64,
-    tilt_deg: f64,
-    depth_m: f64,
-    u_deg: f64,
-    v_deg: f64,
+    #[serde(flatten)]
+    pose: PoseFields,
     /// Its pixels in `instances.png`.
     car_pixels: usize,
     /// `E(X, T)` of its segmentation and pose.
@@ -845,21 +855,13 @@ fn all_cars(
     let lines: Vec<CarLine> = cars
         .iter()
         .enumerate()
-        .map(|(i, (d, bj))| {
-            let p = bj.joint.pose;
-            CarLine {
-                k: i + 1,
-                bbox: full_box(d.bbox),
-                score: d.score,
-                azimuth_deg: p.azimuth.to_degrees(),
-                elevation_m: p.elevation,
-                tilt_deg: p.tilt.to_degrees(),
-                depth_m: p.depth,
-                u_deg: p.u.to_degrees(),
-                v_deg: p.v.to_degrees(),
-                car_pixels: counts[i + 1],
-                energy: bj.joint.energy,
-            }
+        .map(|(i, (d, bj))| CarLine {
+            k: i + 1,
+            bbox: full_box(d.bbox),
+            score: d.score,
+            pose: PoseFields::of(&bj.joint.pose),
+            car_pixels: counts[i + 1],
+            energy: bj.joint.energy,
         })
         .collect();
     write_png(&out.join("instances.png"), &instances)?;
