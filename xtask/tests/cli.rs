@@ -10,6 +10,20 @@ fn xtask(args: &[&str]) -> (bool, String) {
     (out.status.success(), String::from_utf8_lossy(&out.stderr).into_owned())
 }
 
+/// `xtask infer --image PHOTO --model MODEL EXTRA… --out OUT`.
+fn infer(photo: &Path, model: &Path, out: &Path, extra: &[&str]) -> (bool, String) {
+    let (p, m, o) = (photo.to_str().unwrap(), model.to_str().unwrap(), out.to_str().unwrap());
+    let mut args = vec!["infer", "--image", p, "--model", m];
+    args.extend_from_slice(extra);
+    args.extend_from_slice(&["--out", o]);
+    xtask(&args)
+}
+
+/// A JSON file the command wrote.
+fn read_json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("xtask-cli-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -222,9 +236,7 @@ fn eval_gives_the_same_metrics_on_one_thread_or_two() {
             .output()
             .unwrap();
         assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stderr));
-        let mut m: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap())
-                .unwrap();
+        let mut m = read_json(&out.join("metrics.json"));
         m.as_object_mut().unwrap().remove("timing");
         m
     };
@@ -273,8 +285,7 @@ fn run_ok(args: &[&str], data: &Path) -> String {
 }
 
 fn metrics_without_timing(dir: &Path) -> serde_json::Value {
-    let mut m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("metrics.json")).unwrap()).unwrap();
+    let mut m = read_json(&dir.join("metrics.json"));
     m.as_object_mut().unwrap().remove("timing");
     m
 }
@@ -400,8 +411,7 @@ fn a_killed_train_resumes() {
         );
     }
     let weights = |d: &Path| {
-        let m: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(d.join("model.json")).unwrap()).unwrap();
+        let m = read_json(&d.join("model.json"));
         (m["weights"].clone(), m["pose_weights"].clone())
     };
     assert_eq!(weights(&whole), weights(&part));
@@ -465,27 +475,15 @@ fn train_learns_from_an_ig02_folder() {
         assert!(out.join(f).exists(), "{f}");
     }
     assert!(!out.join("stages").exists());
-    let m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("model.json")).unwrap()).unwrap();
+    let m = read_json(&out.join("model.json"));
     assert_eq!(m["training"]["recipe"], "real photos");
     assert_eq!(m["training"]["ig02_unary_images"], 6);
     assert!(m["weights"]["volume"].is_object() || m["weights"]["volume"].is_array());
     let photo = ig02.join("cars/carsgraz_011.image.png");
     let io = dir.join("infer");
-    let (ok, err) = xtask(&[
-        "infer",
-        "--image",
-        photo.to_str().unwrap(),
-        "--model",
-        out.to_str().unwrap(),
-        "--max-expansions",
-        "200",
-        "--out",
-        io.to_str().unwrap(),
-    ]);
+    let (ok, err) = infer(&photo, &out, &io, &["--max-expansions", "200"]);
     assert!(ok, "{err}");
-    let pose: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(io.join("pose.json")).unwrap()).unwrap();
+    let pose = read_json(&io.join("pose.json"));
     assert!(pose["car"].is_boolean());
     assert_clean_failure(
         &["train", "--ig02", dir.join("nowhere").to_str().unwrap(), "--out", out.to_str().unwrap()],
@@ -519,8 +517,7 @@ fn infer_says_when_there_is_no_car() {
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(stdout.lines().last().unwrap().starts_with("car=false score="), "{stdout}");
-    let pose: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("pose.json")).unwrap()).unwrap();
+    let pose = read_json(&out.join("pose.json"));
     assert_eq!(pose["car"], false);
     assert!(pose["detection"][1].as_f64().unwrap() < 1e9);
     let mask = image::open(out.join("mask.png")).unwrap().to_luma8();
@@ -535,8 +532,7 @@ fn infer_says_when_there_is_no_car() {
 fn infer_with_a_box_keeps_the_car_inside_it() {
     let dir = tmp("infer-box");
     let real = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/models/real");
-    let m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(real.join("model.json")).unwrap()).unwrap();
+    let m = read_json(&real.join("model.json"));
     assert!(m["weights"]["volume"]["colour"].as_f64().unwrap() > 0.0);
     let params = synth::SceneParams {
         width: 320,
@@ -557,19 +553,7 @@ fn infer_with_a_box_keeps_the_car_inside_it() {
     }
     let bx = format!("{x0},{y0},{x1},{y1}");
     let out = dir.join("out");
-    let (ok, err) = xtask(&[
-        "infer",
-        "--image",
-        img.to_str().unwrap(),
-        "--model",
-        real.to_str().unwrap(),
-        "--box",
-        &bx,
-        "--max-expansions",
-        "300",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let (ok, err) = infer(&img, &real, &out, &["--box", &bx, "--max-expansions", "300"]);
     assert!(ok, "{err}");
     let mask = image::open(out.join("mask.png")).unwrap().to_luma8();
     let (mut inter, mut union, mut car) = (0u64, 0u64, 0u64);
@@ -736,8 +720,7 @@ fn infer_turns_exif_photos_upright_and_uses_their_focal_length() {
         a.extend_from_slice(extra);
         let (ok, err) = xtask(&a);
         assert!(ok, "{err}");
-        let pose: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("pose.json")).unwrap()).unwrap();
+        let pose = read_json(&out.join("pose.json"));
         pose["camera"].clone()
     };
     let cam = run(&[]);
@@ -757,20 +740,9 @@ fn infer_turns_exif_photos_upright_and_uses_their_focal_length() {
     // Without EXIF: the model's camera, the image as stored.
     let plain = dir.join("plain.png");
     img.save(&plain).unwrap();
-    let (ok, err) = xtask(&[
-        "infer",
-        "--image",
-        plain.to_str().unwrap(),
-        "--model",
-        model.to_str().unwrap(),
-        "--max-expansions",
-        "100",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let (ok, err) = infer(&plain, &model, &out, &["--max-expansions", "100"]);
     assert!(ok, "{err}");
-    let pose: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("pose.json")).unwrap()).unwrap();
+    let pose = read_json(&out.join("pose.json"));
     assert_eq!(pose["camera"]["from"], "model");
     assert_eq!(image::open(out.join("mask.png")).unwrap().width(), 96);
 }
@@ -789,21 +761,12 @@ fn infer_works_at_a_working_size_and_writes_at_the_inputs() {
     big.save(&photo).unwrap();
     let out = dir.join("out");
     let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/models/real");
-    let (ok, err) = xtask(&[
-        "infer",
-        "--image",
-        photo.to_str().unwrap(),
-        "--model",
-        model.to_str().unwrap(),
-        "--max-side",
-        "320",
-        "--box",
-        "300,240,659,539",
-        "--max-expansions",
-        "200",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let (ok, err) = infer(
+        &photo,
+        &model,
+        &out,
+        &["--max-side", "320", "--box", "300,240,659,539", "--max-expansions", "200"],
+    );
     assert!(ok, "{err}");
     let mask = image::open(out.join("mask.png")).unwrap().to_luma8();
     assert_eq!(mask.dimensions(), (960, 720));
@@ -814,8 +777,7 @@ fn infer_works_at_a_working_size_and_writes_at_the_inputs() {
             assert!((297..=662).contains(&x) && (237..=542).contains(&y), "car at ({x}, {y})");
         }
     }
-    let pose: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("pose.json")).unwrap()).unwrap();
+    let pose = read_json(&out.join("pose.json"));
     let cam = &pose["camera"];
     // The model's camera (55° across) of the 960-pixel-wide input.
     let want = 480.0 / (27.5f64).to_radians().tan();
@@ -830,14 +792,8 @@ fn infer_works_at_a_working_size_and_writes_at_the_inputs() {
 /// `infer` on a photo with the committed model, the whole pose space and a
 /// small budget, outputs in `out`: (success, stderr, out).
 fn quick_infer(photo: &Path, out: &Path) -> (bool, String, PathBuf) {
-    let model = committed_model();
-    let o = Command::new(env!("CARGO_BIN_EXE_xtask"))
-        .args(["infer", "--image", photo.to_str().unwrap(), "--model"])
-        .args([model.to_str().unwrap(), "--no-box", "--max-expansions", "100", "--out"])
-        .arg(out)
-        .output()
-        .unwrap();
-    (o.status.success(), String::from_utf8_lossy(&o.stderr).into_owned(), out.to_path_buf())
+    let (ok, err) = infer(photo, &committed_model(), out, &["--no-box", "--max-expansions", "100"]);
+    (ok, err, out.to_path_buf())
 }
 
 #[test]
@@ -889,23 +845,11 @@ fn infer_finds_every_car_of_a_frame() {
     let calib = kitti.join("calib/000010.txt");
     let out = dir.join("out");
     let real = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/models/real");
-    let (ok, err) = xtask(&[
-        "infer",
-        "--image",
-        photo.to_str().unwrap(),
-        "--model",
-        real.to_str().unwrap(),
-        "--all-cars",
-        "--calib",
-        calib.to_str().unwrap(),
-        "--max-expansions",
-        "200",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let c = calib.to_str().unwrap();
+    let (ok, err) =
+        infer(&photo, &real, &out, &["--all-cars", "--calib", c, "--max-expansions", "200"]);
     assert!(ok, "{err}");
-    let cars: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("cars.json")).unwrap()).unwrap();
+    let cars = read_json(&out.join("cars.json"));
     let cars = cars["cars"].as_array().unwrap().clone();
     assert!(cars.len() >= 2, "{cars:?}");
     let inst = image::open(out.join("instances.png")).unwrap().to_luma8();
@@ -1042,8 +986,6 @@ fn infer_estimates_the_pose_given_a_mask_and_the_mask_given_a_pose() {
     .save(&mask)
     .unwrap();
     let model = committed_model();
-    let m = model.to_str().unwrap();
-    let p = photo.to_str().unwrap();
     let iou = |found: &Path| {
         let f = image::open(found).unwrap().to_luma8();
         let (mut i, mut u) = (0usize, 0usize);
@@ -1058,24 +1000,12 @@ fn infer_estimates_the_pose_given_a_mask_and_the_mask_given_a_pose() {
     // its outputs in `dir/out`.
     let given = |flag: &str, file: &Path, out: &str| {
         let out = dir.join(out);
-        let (ok, err) = xtask(&[
-            "infer",
-            "--image",
-            p,
-            "--model",
-            m,
-            flag,
-            file.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ]);
+        let (ok, err) = infer(&photo, &model, &out, &[flag, file.to_str().unwrap()]);
         assert!(ok, "{flag} {}: {err}", file.display());
         out
     };
     let given_mask = given("--mask", &mask, "given-mask");
-    let pose: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(given_mask.join("pose.json")).unwrap())
-            .unwrap();
+    let pose = read_json(&given_mask.join("pose.json"));
     assert!(pose["score"].as_f64().is_some_and(f64::is_finite), "{pose}");
     assert_eq!(pose["car"], serde_json::Value::Bool(true));
     // The mask written is the given one (estimating the pose changes no
