@@ -685,7 +685,7 @@ fn infer_one(
     let ov = if e.car {
         let car: Vec<bool> = m_img.pixels().map(|p| p[0] == 255).collect();
         let dots = pipeline::overlay::wireframe_pixels(&cm, &pose, w, h);
-        full_size_overlay(&full, &[(&car, pipeline::overlay::GREEN)], &dots, (sx, sy))?
+        full_size_overlay(&full, &car, &dots, (sx, sy))?
     } else {
         full
     };
@@ -709,20 +709,18 @@ fn infer_one(
     })
 }
 
-/// The overlay at the input's size: each mask (row-major, the input's
-/// size) tinted over the photo, and the wireframe's dots (working-size
+/// The overlay at the input's size: the car pixels (row-major, the
+/// input's size) tinted over the photo, and the wireframe's dots (working-size
 /// pixels) drawn as squares of about one working pixel, so the photo stays
 /// sharp and the wireframe shows on a large photo.
 fn full_size_overlay(
     full: &image::RgbImage,
-    masks: &[(&[bool], [u8; 3])],
+    car: &[bool],
     dots: &[(u32, u32)],
     (sx, sy): (f64, f64),
 ) -> Result<image::RgbImage> {
-    let mut ov = full.clone();
-    for (m, tint) in masks {
-        ov = pipeline::overlay::tinted(&ov, m, *tint, false).map_err(|e| e.to_string())?;
-    }
+    let mut ov = pipeline::overlay::tinted(full, car, pipeline::overlay::GREEN, false)
+        .map_err(|e| e.to_string())?;
     let (fw, fh) = full.dimensions();
     let at = |v: u32, s: f64, side: u32| {
         (((f64::from(v) + 0.5) / s).floor() as u32).min(side.saturating_sub(1))
@@ -838,16 +836,13 @@ fn all_cars(
         counts[usize::from(p[0]).min(cars.len())] += 1;
     }
     let full_box = |b: [f64; 4]| [b[0] / sx, b[1] / sy, b[2] / sx, b[3] / sy];
-    let mine: Vec<Vec<bool>> = (0..cars.len())
-        .map(|i| instances.pixels().map(|p| usize::from(p[0]) == i + 1).collect())
-        .collect();
-    let tints: Vec<(&[bool], [u8; 3])> =
-        mine.iter().map(|m| (m.as_slice(), pipeline::overlay::GREEN)).collect();
+    // Every car in the same tint: one mask of the pixels any car claims.
+    let any_car: Vec<bool> = instances.pixels().map(|p| p[0] != 0).collect();
     let dots: Vec<(u32, u32)> = cars
         .iter()
         .flat_map(|(_, bj)| pipeline::overlay::wireframe_pixels(&cm, &bj.joint.pose, w, h))
         .collect();
-    let mut ov = full_size_overlay(full, &tints, &dots, (sx, sy))?;
+    let mut ov = full_size_overlay(full, &any_car, &dots, (sx, sy))?;
     let thick = (1.0 / sx.min(sy)).round().max(1.0) as u32;
     for (d, _) in &cars {
         pipeline::overlay::draw_box(&mut ov, full_box(d.bbox), [255, 0, 255], thick);
