@@ -522,6 +522,10 @@ impl Estimator {
     /// is the car's pose in the whole image and the terms weigh as they do
     /// there. The searches stay inside the box's prior. `infer --box`,
     /// `infer --all-cars` and the evaluation's true-box runs call this.
+    /// With weights that give the colour term no weight (the synthetic
+    /// default model) [`Estimator::joint_in_box`] fits no colour model and
+    /// applies no box constraint: only the pixels outside the crop are
+    /// background then.
     ///
     /// # Errors
     /// [`crate::Error::InvalidParameter`] for a box that is not finite,
