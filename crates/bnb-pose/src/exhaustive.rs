@@ -25,6 +25,11 @@ pub struct ExhaustiveResult {
     pub leaves: u64,
     /// Leaves whose centre score exceeds their bound.
     pub bound_violations: u64,
+    /// The model [`ExhaustiveResult::cell`] belongs to
+    /// ([`exhaustive_models`]; 0 for [`exhaustive`]).
+    pub model: usize,
+    /// The model [`ExhaustiveResult::pose`] belongs to.
+    pub pose_model: usize,
 }
 
 /// Per-leaf values folded by the reduction.
@@ -131,5 +136,51 @@ pub fn exhaustive<O: Objective + ?Sized>(
         score: best.score,
         leaves,
         bound_violations: best.violations,
+        model: 0,
+        pose_model: 0,
     })
+}
+
+/// [`exhaustive`] over a mixture of models: every leaf of every model,
+/// the (model, leaf) of largest bound with ties to the smaller model index
+/// and then the canonically smaller leaf (the order of
+/// [`search_models`](crate::search_models)), and the best centre likewise.
+/// `max_leaves` limits the leaves of all models together.
+///
+/// # Errors
+/// As [`exhaustive`]; [`Error::InvalidParams`] for no models.
+pub fn exhaustive_models<O: Objective + ?Sized>(
+    models: &[&O],
+    space: &PoseSpace,
+    max_leaves: u64,
+) -> Result<ExhaustiveResult, O::Error> {
+    if models.is_empty() {
+        return Err(
+            Error::InvalidParams { what: "models", message: "0 (at least 1)".into() }.into()
+        );
+    }
+    let total = space.leaf_count().saturating_mul(models.len() as u64);
+    if total > max_leaves {
+        return Err(Error::TooManyLeaves { leaves: total, limit: max_leaves }.into());
+    }
+    let mut acc: Option<ExhaustiveResult> = None;
+    for (k, m) in models.iter().enumerate() {
+        let r = exhaustive(*m, space, max_leaves)?;
+        acc = Some(match acc {
+            None => r,
+            // Strictly larger values only: on ties the earlier model stays.
+            Some(mut a) => {
+                if r.bound > a.bound {
+                    (a.cell, a.bound, a.model) = (r.cell, r.bound, k);
+                }
+                if r.score > a.score {
+                    (a.pose, a.score, a.pose_model) = (r.pose, r.score, k);
+                }
+                a.leaves += r.leaves;
+                a.bound_violations += r.bound_violations;
+                a
+            }
+        });
+    }
+    Ok(acc.expect("at least one model"))
 }

@@ -51,6 +51,8 @@ mod objective;
 mod search;
 
 pub use error::{Error, Result};
-pub use exhaustive::{exhaustive, ExhaustiveResult};
+pub use exhaustive::{exhaustive, exhaustive_models, ExhaustiveResult};
 pub use objective::{AzimuthLoss, CellValue, Objective, WeightedSum};
-pub use search::{search, BoundViolation, SearchInfo, SearchParams, Solution, StopReason};
+pub use search::{
+    search, search_models, BoundViolation, SearchInfo, SearchParams, Solution, StopReason,
+};

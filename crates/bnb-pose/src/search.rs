@@ -85,6 +85,11 @@ pub struct Solution {
     pub pose: Pose,
     /// The score of [`Solution::pose`].
     pub score: f64,
+    /// The model [`Solution::cell`] belongs to (its index in the models of
+    /// [`search_models`]; 0 for [`search`]).
+    pub model: usize,
+    /// The model [`Solution::pose`] belongs to.
+    pub pose_model: usize,
 }
 
 /// A centre score above its cell's bound.
@@ -134,10 +139,11 @@ impl SearchInfo {
     }
 }
 
-/// A queued cell: its bound and its code (40 bytes).
+/// A queued cell: its bound, its model and its code (48 bytes).
 #[derive(Clone, Copy, Debug)]
 struct Entry {
     bound: f64,
+    model: u32,
     code: CellCode,
 }
 
@@ -153,9 +159,13 @@ impl PartialOrd for Entry {
     }
 }
 impl Ord for Entry {
-    /// Larger bound first; among equal bounds the canonically smaller cell.
+    /// Larger bound first; among equal bounds the model of smaller index,
+    /// then the canonically smaller cell.
     fn cmp(&self, other: &Self) -> Ordering {
-        self.bound.total_cmp(&other.bound).then_with(|| other.code.canonical_cmp(&self.code))
+        self.bound
+            .total_cmp(&other.bound)
+            .then_with(|| other.model.cmp(&self.model))
+            .then_with(|| other.code.canonical_cmp(&self.code))
     }
 }
 
@@ -166,6 +176,7 @@ pub(crate) fn violates(score: f64, bound: f64) -> bool {
 
 /// One evaluated cell.
 struct Evaluated {
+    model: u32,
     code: CellCode,
     cell: PoseCell,
     bound: f64,
@@ -176,6 +187,7 @@ struct Evaluated {
 fn evaluate<O: Objective + ?Sized>(
     obj: &O,
     space: &PoseSpace,
+    model: u32,
     code: CellCode,
     cell: PoseCell,
 ) -> Result<Evaluated, O::Error> {
@@ -187,18 +199,18 @@ fn evaluate<O: Objective + ?Sized>(
     if v.score.is_nan() {
         return Err(Error::NotANumber { what: "score", cell: Box::new(cell) }.into());
     }
-    Ok(Evaluated { code, cell, bound: v.bound, centre: cell.centre(), score: v.score })
+    Ok(Evaluated { model, code, cell, bound: v.bound, centre: cell.centre(), score: v.score })
 }
 
 /// Splits each cell and evaluates both children, the cells in parallel when
 /// the feature is on and there are several; results keep the input order.
 fn expand_all<O: Objective + ?Sized>(
-    obj: &O,
+    models: &[Root<'_, O>],
     space: &PoseSpace,
-    root: &PoseCell,
-    cells: &[CellCode],
+    cells: &[(u32, CellCode)],
 ) -> Result<Vec<[Evaluated; 2]>, O::Error> {
-    let one = |code: &CellCode| -> Result<[Evaluated; 2], O::Error> {
+    let one = |&(m, code): &(u32, CellCode)| -> Result<[Evaluated; 2], O::Error> {
+        let Root { objective, cell: root } = &models[m as usize];
         let cell = code.decode(root);
         let dim = space.split_dim(&cell).expect("only non-leaf cells are expanded");
         let (ca, cb) = code.split(dim);
@@ -206,7 +218,7 @@ fn expand_all<O: Objective + ?Sized>(
         // The two children of one cell are evaluated in turn: handing them to
         // the pool costs microseconds, more than a cheap objective. Batches
         // of several cells are what runs in parallel.
-        Ok([evaluate(obj, space, ca, a)?, evaluate(obj, space, cb, b)?])
+        Ok([evaluate(*objective, space, m, ca, a)?, evaluate(*objective, space, m, cb, b)?])
     };
     #[cfg(feature = "parallel")]
     {
@@ -216,6 +228,12 @@ fn expand_all<O: Objective + ?Sized>(
         }
     }
     cells.iter().map(one).collect()
+}
+
+/// A model's objective and the root cell it is searched over.
+struct Root<'a, O: ?Sized> {
+    objective: &'a O,
+    cell: PoseCell,
 }
 
 /// Maximises `objective` over `space` by best-first branch and bound.
@@ -248,24 +266,102 @@ pub fn search<O: Objective + ?Sized>(
     space: &PoseSpace,
     params: &SearchParams,
 ) -> Result<(Solution, SearchInfo), O::Error> {
+    search_models(&[(objective, None)], space, params)
+}
+
+/// [`search`] over a mixture of models: the model index is one more,
+/// discrete, dimension of the search, split first. `models[k]` is model
+/// `k`'s objective with an optional restriction of its own (a box prior
+/// depends on the model's size), intersected with the space's root and
+/// [`SearchParams::restrict`]. Every model's root cell is bounded and
+/// queued, and from there the search is [`search`]'s over one queue of
+/// (model, cell) entries, ties broken by the smaller model index: the
+/// result is the (model, leaf) of largest bound over all models, the one
+/// [`exhaustive_models`](crate::exhaustive_models) finds. A model whose
+/// restriction is empty is left out.
+///
+/// # Example
+/// Two peaks of different heights, one per model: the search returns the
+/// higher one's model.
+/// ```
+/// use bnb_pose::{search_models, Objective, SearchParams};
+/// use geometry::{Dim, Interval, Pose, PoseCell, PoseSpace};
+///
+/// struct Peak { at: f64, height: f64 }
+/// impl Objective for Peak {
+///     type Error = bnb_pose::Error;
+///     fn score(&self, p: &Pose) -> bnb_pose::Result<f64> {
+///         Ok(self.height - (p.depth - self.at).abs())
+///     }
+///     fn bound(&self, c: &PoseCell) -> bnb_pose::Result<f64> {
+///         let d = c.get(Dim::Depth);
+///         Ok(self.height - (self.at.clamp(d.lo(), d.hi()) - self.at).abs())
+///     }
+/// }
+/// let (near, far) = (Peak { at: 6.0, height: 1.0 }, Peak { at: 15.0, height: 2.0 });
+/// let models: [(&dyn Objective<Error = bnb_pose::Error>, Option<PoseCell>); 2] =
+///     [(&near, None), (&far, None)];
+/// let (sol, _) = search_models(&models, &PoseSpace::default(), &SearchParams::default())?;
+/// assert_eq!(sol.model, 1);
+/// assert!(sol.cell.get(Dim::Depth).contains(15.0));
+/// # Ok::<(), bnb_pose::Error>(())
+/// ```
+///
+/// # Errors
+/// As [`search`]; [`Error::InvalidParams`] for no models,
+/// [`Error::EmptyRestriction`] when every model's restriction is empty.
+pub fn search_models<O: Objective + ?Sized>(
+    models: &[(&O, Option<PoseCell>)],
+    space: &PoseSpace,
+    params: &SearchParams,
+) -> Result<(Solution, SearchInfo), O::Error> {
     let start = Instant::now();
     if params.batch == 0 {
         return Err(
             Error::InvalidParams { what: "batch", message: "must be at least 1".into() }.into()
         );
     }
-    let root = match &params.restrict {
-        None => space.root(),
-        Some(r) => {
-            space.root().intersect(r).ok_or(Error::EmptyRestriction { restrict: Box::new(*r) })?
+    if models.is_empty() || models.len() > u32::MAX as usize {
+        return Err(Error::InvalidParams {
+            what: "models",
+            message: format!("{} (at least 1)", models.len()),
         }
-    };
+        .into());
+    }
+    let mut roots = Vec::with_capacity(models.len());
+    let mut empty = None;
+    for &(objective, own) in models {
+        let mut cell = Some(space.root());
+        for r in [params.restrict, own].into_iter().flatten() {
+            cell = cell.and_then(|c| c.intersect(&r));
+            if cell.is_none() && empty.is_none() {
+                empty = Some(r);
+            }
+        }
+        // An empty model keeps its index but no cell.
+        roots.push(cell.map(|cell| Root { objective, cell }));
+    }
+    if roots.iter().all(Option::is_none) {
+        let r = empty.expect("an empty root comes from a restriction");
+        return Err(Error::EmptyRestriction { restrict: Box::new(r) }.into());
+    }
+    // Placeholders for left-out models keep the indices; they are never
+    // decoded, since no entry of theirs is queued.
+    let first_root = roots.iter().flatten().next().expect("a model is left").cell;
+    let usable: Vec<Root<'_, O>> = roots
+        .iter()
+        .zip(models)
+        .map(|(r, &(objective, _))| Root {
+            objective,
+            cell: r.as_ref().map_or(first_root, |r| r.cell),
+        })
+        .collect();
     let mut info = SearchInfo {
         expanded: 0,
-        bounds_evaluated: 1,
-        scores_evaluated: 1,
+        bounds_evaluated: 0,
+        scores_evaluated: 0,
         pruned: 0,
-        queue_peak: 1,
+        queue_peak: 0,
         queued_cell_bytes: std::mem::size_of::<Entry>(),
         gap: 0.0,
         elapsed: Duration::ZERO,
@@ -273,32 +369,39 @@ pub fn search<O: Objective + ?Sized>(
         bound_violations: 0,
         first_violation: None,
     };
-    let first = evaluate(objective, space, CellCode::ROOT, root)?;
-    let mut best_pose = first.centre;
-    let mut best_score = first.score;
-    check_violation(&first, params, &mut info)?;
+    let mut best: Option<(f64, Pose, u32)> = None;
     let mut heap = BinaryHeap::new();
-    heap.push(Entry { bound: first.bound, code: CellCode::ROOT });
+    for (m, r) in roots.iter().enumerate() {
+        let Some(r) = r else { continue };
+        let first = evaluate(r.objective, space, m as u32, CellCode::ROOT, r.cell)?;
+        info.bounds_evaluated += 1;
+        info.scores_evaluated += 1;
+        check_violation(&first, params, &mut info)?;
+        if best.is_none_or(|b| first.score > b.0) {
+            best = Some((first.score, first.centre, m as u32));
+        }
+        heap.push(Entry { bound: first.bound, model: m as u32, code: CellCode::ROOT });
+    }
+    let (mut best_score, mut best_pose, mut best_model) = best.expect("a model is searched");
+    info.queue_peak = heap.len();
 
-    let mut batch: Vec<CellCode> = Vec::with_capacity(params.batch);
-    let finish =
-        |cell: PoseCell, bound: f64, stop: StopReason, info: &mut SearchInfo, pose, score| {
-            info.stop = stop;
-            info.gap = bound - score;
-            info.elapsed = start.elapsed();
-            (Solution { cell, cell_bound: bound, pose, score }, *info)
-        };
+    let mut batch: Vec<(u32, CellCode)> = Vec::with_capacity(params.batch);
+    let finish = |top: Option<(PoseCell, f64, u32)>,
+                  stop: StopReason,
+                  info: &mut SearchInfo,
+                  (pose, score, pose_model): (Pose, f64, u32)| {
+        let (cell, bound, model) = top.unwrap_or((PoseCell::from_pose(&pose), score, pose_model));
+        info.stop = stop;
+        info.gap = bound - score;
+        info.elapsed = start.elapsed();
+        let (model, pose_model) = (model as usize, pose_model as usize);
+        (Solution { cell, cell_bound: bound, pose, score, model, pose_model }, *info)
+    };
+    let decode = |e: &Entry| e.code.decode(&usable[e.model as usize].cell);
     loop {
+        let best_now = (best_pose, best_score, best_model);
         let Some(&top) = heap.peek() else {
-            let c = PoseCell::from_pose(&best_pose);
-            return Ok(finish(
-                c,
-                best_score,
-                StopReason::Exhausted,
-                &mut info,
-                best_pose,
-                best_score,
-            ));
+            return Ok(finish(None, StopReason::Exhausted, &mut info, best_now));
         };
         let stop = if params.stop_above.is_some_and(|t| best_score > t) {
             Some(StopReason::Target)
@@ -309,40 +412,31 @@ pub fn search<O: Objective + ?Sized>(
         } else {
             None
         };
-        let top_cell = top.code.decode(&root);
+        let top_cell = decode(&top);
         let top_is_leaf = !can_split(space, &top_cell, &top.code);
+        let top_at = Some((top_cell, top.bound, top.model));
         if let Some(stop) = stop {
-            return Ok(finish(top_cell, top.bound, stop, &mut info, best_pose, best_score));
+            return Ok(finish(top_at, stop, &mut info, best_now));
         }
         if top_is_leaf {
-            return Ok(finish(
-                top_cell,
-                top.bound,
-                StopReason::Optimal,
-                &mut info,
-                best_pose,
-                best_score,
-            ));
+            return Ok(finish(top_at, StopReason::Optimal, &mut info, best_now));
         }
         // Take up to `batch` non-leaf cells from the top.
         batch.clear();
         while batch.len() < params.batch {
             let Some(&e) = heap.peek() else { break };
-            if !batch.is_empty() {
-                let c = e.code.decode(&root);
-                if !can_split(space, &c, &e.code) {
-                    break;
-                }
+            if !batch.is_empty() && !can_split(space, &decode(&e), &e.code) {
+                break;
             }
             heap.pop();
-            batch.push(e.code);
+            batch.push((e.model, e.code));
             if let Some(m) = params.max_expansions {
                 if info.expanded + batch.len() as u64 >= m {
                     break;
                 }
             }
         }
-        let children = expand_all(objective, space, &root, &batch)?;
+        let children = expand_all(&usable, space, &batch)?;
         for pair in children {
             info.expanded += 1;
             for child in pair {
@@ -352,11 +446,12 @@ pub fn search<O: Objective + ?Sized>(
                 if child.score > best_score {
                     best_score = child.score;
                     best_pose = child.centre;
+                    best_model = child.model;
                 }
                 if params.prune && child.bound < best_score {
                     info.pruned += 1;
                 } else {
-                    heap.push(Entry { bound: child.bound, code: child.code });
+                    heap.push(Entry { bound: child.bound, model: child.model, code: child.code });
                 }
             }
         }

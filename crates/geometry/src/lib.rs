@@ -51,6 +51,9 @@ mod mesh;
 mod pose;
 mod view;
 
+#[cfg(feature = "shapes")]
+pub mod shapes;
+
 pub use camera::{AzimuthTrig, Camera, CellShift, IntervalProjector, PixelRect, PolarXY};
 pub use error::{Error, Result};
 pub use interval::Interval;

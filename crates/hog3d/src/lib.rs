@@ -44,6 +44,6 @@ mod wireframe;
 
 pub use error::{Error, Result};
 pub use hog::{hog, HogFeatures, HogParams, HOG_DIMS, INSENSITIVE};
-pub use matching::{MatchMap, BINS};
+pub use matching::{MatchMap, MatchNorm, BINS};
 pub use score::{BoundCache, ProjectedPrimitive, ShapeModel};
 pub use wireframe::{EdgePrimitive, ExtractParams, Wireframe};

@@ -1,6 +1,8 @@
 //! The matching map `H(u, v, w)` of the shape score and its range-maximum
 //! tables (specs/01 §5 and §8.5a).
 
+use serde::{Deserialize, Serialize};
+
 use crate::error::{Error, Result};
 use crate::hog::{HogFeatures, INSENSITIVE};
 
@@ -9,6 +11,27 @@ pub const BINS: usize = 9;
 
 /// The largest value of a DPM HOG channel: `0.5 · 4 · 0.2`.
 const CHANNEL_MAX: f32 = 0.4;
+
+/// How the HOG channels become the matching values `H(u, v, w)`.
+///
+/// DPM's block normalisation lifts even sensor noise to near full range:
+/// on a flat, noisy patch every bin reads about 0.8 of the channel's
+/// maximum. With [`MatchNorm::Plain`] a primitive then scores almost as
+/// much on texture-free background as on an edge, and the shape score
+/// mostly counts visible primitives. [`MatchNorm::ZeroMean`] keeps what a
+/// bin has above the cell's mean over its nine bins, so a cell scores only
+/// in the orientations that stand out in it. \[DESIGN\]: the paper speaks
+/// of "normalized quantized HOG features" without the details.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MatchNorm {
+    /// `H = min(1, c_w / 0.4)`: the channel rescaled to `[0, 1]`.
+    #[default]
+    Plain,
+    /// `H = max(0, h_w − mean_k h_k)` with `h` the plain values: what a bin
+    /// has above the cell's mean, in `[0, 8/9]`.
+    ZeroMean,
+}
 
 /// `H(u, v, w)`: the 9 contrast-insensitive HOG channels of every cell,
 /// rescaled to `[0, 1]`, optionally quantised to `levels` values
@@ -32,15 +55,46 @@ fn log2_floor(n: usize) -> usize {
 }
 
 impl MatchMap {
-    /// The map of HOG features; `levels = Some(Q)` quantises the values.
+    /// The map of HOG features ([`MatchNorm::Plain`]); `levels = Some(Q)`
+    /// quantises the values.
     pub fn new(hog: &HogFeatures, levels: Option<u32>) -> MatchMap {
+        MatchMap::with_norm(hog, MatchNorm::Plain, levels)
+    }
+
+    /// The map of HOG features with the values made by `norm`, then
+    /// quantised to `⌊v·Q⌋/Q` when `levels = Some(Q)`.
+    ///
+    /// # Example
+    /// ```
+    /// use hog3d::{hog, HogParams, MatchMap, MatchNorm, BINS};
+    /// let img = image::RgbImage::from_fn(64, 48, |x, y| {
+    ///     if x > 30 { image::Rgb([200, 200, 200]) } else { image::Rgb([20, 20, 20]) }
+    /// });
+    /// let f = hog(&img, &HogParams::default())?;
+    /// let map = MatchMap::with_norm(&f, MatchNorm::ZeroMean, None);
+    /// // On the vertical edge the horizontal-gradient bin stands out.
+    /// let (u, v) = (30 / 8 - 1, 2);
+    /// let best = (0..BINS).max_by(|&a, &b| map.value(u, v, a).total_cmp(&map.value(u, v, b)));
+    /// assert_eq!(best, Some(0));
+    /// # Ok::<(), hog3d::Error>(())
+    /// ```
+    pub fn with_norm(hog: &HogFeatures, norm: MatchNorm, levels: Option<u32>) -> MatchMap {
         let (width, height) = (hog.width(), hog.height());
         let mut values = Vec::with_capacity(width * height * BINS);
+        let mut cell = [0f32; BINS];
         for y in 0..height {
             for x in 0..width {
                 let c = hog.cell(x, y);
-                for w in 0..BINS {
-                    let v = (c[INSENSITIVE + w] / CHANNEL_MAX).clamp(0.0, 1.0);
+                for (w, v) in cell.iter_mut().enumerate() {
+                    *v = (c[INSENSITIVE + w] / CHANNEL_MAX).clamp(0.0, 1.0);
+                }
+                if norm == MatchNorm::ZeroMean {
+                    let mean = cell.iter().sum::<f32>() / BINS as f32;
+                    for v in &mut cell {
+                        *v = (*v - mean).max(0.0);
+                    }
+                }
+                for &v in &cell {
                     values.push(match levels {
                         Some(q) if q > 0 => (v * q as f32).floor() / q as f32,
                         _ => v,

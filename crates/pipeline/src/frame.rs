@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use appearance::{ColourModel, ColourParams, UnaryModel};
 use geometry::Camera;
-use hog3d::{hog, HogParams, MatchMap};
+use hog3d::{hog, HogParams, MatchMap, MatchNorm};
 use image::RgbImage;
 use serde::{Deserialize, Serialize};
 use superpixel::{Algorithm, QuickshiftParams, RegionGraph, Segmentation};
@@ -35,6 +35,13 @@ pub struct FrameParams {
     /// term's pull towards too-far poses, see docs/experiments.md.
     #[serde(default)]
     pub segment_inset: f64,
+    /// How HOG becomes the matching map `H` (`hog3d::MatchNorm`; the
+    /// paper's rescaled channels, `Plain`, by default).
+    #[serde(default)]
+    pub match_norm: MatchNorm,
+    /// Quantise `H` to this many levels (`None`: not quantised).
+    #[serde(default)]
+    pub match_levels: Option<u32>,
 }
 
 impl Default for FrameParams {
@@ -48,6 +55,8 @@ impl Default for FrameParams {
             cell_size: 8,
             hfov: 55f64.to_radians(),
             segment_inset: 0.0,
+            match_norm: MatchNorm::Plain,
+            match_levels: None,
         }
     }
 }
@@ -168,7 +177,8 @@ impl Frame {
         let unaries = unary.unaries(&image, &segmentation, &graph)?;
         let unaries_s = t.elapsed().as_secs_f64();
         let t = Instant::now();
-        let map = MatchMap::new(&hog(&image, &HogParams { cell_size: params.cell_size })?, None);
+        let features = hog(&image, &HogParams { cell_size: params.cell_size })?;
+        let map = MatchMap::with_norm(&features, params.match_norm, params.match_levels);
         let hog_s = t.elapsed().as_secs_f64();
         let pairs = pairwise(&graph, params.gamma);
         let norm_pixels = (image.width() as usize) * (image.height() as usize);

@@ -290,3 +290,57 @@ fn an_objective_error_stops_the_search_with_that_error() {
     let p = SearchParams { batch: 0, ..strict() };
     assert!(matches!(search(&obj, &space, &p), Err(ToyError::Search(Error::InvalidParams { .. }))));
 }
+
+#[test]
+fn a_mixture_of_models_equals_exhaustive_over_models_and_leaves() {
+    use bnb_pose::{exhaustive_models, search_models};
+    let space = space_6d();
+    for seed in 1..=30u64 {
+        let mut rng = Rng(5000 + seed);
+        let k = 2 + (seed % 3) as usize;
+        let objs: Vec<Coupled> = (0..k).map(|_| Coupled::random(&mut rng, &space)).collect();
+        let dyns: Vec<&dyn Objective<Error = Error>> =
+            objs.iter().map(|o| o as &dyn Objective<Error = Error>).collect();
+        let models: Vec<_> = dyns.iter().map(|&o| (o, None)).collect();
+        let ex = exhaustive_models(&dyns, &space, 1 << 22).unwrap();
+        assert_eq!(ex.leaves, space.leaf_count() * k as u64);
+        for params in [strict(), SearchParams { batch: 4, ..strict() }] {
+            let (sol, info) = search_models(&models, &space, &params).unwrap();
+            let what = format!("seed {seed}, {k} models, batch {}", params.batch);
+            assert_eq!(info.stop, StopReason::Optimal, "{what}");
+            assert_eq!((sol.model, sol.cell), (ex.model, ex.cell), "{what}: (model, leaf)");
+            assert_eq!(sol.cell_bound, ex.bound, "{what}");
+            // The model found is the best model's own search's answer.
+            let (alone, _) = search(dyns[sol.model], &space, &params).unwrap();
+            assert_eq!((alone.cell, alone.cell_bound), (sol.cell, sol.cell_bound), "{what}");
+            // And no other model's own best leaf is worth more.
+            for (m, o) in dyns.iter().enumerate() {
+                let (other, _) = search(*o, &space, &params).unwrap();
+                assert!(
+                    other.cell_bound < sol.cell_bound
+                        || (other.cell_bound == sol.cell_bound && m >= sol.model),
+                    "{what}: model {m} has a better leaf"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_mixture_skips_models_whose_restriction_is_empty() {
+    use bnb_pose::search_models;
+    let space = space_6d();
+    let (a, b) = (Separable::random(&mut Rng(77), &space), Separable::random(&mut Rng(78), &space));
+    let root = space.root();
+    // A depth range outside the space: model 0 cannot be searched.
+    let off = root.with(Dim::Depth, Interval::new(100.0, 120.0).unwrap());
+    let models: [(&dyn Objective<Error = Error>, _); 2] = [(&a, Some(off)), (&b, None)];
+    let (sol, _) = search_models(&models, &space, &strict()).unwrap();
+    assert_eq!((sol.model, sol.pose_model), (1, 1));
+    let (alone, _) = search(&b, &space, &strict()).unwrap();
+    assert_eq!(sol.cell, alone.cell);
+    let none: [(&dyn Objective<Error = Error>, _); 1] = [(&a, Some(off))];
+    assert!(matches!(search_models(&none, &space, &strict()), Err(Error::EmptyRestriction { .. })));
+    let empty: [(&dyn Objective<Error = Error>, Option<geometry::PoseCell>); 0] = [];
+    assert!(matches!(search_models(&empty, &space, &strict()), Err(Error::InvalidParams { .. })));
+}

@@ -2,3 +2,5 @@
 #![allow(clippy::unwrap_used)]
 mod meshes;
 mod projection;
+#[cfg(feature = "shapes")]
+mod shapes;

@@ -1,0 +1,253 @@
+//! How well each way of making the HOG matching map `H` tells a car's
+//! azimuth, with every other pose parameter at the truth: on turntable
+//! views (the synthetic 3DObject layout, rendered here), the 8-way class
+//! of the azimuth (72 steps of 5°) that maximises
+//! - `bound`: the shape term's bound over the grid leaf holding the pose
+//!   (what the paper's search ranks leaves by),
+//! - `shape`: the exact `f_seg` given the true mask,
+//! - `volume`: the Volume model's exact score (shape and volume terms with
+//!   the model's pose weights),
+//!
+//! for `H` plain (the paper's rescaled channels), zero-meaned per cell, and
+//! either quantised to 4 levels; then `shape` and `volume` again for a
+//! mixture of the four blueprint body types' mean cars (the best model and
+//! azimuth) and for the oracle that knows the view's body type.
+//!
+//! With `--search`, also Table 3's boxed searches (Shape and Volume given
+//! the true mask, inside the box prior of the mask's box, 3 000 cells,
+//! a leaf worth its bound or its centre's exact score), by the committed
+//! wireframe alone and by the mixture (each body searched, the best leaf
+//! value kept).
+//!
+//! `cargo run --release -p experiments --example azimuth_profile -- [--views N] [--model DIR] [--search]`
+//! prints one line per map and last `views=… seconds=…`.
+
+#![allow(clippy::print_stdout)]
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use geometry::Pose;
+use pipeline::hog3d::{hog, HogParams, MatchMap, MatchNorm};
+use pipeline::hog3d::{ExtractParams, Wireframe};
+use pipeline::metrics::azimuth8;
+use pipeline::{best_pose, box_prior, CarModel3d, LeafValue, PoseParams};
+use pipeline::{
+    Estimator, EstimatorParams, Model, ModelKind, PixelMask, PoseObjective, Weights, MODEL_FILES,
+};
+use synth::{BodyType, CarParams, TurntableParams};
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let value = |name: &str| args.iter().position(|a| a == name).and_then(|i| args.get(i + 1));
+    let n: usize = value("--views").map(|v| v.parse()).transpose()?.unwrap_or(48);
+    let dir = value("--model").map(PathBuf::from).unwrap_or_else(|| {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/models/default")
+    });
+    let start = Instant::now();
+    let read = |f: &str| std::fs::read_to_string(dir.join(f));
+    let [m, w, u, _] = MODEL_FILES;
+    let (model, _) = Model::from_files(&read(m)?, &read(w)?, &read(u)?, None)?;
+    let est = Estimator::new(model, EstimatorParams::default())?;
+    let mut volume_w = est.model().pose_weights(ModelKind::Volume)?.pose_part();
+    // `--w-shape A --w-in B --w-out C`: other Volume weights.
+    for (flag, slot) in [
+        ("--w-shape", &mut volume_w.shape),
+        ("--w-in", &mut volume_w.volume_in),
+        ("--w-out", &mut volume_w.volume_out),
+    ] {
+        if let Some(v) = value(flag) {
+            *slot = v.parse()?;
+        }
+    }
+    let shape_w = Weights { shape: 1.0, ..Weights::default() };
+    let maps: [(&str, MatchNorm, Option<u32>); 4] = [
+        ("plain", MatchNorm::Plain, None),
+        ("plain/4", MatchNorm::Plain, Some(4)),
+        ("zero-mean", MatchNorm::ZeroMean, None),
+        ("zero-mean/4", MatchNorm::ZeroMean, Some(4)),
+    ];
+    // `--maps plain,zero-mean`: only these maps.
+    let keep: Option<Vec<String>> =
+        value("--maps").map(|m| m.split(',').map(String::from).collect());
+    let maps: Vec<_> = maps
+        .into_iter()
+        .filter(|m| keep.as_ref().is_none_or(|k| k.iter().any(|n| n == m.0)))
+        .collect();
+    let t = TurntableParams::default();
+    let views = t.views();
+    let step = (views.len() / n.max(1)).max(1);
+    let mut bodies: Vec<Wireframe> = Vec::new();
+    for b in BodyType::ALL {
+        let car = CarParams::mean(b).build()?;
+        bodies.push(Wireframe::from_mesh(&car.mesh, &ExtractParams::default())?);
+    }
+    // right[map][bound, shape, volume, mixture shape, mixture volume,
+    // oracle shape, oracle volume]
+    let mut right = vec![[0usize; 7]; maps.len()];
+    let mut flips = vec![[0usize; 7]; maps.len()];
+    let searching = args.iter().any(|a| a == "--search");
+    // found[map][shape bound, shape centre, volume bound, volume centre]
+    // by [single, mixture]
+    let mut found = vec![[[0usize; 2]; 4]; maps.len()];
+    let mut done = 0;
+    for v in views.iter().step_by(step).take(n) {
+        let scene = t.render(*v)?;
+        let (wd, ht) = scene.image.dimensions();
+        let mask = PixelMask::new(wd, ht, scene.mask.clone())?;
+        let mut frame = est.frame(scene.image.clone())?;
+        let cm = est.car_model(frame.camera)?;
+        let labels = frame.majority(&mask)?;
+        let features = hog(&frame.image, &HogParams { cell_size: est.model().frame.cell_size })?;
+        let truth = azimuth8(scene.pose.azimuth);
+        for (k, &(_, norm, levels)) in maps.iter().enumerate() {
+            frame.map = MatchMap::with_norm(&features, norm, levels);
+            let pp = &est.params().joint.pose;
+            let shape = PoseObjective::new(&frame, &cm, &shape_w, Some(&labels), pp)?;
+            let volume = PoseObjective::new(&frame, &cm, &volume_w, Some(&labels), pp)?;
+            let mut best = [(f64::NEG_INFINITY, 0.0f64); 3];
+            for s in 0..72 {
+                let a = Pose::wrap_angle((s as f64 * 5.0).to_radians());
+                let pose = Pose { azimuth: a, ..scene.pose };
+                let leaf = est.params().space.leaf_containing(&pose).ok_or("pose off the grid")?;
+                let vals = [shape.bound(&leaf)?, shape.score(&pose)?, volume.score(&pose)?];
+                for (b, x) in best.iter_mut().zip(vals) {
+                    if x > b.0 {
+                        *b = (x, a);
+                    }
+                }
+            }
+            // The mixture: every body's mean car over the azimuths.
+            let mut by_body = Vec::new();
+            for wf in &bodies {
+                let bm = CarModel3d::for_frames(wf, frame.camera, &est.model().frame)?;
+                let sh = PoseObjective::new(&frame, &bm, &shape_w, Some(&labels), pp)?;
+                let vo = PoseObjective::new(&frame, &bm, &volume_w, Some(&labels), pp)?;
+                let mut b2 = [(f64::NEG_INFINITY, 0.0f64); 2];
+                for s in 0..72 {
+                    let a = Pose::wrap_angle((s as f64 * 5.0).to_radians());
+                    let pose = Pose { azimuth: a, ..scene.pose };
+                    for (b, x) in b2.iter_mut().zip([sh.score(&pose)?, vo.score(&pose)?]) {
+                        if x > b.0 {
+                            *b = (x, a);
+                        }
+                    }
+                }
+                by_body.push(b2);
+            }
+            let pick = |i: usize| {
+                by_body.iter().map(|b| b[i]).max_by(|x, y| x.0.total_cmp(&y.0)).expect("bodies")
+            };
+            let body = scene.car.as_ref().map(|c| c.body).ok_or("a view without a blueprint")?;
+            let oracle = by_body[BodyType::ALL.iter().position(|&b| b == body).expect("a body")];
+            let all = [best[0], best[1], best[2], pick(0), pick(1), oracle[0], oracle[1]];
+            if searching {
+                let bbox = mask.bbox().ok_or("an empty mask")?;
+                let mut models = vec![cm.clone()];
+                for wf in &bodies {
+                    models.push(std::sync::Arc::new(CarModel3d::for_frames(
+                        wf,
+                        frame.camera,
+                        &est.model().frame,
+                    )?));
+                }
+                let budget: u64 = value("--budget").map(|v| v.parse()).transpose()?.unwrap_or(3000);
+                let second = if args.iter().any(|a| a == "--pooled") {
+                    LeafValue::PooledShape
+                } else {
+                    LeafValue::CentreScore
+                };
+                for (j, (w, leaf)) in [
+                    (&shape_w, LeafValue::Bound),
+                    (&shape_w, second),
+                    (&volume_w, LeafValue::Bound),
+                    (&volume_w, second),
+                ]
+                .into_iter()
+                .enumerate()
+                {
+                    if args.iter().any(|a| a == "--volume-only") && j < 2 {
+                        continue;
+                    }
+                    let pp =
+                        PoseParams { leaf_value: leaf, max_expansions: Some(budget), ..pp.clone() };
+                    let mut best = (f64::NEG_INFINITY, 0.0);
+                    let single = args.iter().any(|a| a == "--single");
+                    for (mi, m) in
+                        models.iter().enumerate().take(if single { 1 } else { models.len() })
+                    {
+                        let restrict =
+                            box_prior(m, &est.params().space, bbox, &est.params().box_prior)?;
+                        let o = PoseObjective::new(&frame, m, w, Some(&labels), &pp)?;
+                        let (pose, score, info) =
+                            best_pose(&o, &est.params().space, &pp, Some(restrict), None)?;
+                        let cell =
+                            est.params().space.leaf_containing(&pose).ok_or("off the grid")?;
+                        let value = o.leaf_value(&cell)?;
+                        if mi == 0 && args.iter().any(|a| a == "--verbose") {
+                            println!(
+                                "  view {done} {}: {:?} true az {:.0} d {:.1} | found az {:.0} d {:.1} b {:.2} score {score:.4} (truth {:.4}) {} cells {:?}",
+                                maps[k].0,
+                                leaf,
+                                scene.pose.azimuth.to_degrees(),
+                                scene.pose.depth,
+                                pose.azimuth.to_degrees(),
+                                pose.depth,
+                                pose.elevation,
+                                o.score(&scene.pose)?,
+                                info.expanded,
+                                info.stop
+                            );
+                        }
+                        if mi == 0 {
+                            found[k][j][0] += usize::from(azimuth8(pose.azimuth) == truth);
+                        } else if value > best.0 {
+                            best = (value, pose.azimuth);
+                        }
+                    }
+                    found[k][j][1] += usize::from(azimuth8(best.1) == truth);
+                }
+            }
+            for ((r, f), b) in right[k].iter_mut().zip(flips[k].iter_mut()).zip(all) {
+                let d = (azimuth8(b.1) + 8 - truth) % 8;
+                *r += usize::from(d == 0);
+                *f += usize::from(d == 4);
+            }
+        }
+        done += 1;
+    }
+    println!("8-way right (turned by 180°) of {done} views:");
+    println!(
+        "{:12} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "map", "bound", "shape", "volume", "mix-shape", "mix-vol", "orc-shape", "orc-vol"
+    );
+    for (((name, _, _), r), f) in maps.iter().zip(&right).zip(&flips) {
+        let cells: Vec<String> = r.iter().zip(f).map(|(r, f)| format!("{r} ({f})")).collect();
+        println!("{name:12} {}", cells.iter().map(|c| format!("{c:>9}")).collect::<String>());
+    }
+    if searching {
+        println!("Table 3 boxed searches, 8-way right of {done} (committed wireframe / mixture):");
+        println!(
+            "{:12} {:>12} {:>12} {:>12} {:>12}",
+            "map", "shape-bound", "shape-centre", "vol-bound", "vol-centre"
+        );
+        for ((name, _, _), f) in maps.iter().zip(&found) {
+            let cells: Vec<String> =
+                f.iter().map(|x| format!("{:>12}", format!("{} / {}", x[0], x[1]))).collect();
+            println!("{name:12} {}", cells.concat());
+        }
+    }
+    println!("views={done} seconds={:.1}", start.elapsed().as_secs_f64());
+    Ok(())
+}
