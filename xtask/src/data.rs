@@ -91,6 +91,63 @@ fn to_sample(id: String, s: synth::Scene) -> Sample {
     }
 }
 
+/// Which meshes of a folder (sorted by file name) are used: all, or every
+/// other one, so that models built from one half can be measured on
+/// scenes rendered from the other.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub(crate) enum MeshSplit {
+    /// Every mesh.
+    #[default]
+    All,
+    /// The 1st, 3rd, 5th, … mesh.
+    Even,
+    /// The 2nd, 4th, 6th, … mesh.
+    Odd,
+}
+
+impl MeshSplit {
+    fn keeps(self, i: usize) -> bool {
+        match self {
+            MeshSplit::All => true,
+            MeshSplit::Even => i % 2 == 0,
+            MeshSplit::Odd => i % 2 == 1,
+        }
+    }
+}
+
+/// The meshes of a folder (OBJ/OFF/three.js, ApolloCar3D's axes: x width,
+/// y down, z length, brought to the car frame at 4.5 m long), sorted by
+/// file name, with their names, the split's half only.
+pub(crate) fn load_named_meshes(
+    dir: &Path,
+    split: MeshSplit,
+) -> Result<Vec<(String, synth::CarModel)>> {
+    let norm = geometry::NormaliseParams {
+        front: geometry::SignedAxis::PosZ,
+        up: geometry::SignedAxis::NegY,
+        target_length: Some(4.5),
+        ..Default::default()
+    };
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| format!("{}: {e}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| matches!(p.extension().and_then(|e| e.to_str()), Some("obj" | "off" | "json")))
+        .collect();
+    files.sort();
+    let files: Vec<PathBuf> =
+        files.into_iter().enumerate().filter(|(i, _)| split.keeps(*i)).map(|(_, f)| f).collect();
+    if files.is_empty() {
+        return Err(format!("{}: no .obj, .off or .json meshes ({split:?})", dir.display()));
+    }
+    files
+        .iter()
+        .map(|f| {
+            let name = f.file_stem().and_then(|s| s.to_str()).unwrap_or("mesh").to_string();
+            synth::CarModel::load(f, &norm).map(|m| (name, m)).map_err(|e| e.to_string())
+        })
+        .collect()
+}
+
 fn load_meshes(dir: &Path) -> Result<Vec<synth::CarModel>> {
     let norm = geometry::NormaliseParams {
         front: geometry::SignedAxis::PosZ,

@@ -8,6 +8,8 @@
 //!   `index.html` in `target/eval/`;
 //! - `infer`: one image — segmentation given a pose, pose given a mask,
 //!   or both by alternating minimisation;
+//! - `model`: a mixture of 3-D car models (`mixture.json`) from car meshes
+//!   (a mean shape and k-medoids exemplars) or the blueprints' mean cars;
 //! - `tidy`: the dependency rules (also a unit test).
 #![allow(clippy::print_stdout)]
 
@@ -19,6 +21,7 @@ mod common;
 mod data;
 mod eval;
 mod infer;
+mod model;
 mod modelfile;
 mod plot;
 mod report;
@@ -47,6 +50,8 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Segmentation and pose of one image (mask.png, pose.json, overlay.png).
     Infer(infer::InferArgs),
+    /// Build a mixture of 3-D car models (mixture.json) from meshes.
+    Model(model::ModelArgs),
     /// Check crate dependencies against the table in docs/architecture.md.
     Tidy,
 }
@@ -62,6 +67,7 @@ fn main() -> ExitCode {
         Command::Train(a) => train::run(&a),
         Command::Eval(a) => eval::run(&a),
         Command::Infer(a) => infer::run(&a),
+        Command::Model(a) => model::run(&a),
         Command::Tidy => {
             let problems = tidy::check(&tidy::workspace_root());
             if problems.is_empty() {

@@ -1,10 +1,11 @@
 //! The model folder on disk: the files of `pipeline::Model::to_files`
-//! (`model.json`, `wireframe.json`, `unary.json`, `detector.json`), read
+//! (`model.json`, `wireframe.json`, `unary.json`, `detector.json`, and
+//! `mixture.json` when the model has a mixture), read
 //! and written atomically, errors naming the path.
 
 use std::path::{Path, PathBuf};
 
-use pipeline::{Model, ModelInfo, MODEL_FILES};
+use pipeline::{mixture_from_json, Model, ModelInfo, MIXTURE_FILE, MODEL_FILES};
 
 use crate::common::{read_text, write_atomic, Result};
 
@@ -51,6 +52,12 @@ impl ModelDir {
             Some(&read_text(&d)?),
         )
         .map_err(|e| format!("{}/{e}", dir.display()))?;
+        let mut model = model;
+        let mixture = dir.join(MIXTURE_FILE);
+        if mixture.is_file() {
+            model.mixture = mixture_from_json(&read_text(&mixture)?)
+                .map_err(|e| format!("{}/{e}", dir.display()))?;
+        }
         Ok(ModelDir { model, info })
     }
 }

@@ -416,8 +416,15 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
         "pose_bcfw": pose_report,
         "seconds": start.elapsed().as_secs_f64(),
     });
-    let model =
-        Model { frame: fp, unary, wireframe: wf, detector: Some(detector), weights, pose_weights };
+    let model = Model {
+        frame: fp,
+        unary,
+        wireframe: wf,
+        detector: Some(detector),
+        weights,
+        pose_weights,
+        mixture: Vec::new(),
+    };
     ModelDir { model, info: ModelInfo { command, training } }.save(&out)?;
     // The model is complete: the stages are no longer needed.
     std::fs::remove_dir_all(&stages.dir).map_err(|e| format!("{}: {e}", stages.dir.display()))?;

@@ -597,6 +597,8 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
         detector: Some(detector),
         weights,
         pose_weights: base.pose_weights.clone(),
+        // A mixture.json already in the folder stays and is read with it.
+        mixture: Vec::new(),
     };
     ModelDir { model, info: ModelInfo { command, training } }.save(&out)?;
     std::fs::remove_dir_all(stages.path("")).map_err(|e| format!("{}: {e}", out.display()))?;

@@ -214,6 +214,7 @@ fn image_experiments(
     let frame = &x.frame;
     let model = est.model();
     let cm = est.car_model(frame.camera)?;
+    let mixture = est.mixture_models(frame.camera)?;
     let (w, h) = frame.image.dimensions();
     let mut rec = ImageRecord { index, id: s.id.clone(), frame_seconds, ..ImageRecord::default() };
     // Experiment 1: segmentation given the true pose.
@@ -263,20 +264,31 @@ fn image_experiments(
             // the search of T⁰.
             let is_start =
                 run.model == PoseModel::NoSeg && run.prior == BoxPrior::Detector && pp == *base;
-            let (pose, score, expanded, seconds) = match start {
-                Some(st) if is_start => (st.pose, st.score, st.expanded, st.seconds),
+            let bbox = match run.prior {
+                BoxPrior::Whole => None,
+                BoxPrior::Detector => rec.detection.as_ref().map(|d| d.bbox),
+            };
+            let (k, pose, score, expanded, seconds) = match start {
+                Some(st) if is_start && mixture.len() == 1 => {
+                    (0, st.pose, st.score, st.expanded, st.seconds)
+                }
+                _ if mixture.len() > 1 => {
+                    let t = Instant::now();
+                    let m = search_mixture(est, frame, &mixture, &wt, seg, &pp, bbox)?;
+                    (m.model, m.pose, m.score, m.expanded, t.elapsed().as_secs_f64())
+                }
                 _ => {
                     let t = Instant::now();
                     let obj = PoseObjective::new(frame, &cm, &wt, seg, &pp)?;
                     let (pose, score, expanded) = search_pose(&obj, &est.params().space, &pp, r)?;
-                    (pose, score, expanded, t.elapsed().as_secs_f64())
+                    (0, pose, score, expanded, t.elapsed().as_secs_f64())
                 }
             };
             rec.pose.insert(
                 run.key(),
                 PoseRecord {
                     azimuth_deg: pose.azimuth.to_degrees(),
-                    overlap: pose_overlap(&cm, &pose, s.bbox, w, h),
+                    overlap: pose_overlap(&mixture[k], &pose, s.bbox, w, h),
                     azimuth_error_deg: azimuth_error_deg(pose.azimuth, s.pose.azimuth),
                     score,
                     expanded,
@@ -314,9 +326,40 @@ fn image_experiments(
     Ok(ImageResult { record: rec, volume_mask, hull })
 }
 
+/// The pose experiments' search over the estimator's mixture of models
+/// (`mixture`, from [`Estimator::mixture_models`]): one branch and bound
+/// over (model, cell), each model inside its own box prior of `bbox` when
+/// given.
+///
+/// # Errors
+/// The search's and the box prior's errors.
+fn search_mixture(
+    est: &Estimator,
+    frame: &Frame,
+    mixture: &[std::sync::Arc<CarModel3d>],
+    w: &pipeline::Weights,
+    seg: Option<&pipeline::SuperpixelLabels>,
+    pp: &PoseParams,
+    bbox: Option<[f64; 4]>,
+) -> Result<pipeline::ModelPose> {
+    let space = &est.params().space;
+    let objs = mixture
+        .iter()
+        .map(|m| PoseObjective::new(frame, m, w, seg, pp))
+        .collect::<pipeline::Result<Vec<_>>>()?;
+    let restricts = mixture
+        .iter()
+        .map(|m| {
+            bbox.map(|b| pipeline::box_prior(m, space, b, &est.params().box_prior)).transpose()
+        })
+        .collect::<pipeline::Result<Vec<_>>>()?;
+    let refs: Vec<&PoseObjective<'_>> = objs.iter().collect();
+    Ok(pipeline::search_pose_models(&refs, &restricts, space, pp)?)
+}
+
 /// Table 3 on one view: the 8-way azimuth class each run finds given the
 /// view's mask (row-major, the image's size), searched inside the box
-/// prior of the mask's box.
+/// prior of the mask's box (over the model's mixture when it has one).
 ///
 /// # Errors
 /// The stages' errors, naming the view; an empty or mis-sized mask.
@@ -336,18 +379,18 @@ pub fn azimuth8_view(
             });
         }
         let frame = est.frame(image)?;
-        let cm = est.car_model(frame.camera)?;
+        let mixture = est.mixture_models(frame.camera)?;
         let labels = frame.majority(mask)?;
         // Given the segmentation, its box is known: search inside its prior.
-        let restrict = mask.bbox().map(|b| est.prior(&frame, b)).transpose()?;
+        let bbox = mask.bbox();
         let pp = &est.params().joint.pose;
         let mut found = BTreeMap::new();
         for &model in AZIMUTH8_RUNS {
             let run = PoseRunSpec { model, prior: BoxPrior::Whole, leaf: None };
             let seg = run.with_segmentation().then_some(&labels);
-            let obj = PoseObjective::new(&frame, &cm, &run.weights(est.model())?, seg, pp)?;
-            let (pose, _, _) = search_pose(&obj, &est.params().space, pp, restrict)?;
-            found.insert(crate::spec::azimuth8_key(model), azimuth8(pose.azimuth));
+            let w = run.weights(est.model())?;
+            let m = search_mixture(est, &frame, &mixture, &w, seg, pp, bbox)?;
+            found.insert(crate::spec::azimuth8_key(model), azimuth8(m.pose.azimuth));
         }
         Ok(ViewRecord { index, label, found })
     };

@@ -36,6 +36,11 @@ pub struct Model {
     pub unary: UnaryModel,
     /// The 3-D car model.
     pub wireframe: Wireframe,
+    /// A mixture of 3-D car models searched together for the pose (the
+    /// model index one more dimension of the search,
+    /// [`crate::search_pose_models`]); empty: `wireframe` alone. Written as
+    /// `mixture.json` ([`crate::MIXTURE_FILE`]).
+    pub mixture: Vec<NamedWireframe>,
     /// A car detector: its best box restricts the pose searches to the box
     /// prior (`None`: the whole pose space).
     pub detector: Option<Detector>,
@@ -77,6 +82,16 @@ const MAX_CACHED_CAMERAS: usize = 64;
 /// A camera as a map key: its size and its intrinsics' bits.
 type CameraKey = (u32, u32, [u64; 4]);
 
+/// One model of a mixture: a wireframe and a name to report it by (the
+/// mesh it was built from, say).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct NamedWireframe {
+    /// What the model is.
+    pub name: String,
+    /// Its primitives.
+    pub wireframe: Wireframe,
+}
+
 /// The wireframe's shape and volume models, built once per camera
 /// (building one computes the model's 3-D hull; a dataset has few sizes).
 /// Shared between threads.
@@ -85,12 +100,58 @@ pub struct CarModels {
     wireframe: Wireframe,
     frame: FrameParams,
     built: Mutex<HashMap<CameraKey, Arc<CarModel3d>>>,
+    mixture: Vec<Wireframe>,
+    built_mixture: Mutex<HashMap<CameraKey, Arc<Vec<Arc<CarModel3d>>>>>,
 }
 
 impl CarModels {
     /// An empty cache for a wireframe and the frame settings.
     pub fn new(wireframe: &Wireframe, frame: &FrameParams) -> CarModels {
-        CarModels { wireframe: wireframe.clone(), frame: frame.clone(), built: Mutex::default() }
+        CarModels::with_mixture(wireframe, &[], frame)
+    }
+
+    /// An empty cache for a wireframe, a mixture (empty: none) and the
+    /// frame settings.
+    pub fn with_mixture(
+        wireframe: &Wireframe,
+        mixture: &[Wireframe],
+        frame: &FrameParams,
+    ) -> CarModels {
+        CarModels {
+            wireframe: wireframe.clone(),
+            frame: frame.clone(),
+            built: Mutex::default(),
+            mixture: mixture.to_vec(),
+            built_mixture: Mutex::default(),
+        }
+    }
+
+    /// The models of the mixture for a camera, in the mixture's order (built
+    /// on first use); without a mixture, the one model of [`CarModels::get`].
+    ///
+    /// # Errors
+    /// The shape and volume models' errors.
+    pub fn mixture(&self, camera: Camera) -> Result<Arc<Vec<Arc<CarModel3d>>>> {
+        if self.mixture.is_empty() {
+            return Ok(Arc::new(vec![self.get(camera)?]));
+        }
+        let key = camera_key(&camera);
+        let mut built =
+            self.built_mixture.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some(m) = built.get(&key) {
+            return Ok(m.clone());
+        }
+        let ms = self
+            .mixture
+            .iter()
+            .map(|w| CarModel3d::for_frames(w, camera, &self.frame).map(Arc::new))
+            .collect::<Result<Vec<_>>>()?;
+        let ms = Arc::new(ms);
+        if built.len() >= MAX_CACHED_CAMERAS {
+            built.clear();
+        }
+        built.insert(key, ms.clone());
+        Ok(ms)
     }
 
     /// The models for a camera (built on first use).
@@ -98,8 +159,7 @@ impl CarModels {
     /// # Errors
     /// The shape and volume models' errors.
     pub fn get(&self, camera: Camera) -> Result<Arc<CarModel3d>> {
-        let (f, c) = (camera.focal(), camera.principal_point());
-        let key = (camera.width(), camera.height(), [f.x, f.y, c.x, c.y].map(f64::to_bits));
+        let key = camera_key(&camera);
         // A poisoned lock only means another thread panicked while
         // inserting; the map itself is still valid.
         let mut built = self.built.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
@@ -114,6 +174,11 @@ impl CarModels {
         built.insert(key, m.clone());
         Ok(m)
     }
+}
+
+fn camera_key(camera: &Camera) -> CameraKey {
+    let (f, c) = (camera.focal(), camera.principal_point());
+    (camera.width(), camera.height(), [f.x, f.y, c.x, c.y].map(f64::to_bits))
 }
 
 /// How the [`Estimator`] searches: the one set of defaults of `infer`,
@@ -317,7 +382,8 @@ impl Estimator {
     /// of `params.kind` or has negative ones.
     pub fn new(model: Model, params: EstimatorParams) -> Result<Estimator> {
         model.weights(params.kind)?.validate()?;
-        let models = Arc::new(CarModels::new(&model.wireframe, &model.frame));
+        let mixture: Vec<Wireframe> = model.mixture.iter().map(|m| m.wireframe.clone()).collect();
+        let models = Arc::new(CarModels::with_mixture(&model.wireframe, &mixture, &model.frame));
         Ok(Estimator { model: Arc::new(model), params, models })
     }
 
@@ -353,6 +419,15 @@ impl Estimator {
     /// The shape and volume models' errors.
     pub fn car_model(&self, camera: Camera) -> Result<Arc<CarModel3d>> {
         self.models.get(camera)
+    }
+
+    /// The 3-D car models of the model's mixture for a camera (cached; the
+    /// one model of [`Estimator::car_model`] without a mixture).
+    ///
+    /// # Errors
+    /// The shape and volume models' errors.
+    pub fn mixture_models(&self, camera: Camera) -> Result<Arc<Vec<Arc<CarModel3d>>>> {
+        self.models.mixture(camera)
     }
 
     /// Prepares an image (superpixels, unaries, HOG) with the model's

@@ -59,7 +59,8 @@ pub use colour::{fit_colour_from_unaries, fit_colour_in_box, BoxCrop, BoxUse, Co
 pub use energy::{segment_given_pose, ModelKind, PoseTerms, Weights};
 pub use error::{Error, Result};
 pub use estimate::{
-    BoxJoint, CarInBox, CarModels, Estimate, Estimator, EstimatorParams, Given, Model, StageTimes,
+    BoxJoint, CarInBox, CarModels, Estimate, Estimator, EstimatorParams, Given, Model,
+    NamedWireframe, StageTimes,
 };
 pub use frame::{
     in_box, pairwise, superpixels, train_unaries, Frame, FrameColour, FrameParams, FrameTimings,
@@ -72,10 +73,12 @@ pub use learn::{
     learn_pose_weights, learn_seg_weights, Labelling, PoseExample, PoseExperiment, SegExample,
     SegExperiment,
 };
-pub use modelfile::{ModelInfo, MODEL_FILES, MODEL_VERSION};
+pub use modelfile::{
+    mixture_from_json, mixture_to_json, ModelInfo, MIXTURE_FILE, MODEL_FILES, MODEL_VERSION,
+};
 pub use pose::{
-    best_pose, best_pose_by_sectors, refine_pose, search_pose, LeafValue, PoseObjective,
-    PoseParams, RefineParams,
+    best_pose, best_pose_by_sectors, best_pose_models, refine_pose, search_pose,
+    search_pose_models, LeafValue, ModelPose, PoseObjective, PoseParams, RefineParams,
 };
 pub use shape::CarModel3d;
 pub use turn::warp_to_view;

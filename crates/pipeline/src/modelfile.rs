@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::energy::{ModelKind, Weights};
 use crate::error::{Error, Result};
-use crate::estimate::Model;
+use crate::estimate::{Model, NamedWireframe};
 use crate::frame::FrameParams;
 
 /// Version of `model.json` this build reads and writes.
@@ -21,6 +21,42 @@ pub const MODEL_VERSION: u32 = 2;
 
 /// The file names of a model folder, in the order of [`Model::to_files`].
 pub const MODEL_FILES: [&str; 4] = ["model.json", "wireframe.json", "unary.json", "detector.json"];
+
+/// The optional file of a model folder holding its mixture of 3-D models
+/// ([`Model::mixture`]): `{"models": [{"name": …, "wireframe": {…}}, …]}`.
+pub const MIXTURE_FILE: &str = "mixture.json";
+
+#[derive(Serialize, Deserialize)]
+struct MixtureJson {
+    models: Vec<NamedWireframe>,
+}
+
+/// A mixture's models from the text of [`MIXTURE_FILE`].
+///
+/// # Errors
+/// [`Error::ModelFile`] for JSON that does not parse, no models, a model
+/// without primitives or with non-finite or non-unit vectors.
+pub fn mixture_from_json(text: &str) -> Result<Vec<NamedWireframe>> {
+    let m: MixtureJson = serde_json::from_str(text).map_err(|e| bad(MIXTURE_FILE, e))?;
+    if m.models.is_empty() {
+        return Err(bad(MIXTURE_FILE, "no models"));
+    }
+    for n in &m.models {
+        // The wireframe's own checks, by a round trip through its reader.
+        Wireframe::from_json(&n.wireframe.to_json())
+            .map_err(|e| bad(MIXTURE_FILE, format!("model {:?}: {e}", n.name)))?;
+    }
+    Ok(m.models)
+}
+
+/// The text of [`MIXTURE_FILE`] for a mixture's models.
+///
+/// # Errors
+/// [`Error::ModelFile`] if serialisation fails.
+pub fn mixture_to_json(models: &[NamedWireframe]) -> Result<String> {
+    serde_json::to_string(&MixtureJson { models: models.to_vec() })
+        .map_err(|e| bad(MIXTURE_FILE, e))
+}
 
 /// How a model was made (kept in `model.json`, not used by inference).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -94,12 +130,14 @@ impl Model {
             detector,
             weights: m.weights,
             pose_weights: m.pose_weights,
+            mixture: Vec::new(),
         };
         Ok((model, ModelInfo { command: m.command, training: m.training }))
     }
 
     /// The texts of the model's files, named as in [`MODEL_FILES`] (no
-    /// `detector.json` without a detector).
+    /// `detector.json` without a detector), and [`MIXTURE_FILE`] when the
+    /// model has a mixture.
     ///
     /// # Errors
     /// [`Error::ModelFile`] if serialisation fails.
@@ -122,6 +160,9 @@ impl Model {
                 MODEL_FILES[3],
                 serde_json::to_string(d).map_err(|e| bad("detector.json", e))?,
             ));
+        }
+        if !self.mixture.is_empty() {
+            out.push((MIXTURE_FILE, mixture_to_json(&self.mixture)?));
         }
         Ok(out)
     }

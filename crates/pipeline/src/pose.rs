@@ -463,3 +463,107 @@ pub fn search_pose(
         }
     }
 }
+
+/// The answer of a search over a mixture of models.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ModelPose {
+    /// Index of the model in the mixture.
+    pub model: usize,
+    /// The pose.
+    pub pose: Pose,
+    /// Its exact score under that model.
+    pub score: f64,
+    /// Cells expanded in all.
+    pub expanded: u64,
+}
+
+/// [`best_pose`] over a mixture: `objectives[k]` is model `k`'s objective
+/// (the same frame, weights and segmentation) and `restricts[k]` its
+/// restriction (a box prior depends on the model's size; `None`: the
+/// whole space). One branch and bound over (model, cell)
+/// ([`bnb_pose::search_models`]) returns the model and leaf of largest
+/// leaf value; when the node budget stops it, a greedy descent from the
+/// best open cell in its own model, as in [`best_pose`]. With one model
+/// this is [`best_pose`].
+///
+/// # Errors
+/// The search's errors; [`crate::Error::InvalidParameter`] for no models
+/// or restrictions of another count.
+pub fn best_pose_models(
+    objectives: &[&PoseObjective<'_>],
+    restricts: &[Option<PoseCell>],
+    space: &PoseSpace,
+    params: &PoseParams,
+) -> Result<ModelPose> {
+    if objectives.is_empty() || objectives.len() != restricts.len() {
+        return Err(invalid(
+            "mixture",
+            format!("{} objectives and {} restrictions", objectives.len(), restricts.len()),
+        ));
+    }
+    if params.batch == 0 {
+        return Err(invalid("batch", "0 (at least 1)"));
+    }
+    let sp = SearchParams {
+        max_expansions: params.max_expansions,
+        batch: params.batch,
+        fail_on_unsound_bound: params.fail_on_unsound_bound,
+        ..SearchParams::default()
+    };
+    let models: Vec<(&PoseObjective<'_>, Option<PoseCell>)> =
+        objectives.iter().copied().zip(restricts.iter().copied()).collect();
+    let (sol, info) = bnb_pose::search_models(&models, space, &sp)?;
+    let (mut model, mut pose) = (sol.pose_model, sol.pose);
+    if info.budget_hit() {
+        let obj = objectives[sol.model];
+        let mut cell = sol.cell;
+        let leaf = |c: &PoseCell| space.split_dim(c).is_none();
+        while let Some((_, a, b)) = space.bisect(&cell) {
+            let (va, vb) = (obj.evaluate(&a, leaf(&a))?, obj.evaluate(&b, leaf(&b))?);
+            cell = if va.bound >= vb.bound { a } else { b };
+        }
+        if obj.evaluate(&cell, true)?.score > sol.score || !sol.score.is_finite() {
+            (model, pose) = (sol.model, cell.centre());
+        }
+    }
+    let score = objectives[model].score(&pose)?;
+    Ok(ModelPose { model, pose, score, expanded: info.expanded })
+}
+
+/// [`search_pose`] over a mixture: [`best_pose_models`], or with
+/// `params.refine` [`best_pose_by_sectors`] per model (the budget split
+/// between the models) and the best refined exact score.
+///
+/// # Errors
+/// As [`best_pose_models`] and [`best_pose_by_sectors`].
+pub fn search_pose_models(
+    objectives: &[&PoseObjective<'_>],
+    restricts: &[Option<PoseCell>],
+    space: &PoseSpace,
+    params: &PoseParams,
+) -> Result<ModelPose> {
+    let Some(r) = &params.refine else {
+        return best_pose_models(objectives, restricts, space, params);
+    };
+    if objectives.is_empty() || objectives.len() != restricts.len() {
+        return Err(invalid(
+            "mixture",
+            format!("{} objectives and {} restrictions", objectives.len(), restricts.len()),
+        ));
+    }
+    let per = PoseParams {
+        max_expansions: params.max_expansions.map(|m| (m / objectives.len() as u64).max(1)),
+        ..params.clone()
+    };
+    let mut best: Option<ModelPose> = None;
+    let mut expanded = 0;
+    for (k, (o, restrict)) in objectives.iter().zip(restricts).enumerate() {
+        let (pose, score, e) = best_pose_by_sectors(o, space, &per, *restrict, r)?;
+        expanded += e;
+        if best.is_none_or(|b| score > b.score) {
+            best = Some(ModelPose { model: k, pose, score, expanded: 0 });
+        }
+    }
+    let b = best.expect("at least one model");
+    Ok(ModelPose { expanded, ..b })
+}

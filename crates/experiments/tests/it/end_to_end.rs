@@ -63,6 +63,7 @@ fn model(train: &synth::Scene, wireframe: Wireframe) -> Model {
             (ModelKind::Shape, w([0.0, 0.0, 1.0, 0.0, 0.0])),
             (ModelKind::Volume, w([0.0, 0.0, 1.0, 4.0, 4.0])),
         ]),
+        mixture: Vec::new(),
     }
 }
 
@@ -151,4 +152,22 @@ fn the_experiments_run_end_to_end_and_the_true_pose_helps() {
     let view = experiments::azimuth8_view(&est, 0, 0, samples[0].image.clone(), &mask).unwrap();
     assert_eq!(view.found.len(), 3);
     assert!(view.found.values().all(|&c| c < 8));
+    // A mixture of the model's own wireframe twice is searched over both
+    // (model, cell) trees; ties go to the first model, so, run to the
+    // optimal leaf (a budget would be shared by the two trees), Table 3's
+    // classes are the single model's.
+    let named = |name: &str| pipeline::NamedWireframe {
+        name: name.into(),
+        wireframe: est.model().wireframe.clone(),
+    };
+    let mut full = est.params().clone();
+    full.joint.pose.max_expansions = None;
+    let single = est.with_params(full.clone()).unwrap();
+    let twice = pipeline::Model { mixture: vec![named("a"), named("b")], ..est.model().clone() };
+    let mixed = pipeline::Estimator::new(twice, full).unwrap();
+    assert_eq!(mixed.mixture_models(est.default_camera(w, h).unwrap()).unwrap().len(), 2);
+    let img = || samples[0].image.clone();
+    let view1 = experiments::azimuth8_view(&single, 0, 0, img(), &mask).unwrap();
+    let view2 = experiments::azimuth8_view(&mixed, 0, 0, img(), &mask).unwrap();
+    assert_eq!(view2.found, view1.found);
 }

@@ -295,6 +295,56 @@ fn bnb_equals_exhaustive_on(seed: u64) {
     }
 }
 
+/// The mixture's search over (model, cell) returns what exhaustive search
+/// over every model's leaves does: the scene's own car and the mean
+/// hatchback, on three scenes, with and without segmentation, the exact
+/// and the paper's leaf values, batches of 1 and 4.
+#[test]
+fn a_mixture_search_equals_exhaustive_search_over_models_and_leaves() {
+    let hatch = CarParams::mean(synth::BodyType::Hatchback).build().unwrap();
+    let wf = Wireframe::from_mesh(
+        &hatch.mesh,
+        &ExtractParams { spacing: 0.15, ..ExtractParams::default() },
+    )
+    .unwrap();
+    let space = coarse_space();
+    for seed in [7u64, 8, 13] {
+        let (scene, frame, own) = own_car_scene(seed, (160, 120));
+        let other =
+            CarModel3d::new(&wf, frame.camera, 8, volume_bounds::AlphaParams::default()).unwrap();
+        let labels = frame.majority(&frame.pixel_mask(scene.mask.clone()).unwrap()).unwrap();
+        let w = Weights::paper([0.0, 0.0, 1.0, 3.0, 3.0]);
+        for seg in [None, Some(&labels)] {
+            for lv in [LeafValue::CentreScore, LeafValue::Bound] {
+                let pp = PoseParams {
+                    max_expansions: None,
+                    leaf_value: lv,
+                    fail_on_unsound_bound: true,
+                    ..PoseParams::default()
+                };
+                let objs =
+                    [&own, &other].map(|m| PoseObjective::new(&frame, m, &w, seg, &pp).unwrap());
+                let refs: Vec<&PoseObjective<'_>> = objs.iter().collect();
+                let ex = bnb_pose::exhaustive_models(&refs, &space, 1 << 21).unwrap();
+                for batch in [1, 4] {
+                    let pb = PoseParams { batch, ..pp.clone() };
+                    let m = pipeline::best_pose_models(&refs, &[None, None], &space, &pb).unwrap();
+                    let leaf = space.leaf_containing(&m.pose).unwrap();
+                    let what = format!("seed {seed}, {lv:?}, batch {batch}, seg {}", seg.is_some());
+                    assert_eq!(m.model, ex.model, "{what}: model");
+                    assert!(
+                        (objs[m.model].leaf_value(&leaf).unwrap() - ex.bound).abs() < 1e-9,
+                        "{what}: leaf value {} against exhaustive {}",
+                        objs[m.model].leaf_value(&leaf).unwrap(),
+                        ex.bound
+                    );
+                    assert!((m.score - objs[m.model].score(&m.pose).unwrap()).abs() < 1e-12);
+                }
+            }
+        }
+    }
+}
+
 #[test]
 fn alternating_minimisation_never_raises_the_energy() {
     let (scene, frame, model) = own_car_scene(9, (160, 120));
