@@ -58,6 +58,15 @@ pub(crate) struct TrainArgs {
     /// Branch-and-bound budget (cells) of each loss-augmented search.
     #[arg(long, default_value_t = 3000)]
     pub(crate) pose_budget: u64,
+    /// What a leaf is worth to the loss-augmented searches (`exact`: the
+    /// leaf centre's exact score, so that the oracle maximises the function
+    /// whose features it returns).
+    #[arg(long, value_enum, default_value_t = crate::eval::LeafArg::Bound)]
+    pub(crate) pose_leaf_value: crate::eval::LeafArg,
+    /// HOG matching map of the frames (`zero-mean`: each bin's excess over
+    /// its cell's mean); stored in the model.
+    #[arg(long, value_enum, default_value_t = MatchArg::Plain)]
+    pub(crate) match_norm: MatchArg,
     /// SVM cost C of the detector.
     #[arg(long, default_value_t = 0.1)]
     pub(crate) detector_c: f64,
@@ -110,6 +119,25 @@ pub(crate) fn default_out() -> PathBuf {
 pub(crate) fn default_wireframe() -> Result<Wireframe> {
     let car = synth::CarParams::mean_sedan().build().map_err(|e| e.to_string())?;
     Wireframe::from_mesh(&car.mesh, &ExtractParams::default()).map_err(|e| e.to_string())
+}
+
+/// How HOG becomes the matching map (`hog3d::MatchNorm`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub(crate) enum MatchArg {
+    /// The paper's rescaled channels.
+    Plain,
+    /// Each bin's excess over its cell's mean.
+    ZeroMean,
+}
+
+impl MatchArg {
+    pub(crate) fn value(self) -> pipeline::hog3d::MatchNorm {
+        match self {
+            MatchArg::Plain => pipeline::hog3d::MatchNorm::Plain,
+            MatchArg::ZeroMean => pipeline::hog3d::MatchNorm::ZeroMean,
+        }
+    }
 }
 
 /// Frames of samples with the terms of their true poses, in parallel,
@@ -242,14 +270,19 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
             "data": desc, "samples": train.len(), "rounds": args.rounds, "context_rings": args.context_rings, "passes": args.passes,
             "lambda": args.lambda, "unary_fraction": args.unary_fraction,
             "pose_examples": args.pose_examples, "pose_passes": args.pose_passes,
-            "pose_budget": args.pose_budget, "detector_c": args.detector_c,
+            "pose_budget": args.pose_budget, "pose_leaf_value": args.pose_leaf_value,
+            "match_norm": args.match_norm, "detector_c": args.detector_c,
             "segment_inset": args.segment_inset,
         }),
     )?;
     let n_unary =
         ((train.len() as f64 * args.unary_fraction).round() as usize).clamp(1, train.len() - 1);
     let (for_unary, for_weights) = train.split_at(n_unary);
-    let fp = FrameParams { segment_inset: args.segment_inset, ..FrameParams::default() };
+    let fp = FrameParams {
+        segment_inset: args.segment_inset,
+        match_norm: args.match_norm.value(),
+        ..FrameParams::default()
+    };
     // Stage 1: the unaries.
     let (unary, uinfo) = match stages.done("unary.json") {
         Some(t) => {
@@ -383,7 +416,11 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
             gap_check: 0,
             ..Default::default()
         };
-        let search = PoseParams { max_expansions: Some(args.pose_budget), ..PoseParams::default() };
+        let search = PoseParams {
+            max_expansions: Some(args.pose_budget),
+            leaf_value: args.pose_leaf_value.value(),
+            ..PoseParams::default()
+        };
         let (w, info) = learn_pose_weights(pd, kind, &search, &params, |p| {
             b.set_position(p.pass as u64);
             std::ops::ControlFlow::Continue(())

@@ -1040,3 +1040,73 @@ fn infer_estimates_the_pose_given_a_mask_and_the_mask_given_a_pose() {
     );
     assert!(iou(&given_truth.join("mask.png")) > 0.5, "{}", iou(&given_truth.join("mask.png")));
 }
+
+/// A box car in ApolloCar3D's axes (x width, y down, z length), stretched.
+fn box_car_obj(length: f64, height: f64) -> String {
+    let mut s = String::new();
+    for i in 0..8 {
+        let x = if i & 1 == 0 { -0.9 } else { 0.9 };
+        let y = if i & 2 == 0 { 0.0 } else { -height };
+        let z = if i & 4 == 0 { -length / 2.0 } else { length / 2.0 };
+        s += &format!("v {x} {y} {z}\n");
+    }
+    for f in [
+        [1, 2, 4],
+        [1, 4, 3],
+        [5, 7, 8],
+        [5, 8, 6],
+        [1, 5, 6],
+        [1, 6, 2],
+        [3, 4, 8],
+        [3, 8, 7],
+        [1, 3, 7],
+        [1, 7, 5],
+        [2, 6, 8],
+        [2, 8, 4],
+    ] {
+        s += &format!("f {} {} {}\n", f[0], f[1], f[2]);
+    }
+    s
+}
+
+#[test]
+fn model_builds_a_mixture_that_eval_reads_and_refuses_bad_meshes() {
+    let dir = tmp("model");
+    let meshes = dir.join("meshes");
+    std::fs::create_dir_all(&meshes).unwrap();
+    for (k, (l, h)) in [(4.0, 1.4), (4.2, 1.5), (4.6, 1.4), (4.4, 1.9)].iter().enumerate() {
+        std::fs::write(meshes.join(format!("{k}.obj")), box_car_obj(*l, *h)).unwrap();
+    }
+    let out = dir.join("m");
+    std::fs::create_dir_all(&out).unwrap();
+    copy_model(&out);
+    let (m, o) = (meshes.to_str().unwrap(), out.to_str().unwrap());
+    let (ok, err) = xtask(&["model", "--meshes", m, "--k", "2", "--out", o]);
+    assert!(ok, "{err}");
+    let mix = read_json(&out.join("mixture.json"));
+    let names: Vec<&str> =
+        mix["models"].as_array().unwrap().iter().map(|m| m["name"].as_str().unwrap()).collect();
+    assert_eq!(names.len(), 3, "the mean and two exemplars: {names:?}");
+    assert_eq!(names[0], "mean");
+    // The same meshes give the same file (a deterministic build).
+    let first = std::fs::read(out.join("mixture.json")).unwrap();
+    assert!(xtask(&["model", "--meshes", m, "--k", "2", "--out", o]).0);
+    assert_eq!(std::fs::read(out.join("mixture.json")).unwrap(), first);
+    // The folder, mixture and all, is a model infer and eval read.
+    let photo = dir.join("photo.png");
+    image::RgbImage::from_fn(96, 72, |x, y| image::Rgb([(x * 2) as u8, (y * 3) as u8, 90]))
+        .save(&photo)
+        .unwrap();
+    let (ok, err) = infer(&photo, &out, &dir.join("inferred"), &["--no-box"]);
+    assert!(ok, "{err}");
+    // Bad input: more exemplars than meshes, another topology, a corrupt
+    // mixture file.
+    assert_clean_failure(&["model", "--meshes", m, "--k", "9", "--out", o], "only 4 meshes");
+    std::fs::write(meshes.join("9.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 1\nf 1 2 3\n").unwrap();
+    assert_clean_failure(&["model", "--meshes", m, "--out", o], "one topology needed");
+    std::fs::write(out.join("mixture.json"), "{\"models\": [").unwrap();
+    let (ok, err) = infer(&photo, &out, &dir.join("bad"), &["--no-box"]);
+    assert!(!ok && err.contains("mixture.json"), "{err}");
+    let (ok, err) = xtask(&["model", "--out", o]);
+    assert!(!ok && err.contains("--meshes"), "{err}");
+}
