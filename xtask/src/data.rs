@@ -56,6 +56,10 @@ pub(crate) struct SynthArgs {
     /// axes: x width, y down, z length) instead of blueprint cars.
     #[arg(long)]
     pub(crate) meshes: Option<PathBuf>,
+    /// Which of the meshes (sorted by file name) are rendered: with `odd`,
+    /// the half that `cargo xtask model --split even` did not build from.
+    #[arg(long, value_enum, default_value_t = MeshSplit::All, requires = "meshes")]
+    pub(crate) mesh_split: MeshSplit,
 }
 
 /// What a synthetic set is; written last, so its presence means the set is
@@ -68,6 +72,8 @@ struct Manifest {
     seed: u64,
     turntable: bool,
     meshes: Option<String>,
+    #[serde(default, skip_serializing_if = "MeshSplit::is_all")]
+    mesh_split: MeshSplit,
 }
 
 fn default_dir(d: &DataArgs) -> PathBuf {
@@ -106,6 +112,10 @@ pub(crate) enum MeshSplit {
 }
 
 impl MeshSplit {
+    fn is_all(&self) -> bool {
+        *self == MeshSplit::All
+    }
+
     fn keeps(self, i: usize) -> bool {
         match self {
             MeshSplit::All => true,
@@ -148,25 +158,6 @@ pub(crate) fn load_named_meshes(
         .collect()
 }
 
-fn load_meshes(dir: &Path) -> Result<Vec<synth::CarModel>> {
-    let norm = geometry::NormaliseParams {
-        front: geometry::SignedAxis::PosZ,
-        up: geometry::SignedAxis::NegY,
-        target_length: Some(4.5),
-        ..Default::default()
-    };
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(|e| format!("{}: {e}", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| matches!(p.extension().and_then(|e| e.to_str()), Some("obj" | "off" | "json")))
-        .collect();
-    files.sort();
-    if files.is_empty() {
-        return Err(format!("{}: no .obj, .off or .json meshes", dir.display()));
-    }
-    files.iter().map(|f| synth::CarModel::load(f, &norm).map_err(|e| e.to_string())).collect()
-}
-
 /// Renders the synthetic set (unless it is cached) and returns its root.
 pub(crate) fn synth(args: &SynthArgs) -> Result<PathBuf> {
     let d = &args.data;
@@ -178,6 +169,7 @@ pub(crate) fn synth(args: &SynthArgs) -> Result<PathBuf> {
         seed: d.seed,
         turntable: !d.no_turntable,
         meshes: args.meshes.as_ref().map(|m| m.display().to_string()),
+        mesh_split: args.mesh_split,
     };
     let mpath = dir.join("manifest.json");
     if let Ok(text) = std::fs::read_to_string(&mpath) {
@@ -191,7 +183,8 @@ pub(crate) fn synth(args: &SynthArgs) -> Result<PathBuf> {
     }
     let mut params = SceneParams::default();
     if let Some(m) = &args.meshes {
-        params.cars = synth::CarSource::Models(std::sync::Arc::new(load_meshes(m)?));
+        let models = load_named_meshes(m, args.mesh_split)?.into_iter().map(|(_, c)| c).collect();
+        params.cars = synth::CarSource::Models(std::sync::Arc::new(models));
     }
     let base = d.seed.wrapping_mul(10_000_000);
     let render = |n: usize, offset: u64, name: &str, prefix: &str| -> Result<Vec<Sample>> {
@@ -221,7 +214,10 @@ pub(crate) fn synth(args: &SynthArgs) -> Result<PathBuf> {
         .map_err(|e| e.to_string())?;
     drop((train, val));
     if !d.no_turntable {
-        let t = TurntableParams { seed: d.seed, ..TurntableParams::default() };
+        // With --meshes the turntable's cars are the meshes too.
+        let base = TurntableParams::default();
+        let scene = SceneParams { cars: params.cars.clone(), ..base.scene.clone() };
+        let t = TurntableParams { seed: d.seed, scene, ..base };
         let views = t.views();
         let b = bar(views.len(), "turntable");
         let root = dir.join("3DObject");
@@ -264,7 +260,8 @@ pub(crate) fn roots(d: &DataArgs) -> Result<(DatasetRoots, PoseConversion, Strin
         }
         return Ok((DatasetRoots::under(root), conv, root.display().to_string()));
     }
-    let dir = synth(&SynthArgs { data: d.clone(), out: None, meshes: None })?;
+    let dir =
+        synth(&SynthArgs { data: d.clone(), out: None, meshes: None, mesh_split: MeshSplit::All })?;
     Ok((DatasetRoots::under(&dir), conv, format!("synthetic ({})", dir.display())))
 }
 

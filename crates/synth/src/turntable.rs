@@ -23,7 +23,9 @@ pub struct TurntableParams {
     /// Seed of the instances and their surroundings.
     pub seed: u64,
     /// Image size, camera and rendering settings (the pose ranges, the
-    /// occluder and truncation settings are not used).
+    /// occluder and truncation settings are not used). With
+    /// [`crate::CarSource::Models`] instance `k` is model `k mod n`;
+    /// otherwise a random blueprint car.
     pub scene: SceneParams,
 }
 
@@ -111,15 +113,22 @@ impl TurntableParams {
             });
         }
         let instance_seed = self.seed.wrapping_mul(1_000_003).wrapping_add(v.instance as u64);
-        let mut r = Rng::stream(instance_seed, 9);
-        let params = CarParams::random_any(&mut r);
-        let car = params.build()?;
+        let (car, params) = match &self.scene.cars {
+            crate::CarSource::Models(models) if !models.is_empty() => {
+                (models[v.instance % models.len()].clone(), None)
+            }
+            _ => {
+                let mut r = Rng::stream(instance_seed, 9);
+                let params = CarParams::random_any(&mut r);
+                (params.build()?, Some(params))
+            }
+        };
         let paint = {
             let mut p = Rng::stream(instance_seed, 10);
             [p.range(0.02, 0.8) as f32, p.range(0.02, 0.8) as f32, p.range(0.02, 0.8) as f32]
         };
         let fixed = SceneOverrides {
-            car: Some((car, Some(params))),
+            car: Some((car, params)),
             paint: Some(paint),
             pose: Some(self.pose(v)),
             surroundings_seed: Some(instance_seed),

@@ -191,6 +191,30 @@ fn flags_and_boxes_over_many_scenes() {
 }
 
 #[test]
+fn a_turntable_of_given_models_renders_instance_k_as_model_k_mod_n() {
+    let long = synth::CarParams { length: 5.0, ..synth::CarParams::mean_sedan() };
+    let models = vec![
+        synth::CarModel::from_mesh(synth::CarParams::mean_sedan().build().unwrap().mesh).unwrap(),
+        synth::CarModel::from_mesh(long.build().unwrap().mesh).unwrap(),
+    ];
+    let base = TurntableParams::default();
+    let scene = SceneParams {
+        width: 64,
+        height: 48,
+        cars: synth::CarSource::Models(std::sync::Arc::new(models)),
+        ..base.scene.clone()
+    };
+    let t = TurntableParams { scene, ..base };
+    let views = t.views();
+    let at = |i: usize| views.iter().copied().find(|v| v.instance == i && v.azimuth == 0).unwrap();
+    let (a, b, c) = (t.render(at(0)).unwrap(), t.render(at(1)).unwrap(), t.render(at(2)).unwrap());
+    assert!(a.car.is_none() && a.car_pixels() > 50, "a given model, not a blueprint");
+    // Instances 0 and 2 are model 0 (against other surroundings), 1 the
+    // longer car: seen from the side it covers more pixels.
+    assert!(b.car_pixels() > a.car_pixels() && b.car_pixels() > c.car_pixels());
+}
+
+#[test]
 fn the_turntable_has_the_3dobject_shape() {
     let t = TurntableParams {
         scene: SceneParams { width: 64, height: 48, ..TurntableParams::default().scene },
