@@ -328,7 +328,11 @@ pub fn search_models<O: Objective + ?Sized>(
         }
         .into());
     }
+    // Each model's root; a model whose restriction leaves nothing keeps its
+    // index (and a placeholder cell that is never decoded) but is not
+    // queued.
     let mut roots = Vec::with_capacity(models.len());
+    let mut active = Vec::with_capacity(models.len());
     let mut empty = None;
     for &(objective, own) in models {
         let mut cell = Some(space.root());
@@ -338,24 +342,13 @@ pub fn search_models<O: Objective + ?Sized>(
                 empty = Some(r);
             }
         }
-        // An empty model keeps its index but no cell.
-        roots.push(cell.map(|cell| Root { objective, cell }));
+        active.push(cell.is_some());
+        roots.push(Root { objective, cell: cell.unwrap_or_else(|| space.root()) });
     }
-    if roots.iter().all(Option::is_none) {
+    if !active.contains(&true) {
         let r = empty.expect("an empty root comes from a restriction");
         return Err(Error::EmptyRestriction { restrict: Box::new(r) }.into());
     }
-    // Placeholders for left-out models keep the indices; they are never
-    // decoded, since no entry of theirs is queued.
-    let first_root = roots.iter().flatten().next().expect("a model is left").cell;
-    let usable: Vec<Root<'_, O>> = roots
-        .iter()
-        .zip(models)
-        .map(|(r, &(objective, _))| Root {
-            objective,
-            cell: r.as_ref().map_or(first_root, |r| r.cell),
-        })
-        .collect();
     let mut info = SearchInfo {
         expanded: 0,
         bounds_evaluated: 0,
@@ -371,8 +364,7 @@ pub fn search_models<O: Objective + ?Sized>(
     };
     let mut best: Option<(f64, Pose, u32)> = None;
     let mut heap = BinaryHeap::new();
-    for (m, r) in roots.iter().enumerate() {
-        let Some(r) = r else { continue };
+    for (m, r) in roots.iter().enumerate().filter(|(m, _)| active[*m]) {
         let first = evaluate(r.objective, space, m as u32, CellCode::ROOT, r.cell)?;
         info.bounds_evaluated += 1;
         info.scores_evaluated += 1;
@@ -397,7 +389,7 @@ pub fn search_models<O: Objective + ?Sized>(
         let (model, pose_model) = (model as usize, pose_model as usize);
         (Solution { cell, cell_bound: bound, pose, score, model, pose_model }, *info)
     };
-    let decode = |e: &Entry| e.code.decode(&usable[e.model as usize].cell);
+    let decode = |e: &Entry| e.code.decode(&roots[e.model as usize].cell);
     loop {
         let best_now = (best_pose, best_score, best_model);
         let Some(&top) = heap.peek() else {
@@ -436,7 +428,7 @@ pub fn search_models<O: Objective + ?Sized>(
                 }
             }
         }
-        let children = expand_all(&usable, space, &batch)?;
+        let children = expand_all(&roots, space, &batch)?;
         for pair in children {
             info.expanded += 1;
             for child in pair {

@@ -108,6 +108,12 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         let mask = PixelMask::new(wd, ht, scene.mask.clone())?;
         let mut frame = est.frame(scene.image.clone())?;
         let cm = est.car_model(frame.camera)?;
+        // The committed model, then every body's mean car, built once.
+        let mut models = vec![cm.clone()];
+        for wf in &bodies {
+            let m = CarModel3d::for_frames(wf, frame.camera, &est.model().frame)?;
+            models.push(std::sync::Arc::new(m));
+        }
         let labels = frame.majority(&mask)?;
         let features = hog(&frame.image, &HogParams { cell_size: est.model().frame.cell_size })?;
         let truth = azimuth8(scene.pose.azimuth);
@@ -130,10 +136,9 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             }
             // The mixture: every body's mean car over the azimuths.
             let mut by_body = Vec::new();
-            for wf in &bodies {
-                let bm = CarModel3d::for_frames(wf, frame.camera, &est.model().frame)?;
-                let sh = PoseObjective::new(&frame, &bm, &shape_w, Some(&labels), pp)?;
-                let vo = PoseObjective::new(&frame, &bm, &volume_w, Some(&labels), pp)?;
+            for bm in &models[1..] {
+                let sh = PoseObjective::new(&frame, bm, &shape_w, Some(&labels), pp)?;
+                let vo = PoseObjective::new(&frame, bm, &volume_w, Some(&labels), pp)?;
                 let mut b2 = [(f64::NEG_INFINITY, 0.0f64); 2];
                 for s in 0..72 {
                     let a = Pose::wrap_angle((s as f64 * 5.0).to_radians());
@@ -154,14 +159,6 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             let all = [best[0], best[1], best[2], pick(0), pick(1), oracle[0], oracle[1]];
             if searching {
                 let bbox = mask.bbox().ok_or("an empty mask")?;
-                let mut models = vec![cm.clone()];
-                for wf in &bodies {
-                    models.push(std::sync::Arc::new(CarModel3d::for_frames(
-                        wf,
-                        frame.camera,
-                        &est.model().frame,
-                    )?));
-                }
                 let budget: u64 = value("--budget").map(|v| v.parse()).transpose()?.unwrap_or(3000);
                 let second = if args.iter().any(|a| a == "--pooled") {
                     LeafValue::PooledShape

@@ -10,9 +10,8 @@ use datasets::Sample;
 use geometry::Pose;
 use pipeline::metrics::{azimuth8, azimuth_error_deg, voc_overlap, IouCounts};
 use pipeline::{
-    model_box, search_pose, segment_given_pose, CarModel3d, CarModels, Estimator, Frame,
-    FrameParams, JointMethod, Labelling, PixelMask, PoseObjective, PoseParams, PoseTerms,
-    SegExample,
+    model_box, segment_given_pose, CarModel3d, CarModels, Estimator, Frame, FrameParams,
+    JointMethod, Labelling, PixelMask, PoseObjective, PoseParams, PoseTerms, SegExample,
 };
 use serde::{Deserialize, Serialize};
 
@@ -255,10 +254,6 @@ fn image_experiments(
         for run in &plan.pose_runs {
             let wt = run.weights(model)?;
             let seg = run.with_segmentation().then_some(&y.labels);
-            let r = match run.prior {
-                BoxPrior::Whole => None,
-                BoxPrior::Detector => restrict,
-            };
             let pp = PoseParams { leaf_value: run.leaf.unwrap_or(base.leaf_value), ..base.clone() };
             // No-Seg inside the prior with the shared settings is exactly
             // the search of T⁰.
@@ -272,16 +267,10 @@ fn image_experiments(
                 Some(st) if is_start && mixture.len() == 1 => {
                     (0, st.pose, st.score, st.expanded, st.seconds)
                 }
-                _ if mixture.len() > 1 => {
+                _ => {
                     let t = Instant::now();
                     let m = search_mixture(est, frame, &mixture, &wt, seg, &pp, bbox)?;
                     (m.model, m.pose, m.score, m.expanded, t.elapsed().as_secs_f64())
-                }
-                _ => {
-                    let t = Instant::now();
-                    let obj = PoseObjective::new(frame, &cm, &wt, seg, &pp)?;
-                    let (pose, score, expanded) = search_pose(&obj, &est.params().space, &pp, r)?;
-                    (0, pose, score, expanded, t.elapsed().as_secs_f64())
                 }
             };
             rec.pose.insert(

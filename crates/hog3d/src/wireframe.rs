@@ -201,6 +201,17 @@ impl Wireframe {
     pub fn from_json(s: &str) -> Result<Wireframe> {
         let w: Wireframe = serde_json::from_str(s)
             .map_err(|e| Error::Json { line: e.line(), message: e.to_string() })?;
+        w.checked()
+    }
+
+    /// The checks of [`Wireframe::from_json`] on a wireframe deserialised
+    /// some other way (inside another file, say): metres, finite values,
+    /// unit vectors, primitives centred on their centre of mass.
+    ///
+    /// # Errors
+    /// As [`Wireframe::from_json`], but for parsing.
+    pub fn checked(self) -> Result<Wireframe> {
+        let w = self;
         if w.units != UNITS {
             return Err(Error::InvalidParameter {
                 what: "units",

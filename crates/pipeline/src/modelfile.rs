@@ -41,12 +41,13 @@ pub fn mixture_from_json(text: &str) -> Result<Vec<NamedWireframe>> {
     if m.models.is_empty() {
         return Err(bad(MIXTURE_FILE, "no models"));
     }
-    for n in &m.models {
-        // The wireframe's own checks, by a round trip through its reader.
-        Wireframe::from_json(&n.wireframe.to_json())
-            .map_err(|e| bad(MIXTURE_FILE, format!("model {:?}: {e}", n.name)))?;
-    }
-    Ok(m.models)
+    m.models
+        .into_iter()
+        .map(|n| match n.wireframe.checked() {
+            Ok(wireframe) => Ok(NamedWireframe { name: n.name, wireframe }),
+            Err(e) => Err(bad(MIXTURE_FILE, format!("model {:?}: {e}", n.name))),
+        })
+        .collect()
 }
 
 /// The text of [`MIXTURE_FILE`] for a mixture's models.

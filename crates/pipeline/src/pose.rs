@@ -2,7 +2,7 @@
 //! `bnb_pose::Objective` (its score is `−E` up to terms without the pose)
 //! and its search.
 
-use bnb_pose::{search, CellValue, Objective, SearchInfo, SearchParams};
+use bnb_pose::{CellValue, Objective, SearchInfo, SearchParams};
 use geometry::{Pose, PoseCell, PoseSpace};
 use hog3d::MatchMap;
 use serde::{Deserialize, Serialize};
@@ -284,38 +284,50 @@ pub fn best_pose<O: Objective<Error = crate::Error> + ?Sized>(
     restrict: Option<PoseCell>,
     stop_above: Option<f64>,
 ) -> Result<(Pose, f64, SearchInfo)> {
+    let (_, pose, info) = search_and_descend(&[(objective, restrict)], space, params, stop_above)?;
+    // With `LeafValue::Bound` the search's value of a leaf is its bound:
+    // report the exact score of the returned pose.
+    let score = objective.score(&pose)?;
+    Ok((pose, score, info))
+}
+
+/// The search of [`best_pose`] and [`best_pose_models`]: branch and bound
+/// over (model, cell); when the node budget stops it, a descent from the
+/// best open cell to a leaf, always into the child of larger bound (about
+/// 21 bisections), whose centre is kept if it is worth more than the best
+/// leaf seen. Returns the model and pose.
+fn search_and_descend<O: Objective<Error = crate::Error> + ?Sized>(
+    models: &[(&O, Option<PoseCell>)],
+    space: &PoseSpace,
+    params: &PoseParams,
+    stop_above: Option<f64>,
+) -> Result<(usize, Pose, SearchInfo)> {
     if params.batch == 0 {
         return Err(invalid("batch", "0 (at least 1)"));
     }
     let sp = SearchParams {
         max_expansions: params.max_expansions,
-        restrict,
         stop_above,
         batch: params.batch,
         fail_on_unsound_bound: params.fail_on_unsound_bound,
         ..SearchParams::default()
     };
-    let (sol, info) = search(objective, space, &sp)?;
-    let mut pose = sol.pose;
+    let (sol, info) = bnb_pose::search_models(models, space, &sp)?;
+    let (mut model, mut pose) = (sol.pose_model, sol.pose);
     if info.budget_hit() {
-        // A budget stopped the search, perhaps before any leaf was scored:
-        // descend from the best open cell to a leaf, always into the child
-        // of larger bound (about 21 bisections), and keep that leaf's
-        // centre if it is worth more than the best leaf seen.
+        // A budget stopped the search, perhaps before any leaf was scored.
+        let obj = models[sol.model].0;
         let mut cell = sol.cell;
         let leaf = |c: &PoseCell| space.split_dim(c).is_none();
         while let Some((_, a, b)) = space.bisect(&cell) {
-            let (va, vb) = (objective.evaluate(&a, leaf(&a))?, objective.evaluate(&b, leaf(&b))?);
+            let (va, vb) = (obj.evaluate(&a, leaf(&a))?, obj.evaluate(&b, leaf(&b))?);
             cell = if va.bound >= vb.bound { a } else { b };
         }
-        if objective.evaluate(&cell, true)?.score > sol.score || !sol.score.is_finite() {
-            pose = cell.centre();
+        if obj.evaluate(&cell, true)?.score > sol.score || !sol.score.is_finite() {
+            (model, pose) = (sol.model, cell.centre());
         }
     }
-    // With `LeafValue::Bound` the search's value of a leaf is its bound:
-    // report the exact score of the returned pose.
-    let score = objective.score(&pose)?;
-    Ok((pose, score, info))
+    Ok((model, pose, info))
 }
 
 /// Settings of [`refine_pose`] and [`best_pose_by_sectors`].
@@ -495,39 +507,22 @@ pub fn best_pose_models(
     space: &PoseSpace,
     params: &PoseParams,
 ) -> Result<ModelPose> {
+    check_mixture(objectives, restricts)?;
+    let models: Vec<(&PoseObjective<'_>, Option<PoseCell>)> =
+        objectives.iter().copied().zip(restricts.iter().copied()).collect();
+    let (model, pose, info) = search_and_descend(&models, space, params, None)?;
+    let score = objectives[model].score(&pose)?;
+    Ok(ModelPose { model, pose, score, expanded: info.expanded })
+}
+
+fn check_mixture(objectives: &[&PoseObjective<'_>], restricts: &[Option<PoseCell>]) -> Result<()> {
     if objectives.is_empty() || objectives.len() != restricts.len() {
         return Err(invalid(
             "mixture",
             format!("{} objectives and {} restrictions", objectives.len(), restricts.len()),
         ));
     }
-    if params.batch == 0 {
-        return Err(invalid("batch", "0 (at least 1)"));
-    }
-    let sp = SearchParams {
-        max_expansions: params.max_expansions,
-        batch: params.batch,
-        fail_on_unsound_bound: params.fail_on_unsound_bound,
-        ..SearchParams::default()
-    };
-    let models: Vec<(&PoseObjective<'_>, Option<PoseCell>)> =
-        objectives.iter().copied().zip(restricts.iter().copied()).collect();
-    let (sol, info) = bnb_pose::search_models(&models, space, &sp)?;
-    let (mut model, mut pose) = (sol.pose_model, sol.pose);
-    if info.budget_hit() {
-        let obj = objectives[sol.model];
-        let mut cell = sol.cell;
-        let leaf = |c: &PoseCell| space.split_dim(c).is_none();
-        while let Some((_, a, b)) = space.bisect(&cell) {
-            let (va, vb) = (obj.evaluate(&a, leaf(&a))?, obj.evaluate(&b, leaf(&b))?);
-            cell = if va.bound >= vb.bound { a } else { b };
-        }
-        if obj.evaluate(&cell, true)?.score > sol.score || !sol.score.is_finite() {
-            (model, pose) = (sol.model, cell.centre());
-        }
-    }
-    let score = objectives[model].score(&pose)?;
-    Ok(ModelPose { model, pose, score, expanded: info.expanded })
+    Ok(())
 }
 
 /// [`search_pose`] over a mixture: [`best_pose_models`], or with
@@ -545,12 +540,7 @@ pub fn search_pose_models(
     let Some(r) = &params.refine else {
         return best_pose_models(objectives, restricts, space, params);
     };
-    if objectives.is_empty() || objectives.len() != restricts.len() {
-        return Err(invalid(
-            "mixture",
-            format!("{} objectives and {} restrictions", objectives.len(), restricts.len()),
-        ));
-    }
+    check_mixture(objectives, restricts)?;
     let per = PoseParams {
         max_expansions: params.max_expansions.map(|m| (m / objectives.len() as u64).max(1)),
         ..params.clone()
