@@ -1,7 +1,8 @@
 //! Rendering of an evaluation from its typed tables: `metrics.json`,
 //! `report.md` (the paper's tables with its numbers beside ours), the
-//! curves of Fig. 6 as PNG, `index.html` (the report through a Markdown
-//! renderer) and the overlays.
+//! SVG plots (the curves of Fig. 6, azimuth-error histograms, Table 3's
+//! confusion matrices, I/U and cells expanded per image), `index.html`
+//! (the report through a Markdown renderer) and the overlays.
 
 use std::path::Path;
 use std::time::Instant;
@@ -20,8 +21,9 @@ use pipeline::overlay::{
 use pipeline::Estimator;
 use serde::Serialize;
 
-use crate::common::{write_atomic, write_png, Result};
+use crate::common::{write_atomic, Result};
 use crate::eval::{Context, Counts, LeafArg, ModelSummary, Partial, Settings};
+use crate::plot::{Axes, Series};
 
 /// The real-photo section of `metrics.json` (`real`).
 #[derive(Serialize)]
@@ -211,6 +213,7 @@ fn markdown(
     images: usize,
     fp: &Settings,
     overlays: &[String],
+    plots: &Plots,
 ) -> String {
     let mut md = String::from("# Evaluation report\n\n");
     md += &format!("Data: {}, {images} validation images. Model: `{}`.\n\n", fp.data, fp.model);
@@ -235,6 +238,7 @@ fn markdown(
     }
     md += "\nThe paper's values are on VOC 2011 with SBD masks; ours on the data above, so only the orderings compare. \
            Paper values shown as — are not in the sources this project has.\n\n";
+    md += &plots.seg;
     md += "## Table 4 / Fig. 6 — pose given the ground-truth segmentation\n\n";
     let pose = &t.pose_given_gt_seg;
     if pose.status.is_none() {
@@ -276,9 +280,7 @@ fn markdown(
                 or_dash(at(&d.ap, 0.5), 1)
             );
         }
-        md += "![detection accuracy over IoU thresholds](detection_accuracy.png) ![AP over IoU thresholds](ap.png)\n\n\
-               *Left: detection accuracy, right: AP (%, y, 0–100) over the IoU threshold (x, 0–1): grey No-Seg, blue Shape, red Volume; \
-               the paler colour of each is its box-prior variant (the paper's Fig. 6).*\n\n";
+        md += &plots.pose;
     } else {
         md += "Not run (`--pose-images N`).\n\n";
     }
@@ -299,6 +301,7 @@ fn markdown(
             );
         }
         md += "\n";
+        md += &plots.azimuth8;
     } else {
         md += "Not run (no 3DObject-layout set beside the data, or `--azimuth8-images 0`).\n\n";
     }
@@ -509,19 +512,7 @@ pub(crate) fn write(out: &Path, parts: &[Partial], ctx: &Context, start: Instant
             serde_json::to_string(&records).map_err(|e| e.to_string())?.as_bytes(),
         )?;
     }
-    if tables.pose_given_gt_seg.status.is_none() {
-        for (file, curve) in [("detection_accuracy.png", true), ("ap.png", false)] {
-            let series: Vec<(&[f64], [u8; 3])> = POSE_RUNS
-                .iter()
-                .filter_map(|run| {
-                    let r = tables.pose_given_gt_seg.runs.get(&run.key())?;
-                    let v = if curve { &r.detection_accuracy_curve } else { &r.ap_curve };
-                    Some((v.as_slice(), colour(run)))
-                })
-                .collect();
-            write_png(&out.join(file), &crate::plot::curves(&series))?;
-        }
-    }
+    let plots = plots(out, &tables, &images, &views)?;
     let mut md = String::new();
     if let Some(k) = &kitti_table {
         md += &kitti_markdown(k, fp, &timing, &overlays);
@@ -601,7 +592,7 @@ pub(crate) fn write(out: &Path, parts: &[Partial], ctx: &Context, start: Instant
         }
     }
     // The real-photo sections go before the timing and the overlays.
-    let md = markdown(&tables, &timing, images.len(), fp, &overlays).replacen(
+    let md = markdown(&tables, &timing, images.len(), fp, &overlays, &plots).replacen(
         "## Timing",
         &format!("{md}## Timing"),
         1,
@@ -624,4 +615,158 @@ pub(crate) fn write(out: &Path, parts: &[Partial], ctx: &Context, start: Instant
     );
     eprintln!("eval: report in {}", out.join("report.md").display());
     Ok(())
+}
+
+/// The plots' Markdown, by the report section they go in.
+#[derive(Default)]
+struct Plots {
+    /// Table 1: car I/U per image.
+    seg: String,
+    /// Table 4 / Fig. 6: the curves over IoU thresholds, the azimuth
+    /// errors, the cells expanded.
+    pose: String,
+    /// Table 3: the confusion matrices of the 8 azimuth classes.
+    azimuth8: String,
+}
+
+/// The colour of a Table 1 run in the plots.
+fn seg_colour(run: SegRun) -> [u8; 3] {
+    match run {
+        SegRun::Model(pipeline::ModelKind::Unary) => [150, 150, 150],
+        SegRun::Model(pipeline::ModelKind::UnaryPairwise) => [40, 160, 90],
+        SegRun::ProjectedWireframe => [230, 160, 30],
+        SegRun::Model(pipeline::ModelKind::Shape) => [40, 90, 220],
+        SegRun::Model(pipeline::ModelKind::Volume) => [220, 40, 40],
+    }
+}
+
+/// Writes the SVG plots of the synthetic experiments that ran and returns
+/// their Markdown.
+fn plots(out: &Path, t: &Tables, images: &[ImageRecord], views: &[ViewRecord]) -> Result<Plots> {
+    let mut p = Plots::default();
+    let put = |file: &str, svg: String, alt: &str| -> Result<String> {
+        write_atomic(&out.join(file), svg.as_bytes())?;
+        Ok(format!("![{alt}]({file})\n\n"))
+    };
+    let iou: Vec<Series> = SEG_RUNS
+        .iter()
+        .map(|&run| Series {
+            name: run.key().to_string(),
+            colour: seg_colour(run),
+            points: images
+                .iter()
+                .filter_map(|r| {
+                    let c = r.seg.get(run.key())?;
+                    (c.union[1] > 0).then(|| {
+                        (r.index as f64, 100.0 * c.intersection[1] as f64 / c.union[1] as f64)
+                    })
+                })
+                .collect(),
+        })
+        .filter(|s| !s.points.is_empty())
+        .collect();
+    if !iou.is_empty() {
+        let (lo, hi) = iou
+            .iter()
+            .flat_map(|s| &s.points)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| (a.min(q.0), b.max(q.0)));
+        let axes = Axes {
+            title: "Car I/U per image, given the true pose",
+            x: "validation image",
+            y: "car I/U (%)",
+        };
+        let svg = crate::plot::xy(&axes, (lo - 0.5, hi + 0.5), (0.0, 100.0), &iou, true)?;
+        p.seg += &put("iou_per_image.svg", svg, "car I/U per image")?;
+    }
+    let pose = &t.pose_given_gt_seg;
+    if pose.status.is_none() {
+        for (file, curve, name) in [
+            ("detection_accuracy.svg", true, "Detection accuracy"),
+            ("ap.svg", false, "Average precision"),
+        ] {
+            let series: Vec<Series> = POSE_RUNS
+                .iter()
+                .filter_map(|run| {
+                    let r = pose.runs.get(&run.key())?;
+                    let v = if curve { &r.detection_accuracy_curve } else { &r.ap_curve };
+                    let n = (v.len().max(2) - 1) as f64;
+                    Some(Series {
+                        name: run.key(),
+                        colour: colour(run),
+                        points: v.iter().enumerate().map(|(k, &y)| (k as f64 / n, y)).collect(),
+                    })
+                })
+                .collect();
+            let (title, y) = (
+                format!("{name} over the IoU threshold (Fig. 6)"),
+                format!("{} (%)", name.to_lowercase()),
+            );
+            let axes = Axes { title: &title, x: "IoU threshold", y: &y };
+            let svg = crate::plot::xy(&axes, (0.0, 1.0), (0.0, 100.0), &series, false)?;
+            p.pose += &put(file, svg, name)?;
+        }
+        let per_run = |f: &dyn Fn(&experiments::PoseRecord) -> f64| -> Vec<Series> {
+            POSE_RUNS
+                .iter()
+                .map(|run| Series {
+                    name: run.key(),
+                    colour: colour(run),
+                    points: images
+                        .iter()
+                        .filter_map(|r| Some((r.index as f64, f(r.pose.get(&run.key())?))))
+                        .collect(),
+                })
+                .filter(|s| !s.points.is_empty())
+                .collect()
+        };
+        let errors: Vec<Series> = per_run(&|r| r.azimuth_error_deg)
+            .into_iter()
+            .map(|s| Series { points: s.points.iter().map(|q| (q.1, q.0)).collect(), ..s })
+            .collect();
+        let axes =
+            Axes {
+                title: "Azimuth error per run (15° bins)", x: "azimuth error (°)", y: "images"
+            };
+        p.pose += &put(
+            "azimuth_errors.svg",
+            crate::plot::histograms(&axes, &errors, 15.0, 180.0)?,
+            "azimuth error histograms",
+        )?;
+        let axes = Axes {
+            title: "Branch-and-bound cells expanded per image",
+            x: "validation image",
+            y: "cells expanded (log)",
+        };
+        p.pose += &put(
+            "cells_expanded.svg",
+            crate::plot::xy_log(&axes, &per_run(&|r| r.expanded as f64))?,
+            "cells expanded per image",
+        )?;
+    }
+    if !views.is_empty() {
+        let panels: Vec<(String, Vec<Vec<u32>>)> = AZIMUTH8_RUNS
+            .iter()
+            .map(|&m| {
+                let key = experiments::azimuth8_key(m);
+                let mut c = vec![vec![0u32; 8]; 8];
+                for v in views {
+                    if let Some(&f) = v.found.get(&key) {
+                        if v.label < 8 && f < 8 {
+                            c[v.label][f] += 1;
+                        }
+                    }
+                }
+                (key, c)
+            })
+            .collect();
+        p.azimuth8 += &put(
+            "azimuth8_confusion.svg",
+            crate::plot::confusions(
+                "8-way azimuth: true class (rows) against the answer (columns)",
+                &panels,
+            )?,
+            "8-way azimuth confusion matrices",
+        )?;
+    }
+    Ok(p)
 }

@@ -244,6 +244,23 @@ fn eval_gives_the_same_metrics_on_one_thread_or_two() {
     let b = run("2", &dir.join("two"));
     assert_eq!(a, b);
     assert!(a["seg_given_gt_pose"]["volume"]["car"].as_f64().unwrap() >= 0.0);
+    // The report shows its plots, each an SVG with its title and axis
+    // names (Table 3 did not run: no confusion matrix).
+    let html = std::fs::read_to_string(dir.join("one/index.html")).unwrap();
+    for (file, words) in [
+        ("detection_accuracy.svg", ["IoU threshold", "volume_box"]),
+        ("ap.svg", ["IoU threshold", "average precision (%)"]),
+        ("azimuth_errors.svg", ["azimuth error (°)", "volume (2 images)"]),
+        ("cells_expanded.svg", ["validation image", "cells expanded (log)"]),
+        ("iou_per_image.svg", ["car I/U (%)", "unary_pairwise"]),
+    ] {
+        assert!(html.contains(&format!("src=\"{file}\"")), "index.html shows {file}");
+        let svg = std::fs::read_to_string(dir.join("one").join(file)).unwrap();
+        for w in words {
+            assert!(svg.contains(w), "{file} says {w}");
+        }
+    }
+    assert!(!dir.join("one/azimuth8_confusion.svg").exists());
 }
 
 /// A tiny evaluation's arguments (the committed model, three images).

@@ -6,6 +6,7 @@
 #![allow(missing_docs)]
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use spade::Triangulation;
 use geometry::{Camera, Dim, Interval, Pose, PoseSpace};
 use glam::{DVec2, DVec3};
 use volume_bounds::{alpha_shape, AlphaParams, BoundKind, Mask, Segment, VolumeModel};
@@ -95,5 +96,47 @@ fn benches(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(volume_benches, benches);
+/// Our sweep-hull triangulation against the `delaunator` crate and spade
+/// on the same points: the projected curved wireframe (960 points) and
+/// uniform random sets of 10k and 100k points.
+fn triangulations(c: &mut Criterion) {
+    let cam = Camera::new(500, 375).expect("camera");
+    let pose = Pose { azimuth: 0.5, elevation: 1.2, tilt: 0.0, depth: 8.0, u: 0.02, v: 0.01 };
+    let curved: Vec<DVec2> =
+        curved_points().iter().filter_map(|&p| cam.project(p, &pose)).collect();
+    let mut st = 0x9e37_79b9_7f4a_7c15u64;
+    let mut rnd = move || {
+        st ^= st << 13;
+        st ^= st >> 7;
+        st ^= st << 17;
+        (st >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut random = |n: usize| -> Vec<DVec2> {
+        (0..n).map(|_| DVec2::new(1000.0 * rnd(), 1000.0 * rnd())).collect()
+    };
+    let sets = [
+        (format!("curved{}", curved.len()), curved),
+        ("random10k".into(), random(10_000)),
+        ("random100k".into(), random(100_000)),
+    ];
+    let mut g = c.benchmark_group("delaunay");
+    g.sample_size(20);
+    for (name, pts) in &sets {
+        g.bench_function(format!("ours/{name}"), |b| b.iter(|| volume_bounds::triangulate(pts)));
+        let dp: Vec<delaunator::Point> =
+            pts.iter().map(|p| delaunator::Point { x: p.x, y: p.y }).collect();
+        g.bench_function(format!("delaunator/{name}"), |b| b.iter(|| delaunator::triangulate(&dp)));
+        let sp: Vec<spade::Point2<f64>> =
+            pts.iter().map(|p| spade::Point2::new(p.x, p.y)).collect();
+        g.bench_function(format!("spade/{name}"), |b| {
+            b.iter(|| {
+                spade::DelaunayTriangulation::<spade::Point2<f64>>::bulk_load(sp.clone())
+                    .expect("finite points")
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(volume_benches, benches, triangulations);
 criterion_main!(volume_benches);

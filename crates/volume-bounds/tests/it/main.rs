@@ -305,6 +305,62 @@ fn exact_terms_add_up() {
     assert_eq!(t.outside, outside);
 }
 
+/// The sweep-hull triangulation equals the `delaunator` crate's (the same
+/// algorithm, an independent implementation) on points in general position
+/// and on projected wireframes, where near-collinear runs make the
+/// orientation tests hard.
+#[test]
+fn triangulation_equals_delaunator() {
+    let key = |t: [DVec2; 3]| {
+        let mut k = t.map(|p| (p.x.to_bits(), p.y.to_bits()));
+        k.sort_unstable();
+        k
+    };
+    let triangles = |pts: &[DVec2]| {
+        let ours = volume_bounds::triangulate(pts).unwrap();
+        let mut a: Vec<_> = ours
+            .triangles
+            .chunks_exact(3)
+            .map(|t| key([0, 1, 2].map(|k| pts[t[k] as usize])))
+            .collect();
+        let theirs = delaunator::triangulate(
+            &pts.iter().map(|p| delaunator::Point { x: p.x, y: p.y }).collect::<Vec<_>>(),
+        );
+        let mut b: Vec<_> =
+            theirs.triangles.chunks_exact(3).map(|t| key([0, 1, 2].map(|k| pts[t[k]]))).collect();
+        a.sort_unstable();
+        b.sort_unstable();
+        (a, b)
+    };
+    let mut rng = Rng(91);
+    for round in 0..30 {
+        let n = 3 + (rng.f64() * 3000.0) as usize;
+        let pts: Vec<DVec2> =
+            (0..n).map(|_| DVec2::new(500.0 * rng.f64(), 375.0 * rng.f64())).collect();
+        let (a, b) = triangles(&pts);
+        assert_eq!(a, b, "round {round}, n = {n}");
+    }
+    // A projected box wireframe (points along straight edges): the
+    // triangulation is not unique there, so compare the counts (Euler) and
+    // the covered area.
+    let cam = Camera::new(500, 375).unwrap();
+    let pts3 = volume_bounds::synthetic::box_car_points(0.05).unwrap();
+    let pose = Pose { azimuth: 0.5, elevation: 1.2, tilt: 0.0, depth: 8.0, u: 0.02, v: 0.01 };
+    let pts: Vec<DVec2> = pts3.iter().filter_map(|&p| cam.project(p, &pose)).collect();
+    let (a, b) = triangles(&pts);
+    assert_eq!(a.len(), b.len(), "triangles of the projected wireframe");
+    let area = |t: &[[(u64, u64); 3]]| -> f64 {
+        t.iter()
+            .map(|k| {
+                let p = k.map(|(x, y)| DVec2::new(f64::from_bits(x), f64::from_bits(y)));
+                0.5 * (p[1] - p[0]).perp_dot(p[2] - p[0]).abs()
+            })
+            .sum()
+    };
+    let (sa, sb) = (area(&a), area(&b));
+    assert!((sa - sb).abs() <= 1e-9 * sa, "hull areas {sa} and {sb}");
+}
+
 /// The sweep-hull triangulation equals spade's on points in general
 /// position (where the Delaunay triangulation is unique), and keeps the
 /// Euler count on near-degenerate wireframe projections.
