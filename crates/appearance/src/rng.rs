@@ -1,20 +1,19 @@
-//! A small seeded generator (xorshift64*), so that training is a pure
-//! function of its seed.
+//! The training's seeded generator, so that training is a pure function
+//! of its seed: `rand_xoshiro`'s SplitMix64 with the draws training needs.
 
-/// xorshift64* (Vigna 2016).
+use rand_core::{Rng as _, SeedableRng};
+
+/// SplitMix64 (Steele, Lea & Flood 2014).
 #[derive(Clone, Debug)]
-pub(crate) struct Rng(u64);
+pub(crate) struct Rng(rand_xoshiro::SplitMix64);
 
 impl Rng {
     pub(crate) fn new(seed: u64) -> Rng {
-        Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
+        Rng(rand_xoshiro::SplitMix64::seed_from_u64(seed))
     }
 
     pub(crate) fn next_u64(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
+        self.0.next_u64()
     }
 
     /// Uniform in `[0, 1)`.

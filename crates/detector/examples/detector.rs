@@ -22,16 +22,29 @@ fn main() -> ExitCode {
     }
 }
 
+/// The detector trained and tested on synthetic scenes.
+#[derive(clap::Parser)]
+struct Args {
+    /// Training scenes.
+    #[arg(long, default_value_t = 100)]
+    train: u64,
+    /// Test scenes.
+    #[arg(long, default_value_t = 40)]
+    test: u64,
+    /// The SVM's C (default: `DetectorParams`').
+    #[arg(long)]
+    c: Option<f64>,
+    /// Mixture components (default: `DetectorParams`').
+    #[arg(long)]
+    components: Option<usize>,
+    /// Print every test scene's box.
+    #[arg(long)]
+    verbose: bool,
+}
+
 fn run() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let get = |name: &str, d: f64| -> f64 {
-        args.iter()
-            .position(|a| a == name)
-            .and_then(|i| args.get(i + 1))
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(d)
-    };
-    let (ntrain, ntest) = (get("--train", 100.0) as u64, get("--test", 40.0) as u64);
+    let args: Args = clap::Parser::parse();
+    let (ntrain, ntest) = (args.train, args.test);
     let params = SceneParams::default();
     let scenes: Vec<_> = (0..ntrain + ntest)
         .map(|k| synth::render_scene(&params, 1000 + k))
@@ -47,8 +60,8 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         .collect();
     let d = DetectorParams::default();
     let dp = DetectorParams {
-        c: get("--c", d.c),
-        components: get("--components", d.components as f64) as usize,
+        c: args.c.unwrap_or(d.c),
+        components: args.components.unwrap_or(d.components),
         ..d
     };
     let t = Instant::now();
@@ -63,7 +76,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             (Some(b), Some(g)) => voc_overlap(b.bbox, g.map(f64::from)),
             _ => 0.0,
         };
-        if args.iter().any(|a| a == "--verbose") {
+        if args.verbose {
             println!(
                 "{}: truth {:?} best {:?} iou {ov:.2}",
                 s.seed,

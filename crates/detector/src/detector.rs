@@ -148,16 +148,16 @@ fn inside_share(w: [f64; 4], r: [f64; 4]) -> f64 {
     }
 }
 
-/// SplitMix64: the sampling's generator.
-struct Rng(u64);
+/// The sampling's generator: `rand_xoshiro`'s SplitMix64 with a uniform
+/// draw.
+struct Rng(rand_xoshiro::SplitMix64);
 
 impl Rng {
+    fn new(seed: u64) -> Rng {
+        Rng(rand_core::SeedableRng::seed_from_u64(seed))
+    }
     fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        rand_core::Rng::next_u64(&mut self.0)
     }
     fn uniform(&mut self) -> f64 {
         (self.next() >> 11) as f64 / (1u64 << 53) as f64
@@ -228,7 +228,7 @@ fn train_svm(xs: &[Vec<f32>], ys: &[f64], c: f64, sweeps: usize, seed: u64) -> (
     let mut alpha = vec![0f64; xs.len()];
     let q: Vec<f64> = xs.iter().map(|x| dot(x, x) + 1.0).collect();
     let mut order: Vec<usize> = (0..xs.len()).collect();
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     for _ in 0..sweeps {
         for i in (1..order.len()).rev() {
             let j = (rng.next() % (i as u64 + 1)) as usize;
@@ -323,7 +323,7 @@ impl Detector {
             let w = ((med * h as f64).round() as usize).max(2);
             comps.push((w, h, members));
         }
-        let mut rng = Rng(params.seed);
+        let mut rng = Rng::new(params.seed);
         let mut components = Vec::new();
         for (ci, (w, h, members)) in comps.iter().enumerate() {
             let (w, h) = (*w, *h);

@@ -48,11 +48,53 @@ fn main() -> ExitCode {
     }
 }
 
+/// The 8-way azimuth class at the true b, d, u, v, by matching map and
+/// model, and (with `--search`) the boxed searches.
+#[derive(clap::Parser)]
+struct Args {
+    /// Turntable views, spread over the set.
+    #[arg(long, default_value_t = 48)]
+    views: usize,
+    /// The model folder (default: the committed model).
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Other Volume weights: shape.
+    #[arg(long)]
+    w_shape: Option<f64>,
+    /// Other Volume weights: inside.
+    #[arg(long)]
+    w_in: Option<f64>,
+    /// Other Volume weights: outside.
+    #[arg(long)]
+    w_out: Option<f64>,
+    /// Only these matching maps (comma-separated: plain, plain/4,
+    /// zero-mean, zero-mean/4).
+    #[arg(long, value_delimiter = ',')]
+    maps: Option<Vec<String>>,
+    /// Also run the boxed searches.
+    #[arg(long)]
+    search: bool,
+    /// The searches' cell budget.
+    #[arg(long, default_value_t = 3000)]
+    budget: u64,
+    /// The second search's leaves are worth their pooled value.
+    #[arg(long)]
+    pooled: bool,
+    /// Search only the Volume rows.
+    #[arg(long)]
+    volume_only: bool,
+    /// Search the single model only (no mixture).
+    #[arg(long)]
+    single: bool,
+    /// Print each search.
+    #[arg(long)]
+    verbose: bool,
+}
+
 fn run() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let value = |name: &str| args.iter().position(|a| a == name).and_then(|i| args.get(i + 1));
-    let n: usize = value("--views").map(|v| v.parse()).transpose()?.unwrap_or(48);
-    let dir = value("--model").map(PathBuf::from).unwrap_or_else(|| {
+    let args: Args = clap::Parser::parse();
+    let n = args.views;
+    let dir = args.model.clone().unwrap_or_else(|| {
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/models/default")
     });
     let start = Instant::now();
@@ -62,13 +104,13 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     let est = Estimator::new(model, EstimatorParams::default())?;
     let mut volume_w = est.model().pose_weights(ModelKind::Volume)?.pose_part();
     // `--w-shape A --w-in B --w-out C`: other Volume weights.
-    for (flag, slot) in [
-        ("--w-shape", &mut volume_w.shape),
-        ("--w-in", &mut volume_w.volume_in),
-        ("--w-out", &mut volume_w.volume_out),
+    for (v, slot) in [
+        (args.w_shape, &mut volume_w.shape),
+        (args.w_in, &mut volume_w.volume_in),
+        (args.w_out, &mut volume_w.volume_out),
     ] {
-        if let Some(v) = value(flag) {
-            *slot = v.parse()?;
+        if let Some(v) = v {
+            *slot = v;
         }
     }
     let shape_w = Weights { shape: 1.0, ..Weights::default() };
@@ -79,8 +121,10 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         ("zero-mean/4", MatchNorm::ZeroMean, Some(4)),
     ];
     // `--maps plain,zero-mean`: only these maps.
-    let keep: Option<Vec<String>> =
-        value("--maps").map(|m| m.split(',').map(String::from).collect());
+    let keep = &args.maps;
+    if let Some(k) = keep.iter().flatten().find(|k| !maps.iter().any(|m| m.0 == k.as_str())) {
+        return Err(format!("--maps: unknown map {k:?}").into());
+    }
     let maps: Vec<_> = maps
         .into_iter()
         .filter(|m| keep.as_ref().is_none_or(|k| k.iter().any(|n| n == m.0)))
@@ -97,7 +141,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     // oracle shape, oracle volume]
     let mut right = vec![[0usize; 7]; maps.len()];
     let mut flips = vec![[0usize; 7]; maps.len()];
-    let searching = args.iter().any(|a| a == "--search");
+    let searching = args.search;
     // found[map][shape bound, shape centre, volume bound, volume centre]
     // by [single, mixture]
     let mut found = vec![[[0usize; 2]; 4]; maps.len()];
@@ -159,12 +203,9 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             let all = [best[0], best[1], best[2], pick(0), pick(1), oracle[0], oracle[1]];
             if searching {
                 let bbox = mask.bbox().ok_or("an empty mask")?;
-                let budget: u64 = value("--budget").map(|v| v.parse()).transpose()?.unwrap_or(3000);
-                let second = if args.iter().any(|a| a == "--pooled") {
-                    LeafValue::PooledShape
-                } else {
-                    LeafValue::CentreScore
-                };
+                let budget = args.budget;
+                let second =
+                    if args.pooled { LeafValue::PooledShape } else { LeafValue::CentreScore };
                 for (j, (w, leaf)) in [
                     (&shape_w, LeafValue::Bound),
                     (&shape_w, second),
@@ -174,13 +215,13 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                 .into_iter()
                 .enumerate()
                 {
-                    if args.iter().any(|a| a == "--volume-only") && j < 2 {
+                    if args.volume_only && j < 2 {
                         continue;
                     }
                     let pp =
                         PoseParams { leaf_value: leaf, max_expansions: Some(budget), ..pp.clone() };
                     let mut best = (f64::NEG_INFINITY, 0.0);
-                    let single = args.iter().any(|a| a == "--single");
+                    let single = args.single;
                     for (mi, m) in
                         models.iter().enumerate().take(if single { 1 } else { models.len() })
                     {
@@ -192,7 +233,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                         let cell =
                             est.params().space.leaf_containing(&pose).ok_or("off the grid")?;
                         let value = o.leaf_value(&cell)?;
-                        if mi == 0 && args.iter().any(|a| a == "--verbose") {
+                        if mi == 0 && args.verbose {
                             println!(
                                 "  view {done} {}: {:?} true az {:.0} d {:.1} | found az {:.0} d {:.1} b {:.2} score {score:.4} (truth {:.4}) {} cells {:?}",
                                 maps[k].0,

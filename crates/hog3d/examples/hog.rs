@@ -23,24 +23,23 @@ fn main() -> ExitCode {
     }
 }
 
+/// HOG of an image, timed.
+#[derive(clap::Parser)]
+struct Args {
+    /// The image.
+    path: String,
+    /// Timed runs (the median is printed).
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..))]
+    runs: u32,
+}
+
 fn run() -> Result<(), String> {
-    let mut args = std::env::args().skip(1);
-    let (mut path, mut runs) = (None, 5usize);
-    while let Some(a) = args.next() {
-        match a.as_str() {
-            "--runs" => {
-                runs = args.next().and_then(|v| v.parse().ok()).ok_or("--runs needs a count")?
-            }
-            _ if path.is_none() => path = Some(a),
-            _ => return Err(format!("unexpected argument `{a}`")),
-        }
-    }
-    let path = path.ok_or("usage: hog IMG.png [--runs N]")?;
+    let Args { path, runs } = clap::Parser::parse();
     let img = image::open(&path).map_err(|e| format!("{path}: {e}"))?.to_rgb8();
     let p = HogParams::default();
     let mut f = hog(&img, &p).map_err(|e| e.to_string())?;
     let mut times = Vec::new();
-    for _ in 0..runs.max(1) {
+    for _ in 0..runs {
         let t0 = Instant::now();
         f = hog(&img, &p).map_err(|e| e.to_string())?;
         times.push(t0.elapsed().as_secs_f64());

@@ -26,31 +26,22 @@ fn main() -> ExitCode {
     }
 }
 
+/// Max-flow of a DIMACS file, timed.
+#[derive(clap::Parser)]
+struct Args {
+    /// The DIMACS max-flow problem.
+    path: String,
+    /// Timed runs (the median is printed).
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..))]
+    runs: u32,
+    /// Untimed runs before them.
+    #[arg(long, default_value_t = 1)]
+    warmup: u32,
+}
+
 fn run() -> Result<(), String> {
-    let mut args = std::env::args().skip(1);
-    let mut path = None;
-    let mut runs = 5usize;
-    let mut warmup = 1usize;
-    while let Some(a) = args.next() {
-        match a.as_str() {
-            "--runs" | "--warmup" => {
-                let v = args.next().ok_or(format!("{a} needs a value"))?;
-                let n: usize = v.parse().map_err(|_| format!("{a}: `{v}` is not a count"))?;
-                if a == "--runs" {
-                    runs = n.max(1);
-                } else {
-                    warmup = n;
-                }
-            }
-            "-h" | "--help" => {
-                println!("usage: dimacs FILE.max [--runs N] [--warmup N]");
-                return Ok(());
-            }
-            _ if path.is_none() => path = Some(a),
-            _ => return Err(format!("unexpected argument `{a}`")),
-        }
-    }
-    let path = path.ok_or("usage: dimacs FILE.max [--runs N] [--warmup N]")?;
+    let args: Args = clap::Parser::parse();
+    let (path, runs, warmup) = (args.path, args.runs as usize, args.warmup as usize);
     let file = File::open(&path).map_err(|e| format!("{path}: {e}"))?;
     let problem = Dimacs::read(BufReader::new(file)).map_err(|e| format!("{path}: {e}"))?;
 

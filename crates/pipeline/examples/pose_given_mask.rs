@@ -28,37 +28,78 @@ fn main() -> ExitCode {
     }
 }
 
+/// Pose given the true mask on synthetic scenes of a mean car.
+#[derive(clap::Parser)]
+struct Args {
+    /// Scenes.
+    #[arg(long, default_value_t = 5)]
+    scenes: usize,
+    /// The first scene's seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// The search's cell budget.
+    #[arg(long, default_value_t = 200_000)]
+    max_expansions: u64,
+    /// Leaves are worth their exact score.
+    #[arg(long, conflicts_with = "pooled")]
+    exact_leaves: bool,
+    /// Leaves are worth their pooled value.
+    #[arg(long)]
+    pooled: bool,
+    /// The paper's volume bound instead of the certified one.
+    #[arg(long)]
+    paper_volume: bool,
+    /// Explain the answer's score term by term.
+    #[arg(long)]
+    explain: bool,
+    /// Search inside the mask's box prior.
+    #[arg(long = "box")]
+    in_box: bool,
+    /// Finer leaves: halve the resolution this many times.
+    #[arg(long, default_value_t = 0)]
+    fine: i32,
+    /// Profile the score along the azimuth at the true pose.
+    #[arg(long)]
+    profile: bool,
+    /// Search each 45° azimuth sector.
+    #[arg(long)]
+    sectors: bool,
+    /// The mean car of this body type.
+    #[arg(long, default_value = "sedan", value_parser = ["sedan", "hatchback", "wagon", "suv"])]
+    body: String,
+    /// Image width (default: the scenes').
+    #[arg(long)]
+    width: Option<u32>,
+    /// Image height (default: the scenes').
+    #[arg(long)]
+    height: Option<u32>,
+    /// The shape bound's inset (pixels).
+    #[arg(long, default_value_t = 0.0)]
+    inset: f64,
+    /// Weight of the shape term.
+    #[arg(long, default_value_t = 1.0)]
+    w3: f64,
+    /// Weight of the inside-volume term.
+    #[arg(long, default_value_t = 4.0)]
+    w4: f64,
+    /// Weight of the outside-volume term.
+    #[arg(long, default_value_t = 4.0)]
+    w5: f64,
+}
+
 fn run() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let get = |name: &str, d: u64| -> u64 {
-        args.iter()
-            .position(|a| a == name)
-            .and_then(|i| args.get(i + 1))
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(d)
-    };
-    let get_f = |name: &str, d: f64| -> f64 {
-        args.iter()
-            .position(|a| a == name)
-            .and_then(|i| args.get(i + 1))
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(d)
-    };
-    let (n, seed) = (get("--scenes", 5) as usize, get("--seed", 1));
-    // `--body NAME`: the mean car of another body type (sedan by default).
-    let body = match args.iter().position(|a| a == "--body").and_then(|i| args.get(i + 1)) {
-        None => synth::BodyType::Sedan,
-        Some(name) => *synth::BodyType::ALL
-            .iter()
-            .find(|b| b.name() == name)
-            .ok_or_else(|| format!("unknown body type {name:?}"))?,
-    };
+    let args: Args = clap::Parser::parse();
+    let (n, seed) = (args.scenes, args.seed);
+    let body = *synth::BodyType::ALL
+        .iter()
+        .find(|b| b.name() == args.body)
+        .ok_or_else(|| format!("unknown body type {:?}", args.body))?;
     let car = CarParams::mean(body).build()?;
     let wf = Wireframe::from_mesh(&car.mesh, &ExtractParams::default())?;
     let d = SceneParams::default();
     let params = SceneParams {
-        width: get("--width", u64::from(d.width)) as u32,
-        height: get("--height", u64::from(d.height)) as u32,
+        width: args.width.unwrap_or(d.width),
+        height: args.height.unwrap_or(d.height),
         occluder_probability: 0.0,
         truncation_probability: 0.0,
         ..SceneParams::default()
@@ -86,11 +127,11 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     )?;
     let camera = params.camera()?;
     let mut model = CarModel3d::new(&wf, camera, 8, volume_bounds::AlphaParams::default())?;
-    model.shape = model.shape.with_inset(get_f("--inset", 0.0))?;
+    model.shape = model.shape.with_inset(args.inset)?;
     // `--fine K`: leaves 2^K times finer in azimuth, u and v.
     let space = {
         let d = PoseSpace::default();
-        let k = get("--fine", 0) as i32;
+        let k = args.fine;
         let mut res = d.resolution();
         for i in [0usize, 4, 5] {
             res[i] /= 2f64.powi(k);
@@ -101,30 +142,29 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     for s in &scenes {
         let frame = Frame::new(s.image.clone(), &unary, &fp)?;
         let labels = frame.majority(&frame.pixel_mask(s.mask.clone())?)?;
-        let w =
-            Weights::paper([0.0, 0.0, get_f("--w3", 1.0), get_f("--w4", 4.0), get_f("--w5", 4.0)]);
-        let leaf_value = if args.iter().any(|a| a == "--exact-leaves") {
+        let w = Weights::paper([0.0, 0.0, args.w3, args.w4, args.w5]);
+        let leaf_value = if args.exact_leaves {
             pipeline::LeafValue::CentreScore
-        } else if args.iter().any(|a| a == "--pooled") {
+        } else if args.pooled {
             pipeline::LeafValue::PooledShape
         } else {
             pipeline::LeafValue::Bound
         };
         let pp = PoseParams {
-            max_expansions: Some(get("--max-expansions", 200_000)),
+            max_expansions: Some(args.max_expansions),
             leaf_value,
-            paper_volume_bound: args.iter().any(|a| a == "--paper-volume"),
+            paper_volume_bound: args.paper_volume,
             ..PoseParams::default()
         };
         let obj = PoseObjective::new(&frame, &model, &w, Some(&labels), &pp)?;
         let t = Instant::now();
-        let restrict = if args.iter().any(|a| a == "--box") {
+        let restrict = if args.in_box {
             let b = s.bbox.ok_or("scene without a box")?.map(f64::from);
             Some(pipeline::box_prior(&model, &space, b, &pipeline::BoxPriorParams::default())?)
         } else {
             None
         };
-        let (pose, score, info) = if args.iter().any(|a| a == "--sectors") {
+        let (pose, score, info) = if args.sectors {
             let (p, s, e) = pipeline::best_pose_by_sectors(
                 &obj,
                 &space,
@@ -163,7 +203,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             info.expanded,
             info.stop
         );
-        if args.iter().any(|a| a == "--profile") {
+        if args.profile {
             // The shape term over the azimuth, the other parameters true.
             let ws = Weights { shape: 1.0, ..Weights::default() };
             let o = PoseObjective::new(&frame, &model, &ws, Some(&labels), &pp)?;
@@ -181,7 +221,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             }
             println!("  shape over azimuth offset from the truth:{line}; best at +{:.0}°", best.1);
         }
-        if args.iter().any(|a| a == "--explain") {
+        if args.explain {
             // The bound and exact score of the found leaf and of the true
             // pose's leaf, per term.
             let found_leaf = space.leaf_containing(&pose).ok_or("found pose off the grid")?;

@@ -22,18 +22,26 @@ fn main() -> ExitCode {
     }
 }
 
+/// Joint segmentation and pose of one image.
+#[derive(clap::Parser)]
+struct Args {
+    /// The image.
+    image: String,
+    /// The model folder (default: the committed model).
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// The pose search's cell budget (default: the model's).
+    #[arg(long)]
+    max_expansions: Option<u64>,
+}
+
 fn run() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let image = args
-        .first()
-        .ok_or("usage: segment_and_estimate IMG.png [--model DIR] [--max-expansions N]")?;
-    let opt = |name: &str| args.iter().position(|a| a == name).and_then(|i| args.get(i + 1));
-    let dir = opt("--model").map(PathBuf::from).unwrap_or_else(|| {
+    let args: Args = clap::Parser::parse();
+    let image = &args.image;
+    let dir = args.model.unwrap_or_else(|| {
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/models/default")
     });
-    let budget: Option<u64> = opt("--max-expansions")
-        .map(|v| v.parse().map_err(|_| format!("--max-expansions {v}: not a count")))
-        .transpose()?;
+    let budget = args.max_expansions;
     let read = |name: &str| {
         std::fs::read_to_string(dir.join(name))
             .map_err(|e| format!("{}: {e}", dir.join(name).display()))

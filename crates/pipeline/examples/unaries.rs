@@ -33,20 +33,26 @@ fn main() -> ExitCode {
     }
 }
 
-fn arg(args: &[String], name: &str, default: usize) -> Result<usize, String> {
-    match args.iter().position(|a| a == name) {
-        None => Ok(default),
-        Some(i) => args
-            .get(i + 1)
-            .and_then(|v| v.parse().ok())
-            .ok_or_else(|| format!("{name} needs a number")),
-    }
+/// The unaries trained and measured on synthetic scenes.
+#[derive(clap::Parser)]
+struct Args {
+    /// Training scenes.
+    #[arg(long, default_value_t = 60)]
+    train: usize,
+    /// Validation scenes.
+    #[arg(long, default_value_t = 30)]
+    val: usize,
+    /// Boosting rounds.
+    #[arg(long, default_value_t = 200)]
+    rounds: usize,
+    /// A folder for example panels (image | P(car) | Unary+Pairwise).
+    #[arg(long)]
+    out: Option<std::path::PathBuf>,
 }
 
 fn run() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let (n_train, n_val) = (arg(&args, "--train", 60)?, arg(&args, "--val", 30)?);
-    let rounds = arg(&args, "--rounds", 200)?;
+    let args: Args = clap::Parser::parse();
+    let (n_train, n_val, rounds) = (args.train, args.val, args.rounds);
     let fp = FrameParams::default();
     let t = Instant::now();
     let (train, val) = synth::split(n_train, n_val, &synth::SceneParams::default())?;
@@ -101,8 +107,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     let u = evaluate(&fval, &val, &unary)?.iou();
     let up = evaluate(&fval, &val, &Weights::paper([1.0, best.1, 0.0, 0.0, 0.0]))?.iou();
     // Example panels: image | P(car) heat map | Unary+Pairwise segmentation.
-    if let Some(i) = args.iter().position(|a| a == "--out") {
-        let dir = std::path::PathBuf::from(args.get(i + 1).ok_or("--out needs a folder")?);
+    if let Some(dir) = args.out {
         std::fs::create_dir_all(&dir)?;
         for (k, (f, s)) in fval.iter().zip(&val).take(3).enumerate() {
             let p = model.predict(&f.image, &f.segmentation, &f.graph)?;

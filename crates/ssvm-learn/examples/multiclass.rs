@@ -31,52 +31,60 @@ fn main() -> ExitCode {
     }
 }
 
-fn value<T: std::str::FromStr>(flag: &str, v: Option<String>) -> Result<T, String> {
-    let v = v.ok_or(format!("{flag} needs a value"))?;
-    v.parse().map_err(|_| format!("{flag}: `{v}` is not valid"))
+/// BCFW on a multiclass SVM problem.
+#[derive(clap::Parser)]
+struct Args {
+    /// The training file (`label f1 … fd` lines).
+    path: String,
+    /// λ (default 1/n).
+    #[arg(long)]
+    lambda: Option<f64>,
+    /// Passes at most.
+    #[arg(long, default_value_t = 700)]
+    passes: usize,
+    /// Stop at this duality gap.
+    #[arg(long, default_value_t = 1e-3)]
+    gap: f64,
+    /// Examples per block step.
+    #[arg(long)]
+    minibatch: Option<usize>,
+    /// The sampling seed.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Keep w ≥ 0.
+    #[arg(long)]
+    nonneg: bool,
+    /// The order of the examples.
+    #[arg(long, default_value = "perm", value_parser = ["perm", "uniform"])]
+    sampling: String,
+    /// No weighted averaging of the iterates.
+    #[arg(long)]
+    no_averaging: bool,
+    /// Write the weights (JSON, classes × features) here.
+    #[arg(long)]
+    weights_out: Option<String>,
 }
 
 fn run() -> Result<(), String> {
-    let mut args = std::env::args().skip(1);
-    let mut path = None;
-    let mut params = BcfwParams {
-        max_passes: 700,
-        sampling: Sampling::Permutation,
+    let args: Args = clap::Parser::parse();
+    let d = BcfwParams::default();
+    let params = BcfwParams {
+        max_passes: args.passes,
+        sampling: if args.sampling == "uniform" {
+            Sampling::Uniform
+        } else {
+            Sampling::Permutation
+        },
         gap_check: 10,
-        gap_threshold: 1e-3,
-        ..BcfwParams::default()
+        gap_threshold: args.gap,
+        lambda: args.lambda,
+        minibatch: args.minibatch.unwrap_or(d.minibatch),
+        seed: args.seed.unwrap_or(d.seed),
+        nonneg: args.nonneg,
+        weighted_averaging: !args.no_averaging,
+        ..d
     };
-    let mut out = None;
-    while let Some(a) = args.next() {
-        match a.as_str() {
-            "--lambda" => params.lambda = Some(value(&a, args.next())?),
-            "--passes" => params.max_passes = value(&a, args.next())?,
-            "--gap" => params.gap_threshold = value(&a, args.next())?,
-            "--minibatch" => params.minibatch = value(&a, args.next())?,
-            "--seed" => params.seed = value(&a, args.next())?,
-            "--nonneg" => params.nonneg = true,
-            "--sampling" => {
-                params.sampling = match args.next().as_deref() {
-                    Some("perm") => Sampling::Permutation,
-                    Some("uniform") => Sampling::Uniform,
-                    other => return Err(format!("--sampling: {other:?} is not perm or uniform")),
-                }
-            }
-            "--no-averaging" => params.weighted_averaging = false,
-            "--weights-out" => out = Some(args.next().ok_or("--weights-out needs a path")?),
-            "-h" | "--help" => {
-                println!(
-                    "usage: multiclass TRAIN.txt [--lambda L] [--passes N] [--gap G] [--nonneg] \
-                     [--sampling perm|uniform] [--no-averaging] [--minibatch B] [--seed S] \
-                     [--weights-out W.json]"
-                );
-                return Ok(());
-            }
-            _ if path.is_none() => path = Some(a),
-            _ => return Err(format!("unexpected argument `{a}`")),
-        }
-    }
-    let path = path.ok_or("usage: multiclass TRAIN.txt [options] (see --help)")?;
+    let (path, out) = (args.path, args.weights_out);
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{path}: {e}"))?;
     let (model, data) = Multiclass::read_text(&text).map_err(|e| format!("{path}: {e}"))?;
     let verbose = std::env::var_os("MULTICLASS_VERBOSE").is_some();

@@ -1,25 +1,40 @@
-//! A small seeded generator (SplitMix64), so that sampling is reproducible
-//! and its state fits in a checkpoint.
+//! The sampling's seeded generator: `rand_xoshiro`'s SplitMix64 (Steele,
+//! Lea & Flood 2014) with the draws BCFW needs; its state is one `u64`, so
+//! it fits in a checkpoint (written as `{"state": …}`, as before).
 
+use rand_core::{Rng as _, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-/// SplitMix64 (Steele, Lea & Flood 2014).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub(crate) struct SplitMix64 {
+/// The generator, serialised as its state.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(from = "State", into = "State")]
+pub(crate) struct SplitMix64(rand_xoshiro::SplitMix64);
+
+/// What a checkpoint stores.
+#[derive(Serialize, Deserialize)]
+struct State {
     state: u64,
+}
+
+impl From<State> for SplitMix64 {
+    fn from(s: State) -> Self {
+        SplitMix64::new(s.state)
+    }
+}
+
+impl From<SplitMix64> for State {
+    fn from(r: SplitMix64) -> Self {
+        State { state: u64::from_le_bytes(r.0.state()) }
+    }
 }
 
 impl SplitMix64 {
     pub(crate) fn new(seed: u64) -> Self {
-        SplitMix64 { state: seed }
+        SplitMix64(rand_xoshiro::SplitMix64::seed_from_u64(seed))
     }
 
     pub(crate) fn next_u64(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
+        self.0.next_u64()
     }
 
     /// Uniform in `0..n` (Lemire's multiply-shift with rejection).

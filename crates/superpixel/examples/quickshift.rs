@@ -27,56 +27,65 @@ fn main() -> ExitCode {
     }
 }
 
-fn value<T: std::str::FromStr>(flag: &str, v: Option<String>) -> Result<T, String> {
-    let v = v.ok_or(format!("{flag} needs a value"))?;
-    v.parse().map_err(|_| format!("{flag}: `{v}` is not valid"))
+/// Quickshift or SLIC superpixels of an image, timed.
+#[derive(clap::Parser)]
+struct Args {
+    /// The image.
+    path: String,
+    /// Quickshift's colour/space ratio.
+    #[arg(long)]
+    ratio: Option<f64>,
+    /// Quickshift's kernel size.
+    #[arg(long)]
+    kernel_size: Option<f64>,
+    /// Quickshift's largest link distance.
+    #[arg(long)]
+    max_dist: Option<f64>,
+    /// Whose linking rule.
+    #[arg(long, value_parser = ["vlfeat", "skimage"])]
+    link: Option<String>,
+    /// Split superpixels that are not connected.
+    #[arg(long)]
+    split: bool,
+    /// SLIC's number of segments.
+    #[arg(long)]
+    n_segments: Option<u32>,
+    /// SLIC's compactness.
+    #[arg(long)]
+    compactness: Option<f64>,
+    /// Timed runs (the median is printed).
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..))]
+    runs: u32,
+    /// The algorithm.
+    #[arg(long, default_value = "quickshift", value_parser = ["quickshift", "slic"])]
+    algo: String,
+    /// Write the labels here (PGM).
+    #[arg(long)]
+    out: Option<String>,
+    /// A ground-truth mask to measure against.
+    #[arg(long)]
+    mask: Option<String>,
 }
 
 fn run() -> Result<(), String> {
-    let mut args = std::env::args().skip(1);
-    let (mut path, mut out, mut mask) = (None, None, None);
+    let args: Args = clap::Parser::parse();
     let mut qs = QuickshiftParams::default();
     let mut sl = SlicParams::default();
-    let mut slic = false;
-    let mut runs = 5usize;
-    while let Some(a) = args.next() {
-        match a.as_str() {
-            "--ratio" => qs.ratio = value(&a, args.next())?,
-            "--kernel-size" => qs.kernel_size = value(&a, args.next())?,
-            "--max-dist" => qs.max_dist = value(&a, args.next())?,
-            "--link" => {
-                qs.link = match args.next().as_deref() {
-                    Some("vlfeat") => superpixel::LinkRule::Vlfeat,
-                    Some("skimage") => superpixel::LinkRule::Skimage,
-                    other => return Err(format!("--link: {other:?} is not vlfeat or skimage")),
-                }
-            }
-            "--split" => qs.split_disconnected = true,
-            "--n-segments" => sl.n_segments = value(&a, args.next())?,
-            "--compactness" => sl.compactness = value(&a, args.next())?,
-            "--runs" => runs = value::<usize>(&a, args.next())?.max(1),
-            "--algo" => {
-                slic = match args.next().as_deref() {
-                    Some("quickshift") => false,
-                    Some("slic") => true,
-                    other => return Err(format!("--algo: {other:?} is not quickshift or slic")),
-                }
-            }
-            "--out" => out = Some(args.next().ok_or("--out needs a path")?),
-            "--mask" => mask = Some(args.next().ok_or("--mask needs a path")?),
-            "-h" | "--help" => {
-                println!(
-                    "usage: quickshift IMG.png [--ratio R] [--kernel-size K] [--max-dist D] \
-                     [--algo quickshift|slic] [--n-segments N] [--compactness C] [--out labels.pgm] \
-                     [--mask GT.png] [--runs N]"
-                );
-                return Ok(());
-            }
-            _ if path.is_none() => path = Some(a),
-            _ => return Err(format!("unexpected argument `{a}`")),
-        }
+    qs.ratio = args.ratio.unwrap_or(qs.ratio);
+    qs.kernel_size = args.kernel_size.unwrap_or(qs.kernel_size);
+    qs.max_dist = args.max_dist.unwrap_or(qs.max_dist);
+    if let Some(l) = &args.link {
+        qs.link = if l == "skimage" {
+            superpixel::LinkRule::Skimage
+        } else {
+            superpixel::LinkRule::Vlfeat
+        };
     }
-    let path = path.ok_or("usage: quickshift IMG.png [options] (see --help)")?;
+    qs.split_disconnected |= args.split;
+    sl.n_segments = args.n_segments.unwrap_or(sl.n_segments);
+    sl.compactness = args.compactness.unwrap_or(sl.compactness);
+    let (path, out, mask, runs) = (args.path, args.out, args.mask, args.runs as usize);
+    let slic = args.algo == "slic";
     let img = image::open(&path).map_err(|e| format!("{path}: {e}"))?.to_rgb8();
     let algo = if slic { Algorithm::Slic(sl) } else { Algorithm::Quickshift(qs) };
     // One untimed run first (page faults, thread pool start-up), as the peer.

@@ -12,23 +12,19 @@ use std::time::Instant;
 
 use image::GrayImage;
 
+/// One synthetic scene, rendered.
+#[derive(clap::Parser)]
+struct Args {
+    /// The scene's seed.
+    #[arg(default_value_t = 1)]
+    seed: u64,
+    /// The folder to write into.
+    #[arg(long, default_value = ".")]
+    out: PathBuf,
+}
+
 fn main() -> ExitCode {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let mut seed = 1u64;
-    let mut out = PathBuf::from(".");
-    let mut it = args.iter();
-    while let Some(a) = it.next() {
-        match a.as_str() {
-            "--out" => match it.next() {
-                Some(d) => out = PathBuf::from(d),
-                None => return fail("--out needs a folder"),
-            },
-            s => match s.parse() {
-                Ok(v) => seed = v,
-                Err(_) => return fail(&format!("not a seed: {s:?}")),
-            },
-        }
-    }
+    let Args { seed, out } = clap::Parser::parse();
     let params = synth::SceneParams::default();
     let t = Instant::now();
     let scene = match synth::render_scene(&params, seed) {

@@ -1,33 +1,34 @@
-//! A small deterministic generator (SplitMix64), so that a scene is a pure
-//! function of its seed on every platform and thread count.
+//! A small deterministic generator, so that a scene is a pure function of
+//! its seed on every platform and thread count: the draws a scene needs
+//! over `rand_xoshiro`'s SplitMix64 (Steele, Lea & Flood 2014; 64-bit
+//! state, passes BigCrush, any seed is fine, and its stream is fixed by
+//! its definition, so data made by earlier versions is made again).
 
-/// SplitMix64 (Steele, Lea & Flood 2014): 64-bit state, passes BigCrush,
-/// and any seed (0 included) is fine.
+use rand_core::{Rng as _, SeedableRng};
+use rand_xoshiro::SplitMix64;
+
+/// The scene generator's draws.
 #[derive(Clone, Debug)]
-pub struct Rng(u64);
+pub struct Rng(SplitMix64);
 
 impl Rng {
-    /// A generator from a seed.
+    /// A generator from a seed (the SplitMix64 state is the seed).
     pub fn new(seed: u64) -> Rng {
-        Rng(seed)
+        Rng(SplitMix64::seed_from_u64(seed))
     }
 
     /// A generator for the `k`-th sub-stream of `seed` (independent parts
     /// of a scene draw from their own streams, so adding a draw to one part
     /// does not change the others).
     pub fn stream(seed: u64, k: u64) -> Rng {
-        let mut r = Rng(seed ^ k.wrapping_mul(0xD6E8_FEB8_6659_FD93));
+        let mut r = Rng::new(seed ^ k.wrapping_mul(0xD6E8_FEB8_6659_FD93));
         r.next_u64();
         r
     }
 
     /// The next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        self.0.next_u64()
     }
 
     /// Uniform in `[0, 1)` (53 random bits).
@@ -86,6 +87,16 @@ mod tests {
         let m = z.iter().sum::<f64>() / z.len() as f64;
         let v = z.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / z.len() as f64;
         assert!(m.abs() < 0.03 && (v - 1.0).abs() < 0.05, "{m} {v}");
+    }
+
+    /// The stream is SplitMix64's (the reference values of Vigna's
+    /// `splitmix64.c` from state 0), so scenes made before the switch to
+    /// `rand_xoshiro` are made again bit for bit.
+    #[test]
+    fn the_stream_is_splitmix64() {
+        let mut r = Rng::new(0);
+        assert_eq!(r.next_u64(), 0xE220_A839_7B1D_CDAF);
+        assert_eq!(r.next_u64(), 0x6E78_9E6A_A1B9_65F4);
     }
 
     #[test]

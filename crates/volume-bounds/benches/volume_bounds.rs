@@ -6,9 +6,9 @@
 #![allow(missing_docs)]
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use spade::Triangulation;
 use geometry::{Camera, Dim, Interval, Pose, PoseSpace};
 use glam::{DVec2, DVec3};
+use spade::Triangulation;
 use volume_bounds::{alpha_shape, AlphaParams, BoundKind, Mask, Segment, VolumeModel};
 
 /// A curved car: rounded side profiles and cross-sections, so that no

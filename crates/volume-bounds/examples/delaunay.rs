@@ -26,28 +26,23 @@ fn main() -> ExitCode {
     }
 }
 
+/// A triangulation (and the alpha shape) of a point file, timed.
+#[derive(clap::Parser)]
+struct Args {
+    /// The points, one `x y` per line.
+    path: String,
+    /// Timed runs (the median is printed).
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..))]
+    runs: u32,
+    /// Also time the alpha shape on a `W × H` image.
+    #[arg(long, num_args = 2, value_names = ["W", "H"])]
+    alpha_shape: Option<Vec<u32>>,
+}
+
 fn run() -> Result<(), String> {
-    let mut args = std::env::args().skip(1);
-    let mut path = None;
-    let mut runs = 5usize;
-    let mut alpha: Option<(u32, u32)> = None;
-    while let Some(a) = args.next() {
-        match a.as_str() {
-            "--runs" => {
-                runs = args.next().and_then(|v| v.parse().ok()).ok_or("--runs needs a count")?
-            }
-            "--alpha-shape" => {
-                let w =
-                    args.next().and_then(|v| v.parse().ok()).ok_or("--alpha-shape needs W H")?;
-                let h =
-                    args.next().and_then(|v| v.parse().ok()).ok_or("--alpha-shape needs W H")?;
-                alpha = Some((w, h));
-            }
-            _ if path.is_none() => path = Some(a),
-            _ => return Err(format!("unexpected argument `{a}`")),
-        }
-    }
-    let path = path.ok_or("usage: delaunay POINTS.txt [--runs N] [--alpha-shape W H]")?;
+    let args: Args = clap::Parser::parse();
+    let (path, runs) = (args.path, args.runs as usize);
+    let alpha = args.alpha_shape.map(|v| (v[0], v[1]));
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{path}: {e}"))?;
     let mut pts = Vec::new();
     for (k, line) in text.lines().enumerate() {
@@ -62,7 +57,6 @@ fn run() -> Result<(), String> {
             _ => return Err(format!("{path}:{}: expected `x y`", k + 1)),
         }
     }
-    let runs = runs.max(1);
     let mut times = Vec::new();
     let mut tris = 0;
     for k in 0..=runs {
