@@ -341,6 +341,72 @@ fn shards_merge_into_the_single_run() {
         v
     };
     assert_eq!(overlays("one"), overlays("merged"));
+    // The same merge on hand-written records: the tables it reports are the
+    // ones worked out by hand (pooled I/U, oriented accuracy at its edges,
+    // the (upper) median of an even count, detection accuracy and VOC AP with a
+    // false positive, the joint table).
+    let hand = |shard: &str| -> String {
+        let mut v = read_json(&dir.join(shard).join("partial.json"));
+        for img in v["partial"]["images"].as_array_mut().unwrap() {
+            let i = img["index"].as_u64().unwrap() as usize;
+            let (inter, union) =
+                [([900, 30], [910, 40]), ([800, 10], [850, 60]), ([500, 50], [600, 50])][i];
+            for c in img["seg"].as_object_mut().unwrap().values_mut() {
+                *c = serde_json::json!({ "intersection": inter, "union": union });
+            }
+            // (overlap, azimuth error, score, cells) of images 0 and 1.
+            let pose = [(0.8, 10.0, 2.0, 100), (0.4, 30.0, 1.0, 300), (0.0, 0.0, 0.0, 0)][i];
+            for r in img["pose"].as_object_mut().unwrap().values_mut() {
+                r["overlap"] = pose.0.into();
+                r["azimuth_error_deg"] = pose.1.into();
+                r["score"] = pose.2.into();
+                r["expanded"] = pose.3.into();
+            }
+            for r in img["joint"].as_object_mut().unwrap().values_mut() {
+                r["counts"] = serde_json::json!({ "intersection": [100, 20], "union": [120, 40] });
+                r["overlap"] = 0.7.into();
+                r["azimuth_error_deg"] = 19.9.into();
+                r["iterations"] = 3.into();
+            }
+        }
+        let out = dir.join(format!("hand-{shard}"));
+        std::fs::create_dir_all(&out).unwrap();
+        std::fs::write(out.join("partial.json"), v.to_string()).unwrap();
+        out.to_str().unwrap().to_string()
+    };
+    call(vec![
+        "eval".into(),
+        "--merge".into(),
+        hand("s1"),
+        hand("s2"),
+        "--out".into(),
+        path("hand"),
+    ]);
+    let m = read_json(&dir.join("hand/metrics.json"));
+    let near = |v: &serde_json::Value, want: f64, what: &str| {
+        let got = v.as_f64().unwrap_or_else(|| panic!("{what} missing: {v}"));
+        assert!((got - want).abs() < 1e-9, "{what}: {got}, worked out {want}");
+    };
+    let seg = &m["seg_given_gt_pose"]["volume"];
+    near(&seg["car"], 100.0 * 90.0 / 150.0, "pooled car I/U");
+    near(&seg["bg"], 100.0 * 2200.0 / 2360.0, "pooled background I/U");
+    near(&seg["mean"], 50.0 * (90.0 / 150.0 + 2200.0 / 2360.0), "mean I/U");
+    for run in ["volume", "shape_box", "no_seg"] {
+        let pose = &m["pose_given_gt_seg"][run];
+        near(&pose["images"], 2.0, "pose images");
+        near(&pose["oriented_accuracy"], 50.0, "oriented accuracy");
+        near(&pose["azimuth_median_error_deg"], 30.0, "upper median of 10 and 30");
+        near(&pose["detection_accuracy"]["0.5"], 50.0, "detection accuracy @0.5");
+        near(&pose["detection_accuracy"]["0.3"], 100.0, "detection accuracy @0.3");
+        near(&pose["ap"]["0.5"], 50.0, "AP @0.5 (a true positive, then a false one)");
+        near(&pose["ap"]["0.9"], 0.0, "AP @0.9");
+        near(&pose["expanded_median"], 300.0, "upper median of the cells");
+    }
+    let joint = &m["joint"]["am_volume"];
+    near(&joint["car"], 50.0, "joint car I/U");
+    near(&joint["bg"], 100.0 * 100.0 / 120.0, "joint background I/U");
+    near(&joint["oriented"], 100.0, "oriented below 20°");
+    near(&joint["iterations_mean"], 3.0, "steps");
     // Refusals.
     let m = path("bad");
     assert_clean_failure(&["eval", "--merge", &path("s1"), "--out", &m], "shard 2/2 is missing");
