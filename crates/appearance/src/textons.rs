@@ -18,52 +18,35 @@ pub struct Textons {
     pub centres: Vec<f32>,
 }
 
-/// Eigen-decomposition of a symmetric matrix by cyclic Jacobi rotations:
-/// eigenvalues and the eigenvectors as columns (row-major `n × n`). Exact
-/// to rounding for the small (≤ 32) matrices met here.
-fn jacobi(mut a: Vec<f64>, n: usize) -> (Vec<f64>, Vec<f64>) {
-    let mut v = vec![0.0; n * n];
-    for i in 0..n {
-        v[i * n + i] = 1.0;
+/// Eigen-decomposition of the symmetric `n × n` matrix `a` (row-major, its
+/// lower triangle read) by faer: the eigenvalues and the eigenvectors as
+/// columns (row-major `n × n`). A matrix faer cannot decompose (non-finite
+/// entries) gives its diagonal and the identity, so whitening falls back
+/// to scaling each feature.
+fn eigen(a: &[f64], n: usize) -> (Vec<f64>, Vec<f64>) {
+    let fallback = || {
+        (
+            (0..n).map(|i| a[i * n + i]).collect(),
+            (0..n * n).map(|k| if k / n == k % n { 1.0 } else { 0.0 }).collect(),
+        )
+    };
+    if a.iter().any(|v| !v.is_finite()) {
+        return fallback();
     }
-    for _sweep in 0..100 {
-        let off: f64 = (0..n)
-            .flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j)))
-            .map(|(i, j)| a[i * n + j].powi(2))
-            .sum();
-        if off < 1e-22 {
-            break;
-        }
-        for p in 0..n {
-            for q in p + 1..n {
-                let apq = a[p * n + q];
-                if apq.abs() < 1e-300 {
-                    continue;
-                }
-                let theta = (a[q * n + q] - a[p * n + p]) / (2.0 * apq);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                for k in 0..n {
-                    let (akp, akq) = (a[k * n + p], a[k * n + q]);
-                    a[k * n + p] = c * akp - s * akq;
-                    a[k * n + q] = s * akp + c * akq;
-                }
-                for k in 0..n {
-                    let (apk, aqk) = (a[p * n + k], a[q * n + k]);
-                    a[p * n + k] = c * apk - s * aqk;
-                    a[q * n + k] = s * apk + c * aqk;
-                }
-                for k in 0..n {
-                    let (vkp, vkq) = (v[k * n + p], v[k * n + q]);
-                    v[k * n + p] = c * vkp - s * vkq;
-                    v[k * n + q] = s * vkp + c * vkq;
-                }
+    let m = faer::Mat::<f64>::from_fn(n, n, |i, j| a[i * n + j]);
+    match m.self_adjoint_eigen(faer::Side::Lower) {
+        Ok(e) => {
+            let (s, u) = (e.S().column_vector(), e.U());
+            let vals: Vec<f64> = (0..n).map(|i| s[i]).collect();
+            let vecs: Vec<f64> = (0..n * n).map(|k| u[(k / n, k % n)]).collect();
+            if vals.iter().chain(&vecs).all(|v| v.is_finite()) {
+                (vals, vecs)
+            } else {
+                fallback()
             }
         }
+        Err(_) => fallback(),
     }
-    ((0..n).map(|i| a[i * n + i]).collect(), v)
 }
 
 impl Textons {
@@ -113,7 +96,7 @@ impl Textons {
                 cov[j * d + i] = c;
             }
         }
-        let (vals, vecs) = jacobi(cov, d);
+        let (vals, vecs) = eigen(&cov, d);
         // Rows of diag(1/√s)·Vᵀ; a tiny floor keeps flat directions finite.
         let scale = vals.iter().copied().fold(0.0, f64::max).max(1e-12);
         let mut whiten = vec![0f32; d * d];
@@ -235,9 +218,18 @@ mod tests {
     use super::*;
 
     #[test]
-    fn jacobi_diagonalises() {
+    fn eigen_diagonalises() {
         let a = vec![4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 1.0];
-        let (vals, v) = jacobi(a.clone(), 3);
+        let (vals, v) = eigen(&a, 3);
+        // Orthonormal eigenvectors.
+        for (i, j) in [(0, 0), (0, 1), (1, 2), (2, 2)] {
+            let dot: f64 = (0..3).map(|k| v[k * 3 + i] * v[k * 3 + j]).sum();
+            assert!((dot - f64::from(u8::from(i == j))).abs() < 1e-12);
+        }
+        // The trace is kept, and a non-finite matrix falls back.
+        assert!((vals.iter().sum::<f64>() - 8.0).abs() < 1e-12);
+        let (d, id) = eigen(&[f64::NAN, 0.0, 0.0, 1.0], 2);
+        assert_eq!((d[1], id), (1.0, vec![1.0, 0.0, 0.0, 1.0]));
         for c in 0..3 {
             // A v = λ v.
             for r in 0..3 {
