@@ -43,7 +43,14 @@ pub struct ShapeModel {
     /// How far (pixels) towards the model's projected centre a primitive's
     /// pixel is moved before its segment label is read.
     inset: f64,
+    /// This model's identity in a [`BoundCache`] (models built apart get
+    /// different ones; a clone, or the model with another inset, keeps
+    /// it: the cached parts do not depend on the inset).
+    id: u64,
 }
+
+/// The next [`ShapeModel`]'s identity.
+static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
 /// The 9 bin directions `(cos 20k°, sin 20k°)`.
 const DIRS: [(f64, f64); BINS] = [
@@ -143,6 +150,7 @@ impl ShapeModel {
             dirs,
             normals,
             inset: 0.0,
+            id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         }
     }
 
@@ -328,7 +336,7 @@ impl ShapeModel {
     /// `bound_det`, to the bit.
     pub fn bound_det_cached(&self, map: &MatchMap, cell: &PoseCell, cache: &BoundCache) -> f64 {
         let everything = map.max_in(0, 0, map.width() as i64, map.height() as i64, 0x1ff) as f64;
-        let parts = cache.get_or_insert(cell, || self.facing_parts(cell));
+        let parts = cache.get_or_insert(self.id, cell, || self.facing_parts(cell));
         self.sum_parts(map, CellShift::new(&self.camera, cell).as_ref(), &parts, everything)
     }
 
@@ -382,14 +390,15 @@ impl ShapeModel {
 /// be behind the camera.
 type Part = Option<(Interval, Interval, u16)>;
 
-/// The `u`, `v`-independent parts of [`ShapeModel::bound_det`] for the
-/// cells of one search (see [`ShapeModel::bound_det_cached`]): safe to
-/// share between threads, and between objectives of the same model and
-/// camera (the parts do not depend on the matching map). Holds at most
+/// The `u`, `v`-independent parts of [`ShapeModel::bound_det`] (see
+/// [`ShapeModel::bound_det_cached`]), by model and box: safe to share
+/// between threads, between the searches of one image (the parts do not
+/// depend on the matching map or the segmentation) and between models
+/// (each model's parts are kept under its own identity). Holds at most
 /// `capacity` boxes; beyond that, parts are computed and not kept.
 #[derive(Debug)]
 pub struct BoundCache {
-    parts: std::sync::Mutex<std::collections::HashMap<[u64; 8], std::sync::Arc<Vec<Part>>>>,
+    parts: std::sync::Mutex<std::collections::HashMap<[u64; 9], std::sync::Arc<Vec<Part>>>>,
     capacity: usize,
 }
 
@@ -418,10 +427,12 @@ impl BoundCache {
 
     fn get_or_insert(
         &self,
+        model: u64,
         cell: &PoseCell,
         make: impl FnOnce() -> Vec<Part>,
     ) -> std::sync::Arc<Vec<Part>> {
-        let mut key = [0u64; 8];
+        let mut key = [0u64; 9];
+        key[8] = model;
         for (k, d) in [Dim::Azimuth, Dim::Elevation, Dim::Tilt, Dim::Depth].into_iter().enumerate()
         {
             let iv = cell.get(d);

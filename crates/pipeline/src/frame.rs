@@ -99,6 +99,11 @@ pub struct Frame {
     /// ([`Frame::normalised_as`]), so a crop's energies weigh the terms as
     /// the whole photo's do.
     pub norm_pixels: usize,
+    /// The shape bound's cell parts of every search on this frame (by
+    /// model and box; they depend on neither the matching map nor the
+    /// segmentation), so the alternation's searches and the experiments'
+    /// runs on one image share them. Clones of the frame share it too.
+    pub parts: std::sync::Arc<hog3d::BoundCache>,
 }
 
 /// A colour model fitted on a frame's image inside a car box, and what the
@@ -193,6 +198,7 @@ impl Frame {
             colour: None,
             timings: FrameTimings { superpixels, unaries: unaries_s, hog: hog_s },
             norm_pixels,
+            parts: Default::default(),
         })
     }
 

@@ -113,9 +113,9 @@ pub struct PoseObjective<'a> {
     kind: BoundKind,
     leaves_only: bool,
     leaf_value: LeafValue,
-    /// The shape bound's work that does not depend on a cell's `u`, `v`,
-    /// shared by the cells of this objective's searches.
-    parts: hog3d::BoundCache,
+    /// The shape bound's work that does not depend on a cell's `u`, `v`:
+    /// the frame's, shared by every search on it.
+    parts: &'a hog3d::BoundCache,
 }
 
 impl<'a> PoseObjective<'a> {
@@ -151,7 +151,7 @@ impl<'a> PoseObjective<'a> {
             kind,
             leaves_only: params.score_leaves_only,
             leaf_value: params.leaf_value,
-            parts: hog3d::BoundCache::default(),
+            parts: &frame.parts,
         })
     }
 
@@ -224,12 +224,12 @@ impl<'a> PoseObjective<'a> {
         let scale = self.scale();
         Ok(match &self.seg {
             None => {
-                let b = self.model.shape.bound_det_cached(&self.frame.map, cell, &self.parts);
+                let b = self.model.shape.bound_det_cached(&self.frame.map, cell, self.parts);
                 self.w.dot(&Features::pose_score(&scale, b, 0.0, 0.0))
             }
             Some(s) => {
                 let shape = if self.w.shape > 0.0 {
-                    self.model.shape.bound_det_cached(&s.masked, cell, &self.parts)
+                    self.model.shape.bound_det_cached(&s.masked, cell, self.parts)
                 } else {
                     0.0
                 };

@@ -56,6 +56,7 @@ fn tiny_frame(r: &mut Rng) -> Frame {
         colour: None,
         timings: FrameTimings::default(),
         norm_pixels: 48 * 36,
+        parts: Default::default(),
     }
 }
 
