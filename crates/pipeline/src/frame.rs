@@ -99,10 +99,11 @@ pub struct Frame {
     /// ([`Frame::normalised_as`]), so a crop's energies weigh the terms as
     /// the whole photo's do.
     pub norm_pixels: usize,
-    /// The shape bound's cell parts of every search on this frame (by
-    /// model and box; they depend on neither the matching map nor the
-    /// segmentation), so the alternation's searches and the experiments'
-    /// runs on one image share them. Clones of the frame share it too.
+    /// The shape bound's cell parts of the searches on this frame that ask
+    /// for it ([`crate::PoseObjective::sharing`]: the joint inference's),
+    /// by model and box (they depend on neither the matching map nor the
+    /// segmentation). At most 2 048 boxes, some tens of MB; clones of the
+    /// frame share it.
     pub parts: std::sync::Arc<hog3d::BoundCache>,
 }
 

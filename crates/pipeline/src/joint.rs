@@ -127,7 +127,7 @@ pub fn no_seg_start(
     params: &JointParams,
 ) -> Result<JointStart> {
     let t = Instant::now();
-    let obj = PoseObjective::new(frame, model, &Weights::NO_SEG, None, &params.pose)?;
+    let obj = PoseObjective::new(frame, model, &Weights::NO_SEG, None, &params.pose)?.sharing();
     let (pose, score, expanded) = search_pose(&obj, space, &params.pose, restrict)?;
     Ok(JointStart { pose, score, expanded, seconds: t.elapsed().as_secs_f64() })
 }
@@ -173,7 +173,7 @@ pub fn joint_from(
     let (x0, _) = segment_given_pose(frame, None, &up, None)?;
     seg_s += t.elapsed().as_secs_f64();
     let objective = |labels: Option<&SuperpixelLabels>| {
-        PoseObjective::new(frame, model, w, labels, &params.pose)
+        PoseObjective::new(frame, model, w, labels, &params.pose).map(PoseObjective::sharing)
     };
     let pose_for = |obj: &PoseObjective<'_>,
                     stop: Option<f64>,

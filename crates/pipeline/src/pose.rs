@@ -95,6 +95,21 @@ struct SegState {
     segment: Segment,
 }
 
+/// A [`PoseObjective`]'s parts cache: its own, or borrowed from its frame.
+enum Parts<'a> {
+    Own(hog3d::BoundCache),
+    Shared(&'a hog3d::BoundCache),
+}
+
+impl Parts<'_> {
+    fn get(&self) -> &hog3d::BoundCache {
+        match self {
+            Parts::Own(c) => c,
+            Parts::Shared(c) => c,
+        }
+    }
+}
+
 /// `S(T) = w_shape·f(X, T)/M + w_in·|X ∩ π(T)|/|I| + w_out·|Xᶜ ∩ πᶜ(T)|/|I|`,
 /// where `f` is `f_seg` for a given segmentation and `f_det` without one
 /// (the No-Seg model; then only `w_shape` counts). Minimising `E(X, ·)` is maximising
@@ -114,8 +129,8 @@ pub struct PoseObjective<'a> {
     leaves_only: bool,
     leaf_value: LeafValue,
     /// The shape bound's work that does not depend on a cell's `u`, `v`:
-    /// the frame's, shared by every search on it.
-    parts: &'a hog3d::BoundCache,
+    /// this objective's own, or the frame's ([`PoseObjective::sharing`]).
+    parts: Parts<'a>,
 }
 
 impl<'a> PoseObjective<'a> {
@@ -151,8 +166,19 @@ impl<'a> PoseObjective<'a> {
             kind,
             leaves_only: params.score_leaves_only,
             leaf_value: params.leaf_value,
-            parts: &frame.parts,
+            parts: Parts::Own(hog3d::BoundCache::default()),
         })
+    }
+
+    /// The objective with the frame's parts cache ([`Frame::parts`])
+    /// instead of its own, so that the searches of one image (the
+    /// alternation's, its No-Seg start's) share their cells' parts. The
+    /// values are the same to the bit; the frame keeps the parts as long as
+    /// it lives, so this is for frames that live for one image's inference,
+    /// not for the many frames a training holds.
+    pub fn sharing(mut self) -> PoseObjective<'a> {
+        self.parts = Parts::Shared(&self.frame.parts);
+        self
     }
 
     fn scale(&self) -> Scale {
@@ -224,12 +250,12 @@ impl<'a> PoseObjective<'a> {
         let scale = self.scale();
         Ok(match &self.seg {
             None => {
-                let b = self.model.shape.bound_det_cached(&self.frame.map, cell, self.parts);
+                let b = self.model.shape.bound_det_cached(&self.frame.map, cell, self.parts.get());
                 self.w.dot(&Features::pose_score(&scale, b, 0.0, 0.0))
             }
             Some(s) => {
                 let shape = if self.w.shape > 0.0 {
-                    self.model.shape.bound_det_cached(&s.masked, cell, self.parts)
+                    self.model.shape.bound_det_cached(&s.masked, cell, self.parts.get())
                 } else {
                     0.0
                 };
