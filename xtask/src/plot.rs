@@ -65,6 +65,21 @@ fn span(values: impl Iterator<Item = f64>) -> (f64, f64) {
     }
 }
 
+/// The series' legend, in the upper right corner.
+fn legend<'a, CT: plotters::coord::CoordTranslate>(
+    chart: &mut ChartContext<'a, SVGBackend<'a>, CT>,
+    title: &str,
+) -> Result<()> {
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .label_font((FONT, 13))
+        .border_style(BLACK.mix(0.4))
+        .background_style(WHITE.mix(0.85))
+        .draw()
+        .map_err(err(title))
+}
+
 /// Lines (`dots = false`) or dots over fixed axis ranges, with a legend.
 pub(crate) fn xy(
     axes: &Axes,
@@ -109,14 +124,7 @@ pub(crate) fn xy(
                 .legend(move |(px, py)| PathElement::new(vec![(px, py), (px + 18, py)], style));
         }
         if !series.is_empty() {
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .label_font((FONT, 13))
-                .border_style(BLACK.mix(0.4))
-                .background_style(WHITE.mix(0.85))
-                .draw()
-                .map_err(&e)?;
+            legend(&mut chart, axes.title)?;
         }
         root.present().map_err(&e)?;
     }
@@ -164,14 +172,7 @@ pub(crate) fn xy_log(axes: &Axes, series: &[Series]) -> Result<String> {
                 .legend(move |(px, py)| Circle::new((px + 9, py), 4, c.filled()));
         }
         if !series.is_empty() {
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .label_font((FONT, 13))
-                .border_style(BLACK.mix(0.4))
-                .background_style(WHITE.mix(0.85))
-                .draw()
-                .map_err(&e)?;
+            legend(&mut chart, axes.title)?;
         }
         root.present().map_err(&e)?;
     }

@@ -28,6 +28,16 @@ fn curved_points() -> Vec<DVec3> {
     pts
 }
 
+/// Uniform numbers in `[0, 1)` from a seed (xorshift64).
+fn uniform(mut st: u64) -> impl FnMut() -> f64 {
+    move || {
+        st ^= st << 13;
+        st ^= st >> 7;
+        st ^= st << 17;
+        (st >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
 fn benches(c: &mut Criterion) {
     let cam = Camera::new(500, 375).expect("camera");
     let pts = volume_bounds::synthetic::box_car_points(0.05).expect("points");
@@ -41,13 +51,7 @@ fn benches(c: &mut Criterion) {
         b.iter(|| alpha_shape(&projected, 500, 375, &AlphaParams::default()))
     });
     // 1000 uniform random points, the size the issue states.
-    let mut st = 0x2545_f491_4f6c_dd1du64;
-    let mut rnd = move || {
-        st ^= st << 13;
-        st ^= st >> 7;
-        st ^= st << 17;
-        (st >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rnd = uniform(0x2545_f491_4f6c_dd1d);
     let random: Vec<DVec2> =
         (0..1000).map(|_| DVec2::new(100.0 + 300.0 * rnd(), 80.0 + 200.0 * rnd())).collect();
     g.bench_function("alpha-shape/1000random-500x375", |b| {
@@ -104,13 +108,7 @@ fn triangulations(c: &mut Criterion) {
     let pose = Pose { azimuth: 0.5, elevation: 1.2, tilt: 0.0, depth: 8.0, u: 0.02, v: 0.01 };
     let curved: Vec<DVec2> =
         curved_points().iter().filter_map(|&p| cam.project(p, &pose)).collect();
-    let mut st = 0x9e37_79b9_7f4a_7c15u64;
-    let mut rnd = move || {
-        st ^= st << 13;
-        st ^= st >> 7;
-        st ^= st << 17;
-        (st >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rnd = uniform(0x9e37_79b9_7f4a_7c15);
     let mut random = |n: usize| -> Vec<DVec2> {
         (0..n).map(|_| DVec2::new(1000.0 * rnd(), 1000.0 * rnd())).collect()
     };
