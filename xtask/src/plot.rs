@@ -52,7 +52,7 @@ fn rgb(c: [u8; 3]) -> RGBColor {
 }
 
 /// Finite bounds of the values, widened when empty or flat.
-fn span(values: impl Iterator<Item = f64>) -> (f64, f64) {
+pub(crate) fn span(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = values
         .filter(|v| v.is_finite())
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
@@ -181,7 +181,7 @@ pub(crate) fn xy_log(axes: &Axes, series: &[Series]) -> Result<String> {
 
 /// The bin counts of `values` in `[0, max)` with bins of `width` (a value
 /// at or above `max` goes to the last bin; non-finite values are left out).
-pub(crate) fn bins(values: &[f64], width: f64, max: f64) -> Vec<u32> {
+fn bins(values: &[f64], width: f64, max: f64) -> Vec<u32> {
     let n = ((max / width).ceil() as usize).max(1);
     let mut counts = vec![0u32; n];
     for &v in values.iter().filter(|v| v.is_finite() && **v >= 0.0) {
@@ -191,11 +191,11 @@ pub(crate) fn bins(values: &[f64], width: f64, max: f64) -> Vec<u32> {
 }
 
 /// Histograms side by side (small multiples sharing one y range), one
-/// panel per series; each series' points are `(value, _)`.
+/// panel per series, of the series' y values.
 pub(crate) fn histograms(axes: &Axes, series: &[Series], width: f64, max: f64) -> Result<String> {
     let counts: Vec<Vec<u32>> = series
         .iter()
-        .map(|s| bins(&s.points.iter().map(|p| p.0).collect::<Vec<_>>(), width, max))
+        .map(|s| bins(&s.points.iter().map(|p| p.1).collect::<Vec<_>>(), width, max))
         .collect();
     let top = counts.iter().flatten().copied().max().unwrap_or(0).max(1);
     let cols = series.len().clamp(1, 3) as u32;
@@ -256,7 +256,8 @@ fn histogram_panel(
     Ok(())
 }
 
-/// Confusion matrices (true class down, answered class across) side by
+/// Confusion matrices of azimuth classes 45° apart (class `k` centred on
+/// `45°·k`, Table 3's; true class down, answered class across) side by
 /// side, each cell shaded by its share of the row and labelled with its
 /// count.
 pub(crate) fn confusions(title: &str, panels: &[(String, Vec<Vec<u32>>)]) -> Result<String> {
@@ -384,9 +385,11 @@ mod tests {
             v[17] = 3;
             v
         });
-        let s = [series("volume", vec![(5.0, 0.0), (15.0, 0.0), (16.0, 0.0)])];
+        // The y values are binned (a NaN error is left out; the x are
+        // image indices).
+        let s = [series("volume", vec![(0.0, 5.0), (1.0, 15.0), (2.0, f64::NAN), (3.0, 16.0)])];
         let svg = histograms(&axes(), &s, 10.0, 180.0).unwrap();
-        assert!(svg.contains("volume (3 images)"));
+        assert!(svg.contains("volume (3 images)"), "{:?}", texts(&svg));
         assert!(svg.contains("the x axis"));
     }
 

@@ -656,20 +656,17 @@ fn plots(out: &Path, t: &Tables, images: &[ImageRecord], views: &[ViewRecord]) -
             points: images
                 .iter()
                 .filter_map(|r| {
+                    // Images without car pixels in prediction or truth are
+                    // left out (their I/U, 100 by convention, says nothing).
                     let c = r.seg.get(run.key())?;
-                    (c.union[1] > 0).then(|| {
-                        (r.index as f64, 100.0 * c.intersection[1] as f64 / c.union[1] as f64)
-                    })
+                    (c.union[1] > 0).then(|| (r.index as f64, c.iou().car))
                 })
                 .collect(),
         })
         .filter(|s| !s.points.is_empty())
         .collect();
     if !iou.is_empty() {
-        let (lo, hi) = iou
-            .iter()
-            .flat_map(|s| &s.points)
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| (a.min(q.0), b.max(q.0)));
+        let (lo, hi) = crate::plot::span(iou.iter().flat_map(|s| &s.points).map(|q| q.0));
         let axes = Axes {
             title: "Car I/U per image, given the true pose",
             x: "validation image",
@@ -719,10 +716,7 @@ fn plots(out: &Path, t: &Tables, images: &[ImageRecord], views: &[ViewRecord]) -
                 .filter(|s| !s.points.is_empty())
                 .collect()
         };
-        let errors: Vec<Series> = per_run(&|r| r.azimuth_error_deg)
-            .into_iter()
-            .map(|s| Series { points: s.points.iter().map(|q| (q.1, q.0)).collect(), ..s })
-            .collect();
+        let errors = per_run(&|r| r.azimuth_error_deg);
         let axes =
             Axes {
                 title: "Azimuth error per run (15° bins)", x: "azimuth error (°)", y: "images"

@@ -64,9 +64,9 @@ struct Args {
     /// Search each 45° azimuth sector.
     #[arg(long)]
     sectors: bool,
-    /// The mean car of this body type.
-    #[arg(long, default_value = "sedan", value_parser = ["sedan", "hatchback", "wagon", "suv"])]
-    body: String,
+    /// The mean car of this body type (`synth::BodyType::ALL`'s names).
+    #[arg(long, default_value = "sedan", value_parser = body_type)]
+    body: synth::BodyType,
     /// Image width (default: the scenes').
     #[arg(long)]
     width: Option<u32>,
@@ -87,13 +87,18 @@ struct Args {
     w5: f64,
 }
 
+/// A body type by its name.
+fn body_type(name: &str) -> Result<synth::BodyType, String> {
+    synth::BodyType::ALL.into_iter().find(|b| b.name() == name).ok_or_else(|| {
+        let names: Vec<&str> = synth::BodyType::ALL.iter().map(|b| b.name()).collect();
+        format!("unknown body type (one of {})", names.join(", "))
+    })
+}
+
 fn run() -> Result<(), Box<dyn std::error::Error>> {
     let args: Args = clap::Parser::parse();
     let (n, seed) = (args.scenes, args.seed);
-    let body = *synth::BodyType::ALL
-        .iter()
-        .find(|b| b.name() == args.body)
-        .ok_or_else(|| format!("unknown body type {:?}", args.body))?;
+    let body = args.body;
     let car = CarParams::mean(body).build()?;
     let wf = Wireframe::from_mesh(&car.mesh, &ExtractParams::default())?;
     let d = SceneParams::default();

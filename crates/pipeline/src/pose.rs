@@ -95,21 +95,6 @@ struct SegState {
     segment: Segment,
 }
 
-/// A [`PoseObjective`]'s parts cache: its own, or borrowed from its frame.
-enum Parts<'a> {
-    Own(hog3d::BoundCache),
-    Shared(&'a hog3d::BoundCache),
-}
-
-impl Parts<'_> {
-    fn get(&self) -> &hog3d::BoundCache {
-        match self {
-            Parts::Own(c) => c,
-            Parts::Shared(c) => c,
-        }
-    }
-}
-
 /// `S(T) = w_shape·f(X, T)/M + w_in·|X ∩ π(T)|/|I| + w_out·|Xᶜ ∩ πᶜ(T)|/|I|`,
 /// where `f` is `f_seg` for a given segmentation and `f_det` without one
 /// (the No-Seg model; then only `w_shape` counts). Minimising `E(X, ·)` is maximising
@@ -130,7 +115,7 @@ pub struct PoseObjective<'a> {
     leaf_value: LeafValue,
     /// The shape bound's work that does not depend on a cell's `u`, `v`:
     /// this objective's own, or the frame's ([`PoseObjective::sharing`]).
-    parts: Parts<'a>,
+    parts: std::sync::Arc<hog3d::BoundCache>,
 }
 
 impl<'a> PoseObjective<'a> {
@@ -166,7 +151,7 @@ impl<'a> PoseObjective<'a> {
             kind,
             leaves_only: params.score_leaves_only,
             leaf_value: params.leaf_value,
-            parts: Parts::Own(hog3d::BoundCache::default()),
+            parts: Default::default(),
         })
     }
 
@@ -177,7 +162,7 @@ impl<'a> PoseObjective<'a> {
     /// it lives, so this is for frames that live for one image's inference,
     /// not for the many frames a training holds.
     pub fn sharing(mut self) -> PoseObjective<'a> {
-        self.parts = Parts::Shared(&self.frame.parts);
+        self.parts = self.frame.parts.clone();
         self
     }
 
@@ -250,12 +235,12 @@ impl<'a> PoseObjective<'a> {
         let scale = self.scale();
         Ok(match &self.seg {
             None => {
-                let b = self.model.shape.bound_det_cached(&self.frame.map, cell, self.parts.get());
+                let b = self.model.shape.bound_det_cached(&self.frame.map, cell, &self.parts);
                 self.w.dot(&Features::pose_score(&scale, b, 0.0, 0.0))
             }
             Some(s) => {
                 let shape = if self.w.shape > 0.0 {
-                    self.model.shape.bound_det_cached(&s.masked, cell, self.parts.get())
+                    self.model.shape.bound_det_cached(&s.masked, cell, &self.parts)
                 } else {
                     0.0
                 };

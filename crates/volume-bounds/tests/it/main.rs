@@ -305,30 +305,42 @@ fn exact_terms_add_up() {
     assert_eq!(t.outside, outside);
 }
 
+/// A triangle by its corners' bits, sorted (triangulations number their
+/// vertices and order their corners differently).
+fn corner_key(t: [DVec2; 3]) -> [(u64, u64); 3] {
+    let mut k = t.map(|p| (p.x.to_bits(), p.y.to_bits()));
+    k.sort_unstable();
+    k
+}
+
+/// Our triangulation's triangles by their corners, sorted.
+fn our_triangles(pts: &[DVec2]) -> Vec<[(u64, u64); 3]> {
+    let ours = volume_bounds::triangulate(pts).unwrap();
+    let mut a: Vec<_> = ours
+        .triangles
+        .chunks_exact(3)
+        .map(|t| corner_key([0, 1, 2].map(|k| pts[t[k] as usize])))
+        .collect();
+    a.sort_unstable();
+    a
+}
+
 /// The sweep-hull triangulation equals the `delaunator` crate's (the same
 /// algorithm, an independent implementation) on points in general position
 /// and on projected wireframes, where near-collinear runs make the
 /// orientation tests hard.
 #[test]
 fn triangulation_equals_delaunator() {
-    let key = |t: [DVec2; 3]| {
-        let mut k = t.map(|p| (p.x.to_bits(), p.y.to_bits()));
-        k.sort_unstable();
-        k
-    };
     let triangles = |pts: &[DVec2]| {
-        let ours = volume_bounds::triangulate(pts).unwrap();
-        let mut a: Vec<_> = ours
-            .triangles
-            .chunks_exact(3)
-            .map(|t| key([0, 1, 2].map(|k| pts[t[k] as usize])))
-            .collect();
+        let a = our_triangles(pts);
         let theirs = delaunator::triangulate(
             &pts.iter().map(|p| delaunator::Point { x: p.x, y: p.y }).collect::<Vec<_>>(),
         );
-        let mut b: Vec<_> =
-            theirs.triangles.chunks_exact(3).map(|t| key([0, 1, 2].map(|k| pts[t[k]]))).collect();
-        a.sort_unstable();
+        let mut b: Vec<_> = theirs
+            .triangles
+            .chunks_exact(3)
+            .map(|t| corner_key([0, 1, 2].map(|k| pts[t[k]])))
+            .collect();
         b.sort_unstable();
         (a, b)
     };
@@ -378,19 +390,11 @@ fn triangulation_equals_spade() {
         )
         .unwrap();
         // spade renumbers vertices: compare triangles by their corners.
-        let key = |t: [DVec2; 3]| {
-            let mut k = t.map(|p| (p.x.to_bits(), p.y.to_bits()));
-            k.sort_unstable();
-            k
-        };
-        let mut a: Vec<_> = ours
-            .triangles
-            .chunks_exact(3)
-            .map(|t| key([0, 1, 2].map(|k| pts[t[k] as usize])))
+        let a = our_triangles(&pts);
+        let mut b: Vec<_> = sp
+            .inner_faces()
+            .map(|f| corner_key(f.positions().map(|p| DVec2::new(p.x, p.y))))
             .collect();
-        let mut b: Vec<_> =
-            sp.inner_faces().map(|f| key(f.positions().map(|p| DVec2::new(p.x, p.y)))).collect();
-        a.sort_unstable();
         b.sort_unstable();
         assert_eq!(a, b, "round {round}, n = {n}");
         // Twins are consistent.
