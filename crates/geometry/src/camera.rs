@@ -501,6 +501,39 @@ impl IntervalProjector {
         }
     }
 
+    /// [`IntervalProjector::project`] before the cell's translation: the
+    /// normalised coordinates `(xn, yn)` of every point over the cell
+    /// ([`CellShift::rect`] of them is the rectangle `project` gives, to the
+    /// bit), `None` where the point may be on or behind the camera plane.
+    /// They depend on the cell's azimuth, elevation, tilt and depth only,
+    /// so one call serves every cell that differs in `u`, `v` alone.
+    ///
+    /// # Example
+    /// ```
+    /// use geometry::{Camera, CellShift, IntervalProjector, PoseSpace};
+    /// use glam::DVec3;
+    ///
+    /// let camera = Camera::new(640, 480)?;
+    /// let points = [DVec3::new(1.0, 0.5, 0.2), DVec3::new(-2.0, 0.7, 1.3)];
+    /// let projector = IntervalProjector::new(camera, &points);
+    /// let cell = PoseSpace::default().root().split(geometry::Dim::Depth).1;
+    /// let (mut rects, mut normalised) = (Vec::new(), Vec::new());
+    /// projector.project(&cell, &mut rects);
+    /// projector.project_normalised(&cell, &mut normalised);
+    /// let shift = CellShift::new(&camera, &cell).expect("a finite shift");
+    /// for (r, n) in rects.iter().zip(&normalised) {
+    ///     assert_eq!(*r, n.map(|(xn, yn)| shift.rect(xn, yn)));
+    /// }
+    /// # Ok::<(), geometry::Error>(())
+    /// ```
+    pub fn project_normalised(&self, cell: &PoseCell, out: &mut Vec<Option<(Interval, Interval)>>) {
+        out.clear();
+        let c = CellConstants::new(cell);
+        for &(p, r, phi) in &self.points {
+            out.push(c.camera_intervals(p, r, phi).map(|ci| c.normalised(&ci)));
+        }
+    }
+
     /// As [`IntervalProjector::project`], plus the box of the image tangent
     /// of the edge direction `dirs[i]` at point `i` (scaled as
     /// [`Camera::direction_interval`]: every pose's tangent is a positive

@@ -171,7 +171,7 @@ impl PixelEnergy {
     ///
     /// # Errors
     /// The model's errors.
-    fn set_colour(
+    pub fn set_colour(
         &mut self,
         image: &image::RgbImage,
         model: &ColourModel,
@@ -222,8 +222,31 @@ impl PixelEnergy {
     /// # Errors
     /// The graph cut's errors (a non-finite term).
     pub fn cut(&self, mask: &[bool], free: &[bool]) -> Result<Vec<bool>> {
+        let (e, vars, mut fixed) = self.band_energy(mask, free)?;
+        let mut g = maxflow::Graph::<f64>::new();
+        let min = e.minimize(&mut g)?;
+        for (v, &p) in vars.iter().enumerate() {
+            fixed[p] = min.labeling.get(v);
+        }
+        Ok(fixed)
+    }
+
+    /// The energy of the free pixels inside the box given the others at
+    /// `mask`'s labels: the energy, each variable's pixel and the labels of
+    /// every pixel (the fixed ones set, the free ones to be cut).
+    fn band_energy(
+        &self,
+        mask: &[bool],
+        free: &[bool],
+    ) -> Result<(BinaryEnergy, Vec<usize>, Vec<bool>)> {
         let n = mask.len();
-        let mut fixed: Vec<bool> = mask.iter().zip(&self.inside).map(|(&m, &i)| m && i).collect();
+        if n != self.base.len() || free.len() != n {
+            return Err(invalid(
+                "boundary mask",
+                format!("{} and {} pixels for a {} pixel frame", n, free.len(), self.base.len()),
+            ));
+        }
+        let fixed: Vec<bool> = mask.iter().zip(&self.inside).map(|(&m, &i)| m && i).collect();
         let mut index = vec![u32::MAX; n];
         let mut vars = Vec::new();
         for p in 0..n {
@@ -254,12 +277,102 @@ impl PixelEnergy {
                 }
             }
         }
-        let mut g = maxflow::Graph::<f64>::new();
-        let min = e.minimize(&mut g)?;
-        for (v, &p) in vars.iter().enumerate() {
-            fixed[p] = min.labeling.get(v);
+        Ok((e, vars, fixed))
+    }
+}
+
+/// [`PixelEnergy::cut`] kept between the rounds of a refinement. A new
+/// colour model changes only the free pixels' unary costs, that is the
+/// graph's terminal weights: [`PixelCut::recut`] adds the change to them
+/// and continues the max-flow from the previous one's residual graph
+/// (Kohli and Torr's dynamic graph cuts, ICCV 2005) instead of building and
+/// solving the graph again. Each cut is an exact minimiser of the energy
+/// with the colour costs it was given, as [`PixelEnergy::cut`]'s (the two
+/// may differ where several labellings have the same energy).
+///
+/// # Example
+/// ```no_run
+/// # fn demo(pe: &mut pipeline::boundary::PixelEnergy, image: &image::RgbImage,
+/// #         model: &appearance::ColourModel, mask: &[bool], free: &[bool])
+/// #         -> pipeline::Result<()> {
+/// let mut cut = pipeline::boundary::PixelCut::new(pe, mask, free)?;
+/// pe.set_colour(image, model, 0.5, free)?; // a re-fitted colour model
+/// let refined = cut.recut(pe)?.to_vec();
+/// # Ok(()) }
+/// ```
+#[derive(Clone, Debug)]
+pub struct PixelCut {
+    /// The pixel of each variable.
+    vars: Vec<usize>,
+    /// The graph after the last max-flow.
+    graph: maxflow::Graph<f64>,
+    /// Each variable's colour share of its terminal weight, `c₁ − c₀`.
+    colour: Vec<f64>,
+    /// Every pixel's label after the last cut.
+    labels: Vec<bool>,
+}
+
+impl PixelCut {
+    /// The first cut, as [`PixelEnergy::cut`]`(mask, free)`.
+    ///
+    /// # Errors
+    /// As [`PixelEnergy::cut`].
+    pub fn new(pe: &PixelEnergy, mask: &[bool], free: &[bool]) -> Result<PixelCut> {
+        let (e, vars, labels) = pe.band_energy(mask, free)?;
+        let mut graph = maxflow::Graph::<f64>::with_capacity(vars.len(), 4 * vars.len());
+        e.build_graph(&mut graph);
+        let colour = vars.iter().map(|&p| pe.colour[p][1] - pe.colour[p][0]).collect();
+        let mut cut = PixelCut { vars, graph, colour, labels };
+        cut.solve()?;
+        Ok(cut)
+    }
+
+    /// Every pixel's label after the last cut (car = true).
+    pub fn labels(&self) -> &[bool] {
+        &self.labels
+    }
+
+    /// The cut again with `pe`'s current colour costs (`pe` is the energy
+    /// this cut was made from, its colour model since replaced by
+    /// [`PixelEnergy::set_colour`]).
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] if `pe` is not of this cut's
+    /// frame; [`crf_core::Error::SolverFailed`] for a non-finite flow.
+    pub fn recut(&mut self, pe: &PixelEnergy) -> Result<&[bool]> {
+        if pe.colour.len() != self.labels.len() {
+            return Err(invalid(
+                "pixel energy",
+                format!("{} pixels for a cut of {}", pe.colour.len(), self.labels.len()),
+            ));
         }
-        Ok(fixed)
+        for (v, &p) in self.vars.iter().enumerate() {
+            let c = pe.colour[p][1] - pe.colour[p][0];
+            if !c.is_finite() {
+                return Err(invalid("colour cost", format!("{c} at pixel {p}")));
+            }
+            let change = c - self.colour[v];
+            if change != 0.0 {
+                // Label 1 (car) is the sink side: its cost is the source
+                // arc's capacity.
+                let (s, t) = if change > 0.0 { (change, 0.0) } else { (0.0, -change) };
+                crf_core::StGraph::add_tweights(&mut self.graph, v, s, t);
+                self.colour[v] = c;
+            }
+        }
+        self.solve()?;
+        Ok(&self.labels)
+    }
+
+    fn solve(&mut self) -> Result<()> {
+        let flow = self.graph.maxflow();
+        if !flow.is_finite() {
+            return Err(crf_core::Error::SolverFailed { flow }.into());
+        }
+        for (v, &p) in self.vars.iter().enumerate() {
+            self.labels[p] = self.graph.what_segment(v) == maxflow::Segment::Sink;
+        }
+        Ok(())
     }
 }
 
@@ -413,12 +526,22 @@ pub fn refine_boundary(
         }
         BoundaryStart::Segmentation => boundary_band(&start, params.band),
     };
+    // Round 0 cuts from the start; each later round re-fits the colour
+    // model on the last cut and continues its max-flow.
+    let mut cut: Option<PixelCut> = None;
     for round in 0..params.rounds {
         if round > 0 && mask.iter().any(|&c| c) && mask.iter().any(|&c| !c) {
             let model = ColourModel::fit(&frame.image, &mask, None, colour)?;
             pe.set_colour(&frame.image, &model, w.colour, &free)?;
         }
-        mask = pe.cut(&mask, &free)?;
+        match cut.as_mut() {
+            Some(c) => mask.copy_from_slice(c.recut(&pe)?),
+            None => {
+                let c = PixelCut::new(&pe, &mask, &free)?;
+                mask.copy_from_slice(c.labels());
+                cut = Some(c);
+            }
+        }
     }
     PixelMask::new(width, height, mask)
 }

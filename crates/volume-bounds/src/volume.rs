@@ -3,9 +3,9 @@
 
 use std::collections::HashMap;
 use std::f64::consts::{FRAC_PI_2, PI};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
-use geometry::{Camera, Dim, Interval, IntervalProjector, Pose, PoseCell};
+use geometry::{Camera, CellShift, Dim, Interval, IntervalProjector, Pose, PoseCell};
 use glam::{DVec2, DVec3};
 
 use crate::alpha::{alpha_shape, AlphaParams, Hull};
@@ -94,7 +94,19 @@ pub struct VolumeModel {
     /// cells (bisection produces few distinct interval ends): the value
     /// (unclipped area, or clipped pixel count) by pose.
     cache: Mutex<HashMap<([u64; 6], Quantity), f64>>,
+    /// The hull vertices' normalised coordinates by the cell's azimuth,
+    /// elevation, tilt and depth ([`IntervalProjector::project_normalised`]):
+    /// a search splits `u` and `v` under each such box, and those cells need
+    /// only the shift. At most [`NORMALISED_BOXES`] boxes are kept.
+    normalised: Mutex<HashMap<[u64; 8], Arc<Normalised>>>,
 }
+
+/// Normalised coordinates of the hull vertices over one box.
+type Normalised = Vec<Option<(Interval, Interval)>>;
+
+/// Boxes of normalised coordinates a [`VolumeModel`] keeps (each about 33
+/// bytes per hull vertex).
+const NORMALISED_BOXES: usize = 4096;
 
 /// What the cache holds for a pose.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -157,6 +169,7 @@ impl VolumeModel {
             radius,
             chord,
             cache: Mutex::new(HashMap::new()),
+            normalised: Mutex::new(HashMap::new()),
         })
     }
 
@@ -252,11 +265,43 @@ impl VolumeModel {
         let delta = self.chord + 2.0 * hull3d::JITTER * self.radius;
         let m =
             self.camera.focal_max() * delta * (z_min + self.radius) / (z_min * z_min) * 2.0 + 1e-9;
-        let mut out = Vec::with_capacity(self.projector.len());
-        self.projector.project(cell, &mut out);
-        out.into_iter()
-            .map(|r| r.map(|r| [r.x.lo() - m, r.x.hi() + m, r.y.lo() - m, r.y.hi() + m]))
+        let shift = CellShift::new(&self.camera, cell)?;
+        let normalised = self.normalised(cell);
+        normalised
+            .iter()
+            .map(|n| {
+                n.map(|(xn, yn)| {
+                    let r = shift.rect(xn, yn);
+                    [r.x.lo() - m, r.x.hi() + m, r.y.lo() - m, r.y.hi() + m]
+                })
+            })
             .collect()
+    }
+
+    /// The hull vertices' normalised coordinates over the cell, from the
+    /// cache when its azimuth, elevation, tilt and depth were seen.
+    fn normalised(&self, cell: &PoseCell) -> Arc<Normalised> {
+        let mut key = [0u64; 8];
+        for (k, d) in [Dim::Azimuth, Dim::Elevation, Dim::Tilt, Dim::Depth].into_iter().enumerate()
+        {
+            let iv = cell.get(d);
+            key[2 * k] = iv.lo().to_bits();
+            key[2 * k + 1] = iv.hi().to_bits();
+        }
+        if let Some(n) = self.normalised.lock().ok().and_then(|m| m.get(&key).cloned()) {
+            return n;
+        }
+        // Computed outside the lock: two threads may both compute a box and
+        // get the same coordinates.
+        let mut out = Vec::with_capacity(self.projector.len());
+        self.projector.project_normalised(cell, &mut out);
+        let n = Arc::new(out);
+        if let Ok(mut m) = self.normalised.lock() {
+            if m.len() < NORMALISED_BOXES {
+                m.insert(key, n.clone());
+            }
+        }
+        n
     }
 
     /// The certified bounds:

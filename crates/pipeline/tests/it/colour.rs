@@ -3,7 +3,7 @@
 
 use appearance::ColourParams;
 use image::{Rgb, RgbImage};
-use pipeline::boundary::{boundary_band, PixelEnergy};
+use pipeline::boundary::{boundary_band, PixelCut, PixelEnergy};
 use pipeline::metrics::boundary_recall_counts;
 use pipeline::{
     refine_boundary, segment_given_pose, BoundaryParams, BoundaryStart, PixelMask, Weights,
@@ -98,6 +98,73 @@ fn the_pixel_cut_is_the_brute_force_minimum() {
         let e = pe.energy(&got);
         assert!((e - best).abs() < 1e-9 * (1.0 + best.abs()), "round {round}: cut {e} vs {best}");
     }
+}
+
+/// A cut continued after a new colour model (only the terminal weights
+/// change) is as low as a cut built afresh with that model, round after
+/// round, from the box and from a band.
+#[test]
+fn a_continued_cut_equals_a_fresh_cut_after_each_refit() {
+    let mut r = Rng(57);
+    let mut moved = 0;
+    for case in 0..6 {
+        // Speckled colours (the block mostly red, the rest mostly blue), so
+        // that the colour model decides many pixels and a new one moves
+        // the cut.
+        let mut f = coloured_frame(&mut r);
+        f.image = RgbImage::from_fn(48, 36, |x, y| {
+            let block = (12..36).contains(&x) && (12..24).contains(&y);
+            let n = (r.f64() * 60.0) as u8;
+            if (r.f64() < 0.7) == block {
+                Rgb([160 + n, 40 + n, 30])
+            } else {
+                Rgb([40, 100 + n, 130 + n])
+            }
+        });
+        f.fit_colour(BOX, None, &ColourParams::default()).unwrap();
+        let w = Weights { colour: 0.3 + r.f64(), ..Weights::paper([r.f64(), 0.0, 0.0, 0.0, 0.0]) };
+        let p = BoundaryParams { contrast: 0.5 + 3.0 * r.f64(), ..BoundaryParams::default() };
+        let mut pe = PixelEnergy::new(&f, None, &w, &p).unwrap();
+        let inside: Vec<bool> = (0..48 * 36)
+            .map(|i| pipeline::in_box(&BOX, (i % 48) as u32, (i / 48) as u32))
+            .collect();
+        let start: Vec<bool> = inside.iter().map(|&i| i && r.f64() < 0.6).collect();
+        let free = if case % 2 == 0 {
+            inside.clone()
+        } else {
+            boundary_band(&PixelMask::new(48, 36, start.clone()).unwrap(), 3)
+        };
+        let mut cut = PixelCut::new(&pe, &start, &free).unwrap();
+        let fresh = pe.cut(&start, &free).unwrap();
+        assert!((pe.energy(cut.labels()) - pe.energy(&fresh)).abs() < 1e-9);
+        let mut mask = cut.labels().to_vec();
+        for round in 0..4 {
+            // A colour model from a mask that is not the last cut's, so
+            // that the costs move both ways.
+            let from: Vec<bool> = if round % 2 == 0 && mask.iter().filter(|&&c| c).count() > 20 {
+                mask.clone()
+            } else {
+                inside.iter().map(|&i| i && r.f64() < 0.5).collect()
+            };
+            let model =
+                appearance::ColourModel::fit(&f.image, &from, None, &ColourParams::default())
+                    .unwrap();
+            pe.set_colour(&f.image, &model, w.colour, &free).unwrap();
+            let fresh = pe.cut(&mask, &free).unwrap();
+            let next = cut.recut(&pe).unwrap().to_vec();
+            moved += usize::from(next != mask);
+            mask = next;
+            let (a, b) = (pe.energy(&mask), pe.energy(&fresh));
+            assert!(
+                (a - b).abs() < 1e-9 * (1.0 + b.abs()),
+                "case {case} round {round}: {a} vs {b}"
+            );
+            for (i, (&m, &s)) in mask.iter().zip(&start).enumerate() {
+                assert!(free[i] || m == s, "fixed pixel {i} changed");
+            }
+        }
+    }
+    assert!(moved >= 5, "the new colour models moved only {moved} of 24 cuts");
 }
 
 #[test]

@@ -200,6 +200,39 @@ fn certified_bounds_hold_and_the_papers_recipe_is_measured() {
     }
 }
 
+/// The projections kept by azimuth, elevation, tilt and depth give the
+/// bounds of cells that differ in `u`, `v` only, to the bit, as a model that
+/// has seen none of them; and the shift does move those bounds.
+#[test]
+fn cached_projections_give_the_same_bounds_as_a_cold_model() {
+    let cam = Camera::new(160, 120).unwrap();
+    let warm = VolumeModel::new(curved_points(), cam, AlphaParams::default()).unwrap();
+    let mut rng = Rng(91);
+    let seg = Segment::new(
+        Mask::from_fn(160, 120, |x, y| (x as f64 - 80.0).hypot(y as f64 - 60.0) < 35.0).unwrap(),
+    );
+    let mut moved = 0;
+    for _ in 0..40 {
+        let cell = random_cell(&mut rng);
+        let base = warm.bound(&seg, &cell, BoundKind::Certified).unwrap();
+        for k in 0..3 {
+            let (u, v) = (cell.get(Dim::U), cell.get(Dim::V));
+            let du = (k as f64 - 1.0) * 0.4 * u.width() + 0.02 * (rng.f64() - 0.5);
+            let shifted = cell
+                .with(Dim::U, Interval::new(u.lo() + du, u.hi() + du).unwrap())
+                .with(Dim::V, Interval::new(v.lo() - du, v.hi() - du).unwrap());
+            let got = warm.bound(&seg, &shifted, BoundKind::Certified).unwrap();
+            let cold = VolumeModel::new(curved_points(), cam, AlphaParams::default()).unwrap();
+            let want = cold.bound(&seg, &shifted, BoundKind::Certified).unwrap();
+            assert_eq!(got.inside.to_bits(), want.inside.to_bits());
+            assert_eq!(got.outside.to_bits(), want.outside.to_bits());
+            moved += usize::from(got.inside != base.inside);
+        }
+    }
+    // (Most cells hold the whole disc whatever the shift.)
+    assert!(moved >= 15, "the shift moved only {moved} of 120 bounds");
+}
+
 #[allow(clippy::print_stdout)]
 fn check_bounds(name: &str, model: VolumeModel) {
     let mut rng = Rng(4);
