@@ -239,21 +239,11 @@ impl PixelEnergy {
         mask: &[bool],
         free: &[bool],
     ) -> Result<(BinaryEnergy, Vec<usize>, Vec<bool>)> {
+        let (vars, fixed) = self.band_vars(mask, free)?;
         let n = mask.len();
-        if n != self.base.len() || free.len() != n {
-            return Err(invalid(
-                "boundary mask",
-                format!("{} and {} pixels for a {} pixel frame", n, free.len(), self.base.len()),
-            ));
-        }
-        let fixed: Vec<bool> = mask.iter().zip(&self.inside).map(|(&m, &i)| m && i).collect();
         let mut index = vec![u32::MAX; n];
-        let mut vars = Vec::new();
-        for p in 0..n {
-            if free[p] && self.inside[p] {
-                index[p] = vars.len() as u32;
-                vars.push(p);
-            }
+        for (v, &p) in vars.iter().enumerate() {
+            index[p] = v as u32;
         }
         let mut e = BinaryEnergy::new(vars.len());
         for (v, &p) in vars.iter().enumerate() {
@@ -279,16 +269,70 @@ impl PixelEnergy {
         }
         Ok((e, vars, fixed))
     }
+
+    /// The free pixels inside the box (ascending) and every pixel's label
+    /// with the others fixed at `mask`'s (outside the box: background).
+    fn band_vars(&self, mask: &[bool], free: &[bool]) -> Result<(Vec<usize>, Vec<bool>)> {
+        let n = mask.len();
+        if n != self.base.len() || free.len() != n {
+            return Err(invalid(
+                "boundary mask",
+                format!("{} and {} pixels for a {} pixel frame", n, free.len(), self.base.len()),
+            ));
+        }
+        let fixed: Vec<bool> = mask.iter().zip(&self.inside).map(|(&m, &i)| m && i).collect();
+        let vars = (0..n).filter(|&p| free[p] && self.inside[p]).collect();
+        Ok((vars, fixed))
+    }
+
+    /// The energy of one connected piece of free pixels (`vars`, ascending;
+    /// `local[p]` is pixel `p`'s index in its piece, `u32::MAX` for a fixed
+    /// pixel) given every other pixel at `labels`: the same terms as
+    /// [`PixelEnergy::band_energy`]'s over those pixels, since no edge joins
+    /// two pieces.
+    fn piece_energy(&self, vars: &[usize], local: &[u32], labels: &[bool]) -> Result<BinaryEnergy> {
+        let mut e = BinaryEnergy::new(vars.len());
+        for (v, &p) in vars.iter().enumerate() {
+            e.add_unary(
+                v,
+                self.base[p][0] + self.colour[p][0],
+                self.base[p][1] + self.colour[p][1],
+            )?;
+        }
+        let local = |q: usize| (local[q] != u32::MAX).then_some(local[q] as usize);
+        for (v, &p) in vars.iter().enumerate() {
+            let (x, y) = ((p as i64) % i64::from(self.width), (p as i64) / i64::from(self.width));
+            for (d, &(dx, dy)) in FORWARD.iter().enumerate() {
+                // The edge to the neighbour ahead (its weight is p's) and
+                // from the neighbour behind (its weight is the neighbour's).
+                if let Some(q) = self.neighbour(x + dx, y + dy) {
+                    let c = self.edges[p][d];
+                    match local(q) {
+                        Some(u) => e.add_potts(v, u, c)?,
+                        None => add_to_free(&mut e, v, labels[q], c)?,
+                    }
+                }
+                if let Some(q) = self.neighbour(x - dx, y - dy) {
+                    if local(q).is_none() {
+                        add_to_free(&mut e, v, labels[q], self.edges[q][d])?;
+                    }
+                }
+            }
+        }
+        Ok(e)
+    }
 }
 
-/// [`PixelEnergy::cut`] kept between the rounds of a refinement. A new
-/// colour model changes only the free pixels' unary costs, that is the
-/// graph's terminal weights: [`PixelCut::recut`] adds the change to them
-/// and continues the max-flow from the previous one's residual graph
-/// (Kohli and Torr's dynamic graph cuts, ICCV 2005) instead of building and
-/// solving the graph again. Each cut is an exact minimiser of the energy
-/// with the colour costs it was given, as [`PixelEnergy::cut`]'s (the two
-/// may differ where several labellings have the same energy).
+/// [`PixelEnergy::cut`] kept between the rounds of a refinement. The free
+/// pixels fall apart into 8-connected pieces that share no edge, so each
+/// piece is its own graph, and the pieces are cut in parallel. A new colour
+/// model changes only the free pixels' unary costs, that is the graphs'
+/// terminal weights: [`PixelCut::recut`] adds the change to them and
+/// continues each max-flow from its residual graph (Kohli and Torr's
+/// dynamic graph cuts, ICCV 2005) instead of building and solving the graph
+/// again. Each cut is an exact minimiser of the energy with the colour
+/// costs it was given, as [`PixelEnergy::cut`]'s (the two may differ where
+/// several labellings have the same energy).
 ///
 /// # Example
 /// ```no_run
@@ -302,50 +346,34 @@ impl PixelEnergy {
 /// ```
 #[derive(Clone, Debug)]
 pub struct PixelCut {
-    /// The pixel of each variable.
+    /// One graph per connected piece of the free pixels.
+    pieces: Vec<Piece>,
+    /// Every pixel's label after the last cut.
+    labels: Vec<bool>,
+}
+
+/// A connected piece of a [`PixelCut`].
+#[derive(Clone, Debug)]
+struct Piece {
+    /// The pixel of each variable (ascending).
     vars: Vec<usize>,
     /// The graph after the last max-flow.
     graph: maxflow::Graph<f64>,
     /// Each variable's colour share of its terminal weight, `c₁ − c₀`.
     colour: Vec<f64>,
-    /// Every pixel's label after the last cut.
-    labels: Vec<bool>,
 }
 
-impl PixelCut {
-    /// The first cut, as [`PixelEnergy::cut`]`(mask, free)`.
-    ///
-    /// # Errors
-    /// As [`PixelEnergy::cut`].
-    pub fn new(pe: &PixelEnergy, mask: &[bool], free: &[bool]) -> Result<PixelCut> {
-        let (e, vars, labels) = pe.band_energy(mask, free)?;
-        let mut graph = maxflow::Graph::<f64>::with_capacity(vars.len(), 4 * vars.len());
-        e.build_graph(&mut graph);
-        let colour = vars.iter().map(|&p| pe.colour[p][1] - pe.colour[p][0]).collect();
-        let mut cut = PixelCut { vars, graph, colour, labels };
-        cut.solve()?;
-        Ok(cut)
-    }
-
-    /// Every pixel's label after the last cut (car = true).
-    pub fn labels(&self) -> &[bool] {
-        &self.labels
-    }
-
-    /// The cut again with `pe`'s current colour costs (`pe` is the energy
-    /// this cut was made from, its colour model since replaced by
-    /// [`PixelEnergy::set_colour`]).
-    ///
-    /// # Errors
-    /// [`crate::Error::InvalidParameter`] if `pe` is not of this cut's
-    /// frame; [`crf_core::Error::SolverFailed`] for a non-finite flow.
-    pub fn recut(&mut self, pe: &PixelEnergy) -> Result<&[bool]> {
-        if pe.colour.len() != self.labels.len() {
-            return Err(invalid(
-                "pixel energy",
-                format!("{} pixels for a cut of {}", pe.colour.len(), self.labels.len()),
-            ));
+impl Piece {
+    fn solve(&mut self) -> Result<()> {
+        let flow = self.graph.maxflow();
+        if !flow.is_finite() {
+            return Err(crf_core::Error::SolverFailed { flow }.into());
         }
+        Ok(())
+    }
+
+    /// Adds the change of the colour costs to the terminal weights.
+    fn update(&mut self, pe: &PixelEnergy) -> Result<()> {
         for (v, &p) in self.vars.iter().enumerate() {
             let c = pe.colour[p][1] - pe.colour[p][0];
             if !c.is_finite() {
@@ -360,21 +388,133 @@ impl PixelCut {
                 self.colour[v] = c;
             }
         }
-        self.solve()?;
-        Ok(&self.labels)
-    }
-
-    fn solve(&mut self) -> Result<()> {
-        let flow = self.graph.maxflow();
-        if !flow.is_finite() {
-            return Err(crf_core::Error::SolverFailed { flow }.into());
-        }
-        for (v, &p) in self.vars.iter().enumerate() {
-            self.labels[p] = self.graph.what_segment(v) == maxflow::Segment::Sink;
-        }
         Ok(())
     }
 }
+
+impl PixelCut {
+    /// The first cut, as [`PixelEnergy::cut`]`(mask, free)`.
+    ///
+    /// # Errors
+    /// As [`PixelEnergy::cut`].
+    pub fn new(pe: &PixelEnergy, mask: &[bool], free: &[bool]) -> Result<PixelCut> {
+        let (vars, labels) = pe.band_vars(mask, free)?;
+        let (w, h) = (pe.width as usize, pe.height as usize);
+        // The pieces: 8-connected components of the variables, each
+        // listed in ascending pixel order.
+        let mut piece_of = vec![u32::MAX; labels.len()];
+        for &p in &vars {
+            piece_of[p] = u32::MAX - 1;
+        }
+        let mut members: Vec<Vec<usize>> = Vec::new();
+        let mut stack = Vec::new();
+        for &p in &vars {
+            if piece_of[p] != u32::MAX - 1 {
+                continue;
+            }
+            let id = members.len() as u32;
+            let mut list = Vec::new();
+            piece_of[p] = id;
+            stack.push(p);
+            while let Some(q) = stack.pop() {
+                list.push(q);
+                let (x, y) = (q % w, q / w);
+                for (dx, dy) in NEIGHBOURS {
+                    let (nx, ny) = (x as i64 + dx, y as i64 + dy);
+                    if nx < 0 || ny < 0 || nx >= w as i64 || ny >= h as i64 {
+                        continue;
+                    }
+                    let r = ny as usize * w + nx as usize;
+                    if piece_of[r] == u32::MAX - 1 {
+                        piece_of[r] = id;
+                        stack.push(r);
+                    }
+                }
+            }
+            list.sort_unstable();
+            members.push(list);
+        }
+        // Each variable's index in its piece (every variable neighbour of a
+        // variable is in its piece; `u32::MAX` marks the fixed pixels).
+        let mut local = vec![u32::MAX; labels.len()];
+        for list in &members {
+            for (v, &p) in list.iter().enumerate() {
+                local[p] = v as u32;
+            }
+        }
+        let build = |vars: Vec<usize>| -> Result<Piece> {
+            let e = pe.piece_energy(&vars, &local, &labels)?;
+            let mut graph = maxflow::Graph::<f64>::with_capacity(vars.len(), 4 * vars.len());
+            e.build_graph(&mut graph);
+            let colour = vars.iter().map(|&p| pe.colour[p][1] - pe.colour[p][0]).collect();
+            let mut piece = Piece { vars, graph, colour };
+            piece.solve()?;
+            Ok(piece)
+        };
+        #[cfg(feature = "parallel")]
+        let pieces: Result<Vec<Piece>> = {
+            use rayon::prelude::*;
+            members.into_par_iter().map(build).collect()
+        };
+        #[cfg(not(feature = "parallel"))]
+        let pieces: Result<Vec<Piece>> = members.into_iter().map(build).collect();
+        let mut cut = PixelCut { pieces: pieces?, labels };
+        cut.read_labels();
+        Ok(cut)
+    }
+
+    /// Every pixel's label after the last cut (car = true).
+    pub fn labels(&self) -> &[bool] {
+        &self.labels
+    }
+
+    /// The number of independent graphs (connected pieces of free pixels).
+    pub fn pieces(&self) -> usize {
+        self.pieces.len()
+    }
+
+    /// The cut again with `pe`'s current colour costs (`pe` is the energy
+    /// this cut was made from, its colour model since replaced by
+    /// [`PixelEnergy::set_colour`]).
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] if `pe` is not of this cut's
+    /// frame or has a non-finite colour cost;
+    /// [`crf_core::Error::SolverFailed`] for a non-finite flow.
+    pub fn recut(&mut self, pe: &PixelEnergy) -> Result<&[bool]> {
+        if pe.colour.len() != self.labels.len() {
+            return Err(invalid(
+                "pixel energy",
+                format!("{} pixels for a cut of {}", pe.colour.len(), self.labels.len()),
+            ));
+        }
+        let job = |piece: &mut Piece| -> Result<()> {
+            piece.update(pe)?;
+            piece.solve()
+        };
+        #[cfg(feature = "parallel")]
+        {
+            use rayon::prelude::*;
+            self.pieces.par_iter_mut().try_for_each(job)?;
+        }
+        #[cfg(not(feature = "parallel"))]
+        self.pieces.iter_mut().try_for_each(job)?;
+        self.read_labels();
+        Ok(&self.labels)
+    }
+
+    fn read_labels(&mut self) {
+        for piece in &self.pieces {
+            for (v, &p) in piece.vars.iter().enumerate() {
+                self.labels[p] = piece.graph.what_segment(v) == maxflow::Segment::Sink;
+            }
+        }
+    }
+}
+
+/// The 8 neighbours of a pixel.
+const NEIGHBOURS: [(i64, i64); 8] =
+    [(1, 0), (0, 1), (1, 1), (-1, 1), (-1, 0), (0, -1), (-1, -1), (1, -1)];
 
 /// A cut edge to a fixed neighbour of label `other`: the free pixel pays
 /// `c` for the other label.

@@ -129,12 +129,21 @@ fn a_continued_cut_equals_a_fresh_cut_after_each_refit() {
             .map(|i| pipeline::in_box(&BOX, (i % 48) as u32, (i / 48) as u32))
             .collect();
         let start: Vec<bool> = inside.iter().map(|&i| i && r.f64() < 0.6).collect();
-        let free = if case % 2 == 0 {
-            inside.clone()
-        } else {
-            boundary_band(&PixelMask::new(48, 36, start.clone()).unwrap(), 3)
+        // The box; a band; two windows that share no edge (two graphs).
+        let free: Vec<bool> = match case % 3 {
+            0 => inside.clone(),
+            1 => boundary_band(&PixelMask::new(48, 36, start.clone()).unwrap(), 3),
+            _ => (0..48 * 36)
+                .map(|i| {
+                    let (x, y) = (i % 48, i / 48);
+                    (8..20).contains(&y) && ((8..18).contains(&x) || (21..34).contains(&x))
+                })
+                .collect(),
         };
         let mut cut = PixelCut::new(&pe, &start, &free).unwrap();
+        if case % 3 == 2 {
+            assert_eq!(cut.pieces(), 2);
+        }
         let fresh = pe.cut(&start, &free).unwrap();
         assert!((pe.energy(cut.labels()) - pe.energy(&fresh)).abs() < 1e-9);
         let mut mask = cut.labels().to_vec();
