@@ -61,8 +61,19 @@ pub(crate) fn superpixel_features(
         }
     }
     // Per-sample textons, once.
-    let colour_id: Vec<u16> = px.lab.iter().map(|l| dict.colour.assign(l) as u16).collect();
-    let texture_id: Vec<u16> = px.bank.iter().map(|b| dict.texture.assign(b) as u16).collect();
+    #[cfg(feature = "parallel")]
+    let (colour_id, texture_id): (Vec<u16>, Vec<u16>) = {
+        use rayon::prelude::*;
+        rayon::join(
+            || px.lab.par_iter().map(|l| dict.colour.assign(l) as u16).collect(),
+            || px.bank.par_iter().map(|b| dict.texture.assign(b) as u16).collect(),
+        )
+    };
+    #[cfg(not(feature = "parallel"))]
+    let (colour_id, texture_id): (Vec<u16>, Vec<u16>) = (
+        px.lab.iter().map(|l| dict.colour.assign(l) as u16).collect(),
+        px.bank.iter().map(|b| dict.texture.assign(b) as u16).collect(),
+    );
     // Own parts: [lab mean 3, lab std 3, colour hist, texture hist, grad 9 + 1].
     let own: Vec<Vec<f32>> = members
         .iter()
@@ -92,51 +103,58 @@ pub(crate) fn superpixel_features(
         })
         .collect();
     let (iw, ih) = (w as f32, h as f32);
-    (0..n)
-        .map(|i| {
-            let mut f = own[i].clone();
-            let [x0, y0, x1, y1] = graph.bbox[i];
-            let (bw, bh) = ((x1 - x0).max(1) as f32, (y1 - y0).max(1) as f32);
-            let [cx, cy] = graph.centroid[i];
-            f.extend_from_slice(&[
-                cx as f32 / iw,
-                cy as f32 / ih,
-                graph.area[i] as f32 / (iw * ih),
-                (bw / bh).ln(),
-                bw / iw,
-                bh / ih,
-            ]);
-            // Context: neighbours' Lab mean, histograms and gradients,
-            // area-weighted (summed in the order of the neighbours' labels,
-            // so the result does not depend on how the labels are numbered
-            // beyond rounding).
-            // Ring r: every superpixel within r hops (not the superpixel
-            // itself), found breadth first.
-            let mut within: Vec<usize> = Vec::new();
-            let mut frontier = vec![i];
-            let mut seen = std::collections::HashSet::from([i]);
-            for _ in 0..rings.max(1) {
-                let mut next = Vec::new();
-                for &u in &frontier {
-                    for &e in &graph.neighbours[u] {
-                        let a = graph.edges[e as usize];
-                        let v = if a.a as usize == u { a.b as usize } else { a.a as usize };
-                        if seen.insert(v) {
-                            next.push(v);
-                        }
+    // Each superpixel's features depend on the shared tables only: computed
+    // in parallel, collected in order.
+    let one = |i: usize| {
+        let mut f = own[i].clone();
+        let [x0, y0, x1, y1] = graph.bbox[i];
+        let (bw, bh) = ((x1 - x0).max(1) as f32, (y1 - y0).max(1) as f32);
+        let [cx, cy] = graph.centroid[i];
+        f.extend_from_slice(&[
+            cx as f32 / iw,
+            cy as f32 / ih,
+            graph.area[i] as f32 / (iw * ih),
+            (bw / bh).ln(),
+            bw / iw,
+            bh / ih,
+        ]);
+        // Context: neighbours' Lab mean, histograms and gradients,
+        // area-weighted (summed in the order of the neighbours' labels,
+        // so the result does not depend on how the labels are numbered
+        // beyond rounding).
+        // Ring r: every superpixel within r hops (not the superpixel
+        // itself), found breadth first.
+        let mut within: Vec<usize> = Vec::new();
+        let mut frontier = vec![i];
+        let mut seen = std::collections::HashSet::from([i]);
+        for _ in 0..rings.max(1) {
+            let mut next = Vec::new();
+            for &u in &frontier {
+                for &e in &graph.neighbours[u] {
+                    let a = graph.edges[e as usize];
+                    let v = if a.a as usize == u { a.b as usize } else { a.a as usize };
+                    if seen.insert(v) {
+                        next.push(v);
                     }
                 }
-                within.extend_from_slice(&next);
-                let mut nbrs = within.clone();
-                nbrs.sort_unstable_by_key(|&j| {
-                    (graph.centroid[j][1].to_bits(), graph.centroid[j][0].to_bits(), j)
-                });
-                f.extend_from_slice(&context(&nbrs, &own, graph, nc + nt + ORIENTATIONS + 1));
-                frontier = next;
             }
-            f
-        })
-        .collect()
+            within.extend_from_slice(&next);
+            let mut nbrs = within.clone();
+            nbrs.sort_unstable_by_key(|&j| {
+                (graph.centroid[j][1].to_bits(), graph.centroid[j][0].to_bits(), j)
+            });
+            f.extend_from_slice(&context(&nbrs, &own, graph, nc + nt + ORIENTATIONS + 1));
+            frontier = next;
+        }
+        f
+    };
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        (0..n).into_par_iter().map(one).collect()
+    }
+    #[cfg(not(feature = "parallel"))]
+    (0..n).map(one).collect()
 }
 
 /// The area-weighted mean of the superpixels `nbrs`' Lab mean, histograms
