@@ -416,24 +416,80 @@ impl ColourModel {
         if let Some(m) = within.filter(|m| m.len() != n) {
             return Err(Error::SizeMismatch { what: "cost mask", got: m.len(), expected: n });
         }
-        let job = |(k, p): (usize, &image::Rgb<u8>)| {
-            if within.is_some_and(|m| !m[k]) {
+        let raw = image.as_raw();
+        let rgb = |k: usize| [raw[3 * k], raw[3 * k + 1], raw[3 * k + 2]];
+        let wanted = |k: usize| within.is_none_or(|m| m[k]);
+        if n < DISTINCT_FROM {
+            let job = |k: usize| if wanted(k) { self.cost_of(rgb(k)) } else { [0.0, 0.0] };
+            return Ok(map_in_order(n, job));
+        }
+        // A photo repeats its colours: each distinct colour's costs are
+        // computed once. `present` marks the colours met (one bit per 24-bit
+        // RGB value), `rank` counts the marks before each word, so a
+        // colour's index in the sorted list of distinct colours is its
+        // word's rank plus the marks below it in the word.
+        let key = |k: usize| {
+            let [r, g, b] = rgb(k);
+            (u32::from(r) << 16) | (u32::from(g) << 8) | u32::from(b)
+        };
+        let mut present = vec![0u64; 1 << 18];
+        for k in (0..n).filter(|&k| wanted(k)) {
+            let c = key(k);
+            present[(c >> 6) as usize] |= 1u64 << (c & 63);
+        }
+        let mut rank = vec![0u32; 1 << 18];
+        let mut colours = Vec::new();
+        let mut total = 0u32;
+        for (i, &word) in present.iter().enumerate() {
+            rank[i] = total;
+            total += word.count_ones();
+            let mut bits = word;
+            while bits != 0 {
+                colours.push(((i as u32) << 6) | bits.trailing_zeros());
+                bits &= bits - 1;
+            }
+        }
+        let table = map_in_order(colours.len(), |i| {
+            let c = colours[i];
+            self.cost_of([(c >> 16) as u8, (c >> 8) as u8, c as u8])
+        });
+        let job = |k: usize| {
+            if !wanted(k) {
                 return [0.0, 0.0];
             }
-            let z = colour_of(p.0, self.space);
-            let bg = -self.background.log_likelihood(z);
-            let car = -self.car.log_likelihood(z);
-            let m = bg.min(car);
-            [(bg - m) as f32, (car - m) as f32]
+            let c = key(k);
+            let (i, bit) = ((c >> 6) as usize, c & 63);
+            let below = (present[i] & ((1u64 << bit) - 1)).count_ones();
+            table[(rank[i] + below) as usize]
         };
-        let pixels: Vec<image::Rgb<u8>> = image.pixels().copied().collect();
-        #[cfg(feature = "parallel")]
-        let out = {
-            use rayon::prelude::*;
-            pixels.par_iter().enumerate().map(job).collect()
-        };
-        #[cfg(not(feature = "parallel"))]
-        let out = pixels.iter().enumerate().map(job).collect();
+        let out = map_in_order(n, job);
         Ok(out)
     }
+
+    /// `[−ln p(z | background), −ln p(z | car)]` of one pixel's colour, the
+    /// smaller subtracted.
+    fn cost_of(&self, rgb: [u8; 3]) -> [f32; 2] {
+        let z = colour_of(rgb, self.space);
+        let bg = -self.background.log_likelihood(z);
+        let car = -self.car.log_likelihood(z);
+        let m = bg.min(car);
+        [(bg - m) as f32, (car - m) as f32]
+    }
+}
+
+/// Images of at least this many pixels get their costs by distinct colour
+/// ([`ColourModel::costs_within`]); below it the 3 MB of tables cost more
+/// than they save.
+const DISTINCT_FROM: usize = 1 << 16;
+
+/// `(0..n).map(job)` collected in order, over rayon's pool with the
+/// `parallel` feature.
+fn map_in_order<T: Send>(n: usize, job: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        (0..n).into_par_iter().map(job).collect()
+    }
+    #[cfg(not(feature = "parallel"))]
+    (0..n).map(job).collect()
 }

@@ -467,6 +467,45 @@ mod colour {
         }
     }
 
+    /// A photo-sized image gets its costs through its distinct colours; an
+    /// image below 65 536 pixels pixel by pixel. Both give every pixel the
+    /// same costs, to the bit, inside a mask and 0 outside it.
+    #[test]
+    fn costs_by_distinct_colour_equal_costs_pixel_by_pixel() {
+        let mut r = noise(17);
+        // 320×240 = 76 800 pixels, colours drawn from a small palette and
+        // noise, so that both repeats and singletons occur.
+        let img = RgbImage::from_fn(320, 240, |x, y| {
+            let base = if (x / 40 + y / 30) % 2 == 0 { [180, 60, 40] } else { [40, 110, 170] };
+            // Independent noise per channel: colours that share their red
+            // and green (one word of the table) differ in blue.
+            let mut n = || if r() < 0.3 { 0 } else { (r() * 40.0) as u8 };
+            Rgb([base[0] + n(), base[1] + n(), base[2] + n()])
+        });
+        let car: Vec<bool> =
+            (0..320 * 240).map(|i| (i % 320 / 40 + i / 320 / 30) % 2 == 0).collect();
+        let within: Vec<bool> = (0..320 * 240).map(|i| (i * 7919) % 5 != 0).collect();
+        for space in [ColourSpace::Rgb, ColourSpace::Lab] {
+            let p = ColourParams { space, ..ColourParams::default() };
+            let m = ColourModel::fit(&img, &car, None, &p).unwrap();
+            let whole = m.costs_within(&img, Some(&within)).unwrap();
+            // The same pixels in bands of 200 rows or fewer: 64 000 pixels,
+            // below the threshold.
+            for (y0, rows) in [(0u32, 200u32), (200, 40)] {
+                let band = image::imageops::crop_imm(&img, 0, y0, 320, rows).to_image();
+                let lo = (y0 * 320) as usize;
+                let hi = lo + (rows * 320) as usize;
+                let direct = m.costs_within(&band, Some(&within[lo..hi])).unwrap();
+                for (k, (a, b)) in whole[lo..hi].iter().zip(&direct).enumerate() {
+                    assert_eq!(a.map(f32::to_bits), b.map(f32::to_bits), "pixel {}", lo + k);
+                    if !within[lo + k] {
+                        assert_eq!(*a, [0.0, 0.0]);
+                    }
+                }
+            }
+        }
+    }
+
     #[test]
     fn bad_colour_inputs_are_typed_errors() {
         let p = ColourParams::default();
