@@ -153,6 +153,20 @@ impl PoseCell {
         self
     }
 
+    /// The bits of the azimuth, elevation, tilt and depth intervals (low,
+    /// high each): a key for what a projection computes before the cell's
+    /// translation, shared by every cell that differs in `u`, `v` only.
+    pub fn orientation_depth_bits(&self) -> [u64; 8] {
+        let mut key = [0u64; 8];
+        for (k, d) in [Dim::Azimuth, Dim::Elevation, Dim::Tilt, Dim::Depth].into_iter().enumerate()
+        {
+            let iv = self.get(d);
+            key[2 * k] = iv.lo().to_bits();
+            key[2 * k + 1] = iv.hi().to_bits();
+        }
+        key
+    }
+
     /// The centre pose.
     pub fn centre(&self) -> Pose {
         Pose::from_array(self.dims.map(Interval::mid))

@@ -433,12 +433,7 @@ impl BoundCache {
     ) -> std::sync::Arc<Vec<Part>> {
         let mut key = [0u64; 9];
         key[8] = model;
-        for (k, d) in [Dim::Azimuth, Dim::Elevation, Dim::Tilt, Dim::Depth].into_iter().enumerate()
-        {
-            let iv = cell.get(d);
-            key[2 * k] = iv.lo().to_bits();
-            key[2 * k + 1] = iv.hi().to_bits();
-        }
+        key[..8].copy_from_slice(&cell.orientation_depth_bits());
         if let Some(p) = self.parts.lock().ok().and_then(|m| m.get(&key).cloned()) {
             return p;
         }

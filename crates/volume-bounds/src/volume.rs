@@ -281,13 +281,7 @@ impl VolumeModel {
     /// The hull vertices' normalised coordinates over the cell, from the
     /// cache when its azimuth, elevation, tilt and depth were seen.
     fn normalised(&self, cell: &PoseCell) -> Arc<Normalised> {
-        let mut key = [0u64; 8];
-        for (k, d) in [Dim::Azimuth, Dim::Elevation, Dim::Tilt, Dim::Depth].into_iter().enumerate()
-        {
-            let iv = cell.get(d);
-            key[2 * k] = iv.lo().to_bits();
-            key[2 * k + 1] = iv.hi().to_bits();
-        }
+        let key = cell.orientation_depth_bits();
         if let Some(n) = self.normalised.lock().ok().and_then(|m| m.get(&key).cloned()) {
             return n;
         }
