@@ -222,52 +222,7 @@ impl PixelEnergy {
     /// # Errors
     /// The graph cut's errors (a non-finite term).
     pub fn cut(&self, mask: &[bool], free: &[bool]) -> Result<Vec<bool>> {
-        let (e, vars, mut fixed) = self.band_energy(mask, free)?;
-        let mut g = maxflow::Graph::<f64>::new();
-        let min = e.minimize(&mut g)?;
-        for (v, &p) in vars.iter().enumerate() {
-            fixed[p] = min.labeling.get(v);
-        }
-        Ok(fixed)
-    }
-
-    /// The energy of the free pixels inside the box given the others at
-    /// `mask`'s labels: the energy, each variable's pixel and the labels of
-    /// every pixel (the fixed ones set, the free ones to be cut).
-    fn band_energy(
-        &self,
-        mask: &[bool],
-        free: &[bool],
-    ) -> Result<(BinaryEnergy, Vec<usize>, Vec<bool>)> {
-        let (vars, fixed) = self.band_vars(mask, free)?;
-        let n = mask.len();
-        let mut index = vec![u32::MAX; n];
-        for (v, &p) in vars.iter().enumerate() {
-            index[p] = v as u32;
-        }
-        let mut e = BinaryEnergy::new(vars.len());
-        for (v, &p) in vars.iter().enumerate() {
-            e.add_unary(
-                v,
-                self.base[p][0] + self.colour[p][0],
-                self.base[p][1] + self.colour[p][1],
-            )?;
-        }
-        let w = self.width as i64;
-        for p in 0..n {
-            let (x, y) = ((p as i64) % w, (p as i64) / w);
-            for (d, &(dx, dy)) in FORWARD.iter().enumerate() {
-                let Some(q) = self.neighbour(x + dx, y + dy) else { continue };
-                let c = self.edges[p][d];
-                match (index[p], index[q]) {
-                    (u32::MAX, u32::MAX) => {}
-                    (u32::MAX, b) => add_to_free(&mut e, b as usize, fixed[p], c)?,
-                    (a, u32::MAX) => add_to_free(&mut e, a as usize, fixed[q], c)?,
-                    (a, b) => e.add_potts(a as usize, b as usize, c)?,
-                }
-            }
-        }
-        Ok((e, vars, fixed))
+        Ok(PixelCut::new(self, mask, free)?.labels)
     }
 
     /// The free pixels inside the box (ascending) and every pixel's label
@@ -287,9 +242,10 @@ impl PixelEnergy {
 
     /// The energy of one connected piece of free pixels (`vars`, ascending;
     /// `local[p]` is pixel `p`'s index in its piece, `u32::MAX` for a fixed
-    /// pixel) given every other pixel at `labels`: the same terms as
-    /// [`PixelEnergy::band_energy`]'s over those pixels, since no edge joins
-    /// two pieces.
+    /// pixel) given every other pixel at `labels`: the unary and colour
+    /// terms of its pixels, the contrast term of the edges between them, and
+    /// that of each edge to a fixed neighbour as a unary (no edge joins two
+    /// pieces).
     fn piece_energy(&self, vars: &[usize], local: &[u32], labels: &[bool]) -> Result<BinaryEnergy> {
         let mut e = BinaryEnergy::new(vars.len());
         for (v, &p) in vars.iter().enumerate() {
@@ -331,8 +287,8 @@ impl PixelEnergy {
 /// continues each max-flow from its residual graph (Kohli and Torr's
 /// dynamic graph cuts, ICCV 2005) instead of building and solving the graph
 /// again. Each cut is an exact minimiser of the energy with the colour
-/// costs it was given, as [`PixelEnergy::cut`]'s (the two may differ where
-/// several labellings have the same energy).
+/// costs it was given, as a fresh [`PixelEnergy::cut`] with them (the two
+/// may differ where several labellings have the same energy).
 ///
 /// # Example
 /// ```no_run
@@ -667,21 +623,19 @@ pub fn refine_boundary(
         BoundaryStart::Segmentation => boundary_band(&start, params.band),
     };
     // Round 0 cuts from the start; each later round re-fits the colour
-    // model on the last cut and continues its max-flow.
-    let mut cut: Option<PixelCut> = None;
-    for round in 0..params.rounds {
-        if round > 0 && mask.iter().any(|&c| c) && mask.iter().any(|&c| !c) {
-            let model = ColourModel::fit(&frame.image, &mask, None, colour)?;
-            pe.set_colour(&frame.image, &model, w.colour, &free)?;
-        }
-        match cut.as_mut() {
-            Some(c) => mask.copy_from_slice(c.recut(&pe)?),
-            None => {
-                let c = PixelCut::new(&pe, &mask, &free)?;
-                mask.copy_from_slice(c.labels());
-                cut = Some(c);
+    // model on the last cut and continues its max-flow (after a cut of one
+    // label only, the model and so the cut stay).
+    if params.rounds > 0 {
+        let mut cut = PixelCut::new(&pe, &mask, &free)?;
+        for _ in 1..params.rounds {
+            let last = cut.labels();
+            if last.iter().any(|&c| c) && last.iter().any(|&c| !c) {
+                let model = ColourModel::fit(&frame.image, last, None, colour)?;
+                pe.set_colour(&frame.image, &model, w.colour, &free)?;
+                cut.recut(&pe)?;
             }
         }
+        mask = cut.labels;
     }
     PixelMask::new(width, height, mask)
 }

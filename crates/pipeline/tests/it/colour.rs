@@ -73,16 +73,24 @@ fn the_pixel_cut_is_the_brute_force_minimum() {
             .enumerate()
             .map(|(i, &c)| c && pipeline::in_box(&BOX, (i % 48) as u32, (i / 48) as u32))
             .collect();
-        // 14 free pixels at the car's corner (inside the box), the rest fixed.
+        // 14 free pixels at the car's corner (inside the box), the rest
+        // fixed: one 4×4 window less two corners, or (from round 3) two
+        // 2×4 windows less a corner each, apart (two graphs).
         let (x0, y0) = (10 + round, 10 + round / 2);
-        let free_px: Vec<usize> = (0..16)
-            .filter(|&k| k != 0 && k != 15)
-            .map(|k| (y0 + k / 4) * 48 + x0 + k % 4)
-            .collect();
+        let free_px: Vec<usize> = if round < 3 {
+            (0..16).filter(|&k| k != 0 && k != 15).map(|k| (y0 + k / 4) * 48 + x0 + k % 4).collect()
+        } else {
+            [x0, x0 + 6]
+                .iter()
+                .flat_map(|&xa| (1..8).map(move |k| (y0 + k / 4) * 48 + xa + k % 4))
+                .collect()
+        };
         let mut free = vec![false; 48 * 36];
         for &p in &free_px {
             free[p] = true;
         }
+        let pieces = if round < 3 { 1 } else { 2 };
+        assert_eq!(PixelCut::new(&pe, &start, &free).unwrap().pieces(), pieces);
         let got = pe.cut(&start, &free).unwrap();
         for (i, (&g, &s)) in got.iter().zip(&start).enumerate() {
             assert!(free[i] || g == s, "fixed pixel {i} changed");
