@@ -85,13 +85,7 @@ pub(crate) fn gentleboost(
             }
             best
         };
-        #[cfg(feature = "parallel")]
-        let per: Vec<(f64, usize, f64, f64)> = {
-            use rayon::prelude::*;
-            (0..d).into_par_iter().map(best_of).collect()
-        };
-        #[cfg(not(feature = "parallel"))]
-        let per: Vec<(f64, usize, f64, f64)> = (0..d).map(best_of).collect();
+        let per: Vec<(f64, usize, f64, f64)> = crate::par::map_range(d, best_of);
         let (j, &(gain, c, left, right)) = per.iter().enumerate().fold(
             (usize::MAX, &(f64::NEG_INFINITY, 0, 0.0, 0.0)),
             |acc, (j, b)| if b.0 > acc.1 .0 { (j, b) } else { acc },

@@ -34,6 +34,7 @@ use image::RgbImage;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::par::map_range;
 
 /// The colour space the mixtures live in.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -421,7 +422,7 @@ impl ColourModel {
         let wanted = |k: usize| within.is_none_or(|m| m[k]);
         if n < DISTINCT_FROM {
             let job = |k: usize| if wanted(k) { self.cost_of(rgb(k)) } else { [0.0, 0.0] };
-            return Ok(map_in_order(n, job));
+            return Ok(map_range(n, job));
         }
         // A photo repeats its colours: each distinct colour's costs are
         // computed once. `present` marks the colours met (one bit per 24-bit
@@ -449,7 +450,7 @@ impl ColourModel {
                 bits &= bits - 1;
             }
         }
-        let table = map_in_order(colours.len(), |i| {
+        let table = map_range(colours.len(), |i| {
             let c = colours[i];
             self.cost_of([(c >> 16) as u8, (c >> 8) as u8, c as u8])
         });
@@ -462,7 +463,7 @@ impl ColourModel {
             let below = (present[i] & ((1u64 << bit) - 1)).count_ones();
             table[(rank[i] + below) as usize]
         };
-        let out = map_in_order(n, job);
+        let out = map_range(n, job);
         Ok(out)
     }
 
@@ -481,15 +482,3 @@ impl ColourModel {
 /// ([`ColourModel::costs_within`]); below it the 3 MB of tables cost more
 /// than they save.
 const DISTINCT_FROM: usize = 1 << 16;
-
-/// `(0..n).map(job)` collected in order, over rayon's pool with the
-/// `parallel` feature.
-fn map_in_order<T: Send>(n: usize, job: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
-    #[cfg(feature = "parallel")]
-    {
-        use rayon::prelude::*;
-        (0..n).into_par_iter().map(job).collect()
-    }
-    #[cfg(not(feature = "parallel"))]
-    (0..n).map(job).collect()
-}

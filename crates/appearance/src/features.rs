@@ -9,6 +9,7 @@
 
 use superpixel::{RegionGraph, Segmentation};
 
+use crate::par::{map, map_range};
 use crate::pixels::{PixelData, ORIENTATIONS};
 use crate::textons::Textons;
 
@@ -61,19 +62,8 @@ pub(crate) fn superpixel_features(
         }
     }
     // Per-sample textons, once.
-    #[cfg(feature = "parallel")]
-    let (colour_id, texture_id): (Vec<u16>, Vec<u16>) = {
-        use rayon::prelude::*;
-        rayon::join(
-            || px.lab.par_iter().map(|l| dict.colour.assign(l) as u16).collect(),
-            || px.bank.par_iter().map(|b| dict.texture.assign(b) as u16).collect(),
-        )
-    };
-    #[cfg(not(feature = "parallel"))]
-    let (colour_id, texture_id): (Vec<u16>, Vec<u16>) = (
-        px.lab.iter().map(|l| dict.colour.assign(l) as u16).collect(),
-        px.bank.iter().map(|b| dict.texture.assign(b) as u16).collect(),
-    );
+    let colour_id: Vec<u16> = map(&px.lab, |_, l| dict.colour.assign(l) as u16);
+    let texture_id: Vec<u16> = map(&px.bank, |_, b| dict.texture.assign(b) as u16);
     // Own parts: [lab mean 3, lab std 3, colour hist, texture hist, grad 9 + 1].
     let own: Vec<Vec<f32>> = members
         .iter()
@@ -148,13 +138,7 @@ pub(crate) fn superpixel_features(
         }
         f
     };
-    #[cfg(feature = "parallel")]
-    {
-        use rayon::prelude::*;
-        (0..n).into_par_iter().map(one).collect()
-    }
-    #[cfg(not(feature = "parallel"))]
-    (0..n).map(one).collect()
+    map_range(n, one)
 }
 
 /// The area-weighted mean of the superpixels `nbrs`' Lab mean, histograms

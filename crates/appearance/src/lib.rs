@@ -48,6 +48,7 @@ mod colour;
 mod error;
 mod features;
 mod model;
+mod par;
 mod pixels;
 mod rng;
 mod textons;

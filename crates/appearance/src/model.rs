@@ -8,6 +8,7 @@ use superpixel::{RegionGraph, Segmentation};
 use crate::boost::{gentleboost, platt, score, Stump};
 use crate::error::{Error, Result};
 use crate::features::{dimension, superpixel_features, Dictionaries};
+use crate::par::map;
 use crate::pixels::{measure, PixelData};
 use crate::rng::Rng;
 use crate::textons::Textons;
@@ -184,18 +185,6 @@ fn check_inputs(
         }
     }
     Ok(())
-}
-
-fn map<T: Sync, U: Send>(items: &[T], f: impl Fn(usize, &T) -> U + Sync + Send) -> Vec<U> {
-    #[cfg(feature = "parallel")]
-    {
-        use rayon::prelude::*;
-        items.par_iter().enumerate().map(|(i, t)| f(i, t)).collect()
-    }
-    #[cfg(not(feature = "parallel"))]
-    {
-        items.iter().enumerate().map(|(i, t)| f(i, t)).collect()
-    }
 }
 
 impl UnaryModel {

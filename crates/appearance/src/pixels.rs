@@ -147,13 +147,7 @@ pub(crate) fn measure(img: &RgbImage) -> PixelData {
         Box::new(|| add(separable(&l, w, h, &g3, &d2_4), &separable(&l, w, h, &d2_4, &g3))),
         Box::new(|| add(separable(&l, w, h, &g4, &d2_8), &separable(&l, w, h, &d2_8, &g4))),
     ];
-    #[cfg(feature = "parallel")]
-    let responses: Vec<Vec<f32>> = {
-        use rayon::prelude::*;
-        jobs.par_iter().map(|f| f()).collect()
-    };
-    #[cfg(not(feature = "parallel"))]
-    let responses: Vec<Vec<f32>> = jobs.iter().map(|f| f()).collect();
+    let responses: Vec<Vec<f32>> = crate::par::map(&jobs, |_, f| f());
     let mut bank = vec![[0f32; FILTERS]; w * h];
     for (f, r) in responses.iter().enumerate() {
         for (i, v) in r.iter().enumerate() {
