@@ -44,6 +44,7 @@
 //! # Ok::<(), geometry::Error>(())
 //! ```
 
+mod cache;
 mod camera;
 mod error;
 mod interval;
@@ -54,6 +55,7 @@ mod view;
 #[cfg(feature = "shapes")]
 pub mod shapes;
 
+pub use cache::OrientationCache;
 pub use camera::{AzimuthTrig, Camera, CellShift, IntervalProjector, PixelRect, PolarXY};
 pub use error::{Error, Result};
 pub use interval::Interval;

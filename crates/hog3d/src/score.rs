@@ -398,8 +398,7 @@ type Part = Option<(Interval, Interval, u16)>;
 /// `capacity` boxes; beyond that, parts are computed and not kept.
 #[derive(Debug)]
 pub struct BoundCache {
-    parts: std::sync::Mutex<std::collections::HashMap<[u64; 9], std::sync::Arc<Vec<Part>>>>,
-    capacity: usize,
+    parts: geometry::OrientationCache<Vec<Part>>,
 }
 
 impl Default for BoundCache {
@@ -412,17 +411,17 @@ impl Default for BoundCache {
 impl BoundCache {
     /// An empty cache for at most `capacity` boxes.
     pub fn new(capacity: usize) -> BoundCache {
-        BoundCache { parts: Default::default(), capacity }
+        BoundCache { parts: geometry::OrientationCache::new(capacity) }
     }
 
     /// Boxes held.
     pub fn len(&self) -> usize {
-        self.parts.lock().map_or(0, |m| m.len())
+        self.parts.len()
     }
 
     /// Whether no box is held.
     pub fn is_empty(&self) -> bool {
-        self.len() == 0
+        self.parts.is_empty()
     }
 
     fn get_or_insert(
@@ -431,21 +430,7 @@ impl BoundCache {
         cell: &PoseCell,
         make: impl FnOnce() -> Vec<Part>,
     ) -> std::sync::Arc<Vec<Part>> {
-        let mut key = [0u64; 9];
-        key[8] = model;
-        key[..8].copy_from_slice(&cell.orientation_depth_bits());
-        if let Some(p) = self.parts.lock().ok().and_then(|m| m.get(&key).cloned()) {
-            return p;
-        }
-        // Computed outside the lock (two threads may both compute a box;
-        // they get the same parts).
-        let p = std::sync::Arc::new(make());
-        if let Ok(mut m) = self.parts.lock() {
-            if m.len() < self.capacity {
-                m.insert(key, p.clone());
-            }
-        }
-        p
+        self.parts.get_or_insert(model, cell, make)
     }
 }
 

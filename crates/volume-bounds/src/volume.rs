@@ -5,7 +5,9 @@ use std::collections::HashMap;
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::sync::{Arc, Mutex};
 
-use geometry::{Camera, CellShift, Dim, Interval, IntervalProjector, Pose, PoseCell};
+use geometry::{
+    Camera, CellShift, Dim, Interval, IntervalProjector, OrientationCache, Pose, PoseCell,
+};
 use glam::{DVec2, DVec3};
 
 use crate::alpha::{alpha_shape, AlphaParams, Hull};
@@ -98,7 +100,7 @@ pub struct VolumeModel {
     /// elevation, tilt and depth ([`IntervalProjector::project_normalised`]):
     /// a search splits `u` and `v` under each such box, and those cells need
     /// only the shift. At most [`NORMALISED_BOXES`] boxes are kept.
-    normalised: Mutex<HashMap<[u64; 8], Arc<Normalised>>>,
+    normalised: OrientationCache<Normalised>,
 }
 
 /// Normalised coordinates of the hull vertices over one box.
@@ -169,7 +171,7 @@ impl VolumeModel {
             radius,
             chord,
             cache: Mutex::new(HashMap::new()),
-            normalised: Mutex::new(HashMap::new()),
+            normalised: OrientationCache::new(NORMALISED_BOXES),
         })
     }
 
@@ -281,21 +283,11 @@ impl VolumeModel {
     /// The hull vertices' normalised coordinates over the cell, from the
     /// cache when its azimuth, elevation, tilt and depth were seen.
     fn normalised(&self, cell: &PoseCell) -> Arc<Normalised> {
-        let key = cell.orientation_depth_bits();
-        if let Some(n) = self.normalised.lock().ok().and_then(|m| m.get(&key).cloned()) {
-            return n;
-        }
-        // Computed outside the lock: two threads may both compute a box and
-        // get the same coordinates.
-        let mut out = Vec::with_capacity(self.projector.len());
-        self.projector.project_normalised(cell, &mut out);
-        let n = Arc::new(out);
-        if let Ok(mut m) = self.normalised.lock() {
-            if m.len() < NORMALISED_BOXES {
-                m.insert(key, n.clone());
-            }
-        }
-        n
+        self.normalised.get_or_insert(0, cell, || {
+            let mut out = Vec::with_capacity(self.projector.len());
+            self.projector.project_normalised(cell, &mut out);
+            out
+        })
     }
 
     /// The certified bounds:
