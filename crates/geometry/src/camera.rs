@@ -69,18 +69,74 @@ pub struct Camera {
     principal: DVec2,
 }
 
-/// Camera-frame quantities of a point, scaled by ρ so no division is needed:
-/// `(X, Y·ρ, Z·ρ)`.
-#[inline]
-fn cam_scaled(p: DVec3, pose: &Pose) -> (f64, f64, f64, f64) {
-    let (sa, ca) = pose.azimuth.sin_cos();
-    let (b, d) = (pose.elevation, pose.depth);
-    let rho2 = d * d + b * b;
-    let s = p.x * sa - p.y * ca;
-    let x = p.x * ca + p.y * sa;
-    let y_rho = b * s - d * p.z;
-    let z_rho = rho2 - d * s - b * p.z;
-    (x, y_rho, z_rho, rho2.sqrt())
+/// [`Camera::project`] at one pose with everything that does not depend
+/// on the point computed once ([`Camera::at_pose`]).
+#[derive(Clone, Copy, Debug)]
+pub struct PoseProjection {
+    sa: f64,
+    ca: f64,
+    b: f64,
+    d: f64,
+    rho2: f64,
+    rho: f64,
+    st: f64,
+    ct: f64,
+    tu: f64,
+    tv: f64,
+    focal: DVec2,
+    principal: DVec2,
+}
+
+impl PoseProjection {
+    fn new(camera: &Camera, pose: &Pose) -> PoseProjection {
+        PoseProjection::with(pose, camera.focal, camera.principal)
+    }
+
+    fn with(pose: &Pose, focal: DVec2, principal: DVec2) -> PoseProjection {
+        let (sa, ca) = pose.azimuth.sin_cos();
+        let (b, d) = (pose.elevation, pose.depth);
+        let rho2 = d * d + b * b;
+        let (st, ct) = pose.tilt.sin_cos();
+        PoseProjection {
+            sa,
+            ca,
+            b,
+            d,
+            rho2,
+            rho: rho2.sqrt(),
+            st,
+            ct,
+            tu: pose.u.tan(),
+            tv: pose.v.tan(),
+            focal,
+            principal,
+        }
+    }
+
+    /// Camera-frame coordinates `(X, Y, Z)` of an object point.
+    #[inline]
+    pub fn to_camera(&self, p: DVec3) -> DVec3 {
+        let s = p.x * self.sa - p.y * self.ca;
+        let x = p.x * self.ca + p.y * self.sa;
+        let y_rho = self.b * s - self.d * p.z;
+        let z_rho = self.rho2 - self.d * s - self.b * p.z;
+        let (y, z) = (y_rho / self.rho, z_rho / self.rho);
+        DVec3::new(self.ct * x + self.st * y, -self.st * x + self.ct * y, z)
+    }
+
+    /// The image point of an object point, or `None` if it is not in front
+    /// of the camera (`Z ≤ 0`).
+    #[inline]
+    pub fn project(&self, p: DVec3) -> Option<DVec2> {
+        let c = self.to_camera(p);
+        if c.z <= 0.0 {
+            return None;
+        }
+        Some(DVec2::new(
+            self.principal.x + self.focal.x * (c.x / c.z + self.tu),
+            self.principal.y + self.focal.y * (c.y / c.z + self.tv),
+        ))
+    }
 }
 
 impl Camera {
@@ -224,24 +280,33 @@ impl Camera {
 
     /// Camera-frame coordinates `(X, Y, Z)` of an object point.
     pub fn to_camera(p: DVec3, pose: &Pose) -> DVec3 {
-        let (x, y_rho, z_rho, rho) = cam_scaled(p, pose);
-        let (y, z) = (y_rho / rho, z_rho / rho);
-        let (st, ct) = pose.tilt.sin_cos();
-        DVec3::new(ct * x + st * y, -st * x + ct * y, z)
+        PoseProjection::with(pose, DVec2::ZERO, DVec2::ZERO).to_camera(p)
     }
 
     /// The image point of an object point, or `None` if it is not in front
-    /// of the camera (`Z ≤ 0`).
+    /// of the camera (`Z ≤ 0`). For many points at one pose,
+    /// [`Camera::at_pose`] computes the pose's trigonometry once.
     pub fn project(&self, p: DVec3, pose: &Pose) -> Option<DVec2> {
-        let c = Self::to_camera(p, pose);
-        if c.z <= 0.0 {
-            return None;
-        }
-        let pp = self.principal_point();
-        Some(DVec2::new(
-            pp.x + self.focal.x * (c.x / c.z + pose.u.tan()),
-            pp.y + self.focal.y * (c.y / c.z + pose.v.tan()),
-        ))
+        self.at_pose(pose).project(p)
+    }
+
+    /// The projection at one pose, its sines, cosines and tangents
+    /// computed once: the same numbers as [`Camera::project`], to the bit.
+    ///
+    /// # Example
+    /// ```
+    /// use geometry::{Camera, Pose};
+    /// use glam::DVec3;
+    ///
+    /// let cam = Camera::new(500, 375)?;
+    /// let pose = Pose { azimuth: 0.4, elevation: 1.5, depth: 8.0, ..Pose::default() };
+    /// let at = cam.at_pose(&pose);
+    /// let p = DVec3::new(1.0, 0.5, 0.7);
+    /// assert_eq!(at.project(p), cam.project(p, &pose));
+    /// # Ok::<(), geometry::Error>(())
+    /// ```
+    pub fn at_pose(&self, pose: &Pose) -> PoseProjection {
+        PoseProjection::new(self, pose)
     }
 
     /// The image tangent of a 3-D edge direction `e` at the point `p`

@@ -56,7 +56,9 @@ mod view;
 pub mod shapes;
 
 pub use cache::OrientationCache;
-pub use camera::{AzimuthTrig, Camera, CellShift, IntervalProjector, PixelRect, PolarXY};
+pub use camera::{
+    AzimuthTrig, Camera, CellShift, IntervalProjector, PixelRect, PolarXY, PoseProjection,
+};
 pub use error::{Error, Result};
 pub use interval::Interval;
 pub use mesh::{MeshFormat, NormaliseParams, Origin, SignedAxis, TriMesh};

@@ -32,6 +32,9 @@ pub struct ShapeModel {
     wireframe: Wireframe,
     camera: Camera,
     cell_size: f64,
+    /// `1 / cell_size` when that is exact (a power of two: then `x ·
+    /// inv_cell` and `x / cell_size` are the same number), else 0.
+    inv_cell: f64,
     /// The primitives' points, ready for batch interval projection.
     projector: IntervalProjector,
     /// Each edge direction with the polar form of its horizontal part.
@@ -146,6 +149,11 @@ impl ShapeModel {
             wireframe,
             camera,
             cell_size: cell_size.max(1) as f64,
+            inv_cell: if cell_size.max(1).is_power_of_two() {
+                1.0 / cell_size.max(1) as f64
+            } else {
+                0.0
+            },
             projector,
             dirs,
             normals,
@@ -208,7 +216,9 @@ impl ShapeModel {
         // floor without a libm call (plain SSE2 has no rounding
         // instruction); exact for the image-sized values met here and
         // saturating for huge ones.
-        let q = x / self.cell_size;
+        // A multiplication where it is exact (a division costs several
+        // times as much in the shape bound's inner loop).
+        let q = if self.inv_cell > 0.0 { x * self.inv_cell } else { x / self.cell_size };
         let t = q as i64;
         (if (t as f64) > q { t - 1 } else { t }) - 1
     }
@@ -351,6 +361,9 @@ impl ShapeModel {
         everything: f64,
     ) -> f64 {
         let mut total = 0.0;
+        // Neighbouring primitives of one edge often ask for the same cells
+        // and bins (always on large cells): the last answer is reused.
+        let mut last: Option<([i64; 4], u16, f32)> = None;
         for part in parts {
             let (Some(shift), Some((xn, yn, bins))) = (shift, *part) else {
                 total += everything;
@@ -359,7 +372,16 @@ impl ShapeModel {
             let r = shift.rect(xn, yn);
             let (u0, u1) = (self.cell_of(r.x.lo()), self.cell_of(r.x.hi()));
             let (v0, v1) = (self.cell_of(r.y.lo()), self.cell_of(r.y.hi()));
-            total += map.max_in(u0, v0, u1 + 1, v1 + 1, bins) as f64;
+            let q = [u0, v0, u1 + 1, v1 + 1];
+            let m = match last {
+                Some((lq, lb, m)) if lq == q && lb == bins => m,
+                _ => {
+                    let m = map.max_in(q[0], q[1], q[2], q[3], bins);
+                    last = Some((q, bins, m));
+                    m
+                }
+            };
+            total += m as f64;
         }
         total
     }

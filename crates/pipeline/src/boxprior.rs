@@ -37,8 +37,9 @@ impl Default for BoxPriorParams {
 pub fn model_box(model: &CarModel3d, pose: &Pose) -> Option<[f64; 4]> {
     let cam = model.volume.camera();
     let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+    let at = cam.at_pose(pose);
     for &p in model.volume.hull_vertices() {
-        if let Some(q) = cam.project(p, pose) {
+        if let Some(q) = at.project(p) {
             b = [b[0].min(q.x), b[1].min(q.y), b[2].max(q.x), b[3].max(q.y)];
         }
     }

@@ -213,8 +213,8 @@ impl VolumeModel {
     /// # Errors
     /// [`Error::NotFinite`] for a non-finite pose.
     pub fn hull(&self, pose: &Pose) -> Result<Hull> {
-        let pts: Vec<DVec2> =
-            self.points.iter().filter_map(|&p| self.camera.project(p, pose)).collect();
+        let at = self.camera.at_pose(pose);
+        let pts: Vec<DVec2> = self.points.iter().filter_map(|&p| at.project(p)).collect();
         alpha_shape(&pts, self.camera.width(), self.camera.height(), &self.alpha)
     }
 
