@@ -39,10 +39,10 @@ pub struct ShapeModel {
     projector: IntervalProjector,
     /// Each edge direction with the polar form of its horizontal part.
     dirs: Vec<(glam::DVec3, PolarXY)>,
-    /// The polar forms of the two normals' horizontal parts.
-    normals: Vec<[PolarXY; 2]>,
-    /// `n1 · p` and `n2 · p` of every primitive.
-    n_dot_p: Vec<[f64; 2]>,
+    /// What the visibility test needs of each primitive's two normals,
+    /// side by side: the polar form of the horizontal part, `n_z` and
+    /// `n · p`.
+    normals: Vec<[(PolarXY, f64, f64); 2]>,
     /// How far (pixels) towards the model's projected centre a primitive's
     /// pixel is moved before its segment label is read.
     inset: f64,
@@ -141,11 +141,11 @@ impl ShapeModel {
         let dirs = prims.iter().map(|q| (q.e, PolarXY::new(q.e.x, q.e.y))).collect();
         let normals = prims
             .iter()
-            .map(|q| [PolarXY::new(q.n1.x, q.n1.y), PolarXY::new(q.n2.x, q.n2.y)])
+            .map(|q| {
+                [q.n1, q.n2].map(|n| (PolarXY::new(n.x, n.y), n.z, n.dot(q.p)))
+            })
             .collect();
-        let n_dot_p = prims.iter().map(|q| [q.n1.dot(q.p), q.n2.dot(q.p)]).collect();
         ShapeModel {
-            n_dot_p,
             wireframe,
             camera,
             cell_size: cell_size.max(1) as f64,
@@ -393,16 +393,17 @@ impl ShapeModel {
         let trig = AzimuthTrig::new(cell.get(Dim::Azimuth));
         // Visibility first (cheap), then the projection of the primitives
         // that may be seen, each added as it comes.
-        let prims = &self.wireframe.primitives;
+        let normals = &self.normals;
         let facing = |i: usize| {
-            let (q, polar, np) = (&prims[i], &self.normals[i], &self.n_dot_p[i]);
-            trig.can_face(q.n1.z, &polar[0], np[0], cell)
-                || trig.can_face(q.n2.z, &polar[1], np[1], cell)
+            let [(p1, z1, d1), (p2, z2, d2)] = &normals[i];
+            trig.can_face(*z1, p1, *d1, cell) || trig.can_face(*z2, p2, *d2, cell)
         };
-        let mut parts = Vec::with_capacity(prims.len());
+        let mut parts = Vec::with_capacity(normals.len());
         self.projector.visit_edges_normalised(cell, &self.dirs, facing, |_, edge| {
             parts.push(edge.map(|((xn, yn), t)| (xn, yn, bins_of(t))));
         });
+        // Kept in the cache: give back the room of the hidden primitives.
+        parts.shrink_to_fit();
         parts
     }
 }
