@@ -41,6 +41,13 @@ pub(crate) struct InferArgs {
     /// overlay, boxes and camera written are at the input's size.
     #[arg(long, default_value_t = 1280, value_parser = clap::value_parser!(u32).range(64..))]
     pub(crate) max_side: u32,
+    /// The working resolution's pixel count: a photo of more pixels is
+    /// processed scaled down to at most this many (as with `--max-side`,
+    /// whichever scales more). The default keeps a KITTI frame (1242×375,
+    /// 0.47 MP) and IG02 photos at their own size and brings a 12 MP phone
+    /// photo to about 894×670 (docs/benchmarks.md).
+    #[arg(long, default_value_t = 600_000, value_parser = clap::value_parser!(u64).range(4096..))]
+    pub(crate) max_pixels: u64,
     /// Every car in the frame: the detector's boxes (after its non-maximum
     /// suppression) scoring at least its threshold, each car estimated
     /// inside its box (the box a constraint, as with `--box`); writes
@@ -533,8 +540,10 @@ fn infer_one(
     let start = Instant::now();
     let (full, exif) = read_image(image)?;
     let (fw, fh) = full.dimensions();
-    // The working resolution: the longer side at most --max-side.
-    let scale = (f64::from(args.max_side) / f64::from(fw.max(fh))).min(1.0);
+    // The working resolution: the longer side at most --max-side, the
+    // pixels at most --max-pixels.
+    let by_pixels = (args.max_pixels as f64 / (f64::from(fw) * f64::from(fh))).sqrt();
+    let scale = (f64::from(args.max_side) / f64::from(fw.max(fh))).min(by_pixels).min(1.0);
     let (w, h) = if scale < 1.0 {
         (
             (f64::from(fw) * scale).round().max(1.0) as u32,

@@ -830,8 +830,8 @@ fn infer_turns_exif_photos_upright_and_uses_their_focal_length() {
     assert_eq!(image::open(out.join("mask.png")).unwrap().width(), 96);
 }
 
-/// A photo larger than `--max-side` is processed at the working size and
-/// written at its own: the mask and overlay at the input's size, the
+/// A photo larger than `--max-side` (or `--max-pixels`) is processed at
+/// the working size and written at its own: the mask and overlay at the input's size, the
 /// camera in `pose.json` the full-size one, a `--box` in the input's
 /// pixels (the real model, whose colour term makes the box a constraint).
 #[test]
@@ -866,8 +866,20 @@ fn infer_works_at_a_working_size_and_writes_at_the_inputs() {
     let want = 480.0 / (27.5f64).to_radians().tan();
     assert!((cam["fx"].as_f64().unwrap() - want).abs() < 1e-6, "{cam}");
     assert_eq!((cam["cx"].as_f64().unwrap(), cam["cy"].as_f64().unwrap()), (480.0, 360.0));
+    // The same working size (320×240) by pixel count: the same mask.
+    let by_pixels = dir.join("out-pixels");
+    let (ok, err) = infer(
+        &photo,
+        &model,
+        &by_pixels,
+        &["--max-pixels", "76800", "--box", "300,240,659,539", "--max-expansions", "200"],
+    );
+    assert!(ok, "{err}");
+    assert_eq!(image::open(by_pixels.join("mask.png")).unwrap().to_luma8(), mask);
     let (ok, err) = xtask(&["infer", "--image", photo.to_str().unwrap(), "--max-side", "10"]);
     assert!(!ok && err.contains("--max-side") && !err.contains("panicked"), "{err}");
+    let (ok, err) = xtask(&["infer", "--image", photo.to_str().unwrap(), "--max-pixels", "10"]);
+    assert!(!ok && err.contains("--max-pixels") && !err.contains("panicked"), "{err}");
 }
 
 /// Grayscale, RGBA and 16-bit PNGs and a lossless WebP are read (as RGB);

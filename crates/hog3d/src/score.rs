@@ -141,9 +141,7 @@ impl ShapeModel {
         let dirs = prims.iter().map(|q| (q.e, PolarXY::new(q.e.x, q.e.y))).collect();
         let normals = prims
             .iter()
-            .map(|q| {
-                [q.n1, q.n2].map(|n| (PolarXY::new(n.x, n.y), n.z, n.dot(q.p)))
-            })
+            .map(|q| [q.n1, q.n2].map(|n| (PolarXY::new(n.x, n.y), n.z, n.dot(q.p))))
             .collect();
         ShapeModel {
             wireframe,
