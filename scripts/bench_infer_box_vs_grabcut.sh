@@ -16,10 +16,12 @@ mkdir -p "$OUT"
 target/release/examples/ig02_boxes "$R" cars_val.txt 1000 > "$OUT/boxes.txt"
 times=()
 while read -r id box; do
-  s=$("$BIN" infer --image "$R/cars/$id.image.png" --box "$box" --out "$OUT/$id" | tail -1)
+  s=$("$BIN" infer --image "$R/cars/$id.image.png" --box "$box" --out "$OUT/$id" 2>/dev/null | tail -1)
   times+=("$(sed 's/.*seconds=\([0-9.]*\).*/\1/' <<<"$s")")
 done < "$OUT/boxes.txt"
 ours=$(printf '%s\n' "${times[@]}" | sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}')
-p=$("$PY" ../shared/peers/peer_grabcut.py --ig02 "$R" --split val --ours-masks "$OUT" | tail -1)
+all=$("$PY" ../shared/peers/peer_grabcut.py --ig02 "$R" --split val --ours-masks "$OUT")
+p=$(tail -1 <<<"$all")
 gc=$(sed 's/.*seconds=\([0-9.]*\).*/\1/' <<<"$p")
-echo "photos=${#times[@]} ours_s=$ours grabcut_s=$gc ratio=$(python3 -c "print(f'{$ours/$gc:.3f}')") $p"
+iou=$(grep -o 'ours_iou=[0-9.]*' <<<"$all" | tail -1)
+echo "photos=${#times[@]} ours_s=$ours grabcut_s=$gc ratio=$(python3 -c "print(f'{$ours/$gc:.3f}')") $iou $p"

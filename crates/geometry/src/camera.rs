@@ -299,7 +299,8 @@ impl Camera {
     /// use glam::DVec3;
     ///
     /// let cam = Camera::new(500, 375)?;
-    /// let pose = Pose { azimuth: 0.4, elevation: 1.5, depth: 8.0, ..Pose::default() };
+    /// // Azimuth, elevation, tilt, depth, u, v.
+    /// let pose = Pose::from_array([0.4, 1.5, 0.05, 8.0, 0.02, -0.01]);
     /// let at = cam.at_pose(&pose);
     /// let p = DVec3::new(1.0, 0.5, 0.7);
     /// assert_eq!(at.project(p), cam.project(p, &pose));
