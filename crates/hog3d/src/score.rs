@@ -355,27 +355,38 @@ impl ShapeModel {
         &self,
         map: &MatchMap,
         shift: Option<&CellShift>,
-        parts: &[Part],
+        parts: &Parts,
         everything: f64,
     ) -> f64 {
+        let Some(shift) = shift else {
+            return parts.bins.iter().fold(0.0, |t, _| t + everything);
+        };
+        // First every rectangle's cells (independent of one another, so
+        // the translations overlap in the pipeline), then the maxima.
+        let cells: Vec<[i64; 4]> = parts
+            .rects
+            .iter()
+            .map(|&(xn, yn)| {
+                let r = shift.rect(xn, yn);
+                let (u0, u1) = (self.cell_of(r.x.lo()), self.cell_of(r.x.hi()));
+                let (v0, v1) = (self.cell_of(r.y.lo()), self.cell_of(r.y.hi()));
+                [u0, v0, u1 + 1, v1 + 1]
+            })
+            .collect();
         let mut total = 0.0;
         // Neighbouring primitives of one edge often ask for the same cells
         // and bins (always on large cells): the last answer is reused.
         let mut last: Option<([i64; 4], u16, f32)> = None;
-        for part in parts {
-            let (Some(shift), Some((xn, yn, bins))) = (shift, *part) else {
+        for (q, &bins) in cells.iter().zip(&parts.bins) {
+            if bins == Parts::BEHIND {
                 total += everything;
                 continue;
-            };
-            let r = shift.rect(xn, yn);
-            let (u0, u1) = (self.cell_of(r.x.lo()), self.cell_of(r.x.hi()));
-            let (v0, v1) = (self.cell_of(r.y.lo()), self.cell_of(r.y.hi()));
-            let q = [u0, v0, u1 + 1, v1 + 1];
+            }
             let m = match last {
-                Some((lq, lb, m)) if lq == q && lb == bins => m,
+                Some((lq, lb, m)) if lq == *q && lb == bins => m,
                 _ => {
                     let m = map.max_in(q[0], q[1], q[2], q[3], bins);
-                    last = Some((q, bins, m));
+                    last = Some((*q, bins, m));
                     m
                 }
             };
@@ -385,9 +396,9 @@ impl ShapeModel {
     }
 
     /// The facing primitives of the cell, in order, each with its
-    /// normalised rectangle and reachable bins (`None`: may be behind the
-    /// camera).
-    fn facing_parts(&self, cell: &PoseCell) -> Vec<Part> {
+    /// normalised rectangle and reachable bins ([`Parts::BEHIND`]: may be
+    /// behind the camera).
+    fn facing_parts(&self, cell: &PoseCell) -> Parts {
         let trig = AzimuthTrig::new(cell.get(Dim::Azimuth));
         // Visibility first (cheap), then the projection of the primitives
         // that may be seen, each added as it comes.
@@ -396,20 +407,40 @@ impl ShapeModel {
             let [(p1, z1, d1), (p2, z2, d2)] = &normals[i];
             trig.can_face(*z1, p1, *d1, cell) || trig.can_face(*z2, p2, *d2, cell)
         };
-        let mut parts = Vec::with_capacity(normals.len());
+        let mut parts = Parts {
+            rects: Vec::with_capacity(normals.len()),
+            bins: Vec::with_capacity(normals.len()),
+        };
         self.projector.visit_edges_normalised(cell, &self.dirs, facing, |_, edge| {
-            parts.push(edge.map(|((xn, yn), t)| (xn, yn, bins_of(t))));
+            let (rect, bins) = match edge {
+                Some((xn_yn, t)) => (xn_yn, bins_of(t)),
+                None => ((Interval::point(0.0), Interval::point(0.0)), Parts::BEHIND),
+            };
+            parts.rects.push(rect);
+            parts.bins.push(bins);
         });
         // Kept in the cache: give back the room of the hidden primitives.
-        parts.shrink_to_fit();
+        parts.rects.shrink_to_fit();
+        parts.bins.shrink_to_fit();
         parts
     }
 }
 
-/// A facing primitive's share of the bound that does not depend on the
-/// cell's translation: normalised rectangle and bins, or `None` if it may
-/// be behind the camera.
-type Part = Option<(Interval, Interval, u16)>;
+/// The facing primitives' shares of the bound that do not depend on the
+/// cell's translation, in order: normalised rectangles and reachable bins
+/// ([`Parts::BEHIND`] for a primitive that may be behind the camera, whose
+/// rectangle is a placeholder).
+#[derive(Debug)]
+struct Parts {
+    rects: Vec<(Interval, Interval)>,
+    bins: Vec<u16>,
+}
+
+impl Parts {
+    /// The bins of a primitive that may be behind the camera (a real set
+    /// of bins has at most the nine low bits).
+    const BEHIND: u16 = u16::MAX;
+}
 
 /// The `u`, `v`-independent parts of [`ShapeModel::bound_det`] (see
 /// [`ShapeModel::bound_det_cached`]), by model and box: safe to share
@@ -419,7 +450,7 @@ type Part = Option<(Interval, Interval, u16)>;
 /// `capacity` boxes; beyond that, parts are computed and not kept.
 #[derive(Debug)]
 pub struct BoundCache {
-    parts: geometry::OrientationCache<Vec<Part>>,
+    parts: geometry::OrientationCache<Parts>,
 }
 
 impl Default for BoundCache {
@@ -449,8 +480,8 @@ impl BoundCache {
         &self,
         model: u64,
         cell: &PoseCell,
-        make: impl FnOnce() -> Vec<Part>,
-    ) -> std::sync::Arc<Vec<Part>> {
+        make: impl FnOnce() -> Parts,
+    ) -> std::sync::Arc<Parts> {
         self.parts.get_or_insert(model, cell, make)
     }
 }

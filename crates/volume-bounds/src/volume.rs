@@ -296,16 +296,13 @@ impl VolumeModel {
     fn certified(&self, seg: &Segment, rects: &[[f64; 4]]) -> VolumeTerms {
         // Support of the union of the rectangles in DIRS directions: the
         // polygon {q : n_k·q ≤ h_k} contains conv(∪ R_m).
-        let dirs: [DVec2; DIRS] = std::array::from_fn(|k| {
-            let t = PI * 2.0 * k as f64 / DIRS as f64;
-            DVec2::new(t.cos(), t.sin())
-        });
+        let dirs = support_directions();
         let mut h = [f64::NEG_INFINITY; DIRS];
         let (mut ylo, mut yhi) = (f64::INFINITY, f64::NEG_INFINITY);
         for r in rects {
             let c = DVec2::new(0.5 * (r[0] + r[1]), 0.5 * (r[2] + r[3]));
             let e = DVec2::new(0.5 * (r[1] - r[0]), 0.5 * (r[3] - r[2]));
-            for (hk, n) in h.iter_mut().zip(&dirs) {
+            for (hk, n) in h.iter_mut().zip(dirs.iter()) {
                 *hk = hk.max(n.dot(c) + n.x.abs() * e.x + n.y.abs() * e.y);
             }
             ylo = ylo.min(r[2]);
@@ -407,6 +404,18 @@ impl VolumeModel {
         self.cache.lock().map_err(|_| poisoned())?.insert(key, v);
         Ok(v)
     }
+}
+
+/// The `DIRS` unit directions of the certified bound's polygon, evenly
+/// spaced from angle 0 (computed once).
+fn support_directions() -> &'static [DVec2; DIRS] {
+    static DIRECTIONS: std::sync::OnceLock<[DVec2; DIRS]> = std::sync::OnceLock::new();
+    DIRECTIONS.get_or_init(|| {
+        std::array::from_fn(|k| {
+            let t = PI * 2.0 * k as f64 / DIRS as f64;
+            DVec2::new(t.cos(), t.sin())
+        })
+    })
 }
 
 fn poisoned() -> Error {
