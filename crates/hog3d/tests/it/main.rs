@@ -4,6 +4,7 @@
 use hog3d::{hog, Error, HogParams, HOG_DIMS, INSENSITIVE};
 use image::{Rgb, RgbImage};
 
+mod reference;
 mod sedan;
 
 fn ramp(w: u32, h: u32, angle_deg: f64) -> RgbImage {
@@ -111,6 +112,53 @@ fn shifting_the_image_by_a_cell_shifts_the_features() {
                     cb[k]
                 );
             }
+        }
+    }
+}
+
+/// The features are those of the plain per-pixel implementation, to the
+/// bit, on images of several sizes (multiples of the cell size or not,
+/// smaller and larger than a band of rows) and kinds (texture, gratings,
+/// noise, flat), at several cell sizes.
+#[test]
+fn the_features_are_the_per_pixel_implementations_to_the_bit() {
+    let mut seed = 0x2545_f491_4f6c_dd1du64;
+    let mut noise = |w: u32, h: u32| {
+        RgbImage::from_fn(w, h, |_, _| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            Rgb([seed as u8, (seed >> 8) as u8, (seed >> 16) as u8])
+        })
+    };
+    let images = [
+        textured(101, 77),
+        textured(333, 250),
+        ramp(64, 48, 30.0),
+        ramp(203, 99, 115.0),
+        noise(75, 61),
+        noise(40, 300),
+        RgbImage::from_pixel(50, 40, Rgb([90, 90, 90])),
+        textured(21, 19),
+    ];
+    for img in &images {
+        for sbin in [8, 5, 4] {
+            let f = hog(img, &HogParams { cell_size: sbin }).unwrap();
+            let (w, h, want) = reference::reference_hog(img, sbin);
+            assert_eq!(
+                (f.width(), f.height()),
+                (w, h),
+                "{}x{} sbin {sbin}",
+                img.width(),
+                img.height()
+            );
+            let same = f.data().iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits());
+            assert!(
+                same && f.data().len() == want.len(),
+                "{}x{} sbin {sbin}",
+                img.width(),
+                img.height()
+            );
         }
     }
 }
