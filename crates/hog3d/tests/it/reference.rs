@@ -11,7 +11,7 @@ const UU: [f32; 9] = [1.0000, 0.9397, 0.7660, 0.500, 0.1736, -0.1736, -0.5000, -
 const VV: [f32; 9] = [0.0000, 0.3420, 0.6428, 0.8660, 0.9848, 0.9848, 0.8660, 0.6428, 0.3420];
 
 /// `(cells per row, rows, values)` of the DPM HOG with cells of `sbin`.
-pub fn reference_hog(img: &RgbImage, sbin: usize) -> (usize, usize, Vec<f32>) {
+pub(crate) fn reference_hog(img: &RgbImage, sbin: usize) -> (usize, usize, Vec<f32>) {
     let (w, h) = (img.width() as usize, img.height() as usize);
     let round = |n: usize| (n as f64 / sbin as f64).round() as usize;
     let (bw, bh) = (round(w), round(h));
