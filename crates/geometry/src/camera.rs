@@ -386,6 +386,49 @@ impl PolarXY {
     }
 }
 
+/// What [`AzimuthTrig::can_face`] needs of many surfaces (a normal `n` at
+/// a point `p` each), side by side for [`AzimuthTrig::can_face_each`]: the
+/// polar form of `(n_x, n_y)`, `n_z` and `n · p`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FacingNormals {
+    polar: Vec<PolarXY>,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    r: Vec<f64>,
+    /// The polar angle plus π/2 (where `x sin a − y cos a` peaks).
+    phi90: Vec<f64>,
+    z: Vec<f64>,
+    n_dot_p: Vec<f64>,
+}
+
+impl FacingNormals {
+    /// The terms of the surfaces `(n, p)`, in order.
+    pub fn new(surfaces: impl IntoIterator<Item = (DVec3, DVec3)>) -> FacingNormals {
+        let mut out = FacingNormals::default();
+        for (n, p) in surfaces {
+            let polar = PolarXY::new(n.x, n.y);
+            out.x.push(polar.x);
+            out.y.push(polar.y);
+            out.r.push(polar.r);
+            out.phi90.push(polar.phi + std::f64::consts::FRAC_PI_2);
+            out.polar.push(polar);
+            out.z.push(n.z);
+            out.n_dot_p.push(n.dot(p));
+        }
+        out
+    }
+
+    /// Number of surfaces.
+    pub fn len(&self) -> usize {
+        self.polar.len()
+    }
+
+    /// Whether there is no surface.
+    pub fn is_empty(&self) -> bool {
+        self.polar.is_empty()
+    }
+}
+
 /// The trigonometry of a cell's azimuth interval, evaluated once: sound
 /// ranges of the sinusoids `x·cos a + y·sin a` and `x·sin a − y·cos a` over
 /// the interval for any vector `(x, y)` — the end values from the cell's
@@ -456,6 +499,72 @@ impl AzimuthTrig {
         let slack = 16.0 * f64::EPSILON * (ds.abs() + bz.abs() + n_dot_p.abs() + r * d.hi())
             + f64::MIN_POSITIVE;
         total + slack > 0.0
+    }
+
+    /// [`AzimuthTrig::can_face`] of every surface of `normals`, into `out`
+    /// (cleared first; one answer per surface, in order): the same answers,
+    /// computed as one branch-free loop over the surfaces that the compiler
+    /// vectorises (the ceiling in the azimuth test by the exact
+    /// round-to-nearest of adding and removing 1.5·2⁵², where the angles
+    /// are below 10⁶ rad; elsewhere, and for a negative depth, one surface
+    /// at a time).
+    ///
+    /// # Example
+    /// ```
+    /// use geometry::{AzimuthTrig, FacingNormals, PoseSpace};
+    /// use glam::DVec3;
+    ///
+    /// let cell = PoseSpace::default().root();
+    /// let surfaces = [(DVec3::X, DVec3::new(2.0, 0.0, 0.5)), (DVec3::Z, DVec3::ZERO)];
+    /// let normals = FacingNormals::new(surfaces);
+    /// let trig = AzimuthTrig::new(cell.get(geometry::Dim::Azimuth));
+    /// let mut out = Vec::new();
+    /// trig.can_face_each(&normals, &cell, &mut out);
+    /// assert_eq!(out, [true, true]);
+    /// # Ok::<(), geometry::Error>(())
+    /// ```
+    pub fn can_face_each(&self, normals: &FacingNormals, cell: &PoseCell, out: &mut Vec<bool>) {
+        use std::f64::consts::TAU;
+        let FacingNormals { polar, x, y, r, phi90, z, n_dot_p } = normals;
+        let (d, b) = (cell.get(Dim::Depth), cell.get(Dim::Elevation));
+        let (lo, hi) = (self.a.lo(), self.a.hi());
+        out.clear();
+        if d.lo() < 0.0 || (!self.full && !(lo.abs() < 1e6 && hi.abs() < 1e6)) {
+            out.extend(
+                polar
+                    .iter()
+                    .zip(z)
+                    .zip(n_dot_p)
+                    .map(|((p, &z), &np)| self.can_face(z, p, np, cell)),
+            );
+            return;
+        }
+        // The same operations as `can_face` and `passes`, as selects.
+        const ROUND: f64 = 6_755_399_441_055_744.0; // 1.5 · 2⁵²
+        let hi_tol = hi + 1e-12 * (1.0 + hi.abs());
+        let (dlo, dhi, blo, bhi) = (d.lo(), d.hi(), b.lo(), b.hi());
+        let (full, sl, cl, sh, ch) = (self.full, self.sl, self.cl, self.sh, self.ch);
+        let n = polar.len();
+        out.resize(n, false);
+        let (x, y, r, phi90, z, n_dot_p) =
+            (&x[..n], &y[..n], &r[..n], &phi90[..n], &z[..n], &n_dot_p[..n]);
+        for (i, o) in out.iter_mut().enumerate() {
+            let (x, y, r, c) = (x[i], y[i], r[i], phi90[i]);
+            let q = (lo - c) * (1.0 / TAU) - 1e-12;
+            let near = (q + ROUND) - ROUND;
+            let k = if near < q { near + 1.0 } else { near };
+            let passes = c + k * TAU <= hi_tol;
+            let slack = 8.0 * f64::EPSILON * (x.abs() + y.abs()) + f64::MIN_POSITIVE;
+            let ends = (x * sl - y * cl).max(x * sh - y * ch) + slack;
+            let s_hi = if full || passes { r } else { ends };
+            let ds = if s_hi >= 0.0 { dhi * s_hi } else { dlo * s_hi };
+            let bz = if z[i] >= 0.0 { bhi * z[i] } else { blo * z[i] };
+            let np = n_dot_p[i];
+            let total = ds + bz - np;
+            let slack = 16.0 * f64::EPSILON * (ds.abs() + bz.abs() + np.abs() + r * dhi)
+                + f64::MIN_POSITIVE;
+            *o = total + slack > 0.0;
+        }
     }
 
     /// [`AzimuthTrig::ranges`] from the parts of the polar form.

@@ -39,10 +39,9 @@ pub struct ShapeModel {
     projector: IntervalProjector,
     /// Each edge direction with the polar form of its horizontal part.
     dirs: Vec<(glam::DVec3, PolarXY)>,
-    /// What the visibility test needs of each primitive's two normals,
-    /// side by side: the polar form of the horizontal part, `n_z` and
-    /// `n · p`.
-    normals: Vec<[(PolarXY, f64, f64); 2]>,
+    /// What the visibility test needs of the primitives' first and second
+    /// normals (with their points), for the batch test.
+    normals: [geometry::FacingNormals; 2],
     /// How far (pixels) towards the model's projected centre a primitive's
     /// pixel is moved before its segment label is read.
     inset: f64,
@@ -139,10 +138,10 @@ impl ShapeModel {
         let points: Vec<glam::DVec3> = prims.iter().map(|q| q.p).collect();
         let projector = IntervalProjector::new(camera, &points);
         let dirs = prims.iter().map(|q| (q.e, PolarXY::new(q.e.x, q.e.y))).collect();
-        let normals = prims
-            .iter()
-            .map(|q| [q.n1, q.n2].map(|n| (PolarXY::new(n.x, n.y), n.z, n.dot(q.p))))
-            .collect();
+        let normals = [
+            geometry::FacingNormals::new(prims.iter().map(|q| (q.n1, q.p))),
+            geometry::FacingNormals::new(prims.iter().map(|q| (q.n2, q.p))),
+        ];
         ShapeModel {
             wireframe,
             camera,
@@ -402,15 +401,12 @@ impl ShapeModel {
         let trig = AzimuthTrig::new(cell.get(Dim::Azimuth));
         // Visibility first (cheap), then the projection of the primitives
         // that may be seen, each added as it comes.
-        let normals = &self.normals;
-        let facing = |i: usize| {
-            let [(p1, z1, d1), (p2, z2, d2)] = &normals[i];
-            trig.can_face(*z1, p1, *d1, cell) || trig.can_face(*z2, p2, *d2, cell)
-        };
-        let mut parts = Parts {
-            rects: Vec::with_capacity(normals.len()),
-            bins: Vec::with_capacity(normals.len()),
-        };
+        let (mut first, mut second) = (Vec::new(), Vec::new());
+        trig.can_face_each(&self.normals[0], cell, &mut first);
+        trig.can_face_each(&self.normals[1], cell, &mut second);
+        let facing = |i: usize| first[i] || second[i];
+        let n = first.len();
+        let mut parts = Parts { rects: Vec::with_capacity(n), bins: Vec::with_capacity(n) };
         self.projector.visit_edges_normalised(cell, &self.dirs, facing, |_, edge| {
             let (rect, bins) = match edge {
                 Some((xn_yn, t)) => (xn_yn, bins_of(t)),

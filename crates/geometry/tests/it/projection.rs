@@ -178,3 +178,36 @@ fn behind_the_camera_has_no_rectangle() {
     assert!(cam.project(p, &pose).is_none());
     assert!(cam.project_interval(p, &PoseCell::from_pose(&pose)).is_none());
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    /// The batch visibility test gives `can_face`'s answer for every
+    /// surface, on the space's cells, on cells of the whole azimuth circle
+    /// or beyond it, and on cells of negative depth (its fallback).
+    #[test]
+    fn the_batch_visibility_test_is_can_face(
+        cell in cell_strategy(),
+        surfaces in proptest::collection::vec(
+            ((-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0), point_strategy()), 1..40),
+        widen in 0u32..4,
+    ) {
+        let cell = match widen {
+            1 => cell.with(Dim::Azimuth, Interval::new(-4.0, 4.0).unwrap()),
+            2 => cell.with(Dim::Depth, Interval::new(-1.0, 3.0).unwrap()),
+            3 => cell.with(Dim::Azimuth, Interval::new(7.0e6, 7.0e6 + 0.1).unwrap()),
+            _ => cell,
+        };
+        let surfaces: Vec<(DVec3, DVec3)> =
+            surfaces.into_iter().map(|((a, b, c), p)| (DVec3::new(a, b, c), p)).collect();
+        let normals = geometry::FacingNormals::new(surfaces.iter().copied());
+        let trig = AzimuthTrig::new(cell.get(Dim::Azimuth));
+        let mut each = Vec::new();
+        trig.can_face_each(&normals, &cell, &mut each);
+        let one: Vec<bool> = surfaces
+            .iter()
+            .map(|(n, p)| trig.can_face(n.z, &PolarXY::new(n.x, n.y), n.dot(*p), &cell))
+            .collect();
+        prop_assert_eq!(each, one);
+    }
+}
