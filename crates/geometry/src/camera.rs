@@ -529,7 +529,9 @@ impl AzimuthTrig {
         let (d, b) = (cell.get(Dim::Depth), cell.get(Dim::Elevation));
         let (lo, hi) = (self.a.lo(), self.a.hi());
         out.clear();
-        if d.lo() < 0.0 || (!self.full && !(lo.abs() < 1e6 && hi.abs() < 1e6)) {
+        // (Angles of a cell that is not the full circle are finite.)
+        let modest = |v: f64| v.abs() < 1e6;
+        if d.lo() < 0.0 || (!self.full && !(modest(lo) && modest(hi))) {
             out.extend(
                 polar
                     .iter()
