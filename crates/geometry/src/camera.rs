@@ -531,7 +531,8 @@ impl AzimuthTrig {
         out.clear();
         // (Angles of a cell that is not the full circle are finite.)
         let modest = |v: f64| v.abs() < 1e6;
-        if d.lo() < 0.0 || (!self.full && !(modest(lo) && modest(hi))) {
+        let vectorised = self.full || (modest(lo) && modest(hi));
+        if d.lo() < 0.0 || !vectorised {
             out.extend(
                 polar
                     .iter()
