@@ -372,16 +372,16 @@ impl ColourModel {
         if let Some(s) = skip {
             check("skip mask", s.len())?;
         }
+        params.validate()?;
         let (mut fg, mut bg) = (Vec::new(), Vec::new());
-        for (i, p) in image.pixels().enumerate() {
+        for (i, &c) in car.iter().enumerate() {
             if skip.is_some_and(|s| s[i]) {
                 continue;
             }
-            let z = colour_of(p.0, params.space);
-            if car[i] {
-                fg.push(z);
+            if c {
+                fg.push(i);
             } else {
-                bg.push(z);
+                bg.push(i);
             }
         }
         if fg.is_empty() || bg.is_empty() {
@@ -390,11 +390,24 @@ impl ColourModel {
                 format!("{} car and {} background pixels (both needed)", fg.len(), bg.len()),
             ));
         }
-        Ok(ColourModel {
-            car: Gmm::fit(&fg, params)?,
-            background: Gmm::fit(&bg, params)?,
-            space: params.space,
-        })
+        // `Gmm::fit` keeps every k-th sample of at most `max_samples`:
+        // only those pixels' colours are converted (then it keeps them
+        // all), and the two mixtures are fitted side by side.
+        let raw = image.as_raw();
+        let fit = |pixels: &[usize]| {
+            let stride = pixels.len().div_ceil(params.max_samples).max(1);
+            let z: Vec<[f64; 3]> = pixels
+                .iter()
+                .step_by(stride)
+                .map(|&i| colour_of([raw[3 * i], raw[3 * i + 1], raw[3 * i + 2]], params.space))
+                .collect();
+            Gmm::fit(&z, params)
+        };
+        #[cfg(feature = "parallel")]
+        let (car, background) = rayon::join(|| fit(&fg), || fit(&bg));
+        #[cfg(not(feature = "parallel"))]
+        let (car, background) = (fit(&fg), fit(&bg));
+        Ok(ColourModel { car: car?, background: background?, space: params.space })
     }
 
     /// `[−ln p(z | background), −ln p(z | car)]` of every pixel (row-major),
