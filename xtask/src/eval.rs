@@ -128,6 +128,11 @@ pub(crate) struct EvalArgs {
     /// Branch-and-bound budget of each pose search (cells expanded).
     #[arg(long, default_value_t = 3000)]
     pub(crate) max_expansions: u64,
+    /// The weight of the viewpoint classifier's log-probabilities in the
+    /// pose score, for a model that has one (`view.json`) and a known box
+    /// (0: the paper's pose terms alone).
+    #[arg(long, value_name = "W", default_value_t = EstimatorParams::default().view_weight)]
+    pub(crate) view_weight: f64,
     /// What a leaf of the pose grid is worth to the search.
     #[arg(long, value_enum, default_value_t = LeafArg::Bound)]
     pub(crate) leaf_value: LeafArg,
@@ -318,6 +323,7 @@ fn estimator(args: &EvalArgs, model: Model) -> Result<Estimator> {
             max_iterations: args.joint_iterations,
             ..JointParams::default()
         },
+        view_weight: args.view_weight,
         ..EstimatorParams::default()
     };
     Estimator::new(model, params).map_err(|e| e.to_string())
@@ -473,7 +479,14 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
     };
     overlays.extend(ig02_overlays);
     let (stanford, stanford_overlays) = match &args.stanford_cars_3d {
-        Some(d) => stanford_records(&est_real, d, shard, args.overlays.min(3), &out)?,
+        Some(d) => stanford_records(
+            &est_real,
+            d,
+            args.kitti.as_deref(),
+            shard,
+            args.overlays.min(3),
+            &out,
+        )?,
         None => (Vec::new(), Vec::new()),
     };
     overlays.extend(stanford_overlays);
@@ -617,13 +630,38 @@ fn ig02_records(
 /// The Stanford-Cars-3D records of this shard's crops (crops `i`, sorted
 /// by name, with `i mod N = K − 1`), and the overlays of the first
 /// `overlays` crops written under `out`.
+///
+/// A model with a viewpoint classifier learnt from these crops would be
+/// scored on what it learnt from: each crop is searched instead with a
+/// classifier of the model's settings learnt from the crops of the other
+/// parity (`i mod 2`) and, when `kitti` is given, the KITTI cars of the even
+/// frames (as `train` learns it) — two-fold cross-fitting.
 fn stanford_records(
     est: &Estimator,
     dir: &Path,
+    kitti: Option<&Path>,
     [k, shards]: [usize; 2],
     overlays: usize,
     out: &Path,
 ) -> Result<(Vec<experiments::StanfordRecord>, Vec<String>)> {
+    let folds: Option<[Estimator; 2]> = match &est.model().view {
+        Some(v) if est.params().view_weight > 0.0 => {
+            let fold = |f: usize| -> Result<Estimator> {
+                let ex = crate::train_real::view_examples(
+                    Some(dir),
+                    |i| i % 2 != f,
+                    kitti,
+                    KittiFold::Even,
+                )?;
+                let view = crate::train_real::train_view(&ex, &v.params)?;
+                let model = pipeline::Model { view: Some(view), ..est.model().clone() };
+                Estimator::new(model, est.params().clone()).map_err(|e| e.to_string())
+            };
+            eprintln!("eval: Stanford-Cars-3D viewpoint classifiers for two folds");
+            Some([fold(0)?, fold(1)?])
+        }
+        _ => None,
+    };
     let root = datasets::stanford3d::Stanford3dRoot::new(dir);
     let poses = root.poses().map_err(|e| e.to_string())?;
     let crops = root.crops().map_err(|e| e.to_string())?;
@@ -637,6 +675,7 @@ fn stanford_records(
             let truth =
                 poses.get(c).ok_or_else(|| format!("{}: no pose annotation", path.display()))?;
             let img = image::open(&path).map_err(|e| format!("{}: {e}", path.display()))?.to_rgb8();
+            let est = folds.as_ref().map_or(est, |f| &f[i % 2]);
             let r = experiments::stanford_crop(est, c, img.clone(), truth)
                 .map_err(|e| e.to_string())?;
             let shot = if i < overlays {

@@ -77,6 +77,11 @@ pub(crate) struct InferArgs {
     /// the estimator's, 3 000, as in the evaluation).
     #[arg(long)]
     pub(crate) max_expansions: Option<u64>,
+    /// The weight of the viewpoint classifier's log-probabilities in the
+    /// pose score, for a model that has one (`view.json`) and a car box
+    /// (given or the detector's; 0: the paper's pose terms alone).
+    #[arg(long, value_name = "W", default_value_t = EstimatorParams::default().view_weight)]
+    pub(crate) view_weight: f64,
     /// A car box `x0,y0,x1,y1` (pixels, inclusive): search poses inside its
     /// box prior. Without it, joint inference uses the model's detector's
     /// best box.
@@ -482,7 +487,11 @@ fn run_many(args: &InferArgs, model: pipeline::Model, out: &Path) -> Result<()> 
 /// The estimator settings of the arguments (the camera's pose space is
 /// set per photo).
 fn estimator_params(args: &InferArgs) -> EstimatorParams {
-    let mut params = EstimatorParams { use_detector: !args.no_box, ..EstimatorParams::default() };
+    let mut params = EstimatorParams {
+        use_detector: !args.no_box,
+        view_weight: args.view_weight,
+        ..EstimatorParams::default()
+    };
     if let Some(n) = args.max_expansions {
         params.joint.pose.max_expansions = Some(n);
     }

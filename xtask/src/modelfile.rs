@@ -5,7 +5,9 @@
 
 use std::path::{Path, PathBuf};
 
-use pipeline::{mixture_from_json, Model, ModelInfo, MIXTURE_FILE, MODEL_FILES};
+use pipeline::{
+    mixture_from_json, view_from_json, Model, ModelInfo, MIXTURE_FILE, MODEL_FILES, VIEW_FILE,
+};
 
 use crate::common::{read_text, write_atomic, Result};
 
@@ -57,6 +59,12 @@ impl ModelDir {
         if mixture.is_file() {
             model.mixture = mixture_from_json(&read_text(&mixture)?)
                 .map_err(|e| format!("{}/{e}", dir.display()))?;
+        }
+        let view = dir.join(VIEW_FILE);
+        if view.is_file() {
+            model.view = Some(
+                view_from_json(&read_text(&view)?).map_err(|e| format!("{}/{e}", dir.display()))?,
+            );
         }
         Ok(ModelDir { model, info })
     }

@@ -461,6 +461,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
         weights,
         pose_weights,
         mixture: Vec::new(),
+        view: None,
     };
     ModelDir { model, info: ModelInfo { command, training } }.save(&out)?;
     // The model is complete: the stages are no longer needed.

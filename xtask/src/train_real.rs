@@ -47,6 +47,73 @@ use crate::common::{bar, workspace_root, Result};
 use crate::modelfile::ModelDir;
 use crate::train::{Stages, TrainArgs};
 
+/// The boxes with known azimuths (the paper's convention) the viewpoint
+/// classifier learns from, as crops of the car's box: the Stanford-Cars-3D
+/// crops `i` (sorted by name) with `keep_crop(i)`, whole; and the KITTI
+/// `Car`s that fit Moderate in the frames `fold` holds, at `α` (what the
+/// image shows; `KittiObject::pose`'s azimuth).
+pub(crate) fn view_examples(
+    stanford: Option<&Path>,
+    keep_crop: impl Fn(usize) -> bool,
+    kitti: Option<&Path>,
+    fold: crate::eval::KittiFold,
+) -> Result<Vec<(image::RgbImage, f64)>> {
+    let mut out = Vec::new();
+    if let Some(dir) = stanford {
+        let root = Stanford3dRoot::new(dir);
+        let poses = root.poses().map_err(|e| e.to_string())?;
+        for (i, c) in root.crops().map_err(|e| e.to_string())?.iter().enumerate() {
+            if !keep_crop(i) {
+                continue;
+            }
+            let p = root.crop_path(c);
+            let truth =
+                poses.get(c).ok_or_else(|| format!("{}: no pose annotation", p.display()))?;
+            let img = image::open(&p).map_err(|e| format!("{}: {e}", p.display()))?.to_rgb8();
+            out.push((img, truth.paper_azimuth()));
+        }
+    }
+    if let Some(dir) = kitti {
+        let root = KittiRoot::under(dir);
+        for (i, id) in root.ids().map_err(|e| e.to_string())?.iter().enumerate() {
+            if !fold.holds(i) {
+                continue;
+            }
+            let f = root.frame(id).map_err(|e| e.to_string())?;
+            let (w, h) = f.image.dimensions();
+            for o in &f.objects {
+                if o.kind != ObjectType::Car || !o.fits(Difficulty::Moderate) {
+                    continue;
+                }
+                let b = o.bbox;
+                let x0 = b[0].round().clamp(0.0, f64::from(w) - 2.0) as u32;
+                let y0 = b[1].round().clamp(0.0, f64::from(h) - 2.0) as u32;
+                let x1 = (b[2].round() as u32).clamp(x0 + 1, w - 1);
+                let y1 = (b[3].round() as u32).clamp(y0 + 1, h - 1);
+                let crop = image::imageops::crop_imm(&f.image, x0, y0, x1 - x0 + 1, y1 - y0 + 1);
+                out.push((crop.to_image(), o.pose(&f.calibration, 2).azimuth));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Trains the viewpoint classifier on [`view_examples`].
+pub(crate) fn train_view(
+    examples: &[(image::RgbImage, f64)],
+    params: &detector::ViewParams,
+) -> Result<detector::ViewClassifier> {
+    let ex: Vec<detector::ViewExample<'_>> = examples
+        .iter()
+        .map(|(img, a)| detector::ViewExample {
+            image: img,
+            bbox: [0.0, 0.0, f64::from(img.width()) - 1.0, f64::from(img.height()) - 1.0],
+            azimuth: *a,
+        })
+        .collect();
+    detector::ViewClassifier::train(&ex, params).map_err(|e| format!("train view classifier: {e}"))
+}
+
 /// The default folder of a model learnt from real photos.
 pub(crate) fn default_out() -> PathBuf {
     workspace_root().join("target").join("carseg3d").join("model-real")
@@ -575,6 +642,23 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
     for kind in [ModelKind::Shape, ModelKind::Volume] {
         weights.insert(kind, learn(kind, &data)?);
     }
+    let t_view = Instant::now();
+    let view_ex = view_examples(
+        args.stanford_cars_3d.as_deref(),
+        |_| true,
+        args.kitti.as_deref(),
+        args.kitti_fold,
+    )?;
+    let view = if view_ex.is_empty() {
+        None
+    } else {
+        Some(train_view(&view_ex, &detector::ViewParams::default())?)
+    };
+    eprintln!(
+        "train: viewpoint classifier on {} boxes in {:.1} s",
+        view_ex.len(),
+        t_view.elapsed().as_secs_f64()
+    );
     let command = std::env::args().collect::<Vec<_>>().join(" ");
     let training = serde_json::json!({
         "recipe": "real photos",
@@ -588,6 +672,7 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
         "bcfw": report,
         "pose_weights": format!("from {}", base_dir.display()),
         "shape_volume_poses": args.real_poses,
+        "view_boxes": view_ex.len(),
         "seconds": start.elapsed().as_secs_f64(),
     });
     let model = Model {
@@ -599,6 +684,7 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
         pose_weights: base.pose_weights.clone(),
         // A mixture.json already in the folder stays and is read with it.
         mixture: Vec::new(),
+        view,
     };
     ModelDir { model, info: ModelInfo { command, training } }.save(&out)?;
     std::fs::remove_dir_all(stages.path("")).map_err(|e| format!("{}: {e}", out.display()))?;

@@ -48,9 +48,11 @@
 mod boxes;
 mod detector;
 mod error;
+mod view;
 
 pub use boxes::voc_overlap;
 pub use detector::{
     Component, Detection, Detector, DetectorImage, DetectorParams, DETECTOR_VERSION,
 };
 pub use error::{Error, Result};
+pub use view::{view_bin, ViewClassifier, ViewExample, ViewParams, VIEW_VERSION};

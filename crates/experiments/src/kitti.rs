@@ -147,7 +147,7 @@ fn setting<'a>(
     let vcam = *view.view();
     let space = PoseSpace::for_camera(&vcam, KITTI_DEPTH).map_err(pipeline::Error::from)?;
     let est = est.with_params(EstimatorParams { space, ..est.params().clone() })?;
-    let frame = est.frame_with(pipeline::warp_to_view(image, &view)?, Some(vcam))?;
+    let mut frame = est.frame_with(pipeline::warp_to_view(image, &view)?, Some(vcam))?;
     let (w, h) = (f64::from(vcam.width()), f64::from(vcam.height()));
     let b = view.box_to_view(bbox).ok_or_else(|| crate::Error::InvalidInput {
         what: "KITTI box",
@@ -155,6 +155,7 @@ fn setting<'a>(
     })?;
     let b = [b[0].max(0.0), b[1].max(0.0), b[2].min(w - 1.0), b[3].min(h - 1.0)];
     let restrict = est.prior(&frame, b)?;
+    est.view_prior(&mut frame, b)?;
     Ok(BoxSetting { searched: Searched::Turned(Box::new((est, frame)), turn), restrict })
 }
 

@@ -50,9 +50,10 @@ pub fn stanford_crop(
         (|| -> Result<StanfordRecord> {
             let t = std::time::Instant::now();
             let (w, h) = image.dimensions();
-            let frame = est.frame(image)?;
-            let restrict =
-                Some(est.prior(&frame, [0.0, 0.0, f64::from(w) - 1.0, f64::from(h) - 1.0])?);
+            let mut frame = est.frame(image)?;
+            let whole = [0.0, 0.0, f64::from(w) - 1.0, f64::from(h) - 1.0];
+            let restrict = Some(est.prior(&frame, whole)?);
+            est.view_prior(&mut frame, whole)?;
             let start = est.start_on(&frame, restrict)?;
             let am = est.joint_on(
                 &frame,

@@ -313,6 +313,9 @@ pub struct PoseTerms {
     pub hull: PixelMask,
     /// `M`, the primitives of the model (the shape term's normaliser).
     pub primitives: usize,
+    /// The frame's view prior at the pose ([`crate::Frame::view`]; 0
+    /// without one): the energy subtracts it, as the pose score adds it.
+    pub view: f64,
 }
 
 impl PoseTerms {
@@ -326,7 +329,8 @@ impl PoseTerms {
         let hull = PixelMask::new(w, h, model.volume.hull(pose)?.mask.to_bools())?;
         let inside = frame.segmentation.counts_in_mask(&hull)?;
         let outside = inside.iter().zip(&frame.graph.area).map(|(&i, &a)| a - i).collect();
-        Ok(PoseTerms { h2, inside, outside, hull, primitives: model.primitives() })
+        let view = frame.view.as_ref().map_or(0.0, |v| v.score(pose.azimuth));
+        Ok(PoseTerms { h2, inside, outside, hull, primitives: model.primitives(), view })
     }
 }
 
@@ -376,7 +380,7 @@ pub fn energy(
     terms: Option<&PoseTerms>,
     w: &Weights,
 ) -> Result<f64> {
-    Ok(w.dot(&features(frame, labels, terms)?))
+    Ok(w.dot(&features(frame, labels, terms)?) - terms.map_or(0.0, |t| t.view))
 }
 
 /// The binary energy of the segmentation given a pose (the pose's terms

@@ -50,6 +50,11 @@ pub struct Model {
     /// The pose terms' weights of the Shape and Volume models, learnt
     /// given the true segmentation (the pose experiment).
     pub pose_weights: BTreeMap<ModelKind, Weights>,
+    /// A viewpoint classifier of car boxes: with a box, its sector
+    /// log-probabilities join the pose score ([`crate::ViewPrior`],
+    /// weighed by [`EstimatorParams::view_weight`]). Written as
+    /// `view.json` ([`crate::VIEW_FILE`]); `None`: the paper's pose terms.
+    pub view: Option<detector::ViewClassifier>,
 }
 
 impl Model {
@@ -204,6 +209,10 @@ pub struct EstimatorParams {
     /// model, the box as a constraint and the pixel-level boundary.
     #[serde(default)]
     pub colour: ColourStageParams,
+    /// The weight of the viewpoint classifier's log-probabilities in the
+    /// pose score, when the model has one and a box is known
+    /// ([`Estimator::view_prior`]; 0: not used). \[DESIGN\].
+    pub view_weight: f64,
 }
 
 /// Joint inference inside a car box ([`Estimator::joint_in_box`]).
@@ -269,6 +278,7 @@ impl Default for EstimatorParams {
             box_prior: BoxPriorParams::default(),
             use_detector: true,
             colour: ColourStageParams::default(),
+            view_weight: 1.0,
         }
     }
 }
@@ -382,6 +392,12 @@ impl Estimator {
     /// of `params.kind` or has negative ones.
     pub fn new(model: Model, params: EstimatorParams) -> Result<Estimator> {
         model.weights(params.kind)?.validate()?;
+        if !(params.view_weight.is_finite() && params.view_weight >= 0.0) {
+            return Err(invalid(
+                "view_weight",
+                format!("{} (need finite ≥ 0)", params.view_weight),
+            ));
+        }
         let mixture: Vec<Wireframe> = model.mixture.iter().map(|m| m.wireframe.clone()).collect();
         let models = Arc::new(CarModels::with_mixture(&model.wireframe, &mixture, &model.frame));
         Ok(Estimator { model: Arc::new(model), params, models })
@@ -645,6 +661,7 @@ impl Estimator {
         let (ox, oy) = (f64::from(x0), f64::from(y0));
         let b = [bbox[0] - ox, bbox[1] - oy, bbox[2] - ox, bbox[3] - oy];
         let restrict = self.prior(&frame, b)?;
+        self.view_prior(&mut frame, b)?;
         let mut joint = self.joint_in_box(
             &mut frame,
             kind,
@@ -659,6 +676,23 @@ impl Estimator {
             superpixels = paste(&superpixels, crop, w, h)?;
         }
         Ok(CarInBox { joint, superpixels, crop, camera, restrict, timings: frame.timings })
+    }
+
+    /// Sets the frame's view prior ([`Frame::view`]) from the model's
+    /// viewpoint classifier on the car box `bbox` of the frame's image
+    /// (none without a classifier or at weight 0).
+    ///
+    /// # Errors
+    /// The classifier's errors (a box outside the image, say).
+    pub fn view_prior(&self, frame: &mut Frame, bbox: [f64; 4]) -> Result<()> {
+        frame.view = match &self.model.view {
+            Some(v) if self.params.view_weight > 0.0 => {
+                let lp = v.log_probs(&frame.image, bbox)?;
+                Some(crate::pose::ViewPrior::new(&lp, self.params.view_weight)?)
+            }
+            _ => None,
+        };
+        Ok(())
     }
 
     /// `T⁰` on a prepared frame inside `restrict`: the No-Seg search that
@@ -751,6 +785,9 @@ impl Estimator {
             _ => None,
         };
         let restrict = bbox.map(|(b, _)| self.prior(&frame, b)).transpose()?;
+        if let Some((b, _)) = bbox {
+            self.view_prior(&mut frame, b)?;
+        }
         // With a threshold, no car when the best box scores below it or
         // when there is no box at all.
         let threshold = self.model.detector.as_ref().and_then(|d| d.threshold);

@@ -105,6 +105,11 @@ pub struct Frame {
     /// segmentation). At most 2 048 boxes, some tens of MB; clones of the
     /// frame share it.
     pub parts: std::sync::Arc<hog3d::BoundCache>,
+    /// What the car box's appearance says of the azimuth, when the model
+    /// has a viewpoint classifier and a box is known
+    /// ([`crate::Estimator::view_prior`]): added to every pose score and
+    /// energy on this frame. `None`: the paper's pose terms alone.
+    pub view: Option<crate::pose::ViewPrior>,
 }
 
 /// A colour model fitted on a frame's image inside a car box, and what the
@@ -200,6 +205,7 @@ impl Frame {
             timings: FrameTimings { superpixels, unaries: unaries_s, hog: hog_s },
             norm_pixels,
             parts: Default::default(),
+            view: None,
         })
     }
 

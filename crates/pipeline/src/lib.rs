@@ -74,11 +74,12 @@ pub use learn::{
     SegExperiment,
 };
 pub use modelfile::{
-    mixture_from_json, mixture_to_json, ModelInfo, MIXTURE_FILE, MODEL_FILES, MODEL_VERSION,
+    mixture_from_json, mixture_to_json, view_from_json, ModelInfo, MIXTURE_FILE, MODEL_FILES,
+    MODEL_VERSION, VIEW_FILE,
 };
 pub use pose::{
     best_pose, best_pose_by_sectors, best_pose_models, refine_pose, search_pose,
-    search_pose_models, LeafValue, ModelPose, PoseObjective, PoseParams, RefineParams,
+    search_pose_models, LeafValue, ModelPose, PoseObjective, PoseParams, RefineParams, ViewPrior,
 };
 pub use shape::CarModel3d;
 pub use turn::warp_to_view;

@@ -26,6 +26,22 @@ pub const MODEL_FILES: [&str; 4] = ["model.json", "wireframe.json", "unary.json"
 /// ([`Model::mixture`]): `{"models": [{"name": …, "wireframe": {…}}, …]}`.
 pub const MIXTURE_FILE: &str = "mixture.json";
 
+/// The optional file of a model folder holding its viewpoint classifier
+/// ([`Model::view`], [`detector::ViewClassifier`]'s serde form).
+pub const VIEW_FILE: &str = "view.json";
+
+/// A viewpoint classifier from the text of [`VIEW_FILE`].
+///
+/// # Errors
+/// [`Error::ModelFile`] for JSON that does not parse or a classifier that
+/// does not validate (another version, weights of the wrong shape or not
+/// finite).
+pub fn view_from_json(text: &str) -> Result<detector::ViewClassifier> {
+    let v: detector::ViewClassifier = serde_json::from_str(text).map_err(|e| bad(VIEW_FILE, e))?;
+    v.validate().map_err(|e| bad(VIEW_FILE, e))?;
+    Ok(v)
+}
+
 #[derive(Serialize, Deserialize)]
 struct MixtureJson {
     models: Vec<NamedWireframe>,
@@ -132,13 +148,15 @@ impl Model {
             weights: m.weights,
             pose_weights: m.pose_weights,
             mixture: Vec::new(),
+            view: None,
         };
         Ok((model, ModelInfo { command: m.command, training: m.training }))
     }
 
     /// The texts of the model's files, named as in [`MODEL_FILES`] (no
-    /// `detector.json` without a detector), and [`MIXTURE_FILE`] when the
-    /// model has a mixture.
+    /// `detector.json` without a detector), [`MIXTURE_FILE`] when the
+    /// model has a mixture and [`VIEW_FILE`] when it has a viewpoint
+    /// classifier.
     ///
     /// # Errors
     /// [`Error::ModelFile`] if serialisation fails.
@@ -164,6 +182,9 @@ impl Model {
         }
         if !self.mixture.is_empty() {
             out.push((MIXTURE_FILE, mixture_to_json(&self.mixture)?));
+        }
+        if let Some(v) = &self.view {
+            out.push((VIEW_FILE, serde_json::to_string(v).map_err(|e| bad(VIEW_FILE, e))?));
         }
         Ok(out)
     }

@@ -85,6 +85,60 @@ impl Default for PoseParams {
     }
 }
 
+/// What a car box's appearance says of the azimuth
+/// ([`detector::ViewClassifier`]): `weight · ln p(sector | box)` added to the
+/// pose score, with its sectors' maximum over a cell's azimuth range as the
+/// bound (sound: a cell's poses lie in those sectors). \[DESIGN\], not the
+/// paper's (docs/experiments.md); a frame without one
+/// ([`crate::Frame::view`]) scores poses as the paper does.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ViewPrior {
+    scores: Vec<f64>,
+}
+
+impl ViewPrior {
+    /// The prior of sector log-probabilities (sector `k` centred on
+    /// `k·2π/K`, as [`detector::view_bin`]) at a weight.
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] for fewer than two sectors, a
+    /// log-probability that is NaN or above 0, or a weight that is negative
+    /// or not finite.
+    pub fn new(log_probs: &[f64], weight: f64) -> Result<ViewPrior> {
+        if log_probs.len() < 2 || log_probs.iter().any(|v| v.is_nan() || *v > 1e-9) {
+            return Err(invalid("view log-probabilities", format!("{log_probs:?}")));
+        }
+        if !(weight.is_finite() && weight >= 0.0) {
+            return Err(invalid("view weight", format!("{weight} (need finite ≥ 0)")));
+        }
+        // A sector of probability 0 costs as much as a finite floor, so
+        // the pose score stays finite.
+        let scores = log_probs.iter().map(|&l| weight * l.max(-50.0)).collect();
+        Ok(ViewPrior { scores })
+    }
+
+    /// The score of an azimuth (radians).
+    pub fn score(&self, azimuth: f64) -> f64 {
+        self.scores[detector::view_bin(azimuth, self.scores.len())]
+    }
+
+    /// The largest score over an azimuth range (a superset of the sectors it
+    /// meets, so never below [`ViewPrior::score`] inside it).
+    pub fn bound(&self, azimuth: geometry::Interval) -> f64 {
+        let k = self.scores.len();
+        let sector = std::f64::consts::TAU / k as f64;
+        let t0 = (azimuth.lo() / sector + 0.5 - 1e-9).floor();
+        let t1 = (azimuth.hi() / sector + 0.5 + 1e-9).floor();
+        if !(t0.is_finite() && t1.is_finite()) || t1 - t0 >= k as f64 - 1.0 {
+            return self.scores.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        }
+        let (t0, t1) = (t0 as i64, t1 as i64);
+        (t0..=t1)
+            .map(|t| self.scores[t.rem_euclid(k as i64) as usize])
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+}
+
 /// The segmentation the pose is scored against.
 struct SegState {
     /// Car superpixels.
@@ -176,26 +230,28 @@ impl<'a> PoseObjective<'a> {
     /// The shape and volume models' errors.
     pub fn score(&self, pose: &Pose) -> Result<f64> {
         let scale = self.scale();
-        Ok(match &self.seg {
-            None => {
-                let f = self.model.shape.f_det(&self.frame.map, pose);
-                self.w.dot(&Features::pose_score(&scale, f, 0.0, 0.0))
-            }
-            Some(s) => {
-                let f = self.model.shape.f_seg(
-                    &self.frame.map,
-                    pose,
-                    self.frame.segmentation.labels(),
-                    &s.labels,
-                )?;
-                let v = if self.uses_volume() {
-                    self.model.volume.terms(&s.segment, pose)?
-                } else {
-                    volume_bounds::VolumeTerms { inside: 0.0, outside: 0.0 }
-                };
-                self.w.dot(&Features::pose_score(&scale, f, v.inside, v.outside))
-            }
-        })
+        let view = self.frame.view.as_ref().map_or(0.0, |v| v.score(pose.azimuth));
+        Ok(view
+            + match &self.seg {
+                None => {
+                    let f = self.model.shape.f_det(&self.frame.map, pose);
+                    self.w.dot(&Features::pose_score(&scale, f, 0.0, 0.0))
+                }
+                Some(s) => {
+                    let f = self.model.shape.f_seg(
+                        &self.frame.map,
+                        pose,
+                        self.frame.segmentation.labels(),
+                        &s.labels,
+                    )?;
+                    let v = if self.uses_volume() {
+                        self.model.volume.terms(&s.segment, pose)?
+                    } else {
+                        volume_bounds::VolumeTerms { inside: 0.0, outside: 0.0 }
+                    };
+                    self.w.dot(&Features::pose_score(&scale, f, v.inside, v.outside))
+                }
+            })
     }
 
     fn uses_volume(&self) -> bool {
@@ -233,25 +289,28 @@ impl<'a> PoseObjective<'a> {
         volume: impl Fn(&SegState) -> volume_bounds::Result<volume_bounds::VolumeTerms>,
     ) -> Result<f64> {
         let scale = self.scale();
-        Ok(match &self.seg {
-            None => {
-                let b = self.model.shape.bound_det_cached(&self.frame.map, cell, &self.parts);
-                self.w.dot(&Features::pose_score(&scale, b, 0.0, 0.0))
-            }
-            Some(s) => {
-                let shape = if self.w.shape > 0.0 {
-                    self.model.shape.bound_det_cached(&s.masked, cell, &self.parts)
-                } else {
-                    0.0
-                };
-                let v = if self.uses_volume() {
-                    volume(s)?
-                } else {
-                    volume_bounds::VolumeTerms { inside: 0.0, outside: 0.0 }
-                };
-                self.w.dot(&Features::pose_score(&scale, shape, v.inside, v.outside))
-            }
-        })
+        let view =
+            self.frame.view.as_ref().map_or(0.0, |v| v.bound(cell.get(geometry::Dim::Azimuth)));
+        Ok(view
+            + match &self.seg {
+                None => {
+                    let b = self.model.shape.bound_det_cached(&self.frame.map, cell, &self.parts);
+                    self.w.dot(&Features::pose_score(&scale, b, 0.0, 0.0))
+                }
+                Some(s) => {
+                    let shape = if self.w.shape > 0.0 {
+                        self.model.shape.bound_det_cached(&s.masked, cell, &self.parts)
+                    } else {
+                        0.0
+                    };
+                    let v = if self.uses_volume() {
+                        volume(s)?
+                    } else {
+                        volume_bounds::VolumeTerms { inside: 0.0, outside: 0.0 }
+                    };
+                    self.w.dot(&Features::pose_score(&scale, shape, v.inside, v.outside))
+                }
+            })
     }
 }
 

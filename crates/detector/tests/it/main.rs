@@ -6,6 +6,8 @@
 use detector::{voc_overlap, Detector, DetectorImage, DetectorParams};
 use synth::SceneParams;
 
+mod view;
+
 /// Clean 320×240 scenes (no occluders, no truncation).
 fn scene_params() -> SceneParams {
     SceneParams {

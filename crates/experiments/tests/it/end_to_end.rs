@@ -64,6 +64,7 @@ fn model(train: &synth::Scene, wireframe: Wireframe) -> Model {
             (ModelKind::Volume, w([0.0, 0.0, 1.0, 4.0, 4.0])),
         ]),
         mixture: Vec::new(),
+        view: None,
     }
 }
 

@@ -57,6 +57,7 @@ fn tiny_frame(r: &mut Rng) -> Frame {
         timings: FrameTimings::default(),
         norm_pixels: 48 * 36,
         parts: Default::default(),
+        view: None,
     }
 }
 
@@ -71,6 +72,7 @@ fn the_loss_augmented_oracle_is_the_brute_force_argmin() {
             outside: vec![0; 12],
             hull: pipeline::PixelMask::empty(48, 36),
             primitives: 10,
+            view: 0.0,
         };
         let terms = PoseTerms { outside: terms.inside.iter().map(|&i| 144 - i).collect(), ..terms };
         let mut frame = frame;
@@ -233,7 +235,16 @@ fn branch_and_bound_equals_exhaustive_search_on_a_coarse_grid() {
 }
 
 fn bnb_equals_exhaustive_on(seed: u64) {
-    let (scene, frame, model) = own_car_scene(seed, (160, 120));
+    let (scene, mut frame, model) = own_car_scene(seed, (160, 120));
+    // Two of the scenes with a view prior (a box classifier's sector
+    // log-probabilities) in the score and the bounds.
+    if seed == 3 || seed == 8 {
+        let lp = [-0.3, -2.0, -4.0, -1.2, -0.9, -3.0, -2.5, -5.0];
+        let m = lp.iter().map(|v: &f64| v.exp()).sum::<f64>().ln();
+        let lp: Vec<f64> = lp.iter().map(|v| v - m).collect();
+        frame.view = Some(pipeline::ViewPrior::new(&lp, 0.05).unwrap());
+    }
+    let frame = frame;
     let space = coarse_space();
     let labels = frame.majority(&frame.pixel_mask(scene.mask.clone()).unwrap()).unwrap();
     for w in [Weights::paper([0.0, 0.0, 1.0, 0.0, 0.0]), Weights::paper([0.0, 0.0, 1.0, 3.0, 3.0])]
@@ -294,6 +305,39 @@ fn bnb_equals_exhaustive_on(seed: u64) {
             }
         }
     }
+}
+
+/// A view prior's bound over an azimuth range is never below its score at
+/// an azimuth in the range, and is the score itself on a range inside one
+/// sector; ranges of a whole turn or more reach the best sector.
+#[test]
+fn the_view_prior_bound_is_sound() {
+    let mut r = Rng(5);
+    for k in [2usize, 3, 8, 16] {
+        let lp: Vec<f64> = (0..k).map(|_| -4.0 * r.f64()).collect();
+        let v = pipeline::ViewPrior::new(&lp, 0.7).unwrap();
+        let best = lp.iter().copied().fold(f64::NEG_INFINITY, f64::max) * 0.7;
+        for _ in 0..2000 {
+            let lo = -10.0 + 20.0 * r.f64();
+            let hi = lo + 7.0 * r.f64() * r.f64();
+            let cell = geometry::Interval::new(lo, hi).unwrap();
+            let b = v.bound(cell);
+            for t in 0..=8 {
+                let a = lo + (hi - lo) * f64::from(t) / 8.0;
+                assert!(b >= v.score(a), "{k}: {b} below {} at {a} in [{lo}, {hi}]", v.score(a));
+            }
+            if hi - lo >= std::f64::consts::TAU {
+                assert_eq!(b, best);
+            }
+        }
+        let sector = std::f64::consts::TAU / k as f64;
+        let inside = geometry::Interval::new(sector * 0.9, sector * 1.1).unwrap();
+        assert_eq!(v.bound(inside), v.score(sector));
+    }
+    assert!(pipeline::ViewPrior::new(&[0.0], 1.0).is_err());
+    assert!(pipeline::ViewPrior::new(&[-1.0, f64::NAN], 1.0).is_err());
+    assert!(pipeline::ViewPrior::new(&[-1.0, -0.5], -1.0).is_err());
+    assert!(pipeline::ViewPrior::new(&[-1.0, 0.5], 1.0).is_err());
 }
 
 /// The mixture's search over (model, cell) returns what exhaustive search
