@@ -634,8 +634,8 @@ fn ig02_records(
 /// A model with a viewpoint classifier learnt from these crops would be
 /// scored on what it learnt from: each crop is searched instead with a
 /// classifier of the model's settings learnt from the crops of the other
-/// parity (`i mod 2`) and, when `kitti` is given, the KITTI cars of the even
-/// frames (as `train` learns it) — two-fold cross-fitting.
+/// folds (`i mod 5`) and, when `kitti` is given, the KITTI cars of the even
+/// frames (as `train` learns it) — five-fold cross-fitting.
 fn stanford_records(
     est: &Estimator,
     dir: &Path,
@@ -644,12 +644,13 @@ fn stanford_records(
     overlays: usize,
     out: &Path,
 ) -> Result<(Vec<experiments::StanfordRecord>, Vec<String>)> {
-    let folds: Option<[Estimator; 2]> = match &est.model().view {
+    const FOLDS: usize = 5;
+    let folds: Option<Vec<Estimator>> = match &est.model().view {
         Some(v) if est.params().view_weight > 0.0 => {
             let fold = |f: usize| -> Result<Estimator> {
                 let ex = crate::train_real::view_examples(
                     Some(dir),
-                    |i| i % 2 != f,
+                    |i| i % FOLDS != f,
                     kitti,
                     KittiFold::Even,
                 )?;
@@ -657,8 +658,8 @@ fn stanford_records(
                 let model = pipeline::Model { view: Some(view), ..est.model().clone() };
                 Estimator::new(model, est.params().clone()).map_err(|e| e.to_string())
             };
-            eprintln!("eval: Stanford-Cars-3D viewpoint classifiers for two folds");
-            Some([fold(0)?, fold(1)?])
+            eprintln!("eval: Stanford-Cars-3D viewpoint classifiers for {FOLDS} folds");
+            Some((0..FOLDS).map(fold).collect::<Result<_>>()?)
         }
         _ => None,
     };
@@ -675,7 +676,7 @@ fn stanford_records(
             let truth =
                 poses.get(c).ok_or_else(|| format!("{}: no pose annotation", path.display()))?;
             let img = image::open(&path).map_err(|e| format!("{}: {e}", path.display()))?.to_rgb8();
-            let est = folds.as_ref().map_or(est, |f| &f[i % 2]);
+            let est = folds.as_ref().map_or(est, |f| &f[i % FOLDS]);
             let r = experiments::stanford_crop(est, c, img.clone(), truth)
                 .map_err(|e| e.to_string())?;
             let shot = if i < overlays {

@@ -17,7 +17,7 @@ fn the_sectors_are_the_eight_way_classes() {
     for k in 0..8 {
         for delta in [-22.4, -10.0, 0.0, 10.0, 22.4] {
             for turn in [-720.0, -360.0, 0.0, 360.0] {
-                let a = (45.0 * k as f64 + delta + turn as f64).to_radians();
+                let a = (45.0 * k as f64 + delta + turn).to_radians();
                 assert_eq!(view_bin(a, 8), k, "{k} {delta} {turn}");
             }
         }
