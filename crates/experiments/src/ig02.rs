@@ -129,7 +129,7 @@ pub fn ig02_image(est: &Estimator, img: &Ig02Image) -> Result<Ig02Result> {
 
 fn ig02_inner(est: &Estimator, img: &Ig02Image) -> Result<Ig02Result> {
     let t = Instant::now();
-    let frame = est.frame(img.image.clone())?;
+    let mut frame = est.frame(img.image.clone())?;
     let model = est.model();
     let mut seg = BTreeMap::new();
     let mut boundary = BTreeMap::new();
@@ -139,9 +139,15 @@ fn ig02_inner(est: &Estimator, img: &Ig02Image) -> Result<Ig02Result> {
     // The detector's best box and its prior, and T⁰ in it, for the joint runs.
     let detection = est.detect(&frame.image)?.map(|(b, _)| b);
     let restrict = match detection {
-        Some(b) => Some(est.prior(&frame, b)?),
+        Some(b) => {
+            // The box's view prior too, as `infer` sets it (every run here
+            // that searches a pose has the box).
+            est.view_prior(&mut frame, b)?;
+            Some(est.prior(&frame, b)?)
+        }
         None => None,
     };
+    let frame = frame;
     let start = est.start_on(&frame, restrict)?;
     let mut volume = None;
     for &run in IG02_RUNS {

@@ -263,7 +263,19 @@ impl<'a> PoseObjective<'a> {
     /// # Errors
     /// The volume model's errors.
     pub fn bound(&self, cell: &PoseCell) -> Result<f64> {
-        self.shape_bound_plus(cell, |s| self.model.volume.bound(&s.segment, cell, self.kind))
+        let view =
+            self.frame.view.as_ref().map_or(0.0, |v| v.bound(cell.get(geometry::Dim::Azimuth)));
+        Ok(view
+            + self
+                .shape_bound_plus(cell, |s| self.model.volume.bound(&s.segment, cell, self.kind))?)
+    }
+
+    /// The view prior at a leaf's centre: a leaf is worth it rather than
+    /// its bound over the leaf, since the search returns the leaf's centre
+    /// (a leaf across two sectors would otherwise carry the better sector's
+    /// value to a centre in the other). Never above an ancestor's bound.
+    fn view_at_centre(&self, cell: &PoseCell) -> f64 {
+        self.frame.view.as_ref().map_or(0.0, |v| v.score(cell.get(geometry::Dim::Azimuth).mid()))
     }
 
     /// What a leaf cell of the pose grid is worth ([`PoseParams::leaf_value`]).
@@ -272,15 +284,20 @@ impl<'a> PoseObjective<'a> {
     /// The shape and volume models' errors.
     pub fn leaf_value(&self, cell: &PoseCell) -> Result<f64> {
         match self.leaf_value {
-            LeafValue::Bound => self.bound(cell),
+            LeafValue::Bound => Ok(self.view_at_centre(cell)
+                + self.shape_bound_plus(cell, |s| {
+                    self.model.volume.bound(&s.segment, cell, self.kind)
+                })?),
             LeafValue::CentreScore => self.score(&cell.centre()),
-            LeafValue::PooledShape => {
-                self.shape_bound_plus(cell, |s| self.model.volume.terms(&s.segment, &cell.centre()))
-            }
+            LeafValue::PooledShape => Ok(self.view_at_centre(cell)
+                + self.shape_bound_plus(cell, |s| {
+                    self.model.volume.terms(&s.segment, &cell.centre())
+                })?),
         }
     }
 
-    /// `w_shape·B/M + w_in·V.inside/|I| + w_out·V.outside/|I|` with `B` the shape
+    /// `w_shape·B/M + w_in·V.inside/|I| + w_out·V.outside/|I|` (the view
+    /// prior is the caller's) with `B` the shape
     /// term's interval bound over the cell and `V = volume(segmentation)`
     /// (the volume bound over the cell, or the exact terms at a pose).
     fn shape_bound_plus(
