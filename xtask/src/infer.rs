@@ -181,6 +181,11 @@ pub(crate) struct PoseFile {
     seconds: Option<f64>,
     #[serde(default)]
     camera: Option<CameraFile>,
+    /// The viewpoint classifier's probability of each azimuth sector of
+    /// the box (sector `k` centred on `k·360°/K`), when the model has one
+    /// and a box was known.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    view_probabilities: Option<Vec<f64>>,
 }
 
 fn yes() -> bool {
@@ -235,6 +240,7 @@ impl PoseFile {
             iterations: None,
             seconds: None,
             camera: None,
+            view_probabilities: None,
         }
     }
 }
@@ -697,6 +703,7 @@ fn infer_one(
             cy: camera_full.principal_point().y,
             from: cam.map_or("model", |c| c.1).to_string(),
         }),
+        view_probabilities: e.view.clone(),
         ..PoseFile::of(&pose, e.car)
     };
     let cm = est.car_model(e.camera).map_err(|e| e.to_string())?;

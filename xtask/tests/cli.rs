@@ -653,6 +653,18 @@ fn infer_with_a_box_keeps_the_car_inside_it() {
     // is found, nothing outside the box.
     let iou = inter as f64 / union as f64;
     assert!(car > 0 && iou > 0.3, "car pixels {car}, I/U {iou:.3}");
+    // The real model's viewpoint classifier spoke for the box: one
+    // probability per sector, summing to 1.
+    assert!(real.join("view.json").is_file());
+    let pose = read_json(&out.join("pose.json"));
+    let p: Vec<f64> = pose["view_probabilities"]
+        .as_array()
+        .expect("view_probabilities")
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!(p.len(), 8);
+    assert!((p.iter().sum::<f64>() - 1.0).abs() < 1e-9 && p.iter().all(|&q| q >= 0.0), "{p:?}");
     for bad in ["10,10,5,50", "0,0,NaN,9", "1,2,3"] {
         assert_clean_failure(
             &[
@@ -665,6 +677,21 @@ fn infer_with_a_box_keeps_the_car_inside_it() {
                 out.to_str().unwrap(),
             ],
             "--box",
+        );
+    }
+    for bad in ["--view-weight=-1", "--view-weight=NaN"] {
+        assert_clean_failure(
+            &[
+                "infer",
+                "--image",
+                img.to_str().unwrap(),
+                "--box",
+                &bx,
+                bad,
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            "view_weight",
         );
     }
 }

@@ -259,6 +259,8 @@ pub struct CarInBox {
     pub restrict: PoseCell,
     /// The crop frame's preparation times.
     pub timings: crate::frame::FrameTimings,
+    /// The view prior's sector probabilities ([`Estimate::view`]).
+    pub view: Option<Vec<f64>>,
 }
 
 impl Default for EstimatorParams {
@@ -356,6 +358,11 @@ pub struct Estimate {
     pub crop: Option<[u32; 4]>,
     /// Per-stage timings.
     pub times: StageTimes,
+    /// The viewpoint classifier's probability of each azimuth sector
+    /// (sector `k` centred on `k·360°/K`) for the box the pose was searched
+    /// in ([`crate::ViewPrior::probabilities`]); `None` without a
+    /// classifier, a box or a view weight.
+    pub view: Option<Vec<f64>>,
 }
 
 /// Segmentation and pose of a car in an image with a trained [`Model`].
@@ -675,7 +682,8 @@ impl Estimator {
             joint.mask = paste(&joint.mask, crop, w, h)?;
             superpixels = paste(&superpixels, crop, w, h)?;
         }
-        Ok(CarInBox { joint, superpixels, crop, camera, restrict, timings: frame.timings })
+        let view = frame.view.as_ref().map(|v| v.probabilities().to_vec());
+        Ok(CarInBox { joint, superpixels, crop, camera, restrict, timings: frame.timings, view })
     }
 
     /// Sets the frame's view prior ([`Frame::view`]) from the model's
@@ -767,6 +775,7 @@ impl Estimator {
                     car: true,
                     crop: Some(r.crop),
                     times,
+                    view: r.view,
                 });
             }
         }
@@ -868,6 +877,7 @@ impl Estimator {
             car: !no_car,
             crop: None,
             times,
+            view: frame.view.as_ref().map(|v| v.probabilities().to_vec()),
         })
     }
 }

@@ -94,6 +94,7 @@ impl Default for PoseParams {
 #[derive(Clone, Debug, PartialEq)]
 pub struct ViewPrior {
     scores: Vec<f64>,
+    probabilities: Vec<f64>,
 }
 
 impl ViewPrior {
@@ -114,7 +115,14 @@ impl ViewPrior {
         // A sector of probability 0 costs as much as a finite floor, so
         // the pose score stays finite.
         let scores = log_probs.iter().map(|&l| weight * l.max(-50.0)).collect();
-        Ok(ViewPrior { scores })
+        let probabilities = log_probs.iter().map(|&l| l.exp()).collect();
+        Ok(ViewPrior { scores, probabilities })
+    }
+
+    /// The classifier's probability of each sector (sector `k` centred on
+    /// `k·360°/K`), as given to [`ViewPrior::new`].
+    pub fn probabilities(&self) -> &[f64] {
+        &self.probabilities
     }
 
     /// The score of an azimuth (radians).
