@@ -314,28 +314,25 @@ impl<'a> PoseObjective<'a> {
         volume: impl Fn(&SegState) -> volume_bounds::Result<volume_bounds::VolumeTerms>,
     ) -> Result<f64> {
         let scale = self.scale();
-        let view =
-            self.frame.view.as_ref().map_or(0.0, |v| v.bound(cell.get(geometry::Dim::Azimuth)));
-        Ok(view
-            + match &self.seg {
-                None => {
-                    let b = self.model.shape.bound_det_cached(&self.frame.map, cell, &self.parts);
-                    self.w.dot(&Features::pose_score(&scale, b, 0.0, 0.0))
-                }
-                Some(s) => {
-                    let shape = if self.w.shape > 0.0 {
-                        self.model.shape.bound_det_cached(&s.masked, cell, &self.parts)
-                    } else {
-                        0.0
-                    };
-                    let v = if self.uses_volume() {
-                        volume(s)?
-                    } else {
-                        volume_bounds::VolumeTerms { inside: 0.0, outside: 0.0 }
-                    };
-                    self.w.dot(&Features::pose_score(&scale, shape, v.inside, v.outside))
-                }
-            })
+        Ok(match &self.seg {
+            None => {
+                let b = self.model.shape.bound_det_cached(&self.frame.map, cell, &self.parts);
+                self.w.dot(&Features::pose_score(&scale, b, 0.0, 0.0))
+            }
+            Some(s) => {
+                let shape = if self.w.shape > 0.0 {
+                    self.model.shape.bound_det_cached(&s.masked, cell, &self.parts)
+                } else {
+                    0.0
+                };
+                let v = if self.uses_volume() {
+                    volume(s)?
+                } else {
+                    volume_bounds::VolumeTerms { inside: 0.0, outside: 0.0 }
+                };
+                self.w.dot(&Features::pose_score(&scale, shape, v.inside, v.outside))
+            }
+        })
     }
 }
 

@@ -238,11 +238,18 @@ fn bnb_equals_exhaustive_on(seed: u64) {
     let (scene, mut frame, model) = own_car_scene(seed, (160, 120));
     // Two of the scenes with a view prior (a box classifier's sector
     // log-probabilities) in the score and the bounds.
-    if seed == 3 || seed == 8 {
+    // On seed 3 a weak, normalised one; on seed 8 one far larger than the
+    // shape term's slack, so a bound that counted it wrongly (twice, say)
+    // would fall below a centre's score and fail the search.
+    if seed == 3 {
         let lp = [-0.3, -2.0, -4.0, -1.2, -0.9, -3.0, -2.5, -5.0];
         let m = lp.iter().map(|v: &f64| v.exp()).sum::<f64>().ln();
         let lp: Vec<f64> = lp.iter().map(|v| v - m).collect();
         frame.view = Some(pipeline::ViewPrior::new(&lp, 0.05).unwrap());
+    }
+    if seed == 8 {
+        let lp = [-3.0, -6.0, -4.0, -8.0, -5.0, -7.0, -3.5, -9.0];
+        frame.view = Some(pipeline::ViewPrior::new(&lp, 1.0).unwrap());
     }
     let frame = frame;
     let space = coarse_space();
