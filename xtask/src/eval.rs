@@ -647,14 +647,12 @@ fn stanford_records(
     const FOLDS: usize = 5;
     let folds: Option<Vec<Estimator>> = match &est.model().view {
         Some(v) if est.params().view_weight > 0.0 => {
+            // Read once; each fold learns from the others' crops and KITTI.
+            let boxes = crate::train_real::view_examples(Some(dir), kitti, KittiFold::Even)?;
             let fold = |f: usize| -> Result<Estimator> {
-                let ex = crate::train_real::view_examples(
-                    Some(dir),
-                    |i| i % FOLDS != f,
-                    kitti,
-                    KittiFold::Even,
-                )?;
-                let view = crate::train_real::train_view(&ex, &v.params)?;
+                let others =
+                    boxes.iter().filter(|b| b.stanford_index.is_none_or(|i| i % FOLDS != f));
+                let view = crate::train_real::train_view(others, &v.params)?;
                 let model = pipeline::Model { view: Some(view), ..est.model().clone() };
                 Estimator::new(model, est.params().clone()).map_err(|e| e.to_string())
             };

@@ -47,30 +47,38 @@ use crate::common::{bar, workspace_root, Result};
 use crate::modelfile::ModelDir;
 use crate::train::{Stages, TrainArgs};
 
-/// The boxes with known azimuths (the paper's convention) the viewpoint
-/// classifier learns from, as crops of the car's box: the Stanford-Cars-3D
-/// crops `i` (sorted by name) with `keep_crop(i)`, whole; and the KITTI
-/// `Car`s that fit Moderate in the frames `fold` holds, at `α` (what the
-/// image shows; `KittiObject::pose`'s azimuth).
+/// A box with a known azimuth for the viewpoint classifier: the car's crop,
+/// its azimuth (the paper's convention) and, for a Stanford-Cars-3D crop,
+/// its index among the crops sorted by name (for cross-fitting by folds).
+pub(crate) struct ViewBox {
+    pub(crate) image: image::RgbImage,
+    pub(crate) azimuth: f64,
+    pub(crate) stanford_index: Option<usize>,
+}
+
+/// The boxes with known azimuths the viewpoint classifier learns from, as
+/// crops of the car's box: every Stanford-Cars-3D crop, whole; then the
+/// KITTI `Car`s that fit Moderate in the frames `fold` holds, at `α` (what
+/// the image shows; `KittiObject::pose`'s azimuth).
 pub(crate) fn view_examples(
     stanford: Option<&Path>,
-    keep_crop: impl Fn(usize) -> bool,
     kitti: Option<&Path>,
     fold: crate::eval::KittiFold,
-) -> Result<Vec<(image::RgbImage, f64)>> {
+) -> Result<Vec<ViewBox>> {
     let mut out = Vec::new();
     if let Some(dir) = stanford {
         let root = Stanford3dRoot::new(dir);
         let poses = root.poses().map_err(|e| e.to_string())?;
         for (i, c) in root.crops().map_err(|e| e.to_string())?.iter().enumerate() {
-            if !keep_crop(i) {
-                continue;
-            }
             let p = root.crop_path(c);
             let truth =
                 poses.get(c).ok_or_else(|| format!("{}: no pose annotation", p.display()))?;
             let img = image::open(&p).map_err(|e| format!("{}: {e}", p.display()))?.to_rgb8();
-            out.push((img, truth.paper_azimuth()));
+            out.push(ViewBox {
+                image: img,
+                azimuth: truth.paper_azimuth(),
+                stanford_index: Some(i),
+            });
         }
     }
     if let Some(dir) = kitti {
@@ -91,24 +99,28 @@ pub(crate) fn view_examples(
                 let x1 = (b[2].round() as u32).clamp(x0 + 1, w - 1);
                 let y1 = (b[3].round() as u32).clamp(y0 + 1, h - 1);
                 let crop = image::imageops::crop_imm(&f.image, x0, y0, x1 - x0 + 1, y1 - y0 + 1);
-                out.push((crop.to_image(), o.pose(&f.calibration, 2).azimuth));
+                out.push(ViewBox {
+                    image: crop.to_image(),
+                    azimuth: o.pose(&f.calibration, 2).azimuth,
+                    stanford_index: None,
+                });
             }
         }
     }
     Ok(out)
 }
 
-/// Trains the viewpoint classifier on [`view_examples`].
-pub(crate) fn train_view(
-    examples: &[(image::RgbImage, f64)],
+/// Trains the viewpoint classifier on boxes of [`view_examples`].
+pub(crate) fn train_view<'a>(
+    examples: impl IntoIterator<Item = &'a ViewBox>,
     params: &detector::ViewParams,
 ) -> Result<detector::ViewClassifier> {
     let ex: Vec<detector::ViewExample<'_>> = examples
-        .iter()
-        .map(|(img, a)| detector::ViewExample {
-            image: img,
-            bbox: [0.0, 0.0, f64::from(img.width()) - 1.0, f64::from(img.height()) - 1.0],
-            azimuth: *a,
+        .into_iter()
+        .map(|b| detector::ViewExample {
+            image: &b.image,
+            bbox: [0.0, 0.0, f64::from(b.image.width()) - 1.0, f64::from(b.image.height()) - 1.0],
+            azimuth: b.azimuth,
         })
         .collect();
     detector::ViewClassifier::train(&ex, params).map_err(|e| format!("train view classifier: {e}"))
@@ -643,12 +655,8 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
         weights.insert(kind, learn(kind, &data)?);
     }
     let t_view = Instant::now();
-    let view_ex = view_examples(
-        args.stanford_cars_3d.as_deref(),
-        |_| true,
-        args.kitti.as_deref(),
-        args.kitti_fold,
-    )?;
+    let view_ex =
+        view_examples(args.stanford_cars_3d.as_deref(), args.kitti.as_deref(), args.kitti_fold)?;
     let view = if view_ex.is_empty() {
         None
     } else {

@@ -235,9 +235,9 @@ fn fit_softmax(xs: &[Vec<f32>], ys: &[usize], p: &ViewParams) -> Vec<Vec<f32>> {
     let xmax =
         xs.iter().map(|x| x.iter().map(|&v| f64::from(v).powi(2)).sum::<f64>()).fold(0.0, f64::max);
     let step = 1.0 / (xmax + p.l2).max(1e-12);
-    let mut w = vec![vec![0.0f64; d]; k];
-    let mut prev = w.clone();
-    let mut y = w.clone();
+    // `x`: the iterate (returned); `y`: the look-ahead point.
+    let mut x = vec![vec![0.0f64; d]; k];
+    let mut y = x.clone();
     for it in 0..p.iterations {
         // Gradient at the look-ahead point `y`.
         let probs: Vec<Vec<f64>> = xs
@@ -276,13 +276,12 @@ fn fit_softmax(xs: &[Vec<f32>], ys: &[usize], p: &ViewParams) -> Vec<Vec<f32>> {
         for c in 0..k {
             for j in 0..d {
                 let next = y[c][j] - step * grads[c][j];
-                y[c][j] = next + momentum * (next - prev[c][j]);
-                w[c][j] = next;
-                prev[c][j] = next;
+                y[c][j] = next + momentum * (next - x[c][j]);
+                x[c][j] = next;
             }
         }
     }
-    w.into_iter().map(|r| r.into_iter().map(|v| v as f32).collect()).collect()
+    x.into_iter().map(|r| r.into_iter().map(|v| v as f32).collect()).collect()
 }
 
 fn dot_f64(w: &[f64], x: &[f32]) -> f64 {

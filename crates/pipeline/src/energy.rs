@@ -329,7 +329,7 @@ impl PoseTerms {
         let hull = PixelMask::new(w, h, model.volume.hull(pose)?.mask.to_bools())?;
         let inside = frame.segmentation.counts_in_mask(&hull)?;
         let outside = inside.iter().zip(&frame.graph.area).map(|(&i, &a)| a - i).collect();
-        let view = frame.view.as_ref().map_or(0.0, |v| v.score(pose.azimuth));
+        let view = frame.view_score(pose.azimuth);
         Ok(PoseTerms { h2, inside, outside, hull, primitives: model.primitives(), view })
     }
 }

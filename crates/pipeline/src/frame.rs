@@ -209,6 +209,16 @@ impl Frame {
         })
     }
 
+    /// The view prior's score at an azimuth (0 without one).
+    pub fn view_score(&self, azimuth: f64) -> f64 {
+        self.view.as_ref().map_or(0.0, |v| v.score(azimuth))
+    }
+
+    /// The view prior's bound over an azimuth range (0 without one).
+    pub fn view_bound(&self, azimuth: geometry::Interval) -> f64 {
+        self.view.as_ref().map_or(0.0, |v| v.bound(azimuth))
+    }
+
     /// The frame with its energies normalised by `pixels` (the whole
     /// photo's `|I|` for a crop of it) instead of its own pixel count.
     ///

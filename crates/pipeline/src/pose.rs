@@ -238,7 +238,7 @@ impl<'a> PoseObjective<'a> {
     /// The shape and volume models' errors.
     pub fn score(&self, pose: &Pose) -> Result<f64> {
         let scale = self.scale();
-        let view = self.frame.view.as_ref().map_or(0.0, |v| v.score(pose.azimuth));
+        let view = self.frame.view_score(pose.azimuth);
         Ok(view
             + match &self.seg {
                 None => {
@@ -271,8 +271,7 @@ impl<'a> PoseObjective<'a> {
     /// # Errors
     /// The volume model's errors.
     pub fn bound(&self, cell: &PoseCell) -> Result<f64> {
-        let view =
-            self.frame.view.as_ref().map_or(0.0, |v| v.bound(cell.get(geometry::Dim::Azimuth)));
+        let view = self.frame.view_bound(cell.get(geometry::Dim::Azimuth));
         Ok(view
             + self
                 .shape_bound_plus(cell, |s| self.model.volume.bound(&s.segment, cell, self.kind))?)
@@ -283,7 +282,7 @@ impl<'a> PoseObjective<'a> {
     /// (a leaf across two sectors would otherwise carry the better sector's
     /// value to a centre in the other). Never above an ancestor's bound.
     fn view_at_centre(&self, cell: &PoseCell) -> f64 {
-        self.frame.view.as_ref().map_or(0.0, |v| v.score(cell.get(geometry::Dim::Azimuth).mid()))
+        self.frame.view_score(cell.get(geometry::Dim::Azimuth).mid())
     }
 
     /// What a leaf cell of the pose grid is worth ([`PoseParams::leaf_value`]).
