@@ -62,6 +62,19 @@ pub struct BoundaryParams {
     /// against the colour term at pixel level (\[DESIGN\]: 0.5, chosen on
     /// IG02 validation among 0, 0.3, 0.5 and 1; docs/experiments.md).
     pub model_weight: f64,
+    /// With [`BoundaryStart::Segmentation`] and a car box (the detector's,
+    /// given to [`refine_boundary_near`]): only the band's pixels within
+    /// this margin of the box, a fraction of the box's width and height on
+    /// each side, are relabelled; the others keep their superpixel's label.
+    /// `None`: the whole band (\[DESIGN\]: the car is near its box, and a
+    /// street frame's band far from it can be most of the frame;
+    /// docs/benchmarks.md).
+    #[serde(default = "default_near_box")]
+    pub near_box: Option<f64>,
+}
+
+fn default_near_box() -> Option<f64> {
+    Some(1.0)
 }
 
 impl Default for BoundaryParams {
@@ -72,6 +85,7 @@ impl Default for BoundaryParams {
             contrast: 50.0,
             rounds: 4,
             model_weight: 0.5,
+            near_box: default_near_box(),
         }
     }
 }
@@ -119,6 +133,9 @@ impl PixelEnergy {
                 "boundary model_weight",
                 format!("{} (finite, ≥ 0)", params.model_weight),
             ));
+        }
+        if let Some(m) = params.near_box.filter(|m| !(m.is_finite() && *m >= 0.0)) {
+            return Err(invalid("boundary near_box", format!("{m} (finite, ≥ 0)")));
         }
         let colour = frame
             .colour
@@ -605,6 +622,29 @@ pub fn refine_boundary(
     colour: &ColourParams,
     params: &BoundaryParams,
 ) -> Result<PixelMask> {
+    refine_boundary_near(frame, labels, terms, w, colour, params, None)
+}
+
+/// [`refine_boundary`] with the car's box (`[x0, y0, x1, y1]`, pixels,
+/// inclusive) when one is known: with [`BoundaryStart::Segmentation`] and
+/// [`BoundaryParams::near_box`], the band is cut only near that box.
+///
+/// # Errors
+/// As [`refine_boundary`]; a box that is not finite or is inverted.
+pub fn refine_boundary_near(
+    frame: &Frame,
+    labels: &SuperpixelLabels,
+    terms: Option<&PoseTerms>,
+    w: &Weights,
+    colour: &ColourParams,
+    params: &BoundaryParams,
+    near: Option<[f64; 4]>,
+) -> Result<PixelMask> {
+    if let Some(b) = near {
+        if !(b.iter().all(|v| v.is_finite()) && b[0] <= b[2] && b[1] <= b[3]) {
+            return Err(invalid("boundary box", format!("{b:?} (finite, x0 ≤ x1, y0 ≤ y1)")));
+        }
+    }
     let start = frame.paint(labels)?;
     let mut pe = PixelEnergy::new(frame, terms, w, params)?;
     let (width, height) = frame.image.dimensions();
@@ -620,7 +660,20 @@ pub fn refine_boundary(
             mask.clone_from(&inside);
             inside.clone()
         }
-        BoundaryStart::Segmentation => boundary_band(&start, params.band),
+        BoundaryStart::Segmentation => {
+            let mut band = boundary_band(&start, params.band);
+            if let (Some(b), Some(m)) = (near, params.near_box) {
+                let (mx, my) = (m * (b[2] - b[0] + 1.0), m * (b[3] - b[1] + 1.0));
+                let grown = [b[0] - mx, b[1] - my, b[2] + mx, b[3] + my];
+                for (p, f) in band.iter_mut().enumerate() {
+                    let (x, y) = ((p as u32 % width) as f64, (p as u32 / width) as f64);
+                    if x < grown[0] || x > grown[2] || y < grown[1] || y > grown[3] {
+                        *f = false;
+                    }
+                }
+            }
+            band
+        }
     };
     // Round 0 cuts from the start; each later round re-fits the colour
     // model on the last cut and continues its max-flow (after a cut of one

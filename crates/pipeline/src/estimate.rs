@@ -13,7 +13,7 @@ use hog3d::Wireframe;
 use image::RgbImage;
 use serde::{Deserialize, Serialize};
 
-use crate::boundary::{refine_boundary, BoundaryParams, BoundaryStart};
+use crate::boundary::{refine_boundary, refine_boundary_near, BoundaryParams, BoundaryStart};
 use crate::boxprior::{box_prior, BoxPriorParams};
 use crate::colour::{
     box_splits_image, fit_colour_from_unaries, fit_colour_in_box, BoxUse, ColourStageParams,
@@ -601,7 +601,8 @@ impl Estimator {
             }
             (Some(bp), BoxUse::ColourOnly) => {
                 let bp = BoundaryParams { start: BoundaryStart::Segmentation, ..bp.clone() };
-                refine_boundary(frame, &joint.labels, Some(&terms), &w, &p.fit, &bp)?
+                let near = bbox.map(|(b, _)| b);
+                refine_boundary_near(frame, &joint.labels, Some(&terms), &w, &p.fit, &bp, near)?
             }
             (None, _) => frame.paint(&joint.labels)?,
         };

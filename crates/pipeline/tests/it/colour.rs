@@ -6,7 +6,8 @@ use image::{Rgb, RgbImage};
 use pipeline::boundary::{boundary_band, PixelCut, PixelEnergy};
 use pipeline::metrics::boundary_recall_counts;
 use pipeline::{
-    refine_boundary, segment_given_pose, BoundaryParams, BoundaryStart, PixelMask, Weights,
+    refine_boundary, refine_boundary_near, segment_given_pose, BoundaryParams, BoundaryStart,
+    PixelMask, Weights,
 };
 
 use super::{tiny_frame, Rng};
@@ -221,6 +222,77 @@ fn the_refined_boundary_stays_in_the_box_and_never_raises_the_energy() {
     assert!(refine_boundary(&bare, &labels, None, &w, &cp, &one).is_err());
     let bad = BoundaryParams { model_weight: -1.0, ..BoundaryParams::default() };
     assert!(PixelEnergy::new(&f, None, &w, &bad).is_err());
+}
+
+#[test]
+fn near_a_box_only_the_band_close_to_it_is_relabelled() {
+    let mut r = Rng(43);
+    let mut f = coloured_frame(&mut r);
+    // The colour model of the red block against the rest.
+    let red: Vec<bool> = (0..48 * 36)
+        .map(|i| (12..36).contains(&(i % 48)) && (12..24).contains(&(i / 48)))
+        .collect();
+    f.fit_colour(BOX, Some(&PixelMask::new(48, 36, red).unwrap()), &ColourParams::default())
+        .unwrap();
+    let w = Weights { colour: 0.5, ..Weights::paper([0.3, 0.1, 0.0, 0.0, 0.0]) };
+    // Only the left half of the red block is car: the cut should take the
+    // right half's band.
+    let labels: pipeline::SuperpixelLabels = (0..12).map(|i| i == 5).collect();
+    let painted = f.paint(&labels).unwrap();
+    let cp = ColourParams::default();
+    let base = BoundaryParams {
+        start: BoundaryStart::Segmentation,
+        band: 6,
+        rounds: 2,
+        contrast: 1.0,
+        ..BoundaryParams::default()
+    };
+    let whole = refine_boundary(&f, &labels, None, &w, &cp, &base).unwrap();
+    // No box, or no margin: the whole band, as `refine_boundary`.
+    for p in [&base, &BoundaryParams { near_box: None, ..base.clone() }] {
+        let m = refine_boundary_near(&f, &labels, None, &w, &cp, p, None).unwrap();
+        assert_eq!(m[..], whole[..]);
+    }
+    let m = refine_boundary_near(
+        &f,
+        &labels,
+        None,
+        &w,
+        &cp,
+        &BoundaryParams { near_box: None, ..base.clone() },
+        Some([20.0, 14.0, 27.0, 20.0]),
+    )
+    .unwrap();
+    assert_eq!(m[..], whole[..]);
+    // A small box, no margin: pixels off the box keep their superpixel's
+    // label (clipped to the colour box), and the refinement still moved
+    // some of those inside it.
+    let near = [20.0, 14.0, 27.0, 20.0];
+    let tight = BoundaryParams { near_box: Some(0.0), ..base.clone() };
+    let m = refine_boundary_near(&f, &labels, None, &w, &cp, &tight, Some(near)).unwrap();
+    let mut moved = 0;
+    for (i, (&c, &s)) in m.iter().zip(painted.iter()).enumerate() {
+        let (x, y) = ((i % 48) as u32, (i / 48) as u32);
+        let s = s && pipeline::in_box(&BOX, x, y);
+        if pipeline::in_box(&near, x, y) {
+            moved += usize::from(c != s);
+        } else {
+            assert_eq!(c, s, "pixel ({x}, {y}) off the box changed");
+        }
+    }
+    assert!(moved > 0, "nothing inside the box was relabelled");
+    // A margin of one box side each way reaches pixels the tight run kept.
+    let grown = BoundaryParams { near_box: Some(1.0), ..base.clone() };
+    let g = refine_boundary_near(&f, &labels, None, &w, &cp, &grown, Some(near)).unwrap();
+    assert_ne!(g[..], m[..]);
+    // Bad boxes and margins are typed errors.
+    for b in [[f64::NAN, 0.0, 5.0, 5.0], [10.0, 0.0, 5.0, 5.0]] {
+        assert!(refine_boundary_near(&f, &labels, None, &w, &cp, &base, Some(b)).is_err(), "{b:?}");
+    }
+    for m in [-0.5, f64::NAN, f64::INFINITY] {
+        let bad = BoundaryParams { near_box: Some(m), ..base.clone() };
+        assert!(refine_boundary_near(&f, &labels, None, &w, &cp, &bad, Some(near)).is_err());
+    }
 }
 
 #[test]
