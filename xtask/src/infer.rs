@@ -13,7 +13,7 @@ use std::time::Instant;
 
 use clap::Args;
 use geometry::{Camera, Pose, PoseSpace};
-use image::{GrayImage, Luma};
+use image::GrayImage;
 use pipeline::{Estimator, EstimatorParams, Given, PixelMask};
 use serde::{Deserialize, Serialize};
 
@@ -568,11 +568,7 @@ fn infer_one(
         (fw, fh)
     };
     let (sx, sy) = (f64::from(w) / f64::from(fw), f64::from(h) / f64::from(fh));
-    let img = if (w, h) == (fw, fh) {
-        full.clone()
-    } else {
-        image::imageops::resize(&full, w, h, image::imageops::FilterType::Triangle)
-    };
+    let img = if (w, h) == (fw, fh) { full.clone() } else { downscale_area(&full, w, h) };
     // A full-size camera seen at the working size, and back.
     let rescale = |c: &Camera, ax: f64, ay: f64, cw: u32, ch: u32| {
         let (f, p) = (c.focal(), c.principal_point());
@@ -682,13 +678,10 @@ fn infer_one(
     let full_box = |b: [f64; 4]| [b[0] / sx, b[1] / sy, b[2] / sx, b[3] / sy];
     let detection = e.bbox.and_then(|(b, s)| Some((full_box(b), s?)));
     let camera_full = rescale(&e.camera, 1.0 / sx, 1.0 / sy, fw, fh)?;
-    let at_work = |x: u32, y: u32| {
-        let wx = ((f64::from(x) + 0.5) * sx).floor().min(f64::from(w) - 1.0) as u32;
-        let wy = ((f64::from(y) + 0.5) * sy).floor().min(f64::from(h) - 1.0) as u32;
-        e.mask[(wy * w + wx) as usize]
-    };
-    let m_img = GrayImage::from_fn(fw, fh, |x, y| Luma([if at_work(x, y) { 255 } else { 0 }]));
-    let car_pixels = m_img.pixels().filter(|p| p[0] == 255).count();
+    let car = upsample_nearest(&e.mask[..], (w, h), (fw, fh));
+    let m_img = GrayImage::from_raw(fw, fh, car.iter().map(|&c| if c { 255 } else { 0 }).collect())
+        .ok_or("mask: the input's size overflows")?;
+    let car_pixels = car.iter().filter(|&&c| c).count();
     let seconds = start.elapsed().as_secs_f64();
     let pf = PoseFile {
         detection,
@@ -708,7 +701,6 @@ fn infer_one(
     };
     let cm = est.car_model(e.camera).map_err(|e| e.to_string())?;
     let ov = if e.car {
-        let car: Vec<bool> = m_img.pixels().map(|p| p[0] == 255).collect();
         let dots = pipeline::overlay::wireframe_pixels(&cm, &pose, w, h);
         full_size_overlay(&full, &car, &dots, (sx, sy))?
     } else {
@@ -732,6 +724,81 @@ fn infer_one(
         car_pixels,
         seconds,
     })
+}
+
+/// A working-size raster (`w × h`, row-major) at the input's size `fw ×
+/// fh` (each at least the working one's): every input pixel takes the
+/// working pixel its centre falls in.
+fn upsample_nearest<T: Copy>(work: &[T], (w, h): (u32, u32), (fw, fh): (u32, u32)) -> Vec<T> {
+    let at = |v: u32, n: u32, m: u32| {
+        ((f64::from(v) + 0.5) * f64::from(m) / f64::from(n)).floor().min(f64::from(m) - 1.0)
+            as usize
+    };
+    let xs: Vec<usize> = (0..fw).map(|x| at(x, fw, w)).collect();
+    let mut out = Vec::with_capacity(fw as usize * fh as usize);
+    for y in 0..fh {
+        let row = &work[at(y, fh, h) * w as usize..][..w as usize];
+        out.extend(xs.iter().map(|&x| row[x]));
+    }
+    out
+}
+
+/// `img` scaled down to `w × h` (neither above the input's side) by area
+/// averaging: each working pixel is the mean of the input area it covers,
+/// the input pixels it covers in part weighted by their share (OpenCV's
+/// `INTER_AREA` when decimating). Separable, the rows in parallel; the
+/// same result on any number of threads.
+fn downscale_area(img: &image::RgbImage, w: u32, h: u32) -> image::RgbImage {
+    use rayon::prelude::*;
+    let (iw, ih) = img.dimensions();
+    // The input pixels each output pixel covers, with their weights (the
+    // weights of one output pixel sum to 1).
+    let taps = |n: u32, m: u32| -> Vec<Vec<(usize, f32)>> {
+        let s = f64::from(n) / f64::from(m);
+        (0..m)
+            .map(|o| {
+                let (a, b) = (f64::from(o) * s, (f64::from(o) + 1.0) * s);
+                let first = a.floor() as usize;
+                let last = (b.ceil() as usize).min(n as usize);
+                (first..last)
+                    .filter_map(|i| {
+                        let share = b.min(i as f64 + 1.0) - a.max(i as f64);
+                        (share > 0.0).then_some((i, (share / s) as f32))
+                    })
+                    .collect()
+            })
+            .collect()
+    };
+    let (tx, ty) = (taps(iw, w), taps(ih, h));
+    let (iw, w) = (iw as usize, w as usize);
+    if w == 0 || iw == 0 {
+        return image::RgbImage::new(w as u32, h);
+    }
+    // Per output row: the covered input rows' weighted sum (contiguous,
+    // vectorised), then the columns' taps along it.
+    let src = img.as_raw();
+    let mut out = vec![0u8; h as usize * w * 3];
+    out.par_chunks_mut(3 * w).zip(&ty).for_each(|(row, t)| {
+        let mut acc = vec![0f32; 3 * iw];
+        for &(i, wt) in t {
+            for (a, &v) in acc.iter_mut().zip(&src[3 * iw * i..][..3 * iw]) {
+                *a += wt * f32::from(v);
+            }
+        }
+        for (px, t) in row.chunks_exact_mut(3).zip(&tx) {
+            let mut sum = [0f32; 3];
+            for &(i, wt) in t {
+                let a = &acc[3 * i..3 * i + 3];
+                for c in 0..3 {
+                    sum[c] += wt * a[c];
+                }
+            }
+            for (o, v) in px.iter_mut().zip(sum) {
+                *o = v.round().clamp(0.0, 255.0) as u8;
+            }
+        }
+    });
+    image::RgbImage::from_raw(w as u32, h, out).expect("the buffer is w × h × 3")
 }
 
 /// The overlay at the input's size: the car pixels (row-major, the
@@ -850,12 +917,8 @@ fn all_cars(
             }
         }
     }
-    let at_work = |x: u32, y: u32| {
-        let wx = ((f64::from(x) + 0.5) * sx).floor().min(f64::from(w) - 1.0) as u32;
-        let wy = ((f64::from(y) + 0.5) * sy).floor().min(f64::from(h) - 1.0) as u32;
-        labels[(wy * w + wx) as usize]
-    };
-    let instances = GrayImage::from_fn(fw, fh, |x, y| Luma([at_work(x, y)]));
+    let instances = GrayImage::from_raw(fw, fh, upsample_nearest(&labels, (w, h), (fw, fh)))
+        .ok_or("instances: the input's size overflows")?;
     let mut counts = vec![0usize; cars.len() + 1];
     for p in instances.pixels() {
         counts[usize::from(p[0]).min(cars.len())] += 1;
@@ -903,4 +966,54 @@ fn all_cars(
         car_pixels: counts[1..].iter().sum(),
         seconds,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{downscale_area, upsample_nearest};
+    use image::{Rgb, RgbImage};
+
+    #[test]
+    fn an_area_downscale_by_an_integer_factor_is_the_blocks_mean() {
+        let img = RgbImage::from_fn(12, 9, |x, y| {
+            Rgb([(x * 20) as u8, (y * 25) as u8, ((x * y) % 256) as u8])
+        });
+        let small = downscale_area(&img, 4, 3);
+        for (x, y, p) in small.enumerate_pixels() {
+            for c in 0..3 {
+                let sum: u32 = (0..3)
+                    .flat_map(|dy| (0..3).map(move |dx| (3 * x + dx, 3 * y + dy)))
+                    .map(|(xx, yy)| u32::from(img.get_pixel(xx, yy)[c]))
+                    .sum();
+                let mean = f64::from(sum) / 9.0;
+                assert!((f64::from(p[c]) - mean).abs() <= 0.5 + 1e-4, "({x}, {y}) channel {c}");
+            }
+        }
+    }
+
+    #[test]
+    fn an_area_downscale_keeps_a_flat_image_and_the_mean() {
+        let flat = RgbImage::from_pixel(37, 23, Rgb([200, 13, 77]));
+        assert!(downscale_area(&flat, 10, 7).pixels().all(|p| p.0 == [200, 13, 77]));
+        // A non-integer factor: every input pixel's weight sums to one
+        // output pixel's area, so the mean stays within rounding.
+        let img = RgbImage::from_fn(37, 23, |x, y| Rgb([((x * 7 + y * 3) % 256) as u8, 0, 255]));
+        let small = downscale_area(&img, 10, 7);
+        let mean = |i: &RgbImage| {
+            i.pixels().map(|p| f64::from(p[0])).sum::<f64>() / f64::from(i.width() * i.height())
+        };
+        assert!((mean(&img) - mean(&small)).abs() < 0.5, "{} vs {}", mean(&img), mean(&small));
+        assert!(small.pixels().all(|p| p[1] == 0 && p[2] == 255));
+        assert_eq!(downscale_area(&img, 37, 23), img);
+    }
+
+    #[test]
+    fn nearest_upsampling_takes_the_working_pixel_under_each_centre() {
+        let work = [1u8, 2, 3, 4, 5, 6]; // 3 × 2
+        let full = upsample_nearest(&work, (3, 2), (6, 4));
+        assert_eq!(&full[..6], &[1, 1, 2, 2, 3, 3]);
+        assert_eq!(&full[12..18], &[4, 4, 5, 5, 6, 6]);
+        assert_eq!(upsample_nearest(&work, (3, 2), (3, 2)), work.to_vec());
+        assert_eq!(upsample_nearest(&work, (3, 2), (7, 5)).len(), 35);
+    }
 }

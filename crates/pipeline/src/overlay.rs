@@ -33,16 +33,33 @@ pub fn tinted(
     if mask.len() != (w as usize) * (h as usize) {
         return Err(invalid("overlay mask", format!("{} pixels for a {w}×{h} image", mask.len())));
     }
-    Ok(RgbImage::from_fn(w, h, |x, y| {
-        let o = image.get_pixel(x, y).0;
-        if mask[(y * w + x) as usize] {
-            Rgb(std::array::from_fn(|c| o[c] / 2 + tint[c]))
-        } else if dim_outside {
-            Rgb(o.map(|v| v / 2))
-        } else {
-            Rgb(o)
+    let mut out = image.clone();
+    if w == 0 {
+        return Ok(out);
+    }
+    let tint_row = |(row, m): (&mut [u8], &[bool])| {
+        for (px, &car) in row.chunks_exact_mut(3).zip(m) {
+            if car {
+                for (v, t) in px.iter_mut().zip(tint) {
+                    *v = *v / 2 + t;
+                }
+            } else if dim_outside {
+                for v in px.iter_mut() {
+                    *v /= 2;
+                }
+            }
         }
-    }))
+    };
+    let rows = out.chunks_exact_mut(3 * w as usize).zip(mask.chunks_exact(w as usize));
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        let rows: Vec<_> = rows.collect();
+        rows.into_par_iter().for_each(tint_row);
+    }
+    #[cfg(not(feature = "parallel"))]
+    rows.for_each(tint_row);
+    Ok(out)
 }
 
 /// The visible wireframe primitives of `model` at `pose`, as pixels inside
@@ -180,5 +197,26 @@ mod tests {
         assert_eq!(img.pixels().filter(|p| p.0 == [9, 9, 9]).count(), 9 + 4);
         assert_eq!(img.get_pixel(4, 6).0, [9, 9, 9]);
         assert_eq!(img.get_pixel(3, 5).0, [0, 0, 0]);
+    }
+
+    #[test]
+    fn a_tint_is_half_the_pixel_plus_the_tint_and_checks_the_mask_size() {
+        let img = RgbImage::from_fn(7, 5, |x, y| Rgb([(x * 30) as u8, (y * 50) as u8, 255]));
+        let mask: Vec<bool> = (0..35).map(|i| i % 3 == 0).collect();
+        for dim in [false, true] {
+            let t = tinted(&img, &mask, GREEN, dim).unwrap();
+            for (i, (a, b)) in img.pixels().zip(t.pixels()).enumerate() {
+                let want: [u8; 3] = if mask[i] {
+                    std::array::from_fn(|c| a.0[c] / 2 + GREEN[c])
+                } else if dim {
+                    a.0.map(|v| v / 2)
+                } else {
+                    a.0
+                };
+                assert_eq!(b.0, want, "pixel {i}, dim {dim}");
+            }
+        }
+        assert!(tinted(&img, &mask[1..], GREEN, false).is_err());
+        assert_eq!(tinted(&RgbImage::new(0, 0), &[], RED, true).unwrap().dimensions(), (0, 0));
     }
 }
