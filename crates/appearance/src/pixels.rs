@@ -41,12 +41,7 @@ fn half_lab(img: &RgbImage) -> (usize, usize, Vec<[f32; 3]>) {
             for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
                 let (px, py) = (2 * x as u32 + dx, 2 * y as u32 + dy);
                 if px < iw && py < ih {
-                    let p = img.get_pixel(px, py).0;
-                    let lab = superpixel::srgb_to_lab_d65([
-                        p[0] as f64 / 255.0,
-                        p[1] as f64 / 255.0,
-                        p[2] as f64 / 255.0,
-                    ]);
+                    let lab = superpixel::srgb8_to_lab_d65(img.get_pixel(px, py).0);
                     for k in 0..3 {
                         acc[k] += lab[k];
                     }
@@ -90,14 +85,20 @@ fn mirror(i: i64, n: usize) -> usize {
 fn separable(src: &[f32], w: usize, h: usize, kx: &[f32], ky: &[f32]) -> Vec<f32> {
     let (rx, ry) = ((kx.len() / 2) as i64, (ky.len() / 2) as i64);
     let mut tmp = vec![0f32; w * h];
+    // Each row mirrored out by the kernel's radius once, so the taps read a
+    // plain window (the same sums, in the same order, as mirroring per tap).
+    let mut padded = vec![0f32; w + 2 * rx as usize];
     for y in 0..h {
         let row = &src[y * w..(y + 1) * w];
-        for x in 0..w {
+        for (j, v) in padded.iter_mut().enumerate() {
+            *v = row[mirror(j as i64 - rx, w)];
+        }
+        for (t, window) in tmp[y * w..(y + 1) * w].iter_mut().zip(padded.windows(kx.len())) {
             let mut acc = 0f32;
-            for (k, &c) in kx.iter().enumerate() {
-                acc += c * row[mirror(x as i64 + k as i64 - rx, w)];
+            for (&c, &v) in kx.iter().zip(window) {
+                acc += c * v;
             }
-            tmp[y * w + x] = acc;
+            *t = acc;
         }
     }
     let mut out = vec![0f32; w * h];
@@ -182,6 +183,54 @@ fn add(mut a: Vec<f32>, b: &[f32]) -> Vec<f32> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The filter as first written: the mirror taken per tap.
+    fn separable_per_tap(src: &[f32], w: usize, h: usize, kx: &[f32], ky: &[f32]) -> Vec<f32> {
+        let (rx, ry) = ((kx.len() / 2) as i64, (ky.len() / 2) as i64);
+        let mut tmp = vec![0f32; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                let mut acc = 0f32;
+                for (k, &c) in kx.iter().enumerate() {
+                    acc += c * src[y * w + mirror(x as i64 + k as i64 - rx, w)];
+                }
+                tmp[y * w + x] = acc;
+            }
+        }
+        let mut out = vec![0f32; w * h];
+        for y in 0..h {
+            for (k, &c) in ky.iter().enumerate() {
+                let sy = mirror(y as i64 + k as i64 - ry, h);
+                for x in 0..w {
+                    out[y * w + x] += c * tmp[sy * w + x];
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn the_padded_filter_is_the_per_tap_filter_to_the_bit() {
+        let mut state = 7u64;
+        let mut next = move || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((state >> 40) as f32) / (1u64 << 24) as f32 * 100.0 - 50.0
+        };
+        for (w, h) in [(1, 1), (1, 9), (3, 2), (17, 11), (40, 3)] {
+            let src: Vec<f32> = (0..w * h).map(|_| next()).collect();
+            for sigma in [0.5, 1.5, 4.0] {
+                let (g, d1, d2) = kernels(sigma);
+                for (kx, ky) in [(&g, &g), (&d1, &g), (&g, &d2)] {
+                    let a = separable(&src, w, h, kx, ky);
+                    let b = separable_per_tap(&src, w, h, kx, ky);
+                    assert!(
+                        a.iter().zip(&b).all(|(p, q)| p.to_bits() == q.to_bits()),
+                        "{w}×{h}, σ {sigma}"
+                    );
+                }
+            }
+        }
+    }
 
     #[test]
     fn kernels_and_mirroring() {

@@ -36,8 +36,34 @@ pub fn xyz_to_luv_e(xyz: [f64; 3]) -> [f64; 3] {
 /// scikit-image's `rgb2lab`.
 #[inline]
 pub fn srgb_to_lab_d65(rgb: [f64; 3]) -> [f64; 3] {
-    let lin = |c: f64| if c <= 0.04045 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) };
-    let [r, g, b] = rgb.map(lin);
+    lab_of_linear(rgb.map(srgb_linear))
+}
+
+/// The sRGB transfer curve of each 8-bit value `v` (as `v / 255`), once.
+fn srgb8_linear() -> &'static [f64; 256] {
+    static TABLE: std::sync::OnceLock<[f64; 256]> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| std::array::from_fn(|v| srgb_linear(v as f64 / 255.0)))
+}
+
+#[inline]
+fn srgb_linear(c: f64) -> f64 {
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// [`srgb_to_lab_d65`] of an 8-bit colour (each channel as `v / 255`),
+/// the transfer curve read from a table: the same value to the bit.
+#[inline]
+pub fn srgb8_to_lab_d65(rgb: [u8; 3]) -> [f64; 3] {
+    let t = srgb8_linear();
+    lab_of_linear(rgb.map(|v| t[usize::from(v)]))
+}
+
+#[inline]
+fn lab_of_linear([r, g, b]: [f64; 3]) -> [f64; 3] {
     let x = (0.412453 * r + 0.357580 * g + 0.180423 * b) / 0.950456;
     let y = 0.212671 * r + 0.715160 * g + 0.072169 * b;
     let z = (0.019334 * r + 0.119193 * g + 0.950227 * b) / 1.088754;
@@ -50,6 +76,17 @@ pub fn srgb_to_lab_d65(rgb: [f64; 3]) -> [f64; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_8_bit_lab_is_the_general_one_to_the_bit() {
+        for v in 0..=255u8 {
+            for rgb in [[v, 0, 0], [0, v, 0], [0, 0, v], [v, v, v], [v, 255 - v, v / 3]] {
+                let a = srgb8_to_lab_d65(rgb);
+                let b = srgb_to_lab_d65(rgb.map(|c| f64::from(c) / 255.0));
+                assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "{rgb:?}");
+            }
+        }
+    }
 
     #[test]
     fn white_and_black() {

@@ -42,7 +42,7 @@ mod quickshift;
 mod segmentation;
 mod slic;
 
-pub use color::{rgb_to_xyz_vlfeat, srgb_to_lab_d65, xyz_to_lab_e, xyz_to_luv_e};
+pub use color::{rgb_to_xyz_vlfeat, srgb8_to_lab_d65, srgb_to_lab_d65, xyz_to_lab_e, xyz_to_luv_e};
 pub use error::{Error, Result};
 pub use graph::{Adjacency, RegionGraph};
 pub use quickshift::{quickshift, quickshift_forest, Forest, LinkRule, QuickshiftParams};
