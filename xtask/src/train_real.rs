@@ -494,6 +494,12 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
                 dimgs.push(DetectorImage { image: &s.image, boxes: vec![s.bbox], ignore: vec![] });
             }
             counts.insert("synthetic", synthetic.len());
+            // Hard negatives from every photo that can hold one (the street
+            // frames and IG02's; a Stanford crop is all car): with the
+            // default 60 spread over the set, KITTI gave two frames and the
+            // held-out frames' Easy AP@0.5 was 58.8 instead of 78.8
+            // (docs/experiments.md).
+            let dp = DetectorParams { hard_negative_images: dimgs.len(), ..dp };
             let d = Detector::train(&dimgs, &dp).map_err(|e| format!("train detector: {e}"))?;
             eprintln!(
                 "train: detector ({} templates) on {} images {counts:?} in {:.1} s",

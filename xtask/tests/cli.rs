@@ -974,6 +974,8 @@ fn infer_finds_every_car_of_a_frame() {
     let cars = read_json(&out.join("cars.json"));
     let cars = cars["cars"].as_array().unwrap().clone();
     assert!(cars.len() >= 2, "{cars:?}");
+    // Every kept box scores at least the model's own threshold.
+    let threshold = read_json(&real.join("detector.json"))["threshold"].as_f64().unwrap();
     let inst = image::open(out.join("instances.png")).unwrap().to_luma8();
     assert_eq!(inst.dimensions(), (1242, 375));
     let mut counts = vec![0usize; 256];
@@ -984,7 +986,7 @@ fn infer_finds_every_car_of_a_frame() {
     for c in &cars {
         let k = c["k"].as_u64().unwrap() as usize;
         assert_eq!(c["car_pixels"].as_u64().unwrap() as usize, counts[k], "car {k}");
-        assert!(c["score"].as_f64().unwrap() >= 0.408, "{c}");
+        assert!(c["score"].as_f64().unwrap() >= threshold, "{c} below {threshold}");
     }
     let b = |c: &serde_json::Value| -> [f64; 4] {
         std::array::from_fn(|i| c["box"][i].as_f64().unwrap())

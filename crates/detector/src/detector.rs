@@ -43,7 +43,8 @@ pub struct DetectorParams {
     pub sweeps: usize,
     /// Hard-negative rounds after the first training.
     pub hard_negative_rounds: usize,
-    /// Training images searched for hard negatives (spread over the set).
+    /// Training images searched for hard negatives (spread over those where
+    /// a window can be a negative).
     pub hard_negative_images: usize,
     /// Pyramid levels per octave.
     pub levels_per_octave: usize,
@@ -130,6 +131,16 @@ impl DetectorImage<'_> {
     /// Whether a window may serve as a negative: it overlaps no car by
     /// `negative_iou` or more and lies at most half inside every ignored
     /// region.
+    /// Whether any window can be a negative: no ignored region covers the
+    /// whole image (every window would lie wholly inside it).
+    fn may_hold_negatives(&self) -> bool {
+        let (w, h) = (f64::from(self.image.width()), f64::from(self.image.height()));
+        !self
+            .ignore
+            .iter()
+            .any(|r| r[0] <= 0.0 && r[1] <= 0.0 && r[2] >= w - 1.0 && r[3] >= h - 1.0)
+    }
+
     fn negative(&self, window: [f64; 4], negative_iou: f64) -> bool {
         self.boxes.iter().all(|t| voc_overlap(window, *t) < negative_iou)
             && self.ignore.iter().all(|r| inside_share(window, *r) <= 0.5)
@@ -379,8 +390,12 @@ impl Detector {
                     threshold: None,
                 };
                 let mut added = 0;
-                let step = (images.len() / params.hard_negative_images.max(1)).max(1);
-                for im in images.iter().step_by(step) {
+                // Only images where some window can be a negative are
+                // searched (a crop that is all car has none).
+                let minable: Vec<&DetectorImage<'_>> =
+                    images.iter().filter(|im| im.may_hold_negatives()).collect();
+                let step = (minable.len() / params.hard_negative_images.max(1)).max(1);
+                for im in minable.into_iter().step_by(step) {
                     let mut here = 0;
                     for d in det.windows(im.image)? {
                         if here >= params.negatives_per_image {
@@ -617,6 +632,14 @@ mod tests {
         assert!(im.negative([25.0, 0.0, 44.0, 19.0], 0.3));
         assert_eq!(inside_share([0.0, 0.0, 9.0, 9.0], [20.0, 20.0, 30.0, 30.0]), 0.0);
         assert_eq!(inside_share([0.0, 0.0, 9.0, 9.0], [0.0, 0.0, 99.0, 99.0]), 1.0);
+        // An image wholly ignored (a crop of one car) holds no negative.
+        assert!(im.may_hold_negatives());
+        let crop =
+            DetectorImage { image: &img, boxes: vec![], ignore: vec![[0.0, 0.0, 99.0, 99.0]] };
+        assert!(!crop.may_hold_negatives());
+        for x in [0.0, 30.0, 80.0] {
+            assert!(!crop.negative([x, x, x + 19.0, x + 19.0], 0.3));
+        }
     }
 
     #[test]
