@@ -100,6 +100,12 @@ pub(crate) struct TrainArgs {
     /// (they help it on KITTI and hurt the unaries on IG02).
     #[arg(long, requires = "synthetic")]
     pub(crate) synthetic_detector_only: bool,
+    /// With `--synthetic N`: each synthetic scene's car is pasted, with its
+    /// exact mask, box and pose, over a car-free window of an IG02 training
+    /// photo scaled to the scene's size (the RenderForCNN recipe) instead of
+    /// its rendered street.
+    #[arg(long, requires = "synthetic")]
+    pub(crate) synthetic_on_real: bool,
 }
 
 /// `--segment-inset PX`: a finite number of pixels ≥ 0.

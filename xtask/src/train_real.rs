@@ -260,7 +260,12 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
             args.synthetic.min(train.len()),
             train.len()
         );
-        train.into_iter().take(args.synthetic).collect()
+        let scenes: Vec<_> = train.into_iter().take(args.synthetic).collect();
+        if args.synthetic_on_real {
+            on_real_backgrounds(scenes, &images, args.data.seed)?
+        } else {
+            scenes
+        }
     } else {
         Vec::new()
     };
@@ -270,7 +275,7 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
             "recipe": "real", "ig02": ig02.display().to_string(), "ig02_images": images.len(),
             "kitti": args.kitti.as_ref().map(|p| p.display().to_string()), "kitti_fold": args.kitti_fold,
             "stanford_cars_3d": args.stanford_cars_3d.as_ref().map(|p| p.display().to_string()),
-            "synthetic": synthetic.len(), "synthetic_detector_only": args.synthetic_detector_only, "rounds": args.rounds, "context_rings": args.context_rings, "real_poses": args.real_poses, "passes": args.passes,
+            "synthetic": synthetic.len(), "synthetic_detector_only": args.synthetic_detector_only, "synthetic_on_real": args.synthetic_on_real, "rounds": args.rounds, "context_rings": args.context_rings, "real_poses": args.real_poses, "passes": args.passes,
             "lambda": args.lambda, "detector_c": args.detector_c, "segment_inset": args.segment_inset,
         }),
     )?;
@@ -708,4 +713,162 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
         start.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+/// `--synthetic-on-real`: each scene's car (its visible pixels, exact) over
+/// a window of an IG02 photo that holds no car or void pixel, the window
+/// scaled to the scene's size; the mask, box and pose stay the scene's. The
+/// photo and window are drawn from `seed` (the same scenes every run).
+///
+/// # Errors
+/// No IG02 photo with a car-free window of at least a quarter of its height
+/// at the scene's aspect.
+pub(crate) fn on_real_backgrounds(
+    scenes: Vec<datasets::Sample>,
+    photos: &[Ig02Image],
+    seed: u64,
+) -> Result<Vec<datasets::Sample>> {
+    let mut rng = synth::Rng::stream(seed, 0x0b5e);
+    let mut out = Vec::with_capacity(scenes.len());
+    for (k, mut s) in scenes.into_iter().enumerate() {
+        let (sw, sh) = s.image.dimensions();
+        let mut found = None;
+        for _ in 0..20 {
+            let im = &photos[rng.below(photos.len())];
+            let (w, h) = im.image.dimensions();
+            // Car or void pixels above and left of each corner, so that a
+            // window's count is four lookups.
+            let busy = |p: usize| u32::from(im.car[p] || im.void[p]);
+            let stride = w as usize + 1;
+            let mut sat = vec![0u32; stride * (h as usize + 1)];
+            for y in 0..h as usize {
+                let mut row = 0;
+                for x in 0..w as usize {
+                    row += busy(y * w as usize + x);
+                    sat[(y + 1) * stride + x + 1] = sat[y * stride + x + 1] + row;
+                }
+            }
+            let aspect = f64::from(sw) / f64::from(sh);
+            for _ in 0..50 {
+                let wh = rng.range(f64::from(h) / 4.0, f64::from(h));
+                let ww = wh * aspect;
+                if ww > f64::from(w) || wh < 8.0 {
+                    continue;
+                }
+                let x0 = rng.range(0.0, f64::from(w) - ww) as usize;
+                let y0 = rng.range(0.0, f64::from(h) - wh) as usize;
+                let (x1, y1) = (x0 + ww as usize, y0 + wh as usize);
+                let n = sat[y1 * stride + x1] + sat[y0 * stride + x0]
+                    - sat[y0 * stride + x1]
+                    - sat[y1 * stride + x0];
+                if n == 0 {
+                    found = Some((&im.image, x0, y0, x1 - x0, y1 - y0));
+                    break;
+                }
+            }
+            if found.is_some() {
+                break;
+            }
+        }
+        let Some((img, x0, y0, ww, wh)) = found else {
+            return Err(format!(
+                "--synthetic-on-real: no car-free window found for synthetic scene {k} in 20 IG02 photos"
+            ));
+        };
+        let window =
+            image::imageops::crop_imm(img, x0 as u32, y0 as u32, ww as u32, wh as u32).to_image();
+        let mut bg =
+            image::imageops::resize(&window, sw, sh, image::imageops::FilterType::Triangle);
+        for (p, px) in bg.pixels_mut().enumerate() {
+            if s.mask[p] {
+                *px = *s.image.get_pixel(p as u32 % sw, p as u32 / sw);
+            }
+        }
+        s.image = bg;
+        out.push(s);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::on_real_backgrounds;
+    use datasets::ig02::Ig02Image;
+    use image::{Rgb, RgbImage};
+
+    /// A photo whose left `car_cols` columns are a red car, the rest green.
+    fn photo(car_cols: u32) -> Ig02Image {
+        let (w, h) = (80, 60);
+        let image =
+            RgbImage::from_fn(
+                w,
+                h,
+                |x, _| {
+                    if x < car_cols {
+                        Rgb([255, 0, 0])
+                    } else {
+                        Rgb([0, 200, 0])
+                    }
+                },
+            );
+        let car = (0..w * h).map(|p| p % w < car_cols).collect();
+        Ig02Image {
+            id: "p".into(),
+            image,
+            car,
+            void: vec![false; (w * h) as usize],
+            cars: Vec::new(),
+        }
+    }
+
+    fn scene(seed: u64) -> datasets::Sample {
+        let (w, h) = (40, 30);
+        let mask: Vec<bool> = (0..w * h)
+            .map(|p| (10..25).contains(&(p % w)) && (12..20).contains(&(p / w)))
+            .collect();
+        datasets::Sample {
+            id: format!("s{seed}"),
+            image: RgbImage::from_pixel(w, h, Rgb([0, 0, 255])),
+            mask,
+            pose: geometry::Pose {
+                azimuth: 0.3,
+                elevation: 1.0,
+                tilt: 0.0,
+                depth: 9.0,
+                u: 0.0,
+                v: 0.0,
+            },
+            bbox: [10.0, 12.0, 24.0, 19.0],
+            truncated: false,
+            occluded: false,
+            difficult: false,
+        }
+    }
+
+    #[test]
+    fn a_scene_s_car_lands_on_a_car_free_window_with_its_mask_box_and_pose() {
+        let photos = [photo(30), photo(50)];
+        let scenes: Vec<_> = (0..6).map(scene).collect();
+        let out = on_real_backgrounds(scenes.clone(), &photos, 7).unwrap();
+        assert_eq!(out.len(), 6);
+        for (a, b) in scenes.iter().zip(&out) {
+            assert_eq!((&a.mask, a.bbox, a.pose), (&b.mask, b.bbox, b.pose));
+            assert_eq!(a.image.dimensions(), b.image.dimensions());
+            for (p, px) in b.image.pixels().enumerate() {
+                if a.mask[p] {
+                    assert_eq!(px.0, [0, 0, 255], "a car pixel is the scene's");
+                } else {
+                    // The window held no car pixel: only the green
+                    // background (scaled, so no red at all).
+                    assert_eq!(px.0[0], 0, "background pixel {p} shows the photo's car");
+                    assert!(px.0[1] > 0);
+                }
+            }
+        }
+        // The same seed, the same windows.
+        assert_eq!(on_real_backgrounds(scenes.clone(), &photos, 7).unwrap()[3].image, out[3].image);
+        // A photo that is all car has no window: a named error.
+        let err = on_real_backgrounds(scenes, &[photo(80)], 7).unwrap_err();
+        assert!(err.contains("no car-free window"), "{err}");
+    }
 }
