@@ -128,9 +128,6 @@ pub struct DetectorImage<'a> {
 }
 
 impl DetectorImage<'_> {
-    /// Whether a window may serve as a negative: it overlaps no car by
-    /// `negative_iou` or more and lies at most half inside every ignored
-    /// region.
     /// Whether any window can be a negative: no ignored region covers the
     /// whole image (every window would lie wholly inside it).
     fn may_hold_negatives(&self) -> bool {
@@ -141,6 +138,9 @@ impl DetectorImage<'_> {
             .any(|r| r[0] <= 0.0 && r[1] <= 0.0 && r[2] >= w - 1.0 && r[3] >= h - 1.0)
     }
 
+    /// Whether a window may serve as a negative: it overlaps no car by
+    /// `negative_iou` or more and lies at most half inside every ignored
+    /// region.
     fn negative(&self, window: [f64; 4], negative_iou: f64) -> bool {
         self.boxes.iter().all(|t| voc_overlap(window, *t) < negative_iou)
             && self.ignore.iter().all(|r| inside_share(window, *r) <= 0.5)
@@ -334,6 +334,13 @@ impl Detector {
             let w = ((med * h as f64).round() as usize).max(2);
             comps.push((w, h, members));
         }
+        // The images searched for hard negatives: only those where some
+        // window can be a negative (a crop that is all car has none),
+        // `hard_negative_images` of them spread over the set.
+        let minable: Vec<&DetectorImage<'_>> =
+            images.iter().filter(|im| im.may_hold_negatives()).collect();
+        let step = (minable.len() / params.hard_negative_images.max(1)).max(1);
+        let mined: Vec<&DetectorImage<'_>> = minable.into_iter().step_by(step).collect();
         let mut rng = Rng::new(params.seed);
         let mut components = Vec::new();
         for (ci, (w, h, members)) in comps.iter().enumerate() {
@@ -390,12 +397,7 @@ impl Detector {
                     threshold: None,
                 };
                 let mut added = 0;
-                // Only images where some window can be a negative are
-                // searched (a crop that is all car has none).
-                let minable: Vec<&DetectorImage<'_>> =
-                    images.iter().filter(|im| im.may_hold_negatives()).collect();
-                let step = (minable.len() / params.hard_negative_images.max(1)).max(1);
-                for im in minable.into_iter().step_by(step) {
+                for &im in mined.iter() {
                     let mut here = 0;
                     for d in det.windows(im.image)? {
                         if here >= params.negatives_per_image {

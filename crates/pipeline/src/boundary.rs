@@ -666,10 +666,7 @@ pub fn refine_boundary_near(
                 let (mx, my) = (m * (b[2] - b[0] + 1.0), m * (b[3] - b[1] + 1.0));
                 let grown = [b[0] - mx, b[1] - my, b[2] + mx, b[3] + my];
                 for (p, f) in band.iter_mut().enumerate() {
-                    let (x, y) = ((p as u32 % width) as f64, (p as u32 / width) as f64);
-                    if x < grown[0] || x > grown[2] || y < grown[1] || y > grown[3] {
-                        *f = false;
-                    }
+                    *f &= in_box(&grown, p as u32 % width, p as u32 / width);
                 }
             }
             band
