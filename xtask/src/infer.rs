@@ -577,14 +577,7 @@ fn infer_one(
     let given_mask = match &args.mask {
         Some(p) => {
             let m = read_mask(p, fw, fh)?;
-            let px = (0..h)
-                .flat_map(|y| (0..w).map(move |x| (x, y)))
-                .map(|(x, y)| {
-                    let fx = ((f64::from(x) + 0.5) / sx).floor().min(f64::from(fw) - 1.0) as u32;
-                    let fy = ((f64::from(y) + 0.5) / sy).floor().min(f64::from(fh) - 1.0) as u32;
-                    m[(fy * fw + fx) as usize]
-                })
-                .collect();
+            let px = resample_nearest(&m[..], (fw, fh), (w, h));
             Some(PixelMask::new(w, h, px).map_err(|e| format!("{}: {e}", p.display()))?)
         }
         None => None,
@@ -678,7 +671,7 @@ fn infer_one(
     let full_box = |b: [f64; 4]| [b[0] / sx, b[1] / sy, b[2] / sx, b[3] / sy];
     let detection = e.bbox.and_then(|(b, s)| Some((full_box(b), s?)));
     let camera_full = rescale(&e.camera, 1.0 / sx, 1.0 / sy, fw, fh)?;
-    let car = upsample_nearest(&e.mask[..], (w, h), (fw, fh));
+    let car = resample_nearest(&e.mask[..], (w, h), (fw, fh));
     let m_img = GrayImage::from_raw(fw, fh, car.iter().map(|&c| if c { 255 } else { 0 }).collect())
         .ok_or("mask: the input's size overflows")?;
     let car_pixels = car.iter().filter(|&&c| c).count();
@@ -726,18 +719,18 @@ fn infer_one(
     })
 }
 
-/// A working-size raster (`w × h`, row-major) at the input's size `fw ×
-/// fh` (each at least the working one's): every input pixel takes the
-/// working pixel its centre falls in.
-fn upsample_nearest<T: Copy>(work: &[T], (w, h): (u32, u32), (fw, fh): (u32, u32)) -> Vec<T> {
+/// A raster (`w × h`, row-major) at another size `tw × th`, the working
+/// size and the input's either way round: every target pixel takes the
+/// source pixel its centre falls in.
+fn resample_nearest<T: Copy>(src: &[T], (w, h): (u32, u32), (tw, th): (u32, u32)) -> Vec<T> {
     let at = |v: u32, n: u32, m: u32| {
         ((f64::from(v) + 0.5) * f64::from(m) / f64::from(n)).floor().min(f64::from(m) - 1.0)
             as usize
     };
-    let xs: Vec<usize> = (0..fw).map(|x| at(x, fw, w)).collect();
-    let mut out = Vec::with_capacity(fw as usize * fh as usize);
-    for y in 0..fh {
-        let row = &work[at(y, fh, h) * w as usize..][..w as usize];
+    let xs: Vec<usize> = (0..tw).map(|x| at(x, tw, w)).collect();
+    let mut out = Vec::with_capacity(tw as usize * th as usize);
+    for y in 0..th {
+        let row = &src[at(y, th, h) * w as usize..][..w as usize];
         out.extend(xs.iter().map(|&x| row[x]));
     }
     out
@@ -769,11 +762,11 @@ fn downscale_area(img: &image::RgbImage, w: u32, h: u32) -> image::RgbImage {
             })
             .collect()
     };
+    if w == 0 || h == 0 || iw == 0 || ih == 0 {
+        return image::RgbImage::new(w, h);
+    }
     let (tx, ty) = (taps(iw, w), taps(ih, h));
     let (iw, w) = (iw as usize, w as usize);
-    if w == 0 || iw == 0 {
-        return image::RgbImage::new(w as u32, h);
-    }
     // Per output row: the covered input rows' weighted sum (contiguous,
     // vectorised), then the columns' taps along it.
     let src = img.as_raw();
@@ -917,7 +910,7 @@ fn all_cars(
             }
         }
     }
-    let instances = GrayImage::from_raw(fw, fh, upsample_nearest(&labels, (w, h), (fw, fh)))
+    let instances = GrayImage::from_raw(fw, fh, resample_nearest(&labels, (w, h), (fw, fh)))
         .ok_or("instances: the input's size overflows")?;
     let mut counts = vec![0usize; cars.len() + 1];
     for p in instances.pixels() {
@@ -970,7 +963,7 @@ fn all_cars(
 
 #[cfg(test)]
 mod tests {
-    use super::{downscale_area, upsample_nearest};
+    use super::{downscale_area, resample_nearest};
     use image::{Rgb, RgbImage};
 
     #[test]
@@ -1008,12 +1001,14 @@ mod tests {
     }
 
     #[test]
-    fn nearest_upsampling_takes_the_working_pixel_under_each_centre() {
+    fn nearest_resampling_takes_the_pixel_under_each_centre_either_way() {
         let work = [1u8, 2, 3, 4, 5, 6]; // 3 × 2
-        let full = upsample_nearest(&work, (3, 2), (6, 4));
+        let full = resample_nearest(&work, (3, 2), (6, 4));
         assert_eq!(&full[..6], &[1, 1, 2, 2, 3, 3]);
         assert_eq!(&full[12..18], &[4, 4, 5, 5, 6, 6]);
-        assert_eq!(upsample_nearest(&work, (3, 2), (3, 2)), work.to_vec());
-        assert_eq!(upsample_nearest(&work, (3, 2), (7, 5)).len(), 35);
+        assert_eq!(resample_nearest(&work, (3, 2), (3, 2)), work.to_vec());
+        assert_eq!(resample_nearest(&work, (3, 2), (7, 5)).len(), 35);
+        // And back down: each 2 × 2 block's pixel under the centre.
+        assert_eq!(resample_nearest(&full, (6, 4), (3, 2)), work.to_vec());
     }
 }

@@ -736,18 +736,11 @@ pub(crate) fn on_real_backgrounds(
         for _ in 0..20 {
             let im = &photos[rng.below(photos.len())];
             let (w, h) = im.image.dimensions();
-            // Car or void pixels above and left of each corner, so that a
-            // window's count is four lookups.
-            let busy = |p: usize| u32::from(im.car[p] || im.void[p]);
-            let stride = w as usize + 1;
-            let mut sat = vec![0u32; stride * (h as usize + 1)];
-            for y in 0..h as usize {
-                let mut row = 0;
-                for x in 0..w as usize {
-                    row += busy(y * w as usize + x);
-                    sat[(y + 1) * stride + x + 1] = sat[y * stride + x + 1] + row;
-                }
-            }
+            // Car or void pixels in any window by four lookups.
+            let busy: Vec<bool> = im.car.iter().zip(&im.void).map(|(&c, &v)| c || v).collect();
+            let busy = volume_bounds::Mask::from_bools(w, h, &busy)
+                .map(|m| volume_bounds::IntegralImage::new(&m))
+                .map_err(|e| format!("--synthetic-on-real: photo {}: {e}", im.id))?;
             let aspect = f64::from(sw) / f64::from(sh);
             for _ in 0..50 {
                 let wh = rng.range(f64::from(h) / 4.0, f64::from(h));
@@ -758,10 +751,7 @@ pub(crate) fn on_real_backgrounds(
                 let x0 = rng.range(0.0, f64::from(w) - ww) as usize;
                 let y0 = rng.range(0.0, f64::from(h) - wh) as usize;
                 let (x1, y1) = (x0 + ww as usize, y0 + wh as usize);
-                let n = sat[y1 * stride + x1] + sat[y0 * stride + x0]
-                    - sat[y0 * stride + x1]
-                    - sat[y1 * stride + x0];
-                if n == 0 {
+                if busy.count(x0 as i64, y0 as i64, x1 as i64, y1 as i64) == 0 {
                     found = Some((&im.image, x0, y0, x1 - x0, y1 - y0));
                     break;
                 }
@@ -779,9 +769,9 @@ pub(crate) fn on_real_backgrounds(
             image::imageops::crop_imm(img, x0 as u32, y0 as u32, ww as u32, wh as u32).to_image();
         let mut bg =
             image::imageops::resize(&window, sw, sh, image::imageops::FilterType::Triangle);
-        for (p, px) in bg.pixels_mut().enumerate() {
-            if s.mask[p] {
-                *px = *s.image.get_pixel(p as u32 % sw, p as u32 / sw);
+        for ((px, car), &m) in bg.pixels_mut().zip(s.image.pixels()).zip(&s.mask) {
+            if m {
+                *px = *car;
             }
         }
         s.image = bg;
