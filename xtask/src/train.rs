@@ -106,6 +106,12 @@ pub(crate) struct TrainArgs {
     /// its rendered street.
     #[arg(long, requires = "synthetic")]
     pub(crate) synthetic_on_real: bool,
+    /// With `--ig02 … --kitti DIR`: learn the Volume weights from IG02's
+    /// segmentations and, in the same BCFW run, from the fold's KITTI cars
+    /// and their true poses (measured: KITTI's held-out Volume azimuths
+    /// better, IG02's AM Volume worse; docs/experiments.md).
+    #[arg(long, requires = "kitti")]
+    pub(crate) kitti_poses: bool,
 }
 
 /// `--segment-inset PX`: a finite number of pixels ≥ 0.

@@ -22,6 +22,10 @@
 //!   best box on their car-free strips.
 //! - The pose weights are the base model's (learnt on synthetic scenes with
 //!   their true poses): none of these sets gives both a mask and a pose.
+//!   With `--kitti-poses` the Volume weights learn from IG02's
+//!   segmentations and KITTI's poses in one BCFW run
+//!   ([`pipeline::learn_mixed_weights`]; each KITTI car given the
+//!   Unary+Pairwise segmentation of its view).
 //!
 //! `--synthetic N` adds the first N synthetic training scenes to the
 //! unaries' and the detector's training. Killed and run again with the same
@@ -37,8 +41,9 @@ use datasets::stanford3d::Stanford3dRoot;
 use detector::{Detector, DetectorImage, DetectorParams};
 use pipeline::appearance::{UnaryModel, UnaryParams};
 use pipeline::{
-    search_pose, train_unaries, CarModels, Frame, Labelling, Model, ModelInfo, ModelKind,
-    PixelMask, PoseObjective, PoseTerms, SegExample, SuperpixelLabels, Weights,
+    learn_mixed_weights, search_pose, train_unaries, CarModels, Frame, Labelling, MixedExample,
+    MixedTruth, Model, ModelInfo, ModelKind, PixelMask, PoseObjective, PoseTerms, SegExample,
+    SuperpixelLabels, Weights,
 };
 use rayon::prelude::*;
 use std::sync::Arc;
@@ -276,7 +281,7 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
             "kitti": args.kitti.as_ref().map(|p| p.display().to_string()), "kitti_fold": args.kitti_fold,
             "stanford_cars_3d": args.stanford_cars_3d.as_ref().map(|p| p.display().to_string()),
             "synthetic": synthetic.len(), "synthetic_detector_only": args.synthetic_detector_only, "synthetic_on_real": args.synthetic_on_real, "rounds": args.rounds, "context_rings": args.context_rings, "real_poses": args.real_poses, "passes": args.passes,
-            "lambda": args.lambda, "detector_c": args.detector_c, "segment_inset": args.segment_inset,
+            "lambda": args.lambda, "detector_c": args.detector_c, "segment_inset": args.segment_inset, "kitti_poses": args.kitti_poses,
         }),
     )?;
     let fp = pipeline::FrameParams { segment_inset: args.segment_inset, ..base.frame.clone() };
@@ -662,8 +667,27 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
         x.terms = t;
     }
     data.retain(|(x, _)| x.terms.is_some());
-    for kind in [ModelKind::Shape, ModelKind::Volume] {
-        weights.insert(kind, learn(kind, &data)?);
+    weights.insert(ModelKind::Shape, learn(ModelKind::Shape, &data)?);
+    // The Volume weights: from the same segmentations and, with
+    // `--kitti-poses`, from the fold's cars and their true poses too (IG02 has no poses;
+    // its pseudo-true ones came from the synthetic pose weights), each car
+    // given the Unary+Pairwise segmentation as joint inference first sees
+    // a frame.
+    let mut kitti_pose = serde_json::Value::Null;
+    match (&args.kitti, args.kitti_poses) {
+        (Some(dir), true) => {
+            let (w, info) =
+                mixed_volume_stage(&stages, args, dir, data, (&final_unary, &fp, &models, &up))?;
+            report.insert(ModelKind::Volume.name().into(), info.clone());
+            weights.insert(ModelKind::Volume, w);
+            kitti_pose = info;
+        }
+        _ => {
+            let (w, info) =
+                crate::train::seg_weights_stage(&stages, args, ModelKind::Volume, &data)?;
+            report.insert(ModelKind::Volume.name().into(), info);
+            weights.insert(ModelKind::Volume, w);
+        }
     }
     let t_view = Instant::now();
     let view_ex =
@@ -690,6 +714,7 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
         "no_car_threshold": tinfo,
         "bcfw": report,
         "pose_weights": format!("from {}", base_dir.display()),
+        "volume_kitti_poses": kitti_pose,
         "shape_volume_poses": args.real_poses,
         "view_boxes": view_ex.len(),
         "seconds": start.elapsed().as_secs_f64(),
@@ -713,6 +738,165 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
         start.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+/// How far from the true azimuth the loss-augmented searches of the KITTI
+/// pose stage look (each side, radians): at inference the viewpoint
+/// classifier's sector decides the rough view, so the pose terms have to
+/// rank the poses around it, not tell front from back.
+const KITTI_POSE_AZIMUTH_HALF: f64 = std::f64::consts::FRAC_PI_4;
+
+/// The pose experiment's examples from KITTI: every `Car` that fits
+/// Moderate in the frames of `fold`, seen by a virtual camera turned
+/// towards its centre and sized as the evaluation sizes a box's view
+/// ([`experiments::Turn::for_box`]), its true pose in that view, the
+/// Unary+Pairwise segmentation of the view (`up`) as the labels, searched
+/// inside its box's prior and within [`KITTI_POSE_AZIMUTH_HALF`] of its
+/// azimuth.
+pub(crate) fn kitti_pose_examples(
+    dir: &Path,
+    fold: crate::eval::KittiFold,
+    unary: &UnaryModel,
+    fp: &pipeline::FrameParams,
+    models: &CarModels,
+    up: &Weights,
+) -> Result<Vec<(pipeline::PoseExample, geometry::Pose)>> {
+    let root = KittiRoot::under(dir);
+    let ids: Vec<String> = root
+        .ids()
+        .map_err(|e| e.to_string())?
+        .into_iter()
+        .enumerate()
+        .filter(|(i, _)| fold.holds(*i))
+        .map(|(_, id)| id)
+        .collect();
+    if ids.is_empty() {
+        return Err(format!("{}: no KITTI frames in the {fold:?} fold", dir.display()));
+    }
+    let kp = experiments::KittiParams::default();
+    let b = bar(ids.len(), "kitti poses");
+    let per_frame: Vec<Vec<(pipeline::PoseExample, geometry::Pose)>> = ids
+        .par_iter()
+        .map(|id| -> Result<Vec<(pipeline::PoseExample, geometry::Pose)>> {
+            let f = root.frame(id).map_err(|e| e.to_string())?;
+            let e = |e: String| format!("KITTI {id}: {e}");
+            let (w, h) = f.image.dimensions();
+            let mut out = Vec::new();
+            for o in &f.objects {
+                if o.kind != ObjectType::Car || !o.fits(Difficulty::Moderate) {
+                    continue;
+                }
+                let (view, truth) =
+                    o.turned_view(&f.calibration, 2, w, h).map_err(|x| e(x.to_string()))?;
+                let turn = experiments::Turn::for_box(o.bbox, [w, h], &kp);
+                let view = view
+                    .with_view_size(turn.size[0], turn.size[1])
+                    .map_err(|x| e(x.to_string()))?;
+                let vcam = *view.view();
+                let (vw, vh) = (f64::from(vcam.width()), f64::from(vcam.height()));
+                let Some(bx) = view.box_to_view(o.bbox) else { continue };
+                let bx = [bx[0].max(0.0), bx[1].max(0.0), bx[2].min(vw - 1.0), bx[3].min(vh - 1.0)];
+                if bx[2] <= bx[0] || bx[3] <= bx[1] {
+                    continue;
+                }
+                let pe = |x: pipeline::Error| e(x.to_string());
+                let image = pipeline::warp_to_view(&f.image, &view).map_err(pe)?;
+                let frame = Frame::with_camera(image, vcam, unary, fp).map_err(pe)?;
+                let space = geometry::PoseSpace::for_camera(&vcam, experiments::KITTI_DEPTH)
+                    .map_err(|x| e(x.to_string()))?;
+                let cm = models.get(vcam).map_err(pe)?;
+                let labels = pipeline::segment_given_pose(&frame, None, up, None).map_err(pe)?.0;
+                let prior =
+                    pipeline::box_prior(&cm, &space, bx, &pipeline::BoxPriorParams::default())
+                        .map_err(pe)?;
+                let a = truth.azimuth;
+                let near = geometry::Interval::new(
+                    a - KITTI_POSE_AZIMUTH_HALF,
+                    a + KITTI_POSE_AZIMUTH_HALF,
+                )
+                .map_err(|x| e(x.to_string()))?;
+                let Some(az) = prior.get(geometry::Dim::Azimuth).intersect(near) else {
+                    continue;
+                };
+                let restrict = prior.with(geometry::Dim::Azimuth, az);
+                out.push((
+                    pipeline::PoseExample {
+                        frame,
+                        model: cm,
+                        labels,
+                        space,
+                        restrict: Some(restrict),
+                    },
+                    truth,
+                ));
+            }
+            b.inc(1);
+            Ok(out)
+        })
+        .collect::<Result<_>>()?;
+    b.finish_and_clear();
+    Ok(per_frame.into_iter().flatten().collect())
+}
+
+/// What the KITTI pose examples are prepared with: the unaries, the frame
+/// settings, the car models and the Unary+Pairwise weights.
+type PoseSetting<'a> = (&'a UnaryModel, &'a pipeline::FrameParams, &'a CarModels, &'a Weights);
+
+/// The stage that learns the Volume weights from IG02's segmentations
+/// (`seg`) and KITTI's poses ([`kitti_pose_examples`]) at once
+/// ([`pipeline::learn_mixed_weights`]), or reads them back.
+fn mixed_volume_stage(
+    stages: &Stages,
+    args: &TrainArgs,
+    dir: &Path,
+    seg: Vec<(SegExample, Labelling)>,
+    (unary, fp, models, up): PoseSetting<'_>,
+) -> Result<(Weights, serde_json::Value)> {
+    const NAME: &str = "mixed_volume.json";
+    if let Some(t) = stages.done(NAME) {
+        let v: serde_json::Value =
+            serde_json::from_str(&t).map_err(|e| format!("stages/{NAME}: {e}"))?;
+        let w: Weights = serde_json::from_value(v["weights"].clone())
+            .map_err(|e| format!("stages/{NAME}: {e}"))?;
+        return Ok((w, v["info"].clone()));
+    }
+    let poses = kitti_pose_examples(dir, args.kitti_fold, unary, fp, models, up)?;
+    if poses.is_empty() {
+        return Err(format!("{}: no KITTI car to learn the pose terms from", dir.display()));
+    }
+    let (n_seg, n_pose) = (seg.len(), poses.len());
+    let data: Vec<(MixedExample, MixedTruth)> = seg
+        .into_iter()
+        .map(|(x, y)| (MixedExample::Seg(x), MixedTruth::Labels(y)))
+        .chain(poses.into_iter().map(|(x, y)| (MixedExample::Pose(x), MixedTruth::Pose(y))))
+        .collect();
+    let b = bar(args.passes, "volume (IG02 masks, KITTI poses)");
+    let params = pipeline::ssvm_learn::BcfwParams {
+        lambda: Some(args.lambda),
+        max_passes: args.passes,
+        gap_check: 0,
+        ..Default::default()
+    };
+    let search = pipeline::PoseParams {
+        max_expansions: Some(args.pose_budget),
+        leaf_value: args.pose_leaf_value.value(),
+        ..pipeline::PoseParams::default()
+    };
+    let (w, info) = learn_mixed_weights(&data, ModelKind::Volume, &search, &params, |p| {
+        b.set_position(p.pass as u64);
+        std::ops::ControlFlow::Continue(())
+    })
+    .map_err(|e| format!("train volume: {e}"))?;
+    b.finish_and_clear();
+    eprintln!(
+        "train: volume weights {w:?} from {n_seg} IG02 segmentations and {n_pose} KITTI poses ({} passes, primal {:.4}, {:.0} s)",
+        info.passes,
+        info.last.primal,
+        info.elapsed.as_secs_f64()
+    );
+    let info = serde_json::json!({ "examples": n_seg, "kitti_poses": n_pose, "kitti_fold": args.kitti_fold, "passes": info.passes, "primal": info.last.primal, "gap": info.last.gap, "azimuth_half_deg": KITTI_POSE_AZIMUTH_HALF.to_degrees(), "seconds": info.elapsed.as_secs_f64() });
+    stages.save(NAME, &serde_json::json!({ "weights": w, "info": info }).to_string())?;
+    Ok((w, info))
 }
 
 /// `--synthetic-on-real`: each scene's car (its visible pixels, exact) over
@@ -785,6 +969,64 @@ mod tests {
     use super::on_real_backgrounds;
     use datasets::ig02::Ig02Image;
     use image::{Rgb, RgbImage};
+
+    /// The pose examples of the committed KITTI sample: one per car that
+    /// fits Moderate, its true pose in a view turned towards it (on the
+    /// axis: u = v = 0, the azimuth KITTI's `α` to a few degrees),
+    /// searched within 45° of
+    /// it, its labels one per superpixel; the odd fold holds a frame less.
+    #[test]
+    fn kitti_cars_become_pose_examples_in_their_own_views() {
+        use super::*;
+        let root = crate::common::workspace_root();
+        let kitti = root.join("fixtures").join("kitti");
+        let m = ModelDir::load(&root.join("fixtures").join("models").join("real")).unwrap().model;
+        let models = CarModels::new(&m.wireframe, &m.frame);
+        let up = m.weights[&ModelKind::UnaryPairwise];
+        let all = crate::eval::KittiFold::All;
+        let ex = kitti_pose_examples(&kitti, all, &m.unary, &m.frame, &models, &up).unwrap();
+        let kroot = KittiRoot::under(&kitti);
+        let mut alphas = Vec::new();
+        for id in kroot.ids().unwrap() {
+            for o in kroot.frame(&id).unwrap().objects {
+                if o.kind == ObjectType::Car && o.fits(Difficulty::Moderate) {
+                    alphas.push(o.alpha);
+                }
+            }
+        }
+        assert!(!alphas.is_empty());
+        assert_eq!(ex.len(), alphas.len());
+        for ((x, truth), alpha) in ex.iter().zip(&alphas) {
+            assert!(truth.u == 0.0 && truth.v == 0.0, "{truth:?}");
+            // The pose's azimuth is camera 2's view of the car (from the
+            // yaw and the location); the file's α, written with two
+            // decimals, agrees to a few degrees.
+            assert!((truth.azimuth - alpha).abs() < 0.05, "{} vs {alpha}", truth.azimuth);
+            let r = x.restrict.unwrap();
+            let az = r.get(geometry::Dim::Azimuth);
+            assert!(az.lo() <= truth.azimuth && truth.azimuth <= az.hi(), "{az:?}");
+            assert!(az.width() <= 2.0 * KITTI_POSE_AZIMUTH_HALF + 1e-9, "{az:?}");
+            assert_eq!(x.labels.len(), x.frame.graph.area.len());
+            assert_eq!(
+                (x.frame.camera.width(), x.frame.camera.height()),
+                x.frame.image.dimensions()
+            );
+        }
+        let odd = kitti_pose_examples(
+            &kitti,
+            crate::eval::KittiFold::Odd,
+            &m.unary,
+            &m.frame,
+            &models,
+            &up,
+        )
+        .unwrap();
+        assert!(odd.len() < ex.len());
+        let err = kitti_pose_examples(&root.join("nowhere"), all, &m.unary, &m.frame, &models, &up)
+            .err()
+            .unwrap();
+        assert!(err.contains("nowhere"), "{err}");
+    }
 
     /// A photo whose left `car_cols` columns are a red car, the rest green.
     fn photo(car_cols: u32) -> Ig02Image {

@@ -143,6 +143,118 @@ pub fn learn_pose_weights(
     Ok((model.pose_weights(&w), info))
 }
 
+/// Learns the weights of a Shape or Volume model from two kinds of
+/// example at once (\[DESIGN\], beyond the paper): segmentations given a
+/// pose (`seg`, the segmentation experiment's examples, loss the
+/// area-weighted Hamming loss) and poses given a segmentation (`pose`, the
+/// pose experiment's, loss the azimuth loss). One weight vector, one
+/// BCFW run with `w ≥ 0`: each example is a block with its own oracle, and
+/// a pose example constrains only the pose terms. A set with masks but no
+/// poses (IG02) and one with poses but no masks (KITTI) then learn one
+/// energy, which the alternation minimises in both of its steps.
+///
+/// # Errors
+/// [`crate::Error::InvalidParameter`] for a kind other than Shape or
+/// Volume; the learner's errors.
+pub fn learn_mixed_weights(
+    data: &[(MixedExample, MixedTruth)],
+    kind: ModelKind,
+    search: &crate::pose::PoseParams,
+    params: &ssvm_learn::BcfwParams,
+    progress: impl FnMut(&ssvm_learn::Progress<'_>) -> std::ops::ControlFlow<()>,
+) -> crate::Result<(Weights, ssvm_learn::TrainInfo)> {
+    if !matches!(kind, ModelKind::Shape | ModelKind::Volume) {
+        return Err(crate::error::invalid(
+            "kind",
+            format!("{} (mixed examples learn Shape or Volume)", kind.name()),
+        ));
+    }
+    let model = MixedExperiment {
+        seg: SegExperiment { kind },
+        pose: PoseExperiment { params: search.clone(), kind },
+    };
+    let p = ssvm_learn::BcfwParams { nonneg: true, ..params.clone() };
+    let (w, info) = ssvm_learn::bcfw(&model, data, &p, progress)?;
+    Ok((nonneg(&w).restricted(kind), info))
+}
+
+/// An example of [`learn_mixed_weights`].
+pub enum MixedExample {
+    /// Segmentation given the true pose.
+    Seg(SegExample),
+    /// Pose given a segmentation.
+    Pose(PoseExample),
+}
+
+/// The truth of a [`MixedExample`] (of the same kind).
+#[derive(Clone, Debug, PartialEq)]
+pub enum MixedTruth {
+    /// The true labelling of a [`MixedExample::Seg`].
+    Labels(Labelling),
+    /// The true pose of a [`MixedExample::Pose`].
+    Pose(geometry::Pose),
+}
+
+/// Both experiments as one structured model over [`MixedExample`]s.
+struct MixedExperiment {
+    seg: SegExperiment,
+    pose: PoseExperiment,
+}
+
+fn mismatched() -> Error {
+    crate::error::invalid("mixed example", "an example with the other kind's truth")
+}
+
+impl StructuredModel for MixedExperiment {
+    type Error = Error;
+    type Input = MixedExample;
+    type Output = MixedTruth;
+
+    fn dim(&self) -> usize {
+        FEATURES
+    }
+
+    fn joint_feature(
+        &self,
+        x: &MixedExample,
+        y: &MixedTruth,
+        out: &mut [f64],
+    ) -> crate::Result<()> {
+        match (x, y) {
+            (MixedExample::Seg(x), MixedTruth::Labels(y)) => self.seg.joint_feature(x, y, out),
+            (MixedExample::Pose(x), MixedTruth::Pose(y)) => self.pose.joint_feature(x, y, out),
+            _ => Err(mismatched()),
+        }
+    }
+
+    /// The example's own loss; 0 between truths of different kinds (which
+    /// the learner never compares).
+    fn loss(&self, y_true: &MixedTruth, y: &MixedTruth) -> f64 {
+        match (y_true, y) {
+            (MixedTruth::Labels(a), MixedTruth::Labels(b)) => self.seg.loss(a, b),
+            (MixedTruth::Pose(a), MixedTruth::Pose(b)) => self.pose.loss(a, b),
+            _ => 0.0,
+        }
+    }
+
+    fn oracle(
+        &self,
+        w: &[f64],
+        x: &MixedExample,
+        y_true: &MixedTruth,
+    ) -> crate::Result<MixedTruth> {
+        match (x, y_true) {
+            (MixedExample::Seg(x), MixedTruth::Labels(y)) => {
+                Ok(MixedTruth::Labels(self.seg.oracle(w, x, y)?))
+            }
+            (MixedExample::Pose(x), MixedTruth::Pose(y)) => {
+                Ok(MixedTruth::Pose(self.pose.oracle(w, x, y)?))
+            }
+            _ => Err(mismatched()),
+        }
+    }
+}
+
 /// One example of the pose experiment: a frame, its car model and the
 /// ground-truth segmentation (superpixel labels), searched over `space`.
 pub struct PoseExample {

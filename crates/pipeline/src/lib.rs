@@ -70,8 +70,8 @@ pub use joint::{
 };
 pub use labels::{PixelMask, SuperpixelLabels};
 pub use learn::{
-    learn_pose_weights, learn_seg_weights, Labelling, PoseExample, PoseExperiment, SegExample,
-    SegExperiment,
+    learn_mixed_weights, learn_pose_weights, learn_seg_weights, Labelling, MixedExample,
+    MixedTruth, PoseExample, PoseExperiment, SegExample, SegExperiment,
 };
 pub use modelfile::{
     mixture_from_json, mixture_to_json, view_from_json, ModelInfo, MIXTURE_FILE, MODEL_FILES,

@@ -496,6 +496,60 @@ fn the_pose_oracle_is_the_exhaustive_argmin_on_a_coarse_grid() {
     assert_eq!(exp.loss(&scene.pose, &scene.pose), 0.0);
 }
 
+/// One BCFW run over both kinds of example: given only segmentation
+/// examples it learns what the segmentation experiment learns, given only
+/// pose examples what the pose experiment learns (the same block order and
+/// steps, so the same weights to the bit), and a truth of the other kind is
+/// an error.
+#[test]
+fn mixed_examples_learn_what_each_experiment_learns_alone() {
+    use pipeline::{MixedExample, MixedTruth, PoseExample};
+    let seg = |seed: u64| {
+        let (scene, frame, model) = own_car_scene(seed, (200, 150));
+        let terms = PoseTerms::new(&frame, &model, &scene.pose).unwrap();
+        let truth = Labelling::new(
+            &frame,
+            frame.majority(&frame.pixel_mask(scene.mask.clone()).unwrap()).unwrap(),
+        );
+        (SegExample { frame, terms: Some(terms) }, truth)
+    };
+    let pose = |seed: u64| {
+        let (scene, frame, model) = own_car_scene(seed, (160, 120));
+        let labels = frame.majority(&frame.pixel_mask(scene.mask.clone()).unwrap()).unwrap();
+        let space = coarse_space();
+        let model = std::sync::Arc::new(model);
+        (PoseExample { frame, model, labels, space, restrict: None }, scene.pose)
+    };
+    let params = ssvm_learn::BcfwParams { lambda: Some(1e-2), max_passes: 4, ..Default::default() };
+    let search = PoseParams { max_expansions: Some(400), ..PoseParams::default() };
+    let go = |_: &ssvm_learn::Progress<'_>| std::ops::ControlFlow::Continue(());
+    let seeds = [13u64, 14, 15];
+    let seg_data: Vec<_> = seeds.iter().map(|&s| seg(s)).collect();
+    let (alone, _) =
+        pipeline::learn_seg_weights(&seg_data, ModelKind::Volume, &params, go).unwrap();
+    let mixed: Vec<_> =
+        seg_data.into_iter().map(|(x, y)| (MixedExample::Seg(x), MixedTruth::Labels(y))).collect();
+    let (both, _) =
+        pipeline::learn_mixed_weights(&mixed, ModelKind::Volume, &search, &params, go).unwrap();
+    assert_eq!(alone, both);
+    assert!(alone.uses_pose(), "{alone:?}");
+    let pose_data: Vec<_> = [21u64, 22].iter().map(|&s| pose(s)).collect();
+    let (alone, _) =
+        pipeline::learn_pose_weights(&pose_data, ModelKind::Volume, &search, &params, go).unwrap();
+    let mixed: Vec<_> =
+        pose_data.into_iter().map(|(x, y)| (MixedExample::Pose(x), MixedTruth::Pose(y))).collect();
+    let (both, _) =
+        pipeline::learn_mixed_weights(&mixed, ModelKind::Volume, &search, &params, go).unwrap();
+    assert_eq!(alone, both);
+    assert!(both.to_array().iter().all(|&w| w >= 0.0), "{both:?}");
+    // A pose example with a labelling for its truth.
+    let (x, _) = pose(21);
+    let (_, y) = seg(13);
+    let bad = vec![(MixedExample::Pose(x), MixedTruth::Labels(y))];
+    assert!(pipeline::learn_mixed_weights(&bad, ModelKind::Volume, &search, &params, go).is_err());
+    assert!(pipeline::learn_mixed_weights(&mixed, ModelKind::Unary, &search, &params, go).is_err());
+}
+
 /// The sector search with refinement: the refined pose scores at least as
 /// well as every sector's own answer and stays inside the restriction.
 #[test]
