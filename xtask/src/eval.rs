@@ -125,6 +125,11 @@ pub(crate) struct EvalArgs {
     /// run; skipped when there is no such set).
     #[arg(long, default_value_t = 48)]
     pub(crate) azimuth8_images: usize,
+    /// Table 3 by the paper's protocol: each view's pose searched over the
+    /// whole pose space, not inside the box prior of its mask's box
+    /// (with `--azimuth8-images 480`, every view of the set).
+    #[arg(long)]
+    pub(crate) table3_no_box: bool,
     /// Branch-and-bound budget of each pose search (cells expanded).
     #[arg(long, default_value_t = 3000)]
     pub(crate) max_expansions: u64,
@@ -211,6 +216,9 @@ pub(crate) struct Settings {
     pub(crate) pose_images: usize,
     pub(crate) joint_images: usize,
     pub(crate) azimuth8_images: usize,
+    /// Table 3 searched over the whole space (the paper's protocol).
+    #[serde(default)]
+    pub(crate) table3_no_box: bool,
     pub(crate) max_expansions: u64,
     pub(crate) joint_iterations: usize,
     pub(crate) overlays: usize,
@@ -426,7 +434,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
     // Table 3 on the 3DObject-layout set.
     let root = roots.voc.parent().and_then(|p| p.parent()).map(|p| p.join("3DObject"));
     let (views, views_total) = match root.filter(|r| r.is_dir() && args.azimuth8_images > 0) {
-        Some(r) => azimuth8_views(&est, &r, args.azimuth8_images, shard)?,
+        Some(r) => azimuth8_views(&est, &r, args.azimuth8_images, !args.table3_no_box, shard)?,
         None => (Vec::new(), 0),
     };
     // The real-photo KITTI table.
@@ -499,6 +507,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         pose_images: plan.pose_images.min(val.len()),
         joint_images: plan.joint_images.min(val.len()),
         azimuth8_images: args.azimuth8_images,
+        table3_no_box: args.table3_no_box,
         max_expansions: args.max_expansions,
         joint_iterations: args.joint_iterations,
         overlays: args.overlays,
@@ -545,6 +554,7 @@ fn azimuth8_views(
     est: &Estimator,
     root: &Path,
     n: usize,
+    boxed: bool,
     [k, shards]: [usize; 2],
 ) -> Result<(Vec<ViewRecord>, usize)> {
     let views = object3d::list(root).map_err(|e| e.to_string())?;
@@ -567,7 +577,7 @@ fn azimuth8_views(
             let (mw, mh, mask) = object3d::read_mask(mask_path).map_err(|e| e.to_string())?;
             let mask = pipeline::PixelMask::new(mw as u32, mh as u32, mask)
                 .map_err(|e| format!("{}: {e}", mask_path.display()))?;
-            let r = experiments::azimuth8_view(est, *i, v.azimuth, img, &mask)
+            let r = experiments::azimuth8_view_in(est, *i, v.azimuth, img, &mask, boxed)
                 .map_err(|e| format!("{}: {e}", v.image.display()))?;
             b.inc(1);
             Ok(r)

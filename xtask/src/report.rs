@@ -287,8 +287,13 @@ fn markdown(
     md += "## Table 3 — 8-way azimuth on the 3DObject-layout set (%)\n\n";
     let a = &t.azimuth8;
     if let Some(views) = a.images {
+        let searched = if fp.table3_no_box {
+            "over the whole pose space (the paper's protocol)"
+        } else {
+            "inside the box prior of the mask's box"
+        };
         md += &format!(
-            "{views} views spread over the set; the pose given the view's mask, searched inside the box prior of the mask's box, at most {} cells.\n\n",
+            "{views} views spread over the set; the pose given the view's mask, searched {searched}, at most {} cells.\n\n",
             fp.max_expansions
         );
         md += "| model | ours | paper |\n| --- | ---: | ---: |\n";

@@ -106,12 +106,10 @@ pub(crate) struct TrainArgs {
     /// its rendered street.
     #[arg(long, requires = "synthetic")]
     pub(crate) synthetic_on_real: bool,
-    /// With `--ig02 … --kitti DIR`: learn the Volume weights from IG02's
-    /// segmentations and, in the same BCFW run, from the fold's KITTI cars
-    /// and their true poses (measured: KITTI's held-out Volume azimuths
-    /// better, IG02's AM Volume worse; docs/experiments.md).
-    #[arg(long, requires = "kitti")]
-    pub(crate) kitti_poses: bool,
+    /// With `--ig02 … --kitti DIR`: what the fold's KITTI cars and their
+    /// true poses teach (docs/experiments.md).
+    #[arg(long, value_enum, default_value_t = crate::train_real::KittiPoses::Off, requires = "kitti")]
+    pub(crate) kitti_poses: crate::train_real::KittiPoses,
 }
 
 /// `--segment-inset PX`: a finite number of pixels ≥ 0.
@@ -472,6 +470,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
         detector: Some(detector),
         weights,
         pose_weights,
+        repose: false,
         mixture: Vec::new(),
         view: None,
     };

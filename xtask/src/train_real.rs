@@ -157,6 +157,24 @@ pub(crate) enum RealPoses {
     Detector,
 }
 
+/// What `train --ig02 … --kitti DIR` learns from the fold's KITTI cars and
+/// their true poses.
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
+pub(crate) enum KittiPoses {
+    /// Nothing: the pose weights are the synthetic base model's.
+    Off,
+    /// The Volume weights, in one BCFW run with IG02's segmentations
+    /// ([`pipeline::learn_mixed_weights`]).
+    Joint,
+    /// The pose experiment's Shape and Volume weights, used for a last
+    /// pose search given the joint segmentation ([`Model::repose`]); the
+    /// segmentation weights stay IG02's.
+    Repose,
+}
+
 /// Whether IG02 training image `i` (of the split's list) trains the
 /// unaries (three in five) or the weights.
 fn for_unaries(i: usize) -> bool {
@@ -675,7 +693,7 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
     // a frame.
     let mut kitti_pose = serde_json::Value::Null;
     match (&args.kitti, args.kitti_poses) {
-        (Some(dir), true) => {
+        (Some(dir), KittiPoses::Joint) => {
             let (w, info) =
                 mixed_volume_stage(&stages, args, dir, data, (&final_unary, &fp, &models, &up))?;
             report.insert(ModelKind::Volume.name().into(), info.clone());
@@ -689,6 +707,29 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
             weights.insert(ModelKind::Volume, w);
         }
     }
+    // The pose experiment's weights from KITTI's cars, for the last pose
+    // search given the joint segmentation.
+    let mut pose_weights = base.pose_weights.clone();
+    let repose = match (&args.kitti, args.kitti_poses) {
+        (Some(dir), KittiPoses::Repose) => {
+            let data = kitti_pose_examples(dir, args.kitti_fold, &final_unary, &fp, &models, &up)?;
+            if data.is_empty() {
+                return Err(format!(
+                    "{}: no KITTI car to learn the pose weights from",
+                    dir.display()
+                ));
+            }
+            let mut infos = serde_json::Map::new();
+            for kind in [ModelKind::Shape, ModelKind::Volume] {
+                let (w, info) = kitti_pose_stage(&stages, args, kind, &data)?;
+                pose_weights.insert(kind, w);
+                infos.insert(kind.name().into(), info);
+            }
+            kitti_pose = serde_json::Value::Object(infos);
+            true
+        }
+        _ => false,
+    };
     let t_view = Instant::now();
     let view_ex =
         view_examples(args.stanford_cars_3d.as_deref(), args.kitti.as_deref(), args.kitti_fold)?;
@@ -713,7 +754,7 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
         "detector": dinfo,
         "no_car_threshold": tinfo,
         "bcfw": report,
-        "pose_weights": format!("from {}", base_dir.display()),
+        "pose_weights": if repose { "from KITTI (--kitti-poses repose)".to_string() } else { format!("from {}", base_dir.display()) },
         "volume_kitti_poses": kitti_pose,
         "shape_volume_poses": args.real_poses,
         "view_boxes": view_ex.len(),
@@ -725,7 +766,8 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
         wireframe: wf,
         detector: Some(detector),
         weights,
-        pose_weights: base.pose_weights.clone(),
+        pose_weights,
+        repose,
         // A mixture.json already in the folder stays and is read with it.
         mixture: Vec::new(),
         view,
@@ -836,6 +878,58 @@ pub(crate) fn kitti_pose_examples(
         .collect::<Result<_>>()?;
     b.finish_and_clear();
     Ok(per_frame.into_iter().flatten().collect())
+}
+
+/// BCFW passes over KITTI's cars for the pose experiment's weights (each
+/// oracle call is a search; 10 passes over the 34 cars of a fold take
+/// about 20 s).
+const KITTI_POSE_PASSES: usize = 10;
+
+/// The stage that learns the pose experiment's weights of `kind` on KITTI's
+/// cars (`data`, from [`kitti_pose_examples`]), or reads them back.
+fn kitti_pose_stage(
+    stages: &Stages,
+    args: &TrainArgs,
+    kind: ModelKind,
+    data: &[(pipeline::PoseExample, geometry::Pose)],
+) -> Result<(Weights, serde_json::Value)> {
+    let name = format!("kitti_pose_{}.json", kind.name());
+    if let Some(t) = stages.done(&name) {
+        let v: serde_json::Value =
+            serde_json::from_str(&t).map_err(|e| format!("stages/{name}: {e}"))?;
+        let w: Weights = serde_json::from_value(v["weights"].clone())
+            .map_err(|e| format!("stages/{name}: {e}"))?;
+        return Ok((w, v["info"].clone()));
+    }
+    let b = bar(KITTI_POSE_PASSES, &format!("kitti pose {}", kind.name()));
+    let params = pipeline::ssvm_learn::BcfwParams {
+        lambda: Some(args.lambda),
+        max_passes: KITTI_POSE_PASSES,
+        gap_check: 0,
+        ..Default::default()
+    };
+    let search = pipeline::PoseParams {
+        max_expansions: Some(args.pose_budget),
+        leaf_value: args.pose_leaf_value.value(),
+        ..pipeline::PoseParams::default()
+    };
+    let (w, info) = pipeline::learn_pose_weights(data, kind, &search, &params, |p| {
+        b.set_position(p.pass as u64);
+        std::ops::ControlFlow::Continue(())
+    })
+    .map_err(|e| format!("train KITTI pose {}: {e}", kind.name()))?;
+    b.finish_and_clear();
+    eprintln!(
+        "train: pose {} weights {w:?} from {} KITTI cars ({} passes, primal {:.4}, {:.0} s)",
+        kind.name(),
+        data.len(),
+        info.passes,
+        info.last.primal,
+        info.elapsed.as_secs_f64()
+    );
+    let info = serde_json::json!({ "kitti_poses": data.len(), "kitti_fold": args.kitti_fold, "passes": info.passes, "primal": info.last.primal, "gap": info.last.gap, "azimuth_half_deg": KITTI_POSE_AZIMUTH_HALF.to_degrees(), "seconds": info.elapsed.as_secs_f64() });
+    stages.save(&name, &serde_json::json!({ "weights": w, "info": info }).to_string())?;
+    Ok((w, info))
 }
 
 /// What the KITTI pose examples are prepared with: the unaries, the frame

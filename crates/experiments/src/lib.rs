@@ -68,8 +68,8 @@ pub use kitti::{
     KittiTable, Turn, KITTI_DEPTH, KITTI_RUNS,
 };
 pub use run::{
-    azimuth8_view, evaluate_image, pose_overlap, prepare, DetectionRecord, ImageRecord,
-    ImageResult, JointRecord, Plan, PoseRecord, Prepared, ViewRecord,
+    azimuth8_view, azimuth8_view_in, evaluate_image, pose_overlap, prepare, DetectionRecord,
+    ImageRecord, ImageResult, JointRecord, Plan, PoseRecord, Prepared, ViewRecord,
 };
 pub use spec::{
     azimuth8_key, paper_table1, paper_table3, BoxPrior, JointRunSpec, PoseModel, PoseRunSpec,

@@ -359,6 +359,22 @@ pub fn azimuth8_view(
     image: image::RgbImage,
     mask: &PixelMask,
 ) -> Result<ViewRecord> {
+    azimuth8_view_in(est, index, label, image, mask, true)
+}
+
+/// [`azimuth8_view`], searched inside the box prior of the mask's box
+/// (`boxed`) or over the whole pose space, as the paper's Table 3 is.
+///
+/// # Errors
+/// As [`azimuth8_view`].
+pub fn azimuth8_view_in(
+    est: &Estimator,
+    index: usize,
+    label: usize,
+    image: image::RgbImage,
+    mask: &PixelMask,
+    boxed: bool,
+) -> Result<ViewRecord> {
     let view = || -> Result<ViewRecord> {
         let (w, h) = image.dimensions();
         if (mask.width(), mask.height()) != (w, h) {
@@ -370,8 +386,9 @@ pub fn azimuth8_view(
         let frame = est.frame(image)?;
         let mixture = est.mixture_models(frame.camera)?;
         let labels = frame.majority(mask)?;
-        // Given the segmentation, its box is known: search inside its prior.
-        let bbox = mask.bbox();
+        // Given the segmentation, its box is known: search inside its prior
+        // (unless the whole space is asked for).
+        let bbox = mask.bbox().filter(|_| boxed);
         let pp = &est.params().joint.pose;
         let mut found = BTreeMap::new();
         for &model in AZIMUTH8_RUNS {

@@ -50,6 +50,12 @@ pub struct Model {
     /// The pose terms' weights of the Shape and Volume models, learnt
     /// given the true segmentation (the pose experiment).
     pub pose_weights: BTreeMap<ModelKind, Weights>,
+    /// After joint inference, search the pose once more given its
+    /// segmentation with [`Model::pose_weights`] (\[DESIGN\]: the pose
+    /// experiment's weights, learnt for a pose given a segmentation, on the
+    /// joint segmentation; the alternation itself is unchanged and its
+    /// energy is still the one it reached). `model.json`'s `repose`.
+    pub repose: bool,
     /// A viewpoint classifier of car boxes: with a box, its sector
     /// log-probabilities join the pose score ([`crate::ViewPrior`],
     /// weighed by [`EstimatorParams::view_weight`]). Written as
@@ -529,9 +535,52 @@ impl Estimator {
         restrict: Option<PoseCell>,
         start: Option<&JointStart>,
     ) -> Result<JointResult> {
+        let r = self.alternate_on(frame, kind, method, restrict, start)?;
+        self.reposed(frame, kind, restrict, r)
+    }
+
+    /// The alternation of [`Estimator::joint_on`], without the model's
+    /// final pose search ([`Model::repose`]).
+    fn alternate_on(
+        &self,
+        frame: &Frame,
+        kind: ModelKind,
+        method: JointMethod,
+        restrict: Option<PoseCell>,
+        start: Option<&JointStart>,
+    ) -> Result<JointResult> {
         let cm = self.car_model(frame.camera)?;
         let w = self.model.weights(kind)?;
         joint_from(frame, &cm, &w, method, &self.params.space, restrict, &self.params.joint, start)
+    }
+
+    /// With [`Model::repose`] (and a Shape or Volume `kind`), `r` with its
+    /// pose searched again given its segmentation with the pose
+    /// experiment's weights, inside `restrict` (its cells and seconds
+    /// added); otherwise `r`. A segmentation with no car keeps its pose.
+    fn reposed(
+        &self,
+        frame: &Frame,
+        kind: ModelKind,
+        restrict: Option<PoseCell>,
+        mut r: JointResult,
+    ) -> Result<JointResult> {
+        if !self.model.repose
+            || !matches!(kind, ModelKind::Shape | ModelKind::Volume)
+            || !r.labels.iter().any(|&c| c)
+        {
+            return Ok(r);
+        }
+        let t = Instant::now();
+        let cm = self.car_model(frame.camera)?;
+        let wp = self.model.pose_weights(kind)?;
+        let pp = &self.params.joint.pose;
+        let obj = PoseObjective::new(frame, &cm, &wp, Some(&r.labels), pp)?.sharing();
+        let (pose, _, expanded) = search_pose(&obj, &self.params.space, pp, restrict)?;
+        r.pose = pose;
+        r.expanded += expanded;
+        r.seconds[1] += t.elapsed().as_secs_f64();
+        Ok(r)
     }
 
     /// [`Estimator::joint_on`] inside a car box `bbox` (the box whose
@@ -583,7 +632,7 @@ impl Estimator {
             BoxUse::ColourOnly => fit_colour_from_unaries(frame, &w, p)?,
         }
         let fit_s = t.elapsed().as_secs_f64();
-        let mut joint = self.joint_on(frame, kind, method, restrict, start)?;
+        let mut joint = self.alternate_on(frame, kind, method, restrict, start)?;
         let t = Instant::now();
         let cm = self.car_model(frame.camera)?;
         let terms = PoseTerms::new(frame, &cm, &joint.pose)?;
@@ -607,6 +656,7 @@ impl Estimator {
             (None, _) => frame.paint(&joint.labels)?,
         };
         joint.seconds[0] += fit_s + t.elapsed().as_secs_f64();
+        let joint = self.reposed(frame, kind, restrict, joint)?;
         Ok(BoxJoint { joint, mask, colour: true })
     }
 

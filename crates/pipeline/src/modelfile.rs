@@ -90,6 +90,8 @@ struct ModelJson {
     frame: FrameParams,
     weights: BTreeMap<ModelKind, Weights>,
     pose_weights: BTreeMap<ModelKind, Weights>,
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    repose: bool,
     command: String,
     training: serde_json::Value,
 }
@@ -147,6 +149,7 @@ impl Model {
             detector,
             weights: m.weights,
             pose_weights: m.pose_weights,
+            repose: m.repose,
             mixture: Vec::new(),
             view: None,
         };
@@ -166,6 +169,7 @@ impl Model {
             frame: self.frame.clone(),
             weights: self.weights.clone(),
             pose_weights: self.pose_weights.clone(),
+            repose: self.repose,
             command: info.command.clone(),
             training: info.training.clone(),
         };

@@ -59,6 +59,7 @@ fn model(train: &synth::Scene, wireframe: Wireframe) -> Model {
             (ModelKind::Shape, w([1.0, 1.0, 1.0, 0.0, 0.0])),
             (ModelKind::Volume, w([1.0, 1.0, 1.0, 4.0, 4.0])),
         ]),
+        repose: false,
         pose_weights: BTreeMap::from([
             (ModelKind::Shape, w([0.0, 0.0, 1.0, 0.0, 0.0])),
             (ModelKind::Volume, w([0.0, 0.0, 1.0, 4.0, 4.0])),
@@ -153,6 +154,11 @@ fn the_experiments_run_end_to_end_and_the_true_pose_helps() {
     let view = experiments::azimuth8_view(&est, 0, 0, samples[0].image.clone(), &mask).unwrap();
     assert_eq!(view.found.len(), 3);
     assert!(view.found.values().all(|&c| c < 8));
+    // The paper's protocol searches the whole space (no box prior).
+    let whole =
+        experiments::azimuth8_view_in(&est, 0, 0, samples[0].image.clone(), &mask, false).unwrap();
+    assert_eq!(whole.found.len(), 3);
+    assert!(whole.found.values().all(|&c| c < 8));
     // A mixture of the model's own wireframe twice is searched over both
     // (model, cell) trees; ties go to the first model, so, run to the
     // optimal leaf (a budget would be shared by the two trees), Table 3's

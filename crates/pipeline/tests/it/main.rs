@@ -703,3 +703,59 @@ fn a_detector_threshold_says_no_car() {
     bad.detector.as_mut().unwrap().threshold = Some(f64::NAN);
     assert!(bad.detector.as_ref().unwrap().validate().is_err());
 }
+
+/// With `Model::repose` joint inference keeps the alternation's
+/// segmentation and energy and answers the pose that the pose experiment's
+/// weights find given that segmentation; without it, the alternation's
+/// pose. A model file keeps the flag (and one without it reads as off).
+#[test]
+fn repose_searches_the_pose_again_given_the_joint_segmentation() {
+    let model = default_model();
+    assert!(!model.repose);
+    let scene =
+        synth::render_scene(&SceneParams { width: 200, height: 150, ..SceneParams::default() }, 5)
+            .unwrap();
+    let params = pipeline::EstimatorParams {
+        joint: pipeline::JointParams { max_iterations: 2, ..Default::default() },
+        ..Default::default()
+    };
+    // Pose weights unlike the segmentation weights, so the answers differ.
+    let mut m = model.clone();
+    m.repose = true;
+    m.pose_weights.insert(ModelKind::Volume, Weights::paper([0.0, 0.0, 0.0, 1.0, 1.0]));
+    let plain = pipeline::Estimator::new(model.clone(), params.clone()).unwrap();
+    let again = pipeline::Estimator::new(m.clone(), params).unwrap();
+    let frame = plain.frame(scene.image.clone()).unwrap();
+    let bb = scene.bbox.unwrap().map(f64::from);
+    let restrict = Some(plain.prior(&frame, bb).unwrap());
+    let a = plain.joint_on(&frame, ModelKind::Volume, JointMethod::Alternating, restrict, None);
+    let b = again.joint_on(&frame, ModelKind::Volume, JointMethod::Alternating, restrict, None);
+    let (a, b) = (a.unwrap(), b.unwrap());
+    assert_eq!(a.labels, b.labels);
+    assert_eq!(a.energy, b.energy);
+    assert!(b.expanded > a.expanded);
+    let cm = again.car_model(frame.camera).unwrap();
+    let wp = m.pose_weights(ModelKind::Volume).unwrap();
+    let pp = &again.params().joint.pose;
+    let obj = PoseObjective::new(&frame, &cm, &wp, Some(&b.labels), pp).unwrap();
+    let (want, _, _) = pipeline::search_pose(&obj, &again.params().space, pp, restrict).unwrap();
+    assert_eq!(b.pose, want);
+    assert_ne!(a.pose, b.pose, "the test's pose weights should move the pose");
+    // Unary+Pairwise has no pose terms to search with: nothing changes.
+    let u =
+        again.joint_on(&frame, ModelKind::UnaryPairwise, JointMethod::Alternating, restrict, None);
+    let v =
+        plain.joint_on(&frame, ModelKind::UnaryPairwise, JointMethod::Alternating, restrict, None);
+    assert_eq!(u.unwrap().pose, v.unwrap().pose);
+    // The flag survives the model's files.
+    let info = pipeline::ModelInfo { command: "test".into(), training: serde_json::Value::Null };
+    let files = m.to_files(&info).unwrap();
+    let text = |name: &str| files.iter().find(|(n, _)| *n == name).unwrap().1.clone();
+    let [mj, wj, uj, dj] = pipeline::MODEL_FILES;
+    assert!(text(mj).contains("\"repose\": true"));
+    let back =
+        pipeline::Model::from_files(&text(mj), &text(wj), &text(uj), Some(&text(dj))).unwrap().0;
+    assert!(back.repose);
+    let files = model.to_files(&info).unwrap();
+    assert!(!files.iter().find(|(n, _)| *n == mj).unwrap().1.contains("repose"));
+}
