@@ -22,10 +22,13 @@
 //!   best box on their car-free strips.
 //! - The pose weights are the base model's (learnt on synthetic scenes with
 //!   their true poses): none of these sets gives both a mask and a pose.
-//!   With `--kitti-poses` the Volume weights learn from IG02's
-//!   segmentations and KITTI's poses in one BCFW run
-//!   ([`pipeline::learn_mixed_weights`]; each KITTI car given the
-//!   Unary+Pairwise segmentation of its view).
+//!   With `--kitti-poses repose` the pose experiment's Shape and Volume
+//!   weights are learnt on the KITTI fold's cars instead (each car in a view
+//!   turned towards it, given the Unary+Pairwise segmentation of that view),
+//!   and the model searches the pose once more given the joint
+//!   segmentation with them (`Model::repose`); with `--kitti-poses joint`
+//!   the Volume weights learn from IG02's segmentations and KITTI's poses in
+//!   one BCFW run ([`pipeline::learn_mixed_weights`]).
 //!
 //! `--synthetic N` adds the first N synthetic training scenes to the
 //! unaries' and the detector's training. Killed and run again with the same
