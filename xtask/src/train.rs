@@ -204,6 +204,48 @@ impl Stages {
     pub(crate) fn save(&self, name: &str, text: &str) -> Result<()> {
         crate::common::write_atomic(&self.path(name), text.as_bytes())
     }
+
+    /// A finished weights stage (`{"weights": …, "info": …}`, as
+    /// [`Stages::save_weights`] writes it), if any.
+    pub(crate) fn weights_done(&self, name: &str) -> Result<Option<(Weights, serde_json::Value)>> {
+        let Some(t) = self.done(name) else { return Ok(None) };
+        let v: serde_json::Value =
+            serde_json::from_str(&t).map_err(|e| format!("stages/{name}: {e}"))?;
+        let w: Weights = serde_json::from_value(v["weights"].clone())
+            .map_err(|e| format!("stages/{name}: {e}"))?;
+        Ok(Some((w, v["info"].clone())))
+    }
+
+    /// Saves a weights stage with what its training reported.
+    pub(crate) fn save_weights(
+        &self,
+        name: &str,
+        w: &Weights,
+        info: &serde_json::Value,
+    ) -> Result<()> {
+        self.save(name, &serde_json::json!({ "weights": w, "info": info }).to_string())
+    }
+}
+
+/// The branch-and-bound settings of the pose experiment's loss-augmented
+/// searches in training (`--pose-budget`, `--pose-leaf-value`).
+pub(crate) fn oracle_search(args: &TrainArgs) -> PoseParams {
+    PoseParams {
+        max_expansions: Some(args.pose_budget),
+        leaf_value: args.pose_leaf_value.value(),
+        ..PoseParams::default()
+    }
+}
+
+/// BCFW settings for `passes` passes at `--lambda`, without duality-gap
+/// checks (the pose oracles are searches, their gap is not exact).
+pub(crate) fn fixed_passes(args: &TrainArgs, passes: usize) -> pipeline::ssvm_learn::BcfwParams {
+    pipeline::ssvm_learn::BcfwParams {
+        lambda: Some(args.lambda),
+        max_passes: passes,
+        gap_check: 0,
+        ..Default::default()
+    }
 }
 
 /// The segmentation weights of `kind` by BCFW on `data` (`w ≥ 0`), with
@@ -216,12 +258,8 @@ pub(crate) fn seg_weights_stage(
     data: &[(SegExample, Labelling)],
 ) -> Result<(Weights, serde_json::Value)> {
     let name = format!("seg_{}.json", kind.name());
-    if let Some(t) = stages.done(&name) {
-        let v: serde_json::Value =
-            serde_json::from_str(&t).map_err(|e| format!("stages/{name}: {e}"))?;
-        let w: Weights = serde_json::from_value(v["weights"].clone())
-            .map_err(|e| format!("stages/{name}: {e}"))?;
-        return Ok((w, v["info"].clone()));
+    if let Some(done) = stages.weights_done(&name)? {
+        return Ok(done);
     }
     let b = bar(args.passes, kind.name());
     let params = pipeline::ssvm_learn::BcfwParams {
@@ -246,7 +284,7 @@ pub(crate) fn seg_weights_stage(
         info.last.gap
     );
     let info = serde_json::json!({ "examples": data.len(), "passes": info.passes, "primal": info.last.primal, "gap": info.last.gap, "seconds": info.elapsed.as_secs_f64() });
-    stages.save(&name, &serde_json::json!({ "weights": w, "info": info }).to_string())?;
+    stages.save_weights(&name, &w, &info)?;
     Ok((w, info))
 }
 
@@ -384,13 +422,9 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
     let mut pose_data: Option<Vec<(PoseExample, geometry::Pose)>> = None;
     for kind in [ModelKind::Shape, ModelKind::Volume] {
         let name = format!("pose_{}.json", kind.name());
-        if let Some(t) = stages.done(&name) {
-            let v: serde_json::Value =
-                serde_json::from_str(&t).map_err(|e| format!("stages/{name}: {e}"))?;
-            let w: Weights = serde_json::from_value(v["weights"].clone())
-                .map_err(|e| format!("stages/{name}: {e}"))?;
+        if let Some((w, info)) = stages.weights_done(&name)? {
             pose_weights.insert(kind, w);
-            pose_report.insert(kind.name().into(), v["info"].clone());
+            pose_report.insert(kind.name().into(), info);
             continue;
         }
         if pose_data.is_none() {
@@ -420,17 +454,8 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
             return Err("train: no examples for the pose experiment".into());
         }
         let b = bar(args.pose_passes, &format!("pose {}", kind.name()));
-        let params = pipeline::ssvm_learn::BcfwParams {
-            lambda: Some(args.lambda),
-            max_passes: args.pose_passes,
-            gap_check: 0,
-            ..Default::default()
-        };
-        let search = PoseParams {
-            max_expansions: Some(args.pose_budget),
-            leaf_value: args.pose_leaf_value.value(),
-            ..PoseParams::default()
-        };
+        let params = fixed_passes(args, args.pose_passes);
+        let search = oracle_search(args);
         let (w, info) = learn_pose_weights(pd, kind, &search, &params, |p| {
             b.set_position(p.pass as u64);
             std::ops::ControlFlow::Continue(())
@@ -447,7 +472,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
             info.elapsed.as_secs_f64()
         );
         let info = serde_json::json!({ "examples": pd.len(), "passes": info.passes, "primal": info.last.primal, "gap": info.last.gap, "seconds": info.elapsed.as_secs_f64() });
-        stages.save(&name, &serde_json::json!({ "weights": w, "info": info }).to_string())?;
+        stages.save_weights(&name, &w, &info)?;
         pose_report.insert(kind.name().into(), info);
         pose_weights.insert(kind, w);
     }

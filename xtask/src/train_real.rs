@@ -897,25 +897,12 @@ fn kitti_pose_stage(
     data: &[(pipeline::PoseExample, geometry::Pose)],
 ) -> Result<(Weights, serde_json::Value)> {
     let name = format!("kitti_pose_{}.json", kind.name());
-    if let Some(t) = stages.done(&name) {
-        let v: serde_json::Value =
-            serde_json::from_str(&t).map_err(|e| format!("stages/{name}: {e}"))?;
-        let w: Weights = serde_json::from_value(v["weights"].clone())
-            .map_err(|e| format!("stages/{name}: {e}"))?;
-        return Ok((w, v["info"].clone()));
+    if let Some(done) = stages.weights_done(&name)? {
+        return Ok(done);
     }
     let b = bar(KITTI_POSE_PASSES, &format!("kitti pose {}", kind.name()));
-    let params = pipeline::ssvm_learn::BcfwParams {
-        lambda: Some(args.lambda),
-        max_passes: KITTI_POSE_PASSES,
-        gap_check: 0,
-        ..Default::default()
-    };
-    let search = pipeline::PoseParams {
-        max_expansions: Some(args.pose_budget),
-        leaf_value: args.pose_leaf_value.value(),
-        ..pipeline::PoseParams::default()
-    };
+    let params = crate::train::fixed_passes(args, KITTI_POSE_PASSES);
+    let search = crate::train::oracle_search(args);
     let (w, info) = pipeline::learn_pose_weights(data, kind, &search, &params, |p| {
         b.set_position(p.pass as u64);
         std::ops::ControlFlow::Continue(())
@@ -931,7 +918,7 @@ fn kitti_pose_stage(
         info.elapsed.as_secs_f64()
     );
     let info = serde_json::json!({ "kitti_poses": data.len(), "kitti_fold": args.kitti_fold, "passes": info.passes, "primal": info.last.primal, "gap": info.last.gap, "azimuth_half_deg": KITTI_POSE_AZIMUTH_HALF.to_degrees(), "seconds": info.elapsed.as_secs_f64() });
-    stages.save(&name, &serde_json::json!({ "weights": w, "info": info }).to_string())?;
+    stages.save_weights(&name, &w, &info)?;
     Ok((w, info))
 }
 
@@ -950,12 +937,8 @@ fn mixed_volume_stage(
     (unary, fp, models, up): PoseSetting<'_>,
 ) -> Result<(Weights, serde_json::Value)> {
     const NAME: &str = "mixed_volume.json";
-    if let Some(t) = stages.done(NAME) {
-        let v: serde_json::Value =
-            serde_json::from_str(&t).map_err(|e| format!("stages/{NAME}: {e}"))?;
-        let w: Weights = serde_json::from_value(v["weights"].clone())
-            .map_err(|e| format!("stages/{NAME}: {e}"))?;
-        return Ok((w, v["info"].clone()));
+    if let Some(done) = stages.weights_done(NAME)? {
+        return Ok(done);
     }
     let poses = kitti_pose_examples(dir, args.kitti_fold, unary, fp, models, up)?;
     if poses.is_empty() {
@@ -968,17 +951,8 @@ fn mixed_volume_stage(
         .chain(poses.into_iter().map(|(x, y)| (MixedExample::Pose(x), MixedTruth::Pose(y))))
         .collect();
     let b = bar(args.passes, "volume (IG02 masks, KITTI poses)");
-    let params = pipeline::ssvm_learn::BcfwParams {
-        lambda: Some(args.lambda),
-        max_passes: args.passes,
-        gap_check: 0,
-        ..Default::default()
-    };
-    let search = pipeline::PoseParams {
-        max_expansions: Some(args.pose_budget),
-        leaf_value: args.pose_leaf_value.value(),
-        ..pipeline::PoseParams::default()
-    };
+    let params = crate::train::fixed_passes(args, args.passes);
+    let search = crate::train::oracle_search(args);
     let (w, info) = learn_mixed_weights(&data, ModelKind::Volume, &search, &params, |p| {
         b.set_position(p.pass as u64);
         std::ops::ControlFlow::Continue(())
@@ -992,7 +966,7 @@ fn mixed_volume_stage(
         info.elapsed.as_secs_f64()
     );
     let info = serde_json::json!({ "examples": n_seg, "kitti_poses": n_pose, "kitti_fold": args.kitti_fold, "passes": info.passes, "primal": info.last.primal, "gap": info.last.gap, "azimuth_half_deg": KITTI_POSE_AZIMUTH_HALF.to_degrees(), "seconds": info.elapsed.as_secs_f64() });
-    stages.save(NAME, &serde_json::json!({ "weights": w, "info": info }).to_string())?;
+    stages.save_weights(NAME, &w, &info)?;
     Ok((w, info))
 }
 

@@ -131,12 +131,7 @@ pub fn learn_pose_weights(
     params: &ssvm_learn::BcfwParams,
     progress: impl FnMut(&ssvm_learn::Progress<'_>) -> std::ops::ControlFlow<()>,
 ) -> crate::Result<(Weights, ssvm_learn::TrainInfo)> {
-    if !matches!(kind, ModelKind::Shape | ModelKind::Volume) {
-        return Err(crate::error::invalid(
-            "kind",
-            format!("{} (the pose experiment learns Shape or Volume)", kind.name()),
-        ));
-    }
+    shape_or_volume(kind, "the pose experiment")?;
     let model = PoseExperiment { params: search.clone(), kind };
     let p = ssvm_learn::BcfwParams { nonneg: true, ..params.clone() };
     let (w, info) = ssvm_learn::bcfw(&model, data, &p, progress)?;
@@ -163,12 +158,7 @@ pub fn learn_mixed_weights(
     params: &ssvm_learn::BcfwParams,
     progress: impl FnMut(&ssvm_learn::Progress<'_>) -> std::ops::ControlFlow<()>,
 ) -> crate::Result<(Weights, ssvm_learn::TrainInfo)> {
-    if !matches!(kind, ModelKind::Shape | ModelKind::Volume) {
-        return Err(crate::error::invalid(
-            "kind",
-            format!("{} (mixed examples learn Shape or Volume)", kind.name()),
-        ));
-    }
+    shape_or_volume(kind, "mixed examples")?;
     let model = MixedExperiment {
         seg: SegExperiment { kind },
         pose: PoseExperiment { params: search.clone(), kind },
@@ -322,6 +312,15 @@ impl bnb_pose::Objective for LossAugmented<'_> {
         let v = self.objective.leaf_value(cell)? + loss;
         Ok(bnb_pose::CellValue { bound: v, score: v })
     }
+}
+
+/// `kind` if it is Shape or Volume (the kinds `who` learns), an error
+/// naming it otherwise.
+fn shape_or_volume(kind: ModelKind, who: &str) -> crate::Result<()> {
+    if matches!(kind, ModelKind::Shape | ModelKind::Volume) {
+        return Ok(());
+    }
+    Err(crate::error::invalid("kind", format!("{} ({who} learns Shape or Volume)", kind.name())))
 }
 
 /// `max(0, w)` as [`Weights`] (the learner's raw weights, the model the
