@@ -55,6 +55,6 @@ mod textons;
 
 pub use colour::{colour_of, ColourModel, ColourParams, ColourSpace, Gmm};
 pub use error::{Error, Result};
-pub use model::{TrainInfo, TrainingImage, UnaryModel, UnaryParams, MODEL_VERSION};
+pub use model::{FeatureGroup, TrainInfo, TrainingImage, UnaryModel, UnaryParams, MODEL_VERSION};
 pub use pixels::{FILTERS, ORIENTATIONS};
 pub use textons::Textons;

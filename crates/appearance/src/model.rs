@@ -9,6 +9,7 @@ use crate::boost::{gentleboost, platt, score, Stump};
 use crate::error::{Error, Result};
 use crate::features::{dimension, superpixel_features, Dictionaries};
 use crate::par::map;
+use crate::pixels::ORIENTATIONS;
 use crate::pixels::{measure, PixelData};
 use crate::rng::Rng;
 use crate::textons::Textons;
@@ -42,10 +43,60 @@ pub struct UnaryParams {
     /// (\[DESIGN\], after Fulkerson et al.'s neighbourhood histograms).
     #[serde(default = "one_ring")]
     pub context_rings: usize,
+    /// Feature groups left out of training (an ablation: their values are
+    /// held at 0, so no stump splits on them and the model never reads
+    /// them).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub without: Vec<FeatureGroup>,
 }
 
 fn one_ring() -> usize {
     1
+}
+
+/// A group of a superpixel's features, in its own part and in every
+/// context ring ([`UnaryParams::without`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FeatureGroup {
+    /// The Lab mean (and, of the superpixel itself, its spread) and the
+    /// colour-texton histogram.
+    Colour,
+    /// The texture-texton histogram (the filter bank).
+    Texture,
+    /// The gradient-orientation histogram and the gradient magnitude.
+    Gradient,
+    /// The superpixel's position, area and box shape (its own part only).
+    Place,
+}
+
+impl FeatureGroup {
+    /// The indices of this group in a feature vector of `colour` and
+    /// `texture` textons and `rings` context rings (the layout of
+    /// `features::superpixel_features`).
+    pub(crate) fn indices(self, colour: usize, texture: usize, rings: usize) -> Vec<usize> {
+        let grad = ORIENTATIONS + 1;
+        let own = 6 + colour + texture + grad;
+        let ctx = 3 + colour + texture + grad;
+        let mut out = Vec::new();
+        let span = |out: &mut Vec<usize>, from: usize, len: usize| out.extend(from..from + len);
+        match self {
+            FeatureGroup::Colour => span(&mut out, 0, 6 + colour),
+            FeatureGroup::Texture => span(&mut out, 6 + colour, texture),
+            FeatureGroup::Gradient => span(&mut out, 6 + colour + texture, grad),
+            FeatureGroup::Place => span(&mut out, own, 6),
+        }
+        for r in 0..rings.max(1) {
+            let base = own + 6 + r * ctx;
+            match self {
+                FeatureGroup::Colour => span(&mut out, base, 3 + colour),
+                FeatureGroup::Texture => span(&mut out, base + 3 + colour, texture),
+                FeatureGroup::Gradient => span(&mut out, base + 3 + colour + texture, grad),
+                FeatureGroup::Place => {}
+            }
+        }
+        out
+    }
 }
 
 impl Default for UnaryParams {
@@ -61,6 +112,7 @@ impl Default for UnaryParams {
             clamp: 1e-4,
             seed: 1,
             context_rings: 1,
+            without: Vec::new(),
         }
     }
 }
@@ -241,14 +293,31 @@ impl UnaryModel {
                 params.seed.wrapping_add(1),
             ),
         };
+        let left_out: Vec<usize> = params
+            .without
+            .iter()
+            .flat_map(|g| {
+                g.indices(
+                    dictionaries.colour.len(),
+                    dictionaries.texture.len(),
+                    params.context_rings,
+                )
+            })
+            .collect();
         let feats: Vec<Vec<Vec<f32>>> = map(images, |k, t| {
-            superpixel_features(
+            let mut f = superpixel_features(
                 &pixels[k],
                 t.segmentation,
                 t.graph,
                 &dictionaries,
                 params.context_rings,
-            )
+            );
+            for v in &mut f {
+                for &i in &left_out {
+                    v[i] = 0.0;
+                }
+            }
+            f
         });
         let labels: Vec<(Vec<bool>, Vec<f64>)> = images
             .iter()
@@ -491,5 +560,31 @@ impl UnaryModel {
             return Err(Error::BadModel { message: "calibration not finite".into() });
         }
         Ok(m)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::FeatureGroup;
+    use crate::features::dimension;
+
+    /// The four groups cover every feature exactly once, for any texton
+    /// counts and rings.
+    #[test]
+    fn the_feature_groups_partition_the_feature_vector() {
+        for (c, t, r) in [(32, 48, 3), (16, 16, 1), (5, 7, 2), (3, 4, 0)] {
+            let mut seen = vec![0u32; dimension(c, t, r)];
+            for g in [
+                FeatureGroup::Colour,
+                FeatureGroup::Texture,
+                FeatureGroup::Gradient,
+                FeatureGroup::Place,
+            ] {
+                for i in g.indices(c, t, r) {
+                    seen[i] += 1;
+                }
+            }
+            assert!(seen.iter().all(|&n| n == 1), "{c} {t} {r}: {seen:?}");
+        }
     }
 }

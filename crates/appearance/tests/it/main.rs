@@ -76,6 +76,31 @@ fn small_params() -> UnaryParams {
     }
 }
 
+/// Left out of training, a feature group is never read: without every
+/// group the model predicts the same probability everywhere, and without
+/// colour alone it still separates the red object less well than with it.
+#[test]
+fn feature_groups_left_out_are_not_used() {
+    use appearance::FeatureGroup;
+    let train: Vec<Prepared> = (0..6).map(prepare).collect();
+    let all = vec![
+        FeatureGroup::Colour,
+        FeatureGroup::Texture,
+        FeatureGroup::Gradient,
+        FeatureGroup::Place,
+    ];
+    let (blind, _) =
+        UnaryModel::train(&training(&train), &UnaryParams { without: all, ..small_params() })
+            .unwrap();
+    let t = prepare(100);
+    let p = blind.predict(&t.img, &t.seg, &t.graph).unwrap();
+    assert!(p.iter().all(|&x| x == p[0]), "{p:?}");
+    let (_, with) = UnaryModel::train(&training(&train), &small_params()).unwrap();
+    let no_colour = UnaryParams { without: vec![FeatureGroup::Colour], ..small_params() };
+    let (_, without) = UnaryModel::train(&training(&train), &no_colour).unwrap();
+    assert!(without.train_accuracy <= with.train_accuracy, "{without:?} vs {with:?}");
+}
+
 #[test]
 fn a_distinctive_object_is_separated_on_new_images() {
     let train: Vec<Prepared> = (0..6).map(prepare).collect();
