@@ -248,6 +248,45 @@ pub(crate) fn fixed_passes(args: &TrainArgs, passes: usize) -> pipeline::ssvm_le
     }
 }
 
+/// The pose experiment's weights of `kind` by BCFW on `data` over
+/// `passes` passes ([`fixed_passes`], [`oracle_search`]), with a progress
+/// bar, saved as stage `name` with the run's report and the fields of
+/// `extra`. Gives the weights and that report.
+pub(crate) fn pose_weights_stage(
+    stages: &Stages,
+    args: &TrainArgs,
+    name: &str,
+    kind: ModelKind,
+    data: &[(PoseExample, geometry::Pose)],
+    passes: usize,
+    extra: serde_json::Value,
+) -> Result<(Weights, serde_json::Value)> {
+    let b = bar(passes, &format!("pose {}", kind.name()));
+    let (w, info) =
+        learn_pose_weights(data, kind, &oracle_search(args), &fixed_passes(args, passes), |p| {
+            b.set_position(p.pass as u64);
+            std::ops::ControlFlow::Continue(())
+        })
+        .map_err(|e| format!("train pose {}: {e}", kind.name()))?;
+    b.finish_and_clear();
+    eprintln!(
+        "train: pose {} weights {:?} from {} examples ({} passes, primal {:.4}, gap {:.2e}, {:.0} s)",
+        kind.name(),
+        w,
+        data.len(),
+        info.passes,
+        info.last.primal,
+        info.last.gap,
+        info.elapsed.as_secs_f64()
+    );
+    let mut report = serde_json::json!({ "examples": data.len(), "passes": info.passes, "primal": info.last.primal, "gap": info.last.gap, "seconds": info.elapsed.as_secs_f64() });
+    if let (Some(r), Some(e)) = (report.as_object_mut(), extra.as_object()) {
+        r.extend(e.clone());
+    }
+    stages.save_weights(name, &w, &report)?;
+    Ok((w, report))
+}
+
 /// The segmentation weights of `kind` by BCFW on `data` (`w ≥ 0`), with
 /// a progress bar: stage `seg_<kind>.json`, loaded when a killed run left
 /// it. Gives the weights and the stage's report.
@@ -453,26 +492,15 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
         if pd.is_empty() {
             return Err("train: no examples for the pose experiment".into());
         }
-        let b = bar(args.pose_passes, &format!("pose {}", kind.name()));
-        let params = fixed_passes(args, args.pose_passes);
-        let search = oracle_search(args);
-        let (w, info) = learn_pose_weights(pd, kind, &search, &params, |p| {
-            b.set_position(p.pass as u64);
-            std::ops::ControlFlow::Continue(())
-        })
-        .map_err(|e| format!("train pose {}: {e}", kind.name()))?;
-        b.finish_and_clear();
-        eprintln!(
-            "train: pose {} weights {:?} ({} passes, primal {:.4}, gap {:.2e}, {:.0} s)",
-            kind.name(),
-            w,
-            info.passes,
-            info.last.primal,
-            info.last.gap,
-            info.elapsed.as_secs_f64()
-        );
-        let info = serde_json::json!({ "examples": pd.len(), "passes": info.passes, "primal": info.last.primal, "gap": info.last.gap, "seconds": info.elapsed.as_secs_f64() });
-        stages.save_weights(&name, &w, &info)?;
+        let (w, info) = pose_weights_stage(
+            &stages,
+            args,
+            &name,
+            kind,
+            pd,
+            args.pose_passes,
+            serde_json::json!({}),
+        )?;
         pose_report.insert(kind.name().into(), info);
         pose_weights.insert(kind, w);
     }

@@ -690,7 +690,7 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
     data.retain(|(x, _)| x.terms.is_some());
     weights.insert(ModelKind::Shape, learn(ModelKind::Shape, &data)?);
     // The Volume weights: from the same segmentations and, with
-    // `--kitti-poses`, from the fold's cars and their true poses too (IG02 has no poses;
+    // `--kitti-poses joint`, from the fold's cars and their true poses too (IG02 has no poses;
     // its pseudo-true ones came from the synthetic pose weights), each car
     // given the Unary+Pairwise segmentation as joint inference first sees
     // a frame.
@@ -715,16 +715,37 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
     let mut pose_weights = base.pose_weights.clone();
     let repose = match (&args.kitti, args.kitti_poses) {
         (Some(dir), KittiPoses::Repose) => {
-            let data = kitti_pose_examples(dir, args.kitti_fold, &final_unary, &fp, &models, &up)?;
-            if data.is_empty() {
-                return Err(format!(
-                    "{}: no KITTI car to learn the pose weights from",
-                    dir.display()
-                ));
-            }
+            // The examples are made only for a stage not yet done.
+            let mut data = None;
             let mut infos = serde_json::Map::new();
             for kind in [ModelKind::Shape, ModelKind::Volume] {
-                let (w, info) = kitti_pose_stage(&stages, args, kind, &data)?;
+                let name = format!("kitti_pose_{}.json", kind.name());
+                let (w, info) = match stages.weights_done(&name)? {
+                    Some(done) => done,
+                    None => {
+                        let data = match &data {
+                            Some(d) => d,
+                            None => data.insert(kitti_pose_examples(
+                                dir,
+                                args.kitti_fold,
+                                &final_unary,
+                                &fp,
+                                &models,
+                                &up,
+                            )?),
+                        };
+                        let extra = serde_json::json!({ "kitti_poses": data.len(), "kitti_fold": args.kitti_fold, "azimuth_half_deg": KITTI_POSE_AZIMUTH_HALF.to_degrees() });
+                        crate::train::pose_weights_stage(
+                            &stages,
+                            args,
+                            &name,
+                            kind,
+                            data,
+                            KITTI_POSE_PASSES,
+                            extra,
+                        )?
+                    }
+                };
                 pose_weights.insert(kind, w);
                 infos.insert(kind.name().into(), info);
             }
@@ -797,7 +818,7 @@ const KITTI_POSE_AZIMUTH_HALF: f64 = std::f64::consts::FRAC_PI_4;
 /// ([`experiments::Turn::for_box`]), its true pose in that view, the
 /// Unary+Pairwise segmentation of the view (`up`) as the labels, searched
 /// inside its box's prior and within [`KITTI_POSE_AZIMUTH_HALF`] of its
-/// azimuth.
+/// azimuth. A fold without such a car is an error naming the folder.
 pub(crate) fn kitti_pose_examples(
     dir: &Path,
     fold: crate::eval::KittiFold,
@@ -880,47 +901,20 @@ pub(crate) fn kitti_pose_examples(
         })
         .collect::<Result<_>>()?;
     b.finish_and_clear();
-    Ok(per_frame.into_iter().flatten().collect())
+    let out: Vec<_> = per_frame.into_iter().flatten().collect();
+    if out.is_empty() {
+        return Err(format!(
+            "{}: no KITTI car of the {fold:?} fold to learn poses from",
+            dir.display()
+        ));
+    }
+    Ok(out)
 }
 
 /// BCFW passes over KITTI's cars for the pose experiment's weights (each
 /// oracle call is a search; 10 passes over the 34 cars of a fold take
 /// about 20 s).
 const KITTI_POSE_PASSES: usize = 10;
-
-/// The stage that learns the pose experiment's weights of `kind` on KITTI's
-/// cars (`data`, from [`kitti_pose_examples`]), or reads them back.
-fn kitti_pose_stage(
-    stages: &Stages,
-    args: &TrainArgs,
-    kind: ModelKind,
-    data: &[(pipeline::PoseExample, geometry::Pose)],
-) -> Result<(Weights, serde_json::Value)> {
-    let name = format!("kitti_pose_{}.json", kind.name());
-    if let Some(done) = stages.weights_done(&name)? {
-        return Ok(done);
-    }
-    let b = bar(KITTI_POSE_PASSES, &format!("kitti pose {}", kind.name()));
-    let params = crate::train::fixed_passes(args, KITTI_POSE_PASSES);
-    let search = crate::train::oracle_search(args);
-    let (w, info) = pipeline::learn_pose_weights(data, kind, &search, &params, |p| {
-        b.set_position(p.pass as u64);
-        std::ops::ControlFlow::Continue(())
-    })
-    .map_err(|e| format!("train KITTI pose {}: {e}", kind.name()))?;
-    b.finish_and_clear();
-    eprintln!(
-        "train: pose {} weights {w:?} from {} KITTI cars ({} passes, primal {:.4}, {:.0} s)",
-        kind.name(),
-        data.len(),
-        info.passes,
-        info.last.primal,
-        info.elapsed.as_secs_f64()
-    );
-    let info = serde_json::json!({ "kitti_poses": data.len(), "kitti_fold": args.kitti_fold, "passes": info.passes, "primal": info.last.primal, "gap": info.last.gap, "azimuth_half_deg": KITTI_POSE_AZIMUTH_HALF.to_degrees(), "seconds": info.elapsed.as_secs_f64() });
-    stages.save_weights(&name, &w, &info)?;
-    Ok((w, info))
-}
 
 /// What the KITTI pose examples are prepared with: the unaries, the frame
 /// settings, the car models and the Unary+Pairwise weights.
@@ -941,9 +935,6 @@ fn mixed_volume_stage(
         return Ok(done);
     }
     let poses = kitti_pose_examples(dir, args.kitti_fold, unary, fp, models, up)?;
-    if poses.is_empty() {
-        return Err(format!("{}: no KITTI car to learn the pose terms from", dir.display()));
-    }
     let (n_seg, n_pose) = (seg.len(), poses.len());
     let data: Vec<(MixedExample, MixedTruth)> = seg
         .into_iter()

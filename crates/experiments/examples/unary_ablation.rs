@@ -11,12 +11,13 @@
 
 #![allow(clippy::print_stdout)]
 
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::Parser;
-use datasets::ig02::{Ig02Image, Ig02Root};
+use datasets::ig02::{Ig02Image, Ig02Root, ImageInfo};
 use pipeline::appearance::{FeatureGroup, UnaryParams};
 use pipeline::{Frame, FrameParams};
 
@@ -43,8 +44,11 @@ fn main() -> ExitCode {
     }
 }
 
-fn load(root: &Ig02Root, list: &str) -> Result<Vec<Ig02Image>, Box<dyn std::error::Error>> {
-    let info = root.info()?;
+fn load(
+    root: &Ig02Root,
+    info: &BTreeMap<String, ImageInfo>,
+    list: &str,
+) -> Result<Vec<Ig02Image>, Box<dyn std::error::Error>> {
     let ids = root.split(list)?;
     ids.iter().map(|id| Ok(root.load(id, info.get(id))?)).collect()
 }
@@ -53,8 +57,9 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     let args = Args::parse();
     let start = Instant::now();
     let root = Ig02Root::new(&args.root);
-    let train = load(&root, "cars_train.txt")?;
-    let val = load(&root, "cars_val.txt")?;
+    let info = root.info()?;
+    let train = load(&root, &info, "cars_train.txt")?;
+    let val = load(&root, &info, "cars_val.txt")?;
     let fp = FrameParams::default();
     let mut first = None;
     for g in &args.groups {

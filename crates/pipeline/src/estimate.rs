@@ -572,15 +572,28 @@ impl Estimator {
             return Ok(r);
         }
         let t = Instant::now();
-        let cm = self.car_model(frame.camera)?;
-        let wp = self.model.pose_weights(kind)?;
-        let pp = &self.params.joint.pose;
-        let obj = PoseObjective::new(frame, &cm, &wp, Some(&r.labels), pp)?.sharing();
-        let (pose, _, expanded) = search_pose(&obj, &self.params.space, pp, restrict)?;
+        let (pose, _, expanded) = self.pose_given(frame, kind, &r.labels, restrict)?;
         r.pose = pose;
         r.expanded += expanded;
         r.seconds[1] += t.elapsed().as_secs_f64();
         Ok(r)
+    }
+
+    /// The pose given a segmentation `labels` with the pose experiment's
+    /// weights of `kind`, inside `restrict`: the pose, its score and the
+    /// cells expanded.
+    fn pose_given(
+        &self,
+        frame: &Frame,
+        kind: ModelKind,
+        labels: &SuperpixelLabels,
+        restrict: Option<PoseCell>,
+    ) -> Result<(Pose, f64, u64)> {
+        let cm = self.car_model(frame.camera)?;
+        let wp = self.model.pose_weights(kind)?;
+        let pp = &self.params.joint.pose;
+        let obj = PoseObjective::new(frame, &cm, &wp, Some(labels), pp)?.sharing();
+        search_pose(&obj, &self.params.space, pp, restrict)
     }
 
     /// [`Estimator::joint_on`] inside a car box `bbox` (the box whose
@@ -880,10 +893,7 @@ impl Estimator {
                 if !labels.iter().any(|&l| l) {
                     return Err(invalid("mask", "no car pixels"));
                 }
-                let wp = self.model.pose_weights(kind)?;
-                let pp = &self.params.joint.pose;
-                let obj = PoseObjective::new(&frame, &cm, &wp, Some(&labels), pp)?;
-                let (pose, s, expanded) = search_pose(&obj, &self.params.space, pp, restrict)?;
+                let (pose, s, expanded) = self.pose_given(&frame, kind, &labels, restrict)?;
                 times.pose = tp.elapsed().as_secs_f64();
                 (labels, pose, Some(s), None, 1, expanded)
             }

@@ -140,9 +140,9 @@ pub fn learn_pose_weights(
 
 /// Learns the weights of a Shape or Volume model from two kinds of
 /// example at once (\[DESIGN\], beyond the paper): segmentations given a
-/// pose (`seg`, the segmentation experiment's examples, loss the
-/// area-weighted Hamming loss) and poses given a segmentation (`pose`, the
-/// pose experiment's, loss the azimuth loss). One weight vector, one
+/// pose ([`MixedExample::Seg`], the segmentation experiment's examples,
+/// loss the area-weighted Hamming loss) and poses given a segmentation
+/// ([`MixedExample::Pose`], the pose experiment's, loss the azimuth loss). One weight vector, one
 /// BCFW run with `w ≥ 0`: each example is a block with its own oracle, and
 /// a pose example constrains only the pose terms. A set with masks but no
 /// poses (IG02) and one with poses but no masks (KITTI) then learn one
