@@ -186,10 +186,19 @@ pub(crate) struct PoseFile {
     /// and a box was known.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     view_probabilities: Option<Vec<f64>>,
+    /// The name of the model of the mixture (`mixture.json`) the pose
+    /// belongs to, when the model has a mixture and the pose came from it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    car_model: Option<String>,
 }
 
 fn yes() -> bool {
     true
+}
+
+/// The name of mixture model `k` of the estimator's model.
+fn mixture_name(est: &Estimator, k: Option<usize>) -> Option<String> {
+    k.and_then(|k| est.model().mixture.get(k)).map(|m| m.name.clone())
 }
 
 /// A pose as `pose.json` and `cars.json` write it: angles in degrees,
@@ -241,6 +250,7 @@ impl PoseFile {
             seconds: None,
             camera: None,
             view_probabilities: None,
+            car_model: None,
         }
     }
 }
@@ -690,9 +700,10 @@ fn infer_one(
             from: cam.map_or("model", |c| c.1).to_string(),
         }),
         view_probabilities: e.view.clone(),
+        car_model: mixture_name(est, e.model),
         ..PoseFile::of(&pose, e.car)
     };
-    let cm = est.car_model(e.camera).map_err(|e| e.to_string())?;
+    let cm = est.pose_model(e.camera, e.model).map_err(|e| e.to_string())?;
     let ov = if e.car {
         let dots = pipeline::overlay::wireframe_pixels(&cm, &pose, w, h);
         full_size_overlay(&full, &car, &dots, (sx, sy))?
@@ -844,6 +855,9 @@ struct CarLine {
     car_pixels: usize,
     /// `E(X, T)` of its segmentation and pose.
     energy: f64,
+    /// The mixture model its pose belongs to (as `pose.json`'s).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    car_model: Option<String>,
 }
 
 /// `infer --all-cars` on a prepared working-size image: every detection
@@ -891,7 +905,6 @@ fn all_cars(
         Some(c) => c,
         None => est.default_camera(w, h).map_err(err)?,
     };
-    let cm = est.car_model(camera).map_err(err)?;
     let mut cars = Vec::new();
     for d in &boxes {
         // Each car from the frame of its box's crop, the box a constraint.
@@ -919,10 +932,11 @@ fn all_cars(
     let full_box = |b: [f64; 4]| [b[0] / sx, b[1] / sy, b[2] / sx, b[3] / sy];
     // Every car in the same tint: one mask of the pixels any car claims.
     let any_car: Vec<bool> = instances.pixels().map(|p| p[0] != 0).collect();
-    let dots: Vec<(u32, u32)> = cars
-        .iter()
-        .flat_map(|(_, bj)| pipeline::overlay::wireframe_pixels(&cm, &bj.joint.pose, w, h))
-        .collect();
+    let mut dots: Vec<(u32, u32)> = Vec::new();
+    for (_, bj) in &cars {
+        let cm = est.pose_model(camera, bj.joint.model).map_err(err)?;
+        dots.extend(pipeline::overlay::wireframe_pixels(&cm, &bj.joint.pose, w, h));
+    }
     let mut ov = full_size_overlay(full, &any_car, &dots, (sx, sy))?;
     let thick = (1.0 / sx.min(sy)).round().max(1.0) as u32;
     for (d, _) in &cars {
@@ -938,6 +952,7 @@ fn all_cars(
             pose: PoseFields::of(&bj.joint.pose),
             car_pixels: counts[i + 1],
             energy: bj.joint.energy,
+            car_model: mixture_name(est, bj.joint.model),
         })
         .collect();
     write_png(&out.join("instances.png"), &instances)?;

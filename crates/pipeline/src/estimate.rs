@@ -23,7 +23,7 @@ use crate::error::{invalid, Result};
 use crate::frame::{Frame, FrameParams};
 use crate::joint::{joint_from, JointMethod, JointParams, JointResult, JointStart};
 use crate::labels::{PixelMask, SuperpixelLabels};
-use crate::pose::{search_pose, PoseObjective, PoseParams};
+use crate::pose::{search_pose, search_pose_models, PoseObjective, PoseParams};
 use crate::shape::CarModel3d;
 
 /// A trained model: how frames are prepared, the unaries, the 3-D car
@@ -369,6 +369,19 @@ pub struct Estimate {
     /// in ([`crate::ViewPrior::probabilities`]); `None` without a
     /// classifier, a box or a view weight.
     pub view: Option<Vec<f64>>,
+    /// The model of the mixture the pose belongs to
+    /// ([`Estimator::pose_model`]); `None`: the model's own wireframe (no
+    /// mixture, or a pose the alternation answered).
+    pub model: Option<usize>,
+}
+
+/// A pose found given a segmentation ([`Estimator::pose_given`]).
+struct Found {
+    pose: Pose,
+    score: f64,
+    expanded: u64,
+    /// The mixture model it belongs to (`None`: the model's wireframe).
+    mixture: Option<usize>,
 }
 
 /// Segmentation and pose of a car in an image with a trained [`Model`].
@@ -572,28 +585,61 @@ impl Estimator {
             return Ok(r);
         }
         let t = Instant::now();
-        let (pose, _, expanded) = self.pose_given(frame, kind, &r.labels, restrict)?;
-        r.pose = pose;
-        r.expanded += expanded;
+        let found = self.pose_given(frame, kind, &r.labels, restrict)?;
+        r.pose = found.pose;
+        r.model = found.mixture;
+        r.expanded += found.expanded;
         r.seconds[1] += t.elapsed().as_secs_f64();
         Ok(r)
     }
 
     /// The pose given a segmentation `labels` with the pose experiment's
-    /// weights of `kind`, inside `restrict`: the pose, its score and the
-    /// cells expanded.
+    /// weights of `kind`, inside `restrict`: over the model's mixture when
+    /// it has one (one branch and bound over (model, cell), every model
+    /// inside `restrict`), else with its wireframe.
     fn pose_given(
         &self,
         frame: &Frame,
         kind: ModelKind,
         labels: &SuperpixelLabels,
         restrict: Option<PoseCell>,
-    ) -> Result<(Pose, f64, u64)> {
-        let cm = self.car_model(frame.camera)?;
+    ) -> Result<Found> {
         let wp = self.model.pose_weights(kind)?;
         let pp = &self.params.joint.pose;
-        let obj = PoseObjective::new(frame, &cm, &wp, Some(labels), pp)?.sharing();
-        search_pose(&obj, &self.params.space, pp, restrict)
+        if self.model.mixture.is_empty() {
+            let cm = self.car_model(frame.camera)?;
+            let obj = PoseObjective::new(frame, &cm, &wp, Some(labels), pp)?.sharing();
+            let (pose, score, expanded) = search_pose(&obj, &self.params.space, pp, restrict)?;
+            return Ok(Found { pose, score, expanded, mixture: None });
+        }
+        let models = self.mixture_models(frame.camera)?;
+        let objs = models
+            .iter()
+            .map(|m| {
+                PoseObjective::new(frame, m, &wp, Some(labels), pp).map(PoseObjective::sharing)
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let refs: Vec<&PoseObjective<'_>> = objs.iter().collect();
+        let restricts = vec![restrict; refs.len()];
+        let m = search_pose_models(&refs, &restricts, &self.params.space, pp)?;
+        Ok(Found { pose: m.pose, score: m.score, expanded: m.expanded, mixture: Some(m.model) })
+    }
+
+    /// The 3-D car model a result's pose belongs to: model `mixture` of the
+    /// model's mixture ([`JointResult::model`], [`Estimate::model`]), or
+    /// the model's own wireframe for `None`.
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] for an index past the mixture;
+    /// the models' errors.
+    pub fn pose_model(&self, camera: Camera, mixture: Option<usize>) -> Result<Arc<CarModel3d>> {
+        let Some(k) = mixture else { return self.car_model(camera) };
+        let models = self.mixture_models(camera)?;
+        let n = self.model.mixture.len();
+        match models.get(k) {
+            Some(m) if k < n => Ok(m.clone()),
+            _ => Err(invalid("mixture model", format!("{k} (the mixture has {n})"))),
+        }
     }
 
     /// [`Estimator::joint_on`] inside a car box `bbox` (the box whose
@@ -840,6 +886,7 @@ impl Estimator {
                     crop: Some(r.crop),
                     times,
                     view: r.view,
+                    model: j.model,
                 });
             }
         }
@@ -878,6 +925,7 @@ impl Estimator {
         };
         let kind = self.params.kind;
         let mut refined = None;
+        let mut model = None;
         let (labels, pose, score, energy, iterations, expanded) = match given {
             Given::Pose(pose) => {
                 let ts = Instant::now();
@@ -893,9 +941,10 @@ impl Estimator {
                 if !labels.iter().any(|&l| l) {
                     return Err(invalid("mask", "no car pixels"));
                 }
-                let (pose, s, expanded) = self.pose_given(&frame, kind, &labels, restrict)?;
+                let found = self.pose_given(&frame, kind, &labels, restrict)?;
                 times.pose = tp.elapsed().as_secs_f64();
-                (labels, pose, Some(s), None, 1, expanded)
+                model = found.mixture;
+                (labels, found.pose, Some(found.score), None, 1, found.expanded)
             }
             Given::Nothing if no_car => {
                 let tp = Instant::now();
@@ -916,6 +965,7 @@ impl Estimator {
                 times.segmentation = r.seconds[0];
                 times.pose = r.seconds[1];
                 refined = Some(bj.mask);
+                model = r.model;
                 (r.labels, r.pose, None, Some(r.energy), r.iterations, r.expanded)
             }
         };
@@ -939,6 +989,7 @@ impl Estimator {
             crop: None,
             times,
             view: frame.view.as_ref().map(|v| v.probabilities().to_vec()),
+            model,
         })
     }
 }

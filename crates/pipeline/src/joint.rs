@@ -79,6 +79,11 @@ pub struct JointResult {
     pub expanded: u64,
     /// Seconds in segmentation and in pose search.
     pub seconds: [f64; 2],
+    /// The model of the estimator's mixture the pose belongs to, when the
+    /// last pose search ([`crate::Model::repose`]) searched a mixture;
+    /// `None`: the 3-D model the alternation used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<usize>,
 }
 
 fn iou(a: &[bool], b: &[bool], area: &[u32]) -> f64 {
@@ -211,7 +216,16 @@ pub fn joint_from(
                   secs: [f64; 2]|
      -> Result<JointResult> {
         let e = energy(frame, &labels, Some(terms), w)?;
-        Ok(JointResult { labels, pose, energy: e, iterations: it, steps, expanded, seconds: secs })
+        Ok(JointResult {
+            labels,
+            pose,
+            energy: e,
+            iterations: it,
+            steps,
+            expanded,
+            seconds: secs,
+            model: None,
+        })
     };
     let t0 = |expanded: &mut u64, secs: &mut f64| -> Result<Pose> {
         let s = match start {

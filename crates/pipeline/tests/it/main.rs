@@ -759,3 +759,75 @@ fn repose_searches_the_pose_again_given_the_joint_segmentation() {
     let files = model.to_files(&info).unwrap();
     assert!(!files.iter().find(|(n, _)| *n == mj).unwrap().1.contains("repose"));
 }
+
+/// With a mixture, the last pose search of joint inference (and the pose
+/// given a mask) is one branch and bound over (model, cell): its answer is
+/// `search_pose_models`' over the mixture's objectives, its model is
+/// reported and drawn by `pose_model`; a mixture of the model's own
+/// wireframe alone answers what no mixture does.
+#[test]
+fn the_last_pose_search_searches_the_mixture() {
+    let mut model = default_model();
+    model.repose = true;
+    model.pose_weights.insert(ModelKind::Volume, Weights::paper([0.0, 0.0, 0.0, 1.0, 1.0]));
+    let scene =
+        synth::render_scene(&SceneParams { width: 200, height: 150, ..SceneParams::default() }, 5)
+            .unwrap();
+    let params = pipeline::EstimatorParams {
+        joint: pipeline::JointParams { max_iterations: 2, ..Default::default() },
+        ..Default::default()
+    };
+    let own = pipeline::NamedWireframe { name: "own".into(), wireframe: model.wireframe.clone() };
+    let small = Wireframe::new(
+        model
+            .wireframe
+            .primitives
+            .iter()
+            .map(|q| hog3d::EdgePrimitive { p: q.p * 0.8, ..*q })
+            .collect(),
+    )
+    .unwrap();
+    let small = pipeline::NamedWireframe { name: "small".into(), wireframe: small };
+    let with = |mixture: Vec<pipeline::NamedWireframe>| {
+        let m = pipeline::Model { mixture, ..model.clone() };
+        pipeline::Estimator::new(m, params.clone()).unwrap()
+    };
+    let plain = with(Vec::new());
+    let alone = with(vec![own.clone()]);
+    let two = with(vec![small, own]);
+    let frame = plain.frame(scene.image.clone()).unwrap();
+    let bb = scene.bbox.unwrap().map(f64::from);
+    let restrict = Some(plain.prior(&frame, bb).unwrap());
+    let run = |e: &pipeline::Estimator| {
+        e.joint_on(&frame, ModelKind::Volume, JointMethod::Alternating, restrict, None).unwrap()
+    };
+    let (a, b, c) = (run(&plain), run(&alone), run(&two));
+    assert_eq!(a.model, None);
+    assert_eq!((b.model, b.pose, &b.labels), (Some(0), a.pose, &a.labels));
+    // The alternation is the model's own; only the last search differs.
+    assert_eq!((&c.labels, c.energy), (&a.labels, a.energy));
+    let models = two.mixture_models(frame.camera).unwrap();
+    let wp = two.model().pose_weights(ModelKind::Volume).unwrap();
+    let pp = &two.params().joint.pose;
+    let objs: Vec<_> = models
+        .iter()
+        .map(|m| PoseObjective::new(&frame, m, &wp, Some(&c.labels), pp).unwrap())
+        .collect();
+    let refs: Vec<&PoseObjective<'_>> = objs.iter().collect();
+    let want = pipeline::search_pose_models(&refs, &[restrict, restrict], &two.params().space, pp)
+        .unwrap();
+    assert_eq!((c.model, c.pose), (Some(want.model), want.pose));
+    // `pose_model` gives the answer's model; an index past the mixture is an error.
+    let drawn = two.pose_model(frame.camera, c.model).unwrap();
+    assert!(std::sync::Arc::ptr_eq(&drawn, &models[want.model]));
+    assert!(two.pose_model(frame.camera, Some(2)).is_err());
+    assert!(std::sync::Arc::ptr_eq(
+        &plain.pose_model(frame.camera, None).unwrap(),
+        &plain.car_model(frame.camera).unwrap()
+    ));
+    // The pose given a mask reports its model too.
+    let mask = pipeline::PixelMask::new(200, 150, scene.mask.clone()).unwrap();
+    let e = two.estimate(&scene.image, pipeline::Given::Mask(&mask)).unwrap();
+    assert!(e.model.is_some());
+    assert_eq!(plain.estimate(&scene.image, pipeline::Given::Mask(&mask)).unwrap().model, None);
+}
