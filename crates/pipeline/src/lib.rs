@@ -34,7 +34,9 @@
 
 /// The crates this one wires together, re-exported so that a user (and
 /// the `xtask` commands) can name their types through one dependency.
-pub use {appearance, detector, geometry, glam, hog3d, ssvm_learn, superpixel, volume_bounds};
+pub use {
+    appearance, bnb_pose, detector, geometry, glam, hog3d, ssvm_learn, superpixel, volume_bounds,
+};
 
 pub mod boundary;
 mod boxprior;

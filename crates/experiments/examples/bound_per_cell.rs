@@ -1,0 +1,172 @@
+//! What the shape bound costs per cell inside real searches: on turntable
+//! views (the synthetic 3DObject layout, rendered here), the Volume
+//! model's pose search given the true mask inside the box prior of the
+//! mask's box (Table 3's default protocol: a leaf worth its bound, 3 000
+//! cells at most) records every cell it bounds; the cells are then bounded
+//! again, in the search's order, by the shape model alone
+//! - `uncached`: `ShapeModel::bound_det`, everything per cell (what the
+//!   criterion bench `hog3d/bound` times on one cell),
+//! - `cached`: `ShapeModel::bound_det_cached` with a fresh `BoundCache`
+//!   (the search's own way: the visibility, rectangles and bins of a cell's
+//!   azimuth, elevation, tilt and depth kept for its `u`, `v` splits),
+//!
+//! - `warm`: the same cells again through the filled cache (every cell a
+//!   hit: what a cell costs once its box's parts are kept),
+//!
+//! and the sums are checked equal to the bit.
+//!
+//! `cargo run --release -p experiments --example bound_per_cell -- [--views N] [--model DIR]`
+//! prints one line per view and last `cells=… uncached_us=… cached_us=… hit_rate=… seconds=…`.
+
+#![allow(clippy::print_stdout)]
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Mutex;
+use std::time::Instant;
+
+use geometry::{Pose, PoseCell};
+use pipeline::bnb_pose::{CellValue, Objective};
+use pipeline::hog3d::BoundCache;
+use pipeline::{best_pose, box_prior, Estimator, EstimatorParams, Model, ModelKind, PixelMask};
+use pipeline::{PoseObjective, MODEL_FILES};
+use synth::TurntableParams;
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+#[derive(clap::Parser)]
+struct Args {
+    /// Turntable views, spread over the set.
+    #[arg(long, default_value_t = 16)]
+    views: usize,
+    /// The model folder (default: the committed synthetic model).
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Times each view's cells are bounded again (the smallest time kept).
+    #[arg(long, default_value_t = 3)]
+    repeats: usize,
+}
+
+/// A pose objective that records the cells it is asked to bound.
+struct Recording<'a> {
+    inner: PoseObjective<'a>,
+    cells: Mutex<Vec<PoseCell>>,
+}
+
+impl Recording<'_> {
+    fn record(&self, cell: &PoseCell) {
+        self.cells.lock().unwrap_or_else(std::sync::PoisonError::into_inner).push(*cell);
+    }
+}
+
+impl Objective for Recording<'_> {
+    type Error = pipeline::Error;
+
+    fn score(&self, pose: &Pose) -> pipeline::Result<f64> {
+        self.inner.score(pose)
+    }
+
+    fn bound(&self, cell: &PoseCell) -> pipeline::Result<f64> {
+        self.record(cell);
+        self.inner.bound(cell)
+    }
+
+    fn evaluate(&self, cell: &PoseCell, leaf: bool) -> pipeline::Result<CellValue> {
+        self.record(cell);
+        Objective::evaluate(&self.inner, cell, leaf)
+    }
+}
+
+fn run() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Args = clap::Parser::parse();
+    let dir = args.model.clone().unwrap_or_else(|| {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/models/default")
+    });
+    let start = Instant::now();
+    let read = |f: &str| std::fs::read_to_string(dir.join(f));
+    let [m, w, u, _] = MODEL_FILES;
+    let (model, _) = Model::from_files(&read(m)?, &read(w)?, &read(u)?, None)?;
+    let est = Estimator::new(model, EstimatorParams::default())?;
+    let weights = est.model().pose_weights(ModelKind::Volume)?;
+    let pp = &est.params().joint.pose;
+    let space = &est.params().space;
+    let t = TurntableParams::default();
+    let views = t.views();
+    let step = (views.len() / args.views.max(1)).max(1);
+    let (mut cells_all, mut unc_all, mut cac_all, mut warm_all, mut hits_all) =
+        (0usize, 0.0, 0.0, 0.0, 0usize);
+    for (i, v) in views.iter().step_by(step).take(args.views).enumerate() {
+        let scene = t.render(*v)?;
+        let (wd, ht) = scene.image.dimensions();
+        let mask = PixelMask::new(wd, ht, scene.mask.clone())?;
+        let frame = est.frame(scene.image.clone())?;
+        let cm = est.car_model(frame.camera)?;
+        let labels = frame.majority(&mask)?;
+        let bbox = mask.bbox().ok_or("an empty turntable mask")?;
+        let restrict = box_prior(&cm, space, bbox, &est.params().box_prior)?;
+        let obj = Recording {
+            inner: PoseObjective::new(&frame, &cm, &weights, Some(&labels), pp)?,
+            cells: Mutex::new(Vec::new()),
+        };
+        let (_, _, info) = best_pose(&obj, space, pp, Some(restrict), None)?;
+        let cells = obj.cells.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let shape = &cm.shape;
+        let map = &frame.map;
+        let (mut unc, mut cac, mut warm) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+        let (mut sum_u, mut sum_c, mut held) = (0.0, 0.0, 0);
+        for _ in 0..args.repeats.max(1) {
+            let t0 = Instant::now();
+            sum_u = cells.iter().map(|c| shape.bound_det(map, c)).sum::<f64>();
+            unc = unc.min(t0.elapsed().as_secs_f64());
+            let cache = BoundCache::new(1 << 20);
+            let t0 = Instant::now();
+            sum_c = cells.iter().map(|c| shape.bound_det_cached(map, c, &cache)).sum::<f64>();
+            cac = cac.min(t0.elapsed().as_secs_f64());
+            held = cache.len();
+            // Again through the filled cache: every cell a hit.
+            let t0 = Instant::now();
+            let again = cells.iter().map(|c| shape.bound_det_cached(map, c, &cache)).sum::<f64>();
+            warm = warm.min(t0.elapsed().as_secs_f64());
+            if again.to_bits() != sum_c.to_bits() {
+                return Err(format!("view {i}: a warm cache gave {again}, not {sum_c}").into());
+            }
+        }
+        if sum_u.to_bits() != sum_c.to_bits() {
+            return Err(format!("view {i}: cached sum {sum_c} is not the uncached {sum_u}").into());
+        }
+        let n = cells.len().max(1);
+        let hits = cells.len() - held.min(cells.len());
+        println!(
+            "view={i} cells={} expanded={} uncached_us={:.1} cached_us={:.1} warm_us={:.1} boxes={held} hit_rate={:.3}",
+            cells.len(),
+            info.expanded,
+            1e6 * unc / n as f64,
+            1e6 * cac / n as f64,
+            1e6 * warm / n as f64,
+            hits as f64 / n as f64
+        );
+        cells_all += cells.len();
+        unc_all += unc;
+        cac_all += cac;
+        warm_all += warm;
+        hits_all += hits;
+    }
+    let n = cells_all.max(1) as f64;
+    println!(
+        "cells={cells_all} uncached_us={:.1} cached_us={:.1} warm_us={:.1} hit_rate={:.3} seconds={:.1}",
+        1e6 * unc_all / n,
+        1e6 * cac_all / n,
+        1e6 * warm_all / n,
+        hits_all as f64 / n,
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
