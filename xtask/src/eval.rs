@@ -138,9 +138,13 @@ pub(crate) struct EvalArgs {
     /// (0: the paper's pose terms alone).
     #[arg(long, value_name = "W", default_value_t = EstimatorParams::default().view_weight)]
     pub(crate) view_weight: f64,
-    /// What a leaf of the pose grid is worth to the search.
-    #[arg(long, value_enum, default_value_t = LeafArg::Bound)]
-    pub(crate) leaf_value: LeafArg,
+    /// What a leaf of the pose grid is worth to every search. Without it:
+    /// the paper's (a leaf is worth its bound), except in the pose
+    /// experiment's runs of a model whose pose weights were learnt with
+    /// another leaf value (`model.json`'s `pose_leaf_values`), which search
+    /// with that one.
+    #[arg(long, value_enum)]
+    pub(crate) leaf_value: Option<LeafArg>,
     /// One search per 45° azimuth sector, each answer refined by local
     /// search on the exact score, the best kept — instead of the paper's
     /// one search and its leaf centre (see docs/experiments.md).
@@ -222,7 +226,7 @@ pub(crate) struct Settings {
     pub(crate) max_expansions: u64,
     pub(crate) joint_iterations: usize,
     pub(crate) overlays: usize,
-    pub(crate) leaf_value: LeafArg,
+    pub(crate) leaf_value: Option<LeafArg>,
     pub(crate) refine: bool,
     pub(crate) segment_inset: f64,
     /// The KITTI folder of the real-photo table, if it ran.
@@ -266,6 +270,11 @@ pub(crate) struct ModelSummary {
     pub(crate) primitives: usize,
     pub(crate) weights: std::collections::BTreeMap<String, Weights>,
     pub(crate) pose_weights: std::collections::BTreeMap<String, Weights>,
+    /// The leaf value each kind's pose weights search with, when not the
+    /// evaluation's ([`pipeline::Model::pose_leaf`]; empty with
+    /// `--leaf-value`).
+    #[serde(default)]
+    pub(crate) pose_leaf_values: std::collections::BTreeMap<String, pipeline::LeafValue>,
 }
 
 /// What the report needs beside the records.
@@ -318,10 +327,14 @@ fn parse_shard(s: Option<&str>) -> Result<[usize; 2]> {
 
 /// The estimator of the evaluation: the model with the evaluation's search
 /// settings.
-fn estimator(args: &EvalArgs, model: Model) -> Result<Estimator> {
+fn estimator(args: &EvalArgs, mut model: Model) -> Result<Estimator> {
+    if args.leaf_value.is_some() {
+        // An explicit leaf value is every search's.
+        model.pose_leaf.clear();
+    }
     let pose = PoseParams {
         max_expansions: Some(args.max_expansions),
-        leaf_value: args.leaf_value.value(),
+        leaf_value: args.leaf_value.unwrap_or(LeafArg::Bound).value(),
         refine: args.refine.then(pipeline::RefineParams::default),
         ..PoseParams::default()
     };
@@ -371,6 +384,11 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         primitives: model.wireframe.primitives.len(),
         weights: model.weights.iter().map(|(k, w)| (k.name().to_string(), *w)).collect(),
         pose_weights: model.pose_weights.iter().map(|(k, w)| (k.name().to_string(), *w)).collect(),
+        pose_leaf_values: if args.leaf_value.is_some() {
+            Default::default()
+        } else {
+            model.pose_leaf.iter().map(|(k, l)| (k.name().to_string(), *l)).collect()
+        },
     };
     let est = estimator(args, model)?;
     let real_dir = args.real_model.clone().unwrap_or_else(|| {

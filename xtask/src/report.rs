@@ -206,12 +206,21 @@ fn or_dash(v: Option<f64>, digits: usize) -> String {
     }
 }
 
+/// What a search whose leaves are worth `l` is, in the report's words.
+fn leaf_words(l: LeafArg) -> &'static str {
+    match l {
+        LeafArg::Pooled => "a branch and bound whose leaves are worth their shape bound plus their exact volume terms",
+        LeafArg::Exact => "a branch and bound whose leaves are worth their centre's exact score (the grid's optimum)",
+        LeafArg::Bound => "the paper's (a leaf is worth its bound)",
+    }
+}
+
 /// `report.md` from the tables.
 fn markdown(
     t: &Tables,
     timing: &Timing,
     images: usize,
-    fp: &Settings,
+    (fp, model): (&Settings, &ModelSummary),
     overlays: &[String],
     plots: &Plots,
 ) -> String {
@@ -242,11 +251,23 @@ fn markdown(
     md += "## Table 4 / Fig. 6 — pose given the ground-truth segmentation\n\n";
     let pose = &t.pose_given_gt_seg;
     if pose.status.is_none() {
-        let leaf = match fp.leaf_value {
-            LeafArg::Pooled => "a branch and bound whose leaves are worth their shape bound plus their exact volume terms",
-            LeafArg::Exact => "a branch and bound whose leaves are worth their centre's exact score (the grid's optimum)",
-            LeafArg::Bound => "the paper's (a leaf is worth its bound)",
-        };
+        let leaf = leaf_words(fp.leaf_value.unwrap_or(LeafArg::Bound));
+        let own: Vec<String> = model
+            .pose_leaf_values
+            .iter()
+            .map(|(k, l)| {
+                let l = match l {
+                    pipeline::LeafValue::Bound => LeafArg::Bound,
+                    pipeline::LeafValue::PooledShape => LeafArg::Pooled,
+                    pipeline::LeafValue::CentreScore => LeafArg::Exact,
+                };
+                format!(
+                    " except {k}'s, which is {} (its pose weights were learnt so)",
+                    leaf_words(l)
+                )
+            })
+            .collect();
+        let leaf = format!("{leaf}{}", own.join(";"));
         let n = pose.runs.values().next().map_or(0, |r| r.images);
         md += &format!(
             "First {n} validation images; every search is {leaf}, {} cells at most{}. \
@@ -597,11 +618,8 @@ pub(crate) fn write(out: &Path, parts: &[Partial], ctx: &Context, start: Instant
         }
     }
     // The real-photo sections go before the timing and the overlays.
-    let md = markdown(&tables, &timing, images.len(), fp, &overlays, &plots).replacen(
-        "## Timing",
-        &format!("{md}## Timing"),
-        1,
-    );
+    let md = markdown(&tables, &timing, images.len(), (fp, &ctx.model), &overlays, &plots)
+        .replacen("## Timing", &format!("{md}## Timing"), 1);
     write_atomic(&out.join("report.md"), md.as_bytes())?;
     write_atomic(&out.join("index.html"), html(&md).as_bytes())?;
     let car = |k: &str| tables.seg_given_gt_pose.get(k).map_or(f64::NAN, |r| r.car);

@@ -63,6 +63,12 @@ pub(crate) struct TrainArgs {
     /// whose features it returns).
     #[arg(long, value_enum, default_value_t = crate::eval::LeafArg::Bound)]
     pub(crate) pose_leaf_value: crate::eval::LeafArg,
+    /// What a leaf is worth to the Volume model's loss-augmented searches
+    /// (default: `--pose-leaf-value`'s). A leaf value other than the
+    /// paper's bound is stored in the model (`model.json`'s
+    /// `pose_leaf_values`), and the searches with those weights use it.
+    #[arg(long, value_enum)]
+    pub(crate) volume_pose_leaf_value: Option<crate::eval::LeafArg>,
     /// HOG matching map of the frames (`zero-mean`: each bin's excess over
     /// its cell's mean); stored in the model.
     #[arg(long, value_enum, default_value_t = MatchArg::Plain)]
@@ -227,14 +233,36 @@ impl Stages {
     }
 }
 
-/// The branch-and-bound settings of the pose experiment's loss-augmented
-/// searches in training (`--pose-budget`, `--pose-leaf-value`).
-pub(crate) fn oracle_search(args: &TrainArgs) -> PoseParams {
+/// The branch-and-bound settings of the loss-augmented searches that learn
+/// the pose weights of `kind` (`--pose-budget`, `--pose-leaf-value`,
+/// `--volume-pose-leaf-value`).
+pub(crate) fn oracle_search(args: &TrainArgs, kind: ModelKind) -> PoseParams {
     PoseParams {
         max_expansions: Some(args.pose_budget),
-        leaf_value: args.pose_leaf_value.value(),
+        leaf_value: oracle_leaf(args, kind).value(),
         ..PoseParams::default()
     }
+}
+
+/// The leaf value of the loss-augmented searches of `kind`.
+fn oracle_leaf(args: &TrainArgs, kind: ModelKind) -> crate::eval::LeafArg {
+    match (kind, args.volume_pose_leaf_value) {
+        (ModelKind::Volume, Some(l)) => l,
+        _ => args.pose_leaf_value,
+    }
+}
+
+/// The model's [`Model::pose_leaf`]: the kinds whose pose weights were
+/// learnt with leaves worth other than their bound (the paper's search,
+/// which the estimator does by default).
+pub(crate) fn pose_leaf_values(
+    args: &TrainArgs,
+) -> std::collections::BTreeMap<ModelKind, pipeline::LeafValue> {
+    [ModelKind::Shape, ModelKind::Volume]
+        .into_iter()
+        .map(|k| (k, oracle_leaf(args, k).value()))
+        .filter(|(_, l)| *l != pipeline::LeafValue::Bound)
+        .collect()
 }
 
 /// BCFW settings for `passes` passes at `--lambda`, without duality-gap
@@ -262,12 +290,17 @@ pub(crate) fn pose_weights_stage(
     extra: serde_json::Value,
 ) -> Result<(Weights, serde_json::Value)> {
     let b = bar(passes, &format!("pose {}", kind.name()));
-    let (w, info) =
-        learn_pose_weights(data, kind, &oracle_search(args), &fixed_passes(args, passes), |p| {
+    let (w, info) = learn_pose_weights(
+        data,
+        kind,
+        &oracle_search(args, kind),
+        &fixed_passes(args, passes),
+        |p| {
             b.set_position(p.pass as u64);
             std::ops::ControlFlow::Continue(())
-        })
-        .map_err(|e| format!("train pose {}: {e}", kind.name()))?;
+        },
+    )
+    .map_err(|e| format!("train pose {}: {e}", kind.name()))?;
     b.finish_and_clear();
     eprintln!(
         "train: pose {} weights {:?} from {} examples ({} passes, primal {:.4}, gap {:.2e}, {:.0} s)",
@@ -358,6 +391,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
             "lambda": args.lambda, "unary_fraction": args.unary_fraction,
             "pose_examples": args.pose_examples, "pose_passes": args.pose_passes,
             "pose_budget": args.pose_budget, "pose_leaf_value": args.pose_leaf_value,
+            "volume_pose_leaf_value": args.volume_pose_leaf_value,
             "match_norm": args.match_norm, "detector_c": args.detector_c,
             "segment_inset": args.segment_inset,
         }),
@@ -524,6 +558,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
         weights,
         pose_weights,
         repose: false,
+        pose_leaf: pose_leaf_values(args),
         mixture: Vec::new(),
         view: None,
     };

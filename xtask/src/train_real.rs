@@ -792,6 +792,11 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
         weights,
         pose_weights,
         repose,
+        pose_leaf: if repose {
+            crate::train::pose_leaf_values(args)
+        } else {
+            base.pose_leaf.clone()
+        },
         // A mixture.json already in the folder stays and is read with it.
         mixture: Vec::new(),
         view,
@@ -943,7 +948,7 @@ fn mixed_volume_stage(
         .collect();
     let b = bar(args.passes, "volume (IG02 masks, KITTI poses)");
     let params = crate::train::fixed_passes(args, args.passes);
-    let search = crate::train::oracle_search(args);
+    let search = crate::train::oracle_search(args, ModelKind::Volume);
     let (w, info) = learn_mixed_weights(&data, ModelKind::Volume, &search, &params, |p| {
         b.set_position(p.pass as u64);
         std::ops::ControlFlow::Continue(())

@@ -254,7 +254,7 @@ fn image_experiments(
         for run in &plan.pose_runs {
             let wt = run.weights(model)?;
             let seg = run.with_segmentation().then_some(&y.labels);
-            let pp = PoseParams { leaf_value: run.leaf.unwrap_or(base.leaf_value), ..base.clone() };
+            let pp = run.search(model, base);
             // No-Seg inside the prior with the shared settings is exactly
             // the search of T⁰.
             let is_start =
@@ -395,6 +395,7 @@ pub fn azimuth8_view_in(
             let run = PoseRunSpec { model, prior: BoxPrior::Whole, leaf: None };
             let seg = run.with_segmentation().then_some(&labels);
             let w = run.weights(est.model())?;
+            let pp = &run.search(est.model(), pp);
             let m = search_mixture(est, &frame, &mixture, &w, seg, pp, bbox)?;
             found.insert(crate::spec::azimuth8_key(model), azimuth8(m.pose.azimuth));
         }

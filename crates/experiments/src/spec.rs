@@ -3,7 +3,7 @@
 //! is made of. Adding a run to a table is one line in one of the lists
 //! below.
 
-use pipeline::{JointMethod, LeafValue, Model, ModelKind, Weights};
+use pipeline::{JointMethod, LeafValue, Model, ModelKind, PoseParams, Weights};
 use serde::{Deserialize, Serialize};
 
 use crate::error::Result;
@@ -110,6 +110,18 @@ impl PoseRunSpec {
             },
             PoseModel::Volume => model.pose_weights(ModelKind::Volume)?.pose_part(),
         })
+    }
+
+    /// The search settings of the run: `base` with the run's own leaf
+    /// value, or else the one its pose weights were learnt with
+    /// ([`Model::pose_search`]; No-Seg has no pose weights of its own).
+    pub fn search(&self, model: &Model, base: &PoseParams) -> PoseParams {
+        match (self.leaf, self.model) {
+            (Some(leaf_value), _) => PoseParams { leaf_value, ..base.clone() },
+            (None, PoseModel::NoSeg) => base.clone(),
+            (None, PoseModel::Shape) => model.pose_search(ModelKind::Shape, base),
+            (None, PoseModel::Volume) => model.pose_search(ModelKind::Volume, base),
+        }
     }
 
     /// The paper's oriented detection accuracy for the run (Table 4), where

@@ -56,6 +56,13 @@ pub struct Model {
     /// joint segmentation; the alternation itself is unchanged and its
     /// energy is still the one it reached). `model.json`'s `repose`.
     pub repose: bool,
+    /// What a leaf of the pose grid is worth when a kind's pose weights
+    /// search (the pose experiment, [`Model::repose`]'s search, the pose
+    /// given a mask): the leaf value of the loss-augmented searches those
+    /// weights were learnt by, so that inference maximises the function
+    /// learnt. A kind absent here searches with the estimator's
+    /// [`crate::PoseParams::leaf_value`]. `model.json`'s `pose_leaf_values`.
+    pub pose_leaf: BTreeMap<ModelKind, crate::LeafValue>,
     /// A viewpoint classifier of car boxes: with a box, its sector
     /// log-probabilities join the pose score ([`crate::ViewPrior`],
     /// weighed by [`EstimatorParams::view_weight`]). Written as
@@ -84,6 +91,16 @@ impl Model {
             .get(&kind)
             .copied()
             .ok_or_else(|| invalid("model", format!("no pose weights for {}", kind.name())))
+    }
+
+    /// The search settings `params` with the leaf value the pose weights
+    /// of `kind` were learnt with ([`Model::pose_leaf`]), when the model
+    /// records one.
+    pub fn pose_search(&self, kind: ModelKind, params: &PoseParams) -> PoseParams {
+        match self.pose_leaf.get(&kind) {
+            Some(&leaf_value) => PoseParams { leaf_value, ..params.clone() },
+            None => params.clone(),
+        }
     }
 }
 
@@ -605,7 +622,7 @@ impl Estimator {
         restrict: Option<PoseCell>,
     ) -> Result<Found> {
         let wp = self.model.pose_weights(kind)?;
-        let pp = &self.params.joint.pose;
+        let pp = &self.model.pose_search(kind, &self.params.joint.pose);
         if self.model.mixture.is_empty() {
             let cm = self.car_model(frame.camera)?;
             let obj = PoseObjective::new(frame, &cm, &wp, Some(labels), pp)?.sharing();

@@ -92,6 +92,8 @@ struct ModelJson {
     pose_weights: BTreeMap<ModelKind, Weights>,
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     repose: bool,
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pose_leaf_values: BTreeMap<ModelKind, crate::LeafValue>,
     command: String,
     training: serde_json::Value,
 }
@@ -150,6 +152,7 @@ impl Model {
             weights: m.weights,
             pose_weights: m.pose_weights,
             repose: m.repose,
+            pose_leaf: m.pose_leaf_values,
             mixture: Vec::new(),
             view: None,
         };
@@ -170,6 +173,7 @@ impl Model {
             weights: self.weights.clone(),
             pose_weights: self.pose_weights.clone(),
             repose: self.repose,
+            pose_leaf_values: self.pose_leaf.clone(),
             command: info.command.clone(),
             training: info.training.clone(),
         };

@@ -60,6 +60,7 @@ fn model(train: &synth::Scene, wireframe: Wireframe) -> Model {
             (ModelKind::Volume, w([1.0, 1.0, 1.0, 4.0, 4.0])),
         ]),
         repose: false,
+        pose_leaf: Default::default(),
         pose_weights: BTreeMap::from([
             (ModelKind::Shape, w([0.0, 0.0, 1.0, 0.0, 0.0])),
             (ModelKind::Volume, w([0.0, 0.0, 1.0, 4.0, 4.0])),

@@ -831,3 +831,37 @@ fn the_last_pose_search_searches_the_mixture() {
     assert!(e.model.is_some());
     assert_eq!(plain.estimate(&scene.image, pipeline::Given::Mask(&mask)).unwrap().model, None);
 }
+
+/// `Model::pose_leaf` survives the model's files (and is absent when
+/// empty), and sets the leaf value of the searches with the pose weights
+/// of its kinds only.
+#[test]
+fn pose_leaf_values_round_trip_and_set_the_pose_search() {
+    let model = default_model();
+    assert!(model.pose_leaf.is_empty());
+    let info = pipeline::ModelInfo { command: "test".into(), training: serde_json::Value::Null };
+    let [mj, wj, uj, dj] = pipeline::MODEL_FILES;
+    let text = |files: &[(&str, String)], name: &str| {
+        files.iter().find(|(n, _)| *n == name).unwrap().1.clone()
+    };
+    let files = model.to_files(&info).unwrap();
+    assert!(!text(&files, mj).contains("pose_leaf_values"));
+    let mut m = model.clone();
+    m.pose_leaf.insert(ModelKind::Volume, LeafValue::CentreScore);
+    let files = m.to_files(&info).unwrap();
+    assert!(text(&files, mj).contains("\"pose_leaf_values\""));
+    let back = pipeline::Model::from_files(
+        &text(&files, mj),
+        &text(&files, wj),
+        &text(&files, uj),
+        Some(&text(&files, dj)),
+    )
+    .unwrap()
+    .0;
+    assert_eq!(back.pose_leaf, m.pose_leaf);
+    let base = PoseParams { max_expansions: Some(123), ..PoseParams::default() };
+    assert_eq!(base.leaf_value, LeafValue::Bound);
+    let v = back.pose_search(ModelKind::Volume, &base);
+    assert_eq!((v.leaf_value, v.max_expansions), (LeafValue::CentreScore, Some(123)));
+    assert_eq!(back.pose_search(ModelKind::Shape, &base), base);
+}
