@@ -69,6 +69,11 @@ pub(crate) struct TrainArgs {
     /// `pose_leaf_values`), and the searches with those weights use it.
     #[arg(long, value_enum)]
     pub(crate) volume_pose_leaf_value: Option<crate::eval::LeafArg>,
+    /// Learn only the pose experiment's weights; every other part of the
+    /// model (frames, unaries, detector, wireframe, segmentation weights)
+    /// is the model folder `FROM`'s, unchanged.
+    #[arg(long, value_name = "FROM", conflicts_with_all = ["ig02", "match_norm", "segment_inset"])]
+    pub(crate) pose_only: Option<PathBuf>,
     /// HOG matching map of the frames (`zero-mean`: each bin's excess over
     /// its cell's mean); stored in the model.
     #[arg(long, value_enum, default_value_t = MatchArg::Plain)]
@@ -360,6 +365,26 @@ pub(crate) fn seg_weights_stage(
     Ok((w, info))
 }
 
+/// Writes `model.json` of `dir` (a model that differs from the folder
+/// `from`'s only there) into `out`, and every other file of `from` into
+/// `out` as it is, byte for byte (nothing when `out` is `from`).
+fn save_pose_only(dir: &ModelDir, from: &std::path::Path, out: &std::path::Path) -> Result<()> {
+    let files = dir.model.to_files(&dir.info).map_err(|e| format!("{}: {e}", out.display()))?;
+    let same = |a: &std::path::Path, b: &std::path::Path| matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y);
+    if !same(from, out) {
+        for (name, _) in files.iter().filter(|(n, _)| *n != pipeline::MODEL_FILES[0]) {
+            let bytes = std::fs::read(from.join(name))
+                .map_err(|e| format!("{}: {e}", from.join(name).display()))?;
+            crate::common::write_atomic(&out.join(name), &bytes)?;
+        }
+    }
+    let (name, text) = files
+        .iter()
+        .find(|(n, _)| *n == pipeline::MODEL_FILES[0])
+        .ok_or("a model's files hold model.json")?;
+    crate::common::write_atomic(&out.join(name), text.as_bytes())
+}
+
 pub(crate) fn run(args: &TrainArgs) -> Result<()> {
     if let Some(dir) = &args.ig02 {
         for (flag, d) in [
@@ -392,6 +417,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
             "pose_examples": args.pose_examples, "pose_passes": args.pose_passes,
             "pose_budget": args.pose_budget, "pose_leaf_value": args.pose_leaf_value,
             "volume_pose_leaf_value": args.volume_pose_leaf_value,
+            "pose_only": args.pose_only,
             "match_norm": args.match_norm, "detector_c": args.detector_c,
             "segment_inset": args.segment_inset,
         }),
@@ -399,14 +425,23 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
     let n_unary =
         ((train.len() as f64 * args.unary_fraction).round() as usize).clamp(1, train.len() - 1);
     let (for_unary, for_weights) = train.split_at(n_unary);
-    let fp = FrameParams {
-        segment_inset: args.segment_inset,
-        match_norm: args.match_norm.value(),
-        ..FrameParams::default()
+    // `--pose-only FROM`: every part but the pose weights is FROM's.
+    let base = args.pose_only.as_deref().map(ModelDir::load).transpose()?;
+    let fp = match &base {
+        Some(b) => b.model.frame.clone(),
+        None => FrameParams {
+            segment_inset: args.segment_inset,
+            match_norm: args.match_norm.value(),
+            ..FrameParams::default()
+        },
     };
     // Stage 1: the unaries.
-    let (unary, uinfo) = match stages.done("unary.json") {
-        Some(t) => {
+    let kept = base.as_ref().map(|b| (b.model.unary.clone(), serde_json::Value::Null));
+    let (unary, uinfo) = match kept
+        .map_or_else(|| stages.done("unary.json").map(Err), |k| Some(Ok(k)))
+    {
+        Some(Ok(k)) => k,
+        Some(Err(t)) => {
             let u = UnaryModel::from_json(&t).map_err(|e| format!("stages/unary.json: {e}"))?;
             let info = stages
                 .done("unary_info.json")
@@ -446,8 +481,14 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
         }
     };
     // Stage 2: the detector, on every training image.
-    let detector = match stages.done("detector.json") {
-        Some(t) => {
+    let kept = match &base {
+        Some(b) => Some(b.model.detector.clone().ok_or("--pose-only: that model has no detector")?),
+        None => None,
+    };
+    let detector = match kept.map_or_else(|| stages.done("detector.json").map(Err), |d| Some(Ok(d)))
+    {
+        Some(Ok(d)) => d,
+        Some(Err(t)) => {
             let d: Detector =
                 serde_json::from_str(&t).map_err(|e| format!("stages/detector.json: {e}"))?;
             d.validate().map_err(|e| format!("stages/detector.json: {e}"))?;
@@ -474,16 +515,26 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
             d
         }
     };
-    let wf = default_wireframe()?;
+    let wf = match &base {
+        Some(b) => b.model.wireframe.clone(),
+        None => default_wireframe()?,
+    };
     let models = CarModels::new(&wf, &fp);
     let mut data = examples(&models, for_weights, &unary, &fp, "frames")?;
     let mut weights = BTreeMap::new();
     let mut report = serde_json::Map::new();
     // Stage 3: the segmentation experiment's weights, model by model.
-    for kind in [ModelKind::Unary, ModelKind::UnaryPairwise, ModelKind::Shape, ModelKind::Volume] {
-        let (w, info) = seg_weights_stage(&stages, args, kind, &data)?;
-        report.insert(kind.name().into(), info);
-        weights.insert(kind, w);
+    match &base {
+        Some(b) => weights = b.model.weights.clone(),
+        None => {
+            for kind in
+                [ModelKind::Unary, ModelKind::UnaryPairwise, ModelKind::Shape, ModelKind::Volume]
+            {
+                let (w, info) = seg_weights_stage(&stages, args, kind, &data)?;
+                report.insert(kind.name().into(), info);
+                weights.insert(kind, w);
+            }
+        }
     }
     // Stage 4: the pose experiment's weights (pose given the true
     // segmentation, azimuth loss, branch-and-bound oracle inside the box
@@ -539,6 +590,26 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
         pose_weights.insert(kind, w);
     }
     let command = std::env::args().collect::<Vec<_>>().join(" ");
+    if let Some(b) = base {
+        // FROM's model with the new pose weights; its training record
+        // keeps what made the other parts.
+        let mut training = b.info.training.clone();
+        if let Some(t) = training.as_object_mut() {
+            t.insert("pose_bcfw".into(), serde_json::Value::Object(pose_report));
+            t.insert("pose_only".into(), serde_json::json!({ "from": b.info.command, "data": desc, "seconds": start.elapsed().as_secs_f64() }));
+        }
+        let model = Model { pose_weights, pose_leaf: pose_leaf_values(args), ..b.model };
+        let from = args.pose_only.as_deref().expect("a base comes from --pose-only");
+        save_pose_only(&ModelDir { model, info: ModelInfo { command, training } }, from, &out)?;
+        std::fs::remove_dir_all(&stages.dir)
+            .map_err(|e| format!("{}: {e}", stages.dir.display()))?;
+        eprintln!(
+            "train: pose weights written with the other parts of the given model to {} in {:.0} s",
+            out.display(),
+            start.elapsed().as_secs_f64()
+        );
+        return Ok(());
+    }
     let training = serde_json::json!({
         "data": desc,
         "samples": train.len(),

@@ -498,6 +498,32 @@ fn a_killed_train_resumes() {
         (m["weights"].clone(), m["pose_weights"].clone())
     };
     assert_eq!(weights(&whole), weights(&part));
+    // `--pose-only`: the same pose stage with other leaves for Volume, every
+    // other part of the model the given folder's, byte for byte.
+    let only = dir.join("only");
+    let mut c = args(&only);
+    c.extend(
+        ["--pose-only", whole.to_str().unwrap(), "--volume-pose-leaf-value", "exact"]
+            .map(String::from),
+    );
+    run_ok(&c.iter().map(String::as_str).collect::<Vec<_>>(), &data);
+    for f in ["unary.json", "detector.json", "wireframe.json"] {
+        assert_eq!(
+            std::fs::read(whole.join(f)).unwrap(),
+            std::fs::read(only.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    let (m, w) = (read_json(&only.join("model.json")), read_json(&whole.join("model.json")));
+    assert_eq!((&m["weights"], &m["frame"]), (&w["weights"], &w["frame"]));
+    assert_eq!(
+        m["pose_weights"]["shape"], w["pose_weights"]["shape"],
+        "Shape's oracle is unchanged"
+    );
+    assert_eq!(m["pose_leaf_values"]["volume"], "CentreScore");
+    assert!(w.get("pose_leaf_values").is_none());
+    assert!(m["training"]["pose_only"]["from"].as_str().is_some_and(|c| c.contains("train")));
+    assert!(!only.join("stages").exists());
 }
 
 /// An IG02 folder of synthetic street scenes: `n_train` training and

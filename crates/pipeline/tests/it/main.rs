@@ -736,7 +736,9 @@ fn repose_searches_the_pose_again_given_the_joint_segmentation() {
     assert!(b.expanded > a.expanded);
     let cm = again.car_model(frame.camera).unwrap();
     let wp = m.pose_weights(ModelKind::Volume).unwrap();
-    let pp = &again.params().joint.pose;
+    // As the pose weights were learnt (the committed model's Volume leaves
+    // are worth their exact score).
+    let pp = &m.pose_search(ModelKind::Volume, &again.params().joint.pose);
     let obj = PoseObjective::new(&frame, &cm, &wp, Some(&b.labels), pp).unwrap();
     let (want, _, _) = pipeline::search_pose(&obj, &again.params().space, pp, restrict).unwrap();
     assert_eq!(b.pose, want);
@@ -769,6 +771,8 @@ fn repose_searches_the_pose_again_given_the_joint_segmentation() {
 fn the_last_pose_search_searches_the_mixture() {
     let mut model = default_model();
     model.repose = true;
+    // The paper's leaves (exact ones cost minutes in a debug build here).
+    model.pose_leaf.clear();
     model.pose_weights.insert(ModelKind::Volume, Weights::paper([0.0, 0.0, 0.0, 1.0, 1.0]));
     let scene =
         synth::render_scene(&SceneParams { width: 200, height: 150, ..SceneParams::default() }, 5)
@@ -808,7 +812,7 @@ fn the_last_pose_search_searches_the_mixture() {
     assert_eq!((&c.labels, c.energy), (&a.labels, a.energy));
     let models = two.mixture_models(frame.camera).unwrap();
     let wp = two.model().pose_weights(ModelKind::Volume).unwrap();
-    let pp = &two.params().joint.pose;
+    let pp = &two.model().pose_search(ModelKind::Volume, &two.params().joint.pose);
     let objs: Vec<_> = models
         .iter()
         .map(|m| PoseObjective::new(&frame, m, &wp, Some(&c.labels), pp).unwrap())
@@ -837,8 +841,10 @@ fn the_last_pose_search_searches_the_mixture() {
 /// of its kinds only.
 #[test]
 fn pose_leaf_values_round_trip_and_set_the_pose_search() {
-    let model = default_model();
-    assert!(model.pose_leaf.is_empty());
+    let mut model = default_model();
+    // The committed model's Volume weights were learnt with exact leaves.
+    assert_eq!(model.pose_leaf.get(&ModelKind::Volume), Some(&LeafValue::CentreScore));
+    model.pose_leaf.clear();
     let info = pipeline::ModelInfo { command: "test".into(), training: serde_json::Value::Null };
     let [mj, wj, uj, dj] = pipeline::MODEL_FILES;
     let text = |files: &[(&str, String)], name: &str| {
