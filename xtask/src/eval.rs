@@ -378,19 +378,17 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
     );
     let idx: Vec<usize> = (0..val.len()).filter(|&i| i % n == k - 1).collect();
     let chosen: Vec<&Sample> = idx.iter().map(|&i| &val[i]).collect();
+    let est = estimator(args, model)?;
+    // The model as the evaluation searches with it.
+    let model = est.model();
     let summary = ModelSummary {
         folder: model_dir.display().to_string(),
         command: info.command.clone(),
         primitives: model.wireframe.primitives.len(),
         weights: model.weights.iter().map(|(k, w)| (k.name().to_string(), *w)).collect(),
         pose_weights: model.pose_weights.iter().map(|(k, w)| (k.name().to_string(), *w)).collect(),
-        pose_leaf_values: if args.leaf_value.is_some() {
-            Default::default()
-        } else {
-            model.pose_leaf.iter().map(|(k, l)| (k.name().to_string(), *l)).collect()
-        },
+        pose_leaf_values: model.pose_leaf.iter().map(|(k, l)| (k.name().to_string(), *l)).collect(),
     };
-    let est = estimator(args, model)?;
     let real_dir = args.real_model.clone().unwrap_or_else(|| {
         let d = crate::modelfile::real_model_dir();
         if d.is_dir() {

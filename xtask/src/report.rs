@@ -207,11 +207,11 @@ fn or_dash(v: Option<f64>, digits: usize) -> String {
 }
 
 /// What a search whose leaves are worth `l` is, in the report's words.
-fn leaf_words(l: LeafArg) -> &'static str {
+fn leaf_words(l: pipeline::LeafValue) -> &'static str {
     match l {
-        LeafArg::Pooled => "a branch and bound whose leaves are worth their shape bound plus their exact volume terms",
-        LeafArg::Exact => "a branch and bound whose leaves are worth their centre's exact score (the grid's optimum)",
-        LeafArg::Bound => "the paper's (a leaf is worth its bound)",
+        pipeline::LeafValue::PooledShape => "a branch and bound whose leaves are worth their shape bound plus their exact volume terms",
+        pipeline::LeafValue::CentreScore => "a branch and bound whose leaves are worth their centre's exact score (the grid's optimum)",
+        pipeline::LeafValue::Bound => "the paper's (a leaf is worth its bound)",
     }
 }
 
@@ -251,16 +251,11 @@ fn markdown(
     md += "## Table 4 / Fig. 6 — pose given the ground-truth segmentation\n\n";
     let pose = &t.pose_given_gt_seg;
     if pose.status.is_none() {
-        let leaf = leaf_words(fp.leaf_value.unwrap_or(LeafArg::Bound));
+        let leaf = leaf_words(fp.leaf_value.unwrap_or(LeafArg::Bound).value());
         let own: Vec<String> = model
             .pose_leaf_values
             .iter()
-            .map(|(k, l)| {
-                let l = match l {
-                    pipeline::LeafValue::Bound => LeafArg::Bound,
-                    pipeline::LeafValue::PooledShape => LeafArg::Pooled,
-                    pipeline::LeafValue::CentreScore => LeafArg::Exact,
-                };
+            .map(|(k, &l)| {
                 format!(
                     " except {k}'s, which is {} (its pose weights were learnt so)",
                     leaf_words(l)

@@ -72,7 +72,11 @@ pub(crate) struct TrainArgs {
     /// Learn only the pose experiment's weights; every other part of the
     /// model (frames, unaries, detector, wireframe, segmentation weights)
     /// is the model folder `FROM`'s, unchanged.
-    #[arg(long, value_name = "FROM", conflicts_with_all = ["ig02", "match_norm", "segment_inset"])]
+    #[arg(
+        long,
+        value_name = "FROM",
+        conflicts_with_all = ["ig02", "match_norm", "segment_inset", "rounds", "context_rings", "passes", "detector_c"]
+    )]
     pub(crate) pose_only: Option<PathBuf>,
     /// HOG matching map of the frames (`zero-mean`: each bin's excess over
     /// its cell's mean); stored in the model.
@@ -385,63 +389,16 @@ fn save_pose_only(dir: &ModelDir, from: &std::path::Path, out: &std::path::Path)
     crate::common::write_atomic(&out.join(name), text.as_bytes())
 }
 
-pub(crate) fn run(args: &TrainArgs) -> Result<()> {
-    if let Some(dir) = &args.ig02 {
-        for (flag, d) in [
-            ("--ig02", Some(dir)),
-            ("--kitti", args.kitti.as_ref()),
-            ("--stanford-cars-3d", args.stanford_cars_3d.as_ref()),
-        ] {
-            if let Some(d) = d.filter(|d| !d.is_dir()) {
-                return Err(format!("{flag} {}: no such folder", d.display()));
-            }
-        }
-        return crate::train_real::run(args, dir);
-    }
-    let start = Instant::now();
-    if !(args.unary_fraction > 0.0 && args.unary_fraction < 1.0) {
-        return Err(format!("--unary-fraction {} must lie in (0, 1)", args.unary_fraction));
-    }
-    let (roots, conv, desc) = roots(&args.data)?;
-    let (train, counts) = load(&roots, &conv, Split::Train)?;
-    eprintln!("train: {} samples from {desc} ({counts:?})", train.len());
-    if train.len() < 2 {
-        return Err("train: at least 2 training samples are needed".into());
-    }
-    let out = args.out.clone().unwrap_or_else(default_out);
-    let stages = Stages::open(
-        &out,
-        &serde_json::json!({
-            "data": desc, "samples": train.len(), "rounds": args.rounds, "context_rings": args.context_rings, "passes": args.passes,
-            "lambda": args.lambda, "unary_fraction": args.unary_fraction,
-            "pose_examples": args.pose_examples, "pose_passes": args.pose_passes,
-            "pose_budget": args.pose_budget, "pose_leaf_value": args.pose_leaf_value,
-            "volume_pose_leaf_value": args.volume_pose_leaf_value,
-            "pose_only": args.pose_only,
-            "match_norm": args.match_norm, "detector_c": args.detector_c,
-            "segment_inset": args.segment_inset,
-        }),
-    )?;
-    let n_unary =
-        ((train.len() as f64 * args.unary_fraction).round() as usize).clamp(1, train.len() - 1);
-    let (for_unary, for_weights) = train.split_at(n_unary);
-    // `--pose-only FROM`: every part but the pose weights is FROM's.
-    let base = args.pose_only.as_deref().map(ModelDir::load).transpose()?;
-    let fp = match &base {
-        Some(b) => b.model.frame.clone(),
-        None => FrameParams {
-            segment_inset: args.segment_inset,
-            match_norm: args.match_norm.value(),
-            ..FrameParams::default()
-        },
-    };
-    // Stage 1: the unaries.
-    let kept = base.as_ref().map(|b| (b.model.unary.clone(), serde_json::Value::Null));
-    let (unary, uinfo) = match kept
-        .map_or_else(|| stages.done("unary.json").map(Err), |k| Some(Ok(k)))
-    {
-        Some(Ok(k)) => k,
-        Some(Err(t)) => {
+/// Stage 1 of `train`: the unaries on `for_unary`, loaded when a killed
+/// run left them; with the stage's report.
+fn unary_stage(
+    stages: &Stages,
+    args: &TrainArgs,
+    for_unary: &[Sample],
+    fp: &FrameParams,
+) -> Result<(UnaryModel, serde_json::Value)> {
+    Ok(match stages.done("unary.json") {
+        Some(t) => {
             let u = UnaryModel::from_json(&t).map_err(|e| format!("stages/unary.json: {e}"))?;
             let info = stages
                 .done("unary_info.json")
@@ -458,7 +415,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
                 &imgs,
                 &masks,
                 None,
-                &fp,
+                fp,
                 &UnaryParams {
                     rounds: args.rounds,
                     context_rings: args.context_rings.unwrap_or(1),
@@ -479,16 +436,14 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
             stages.save("unary.json", &unary.to_json())?;
             (unary, info)
         }
-    };
-    // Stage 2: the detector, on every training image.
-    let kept = match &base {
-        Some(b) => Some(b.model.detector.clone().ok_or("--pose-only: that model has no detector")?),
-        None => None,
-    };
-    let detector = match kept.map_or_else(|| stages.done("detector.json").map(Err), |d| Some(Ok(d)))
-    {
-        Some(Ok(d)) => d,
-        Some(Err(t)) => {
+    })
+}
+
+/// Stage 2 of `train`: the detector on every training image, loaded when a
+/// killed run left it.
+fn detector_stage(stages: &Stages, args: &TrainArgs, train: &[Sample]) -> Result<Detector> {
+    Ok(match stages.done("detector.json") {
+        Some(t) => {
             let d: Detector =
                 serde_json::from_str(&t).map_err(|e| format!("stages/detector.json: {e}"))?;
             d.validate().map_err(|e| format!("stages/detector.json: {e}"))?;
@@ -514,9 +469,77 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
             );
             d
         }
+    })
+}
+
+pub(crate) fn run(args: &TrainArgs) -> Result<()> {
+    if let Some(dir) = &args.ig02 {
+        for (flag, d) in [
+            ("--ig02", Some(dir)),
+            ("--kitti", args.kitti.as_ref()),
+            ("--stanford-cars-3d", args.stanford_cars_3d.as_ref()),
+        ] {
+            if let Some(d) = d.filter(|d| !d.is_dir()) {
+                return Err(format!("{flag} {}: no such folder", d.display()));
+            }
+        }
+        return crate::train_real::run(args, dir);
+    }
+    let start = Instant::now();
+    if !(args.unary_fraction > 0.0 && args.unary_fraction < 1.0) {
+        return Err(format!("--unary-fraction {} must lie in (0, 1)", args.unary_fraction));
+    }
+    // `--pose-only FROM`: every part but the pose weights is FROM's (read
+    // before any data is made).
+    let base = match args.pose_only.as_deref() {
+        Some(from) => Some((from, ModelDir::load(from)?)),
+        None => None,
+    };
+    let (roots, conv, desc) = roots(&args.data)?;
+    let (train, counts) = load(&roots, &conv, Split::Train)?;
+    eprintln!("train: {} samples from {desc} ({counts:?})", train.len());
+    if train.len() < 2 {
+        return Err("train: at least 2 training samples are needed".into());
+    }
+    let out = args.out.clone().unwrap_or_else(default_out);
+    let stages = Stages::open(
+        &out,
+        &serde_json::json!({
+            "data": desc, "samples": train.len(), "rounds": args.rounds, "context_rings": args.context_rings, "passes": args.passes,
+            "lambda": args.lambda, "unary_fraction": args.unary_fraction,
+            "pose_examples": args.pose_examples, "pose_passes": args.pose_passes,
+            "pose_budget": args.pose_budget, "pose_leaf_value": args.pose_leaf_value,
+            "volume_pose_leaf_value": args.volume_pose_leaf_value,
+            "pose_only": args.pose_only,
+            "match_norm": args.match_norm, "detector_c": args.detector_c,
+            "segment_inset": args.segment_inset,
+        }),
+    )?;
+    let n_unary =
+        ((train.len() as f64 * args.unary_fraction).round() as usize).clamp(1, train.len() - 1);
+    let (for_unary, for_weights) = train.split_at(n_unary);
+    let fp = match &base {
+        Some((_, b)) => b.model.frame.clone(),
+        None => FrameParams {
+            segment_inset: args.segment_inset,
+            match_norm: args.match_norm.value(),
+            ..FrameParams::default()
+        },
+    };
+    // Stage 1: the unaries; stage 2: the detector, on every training
+    // image (or FROM's).
+    let (unary, uinfo) = match &base {
+        Some((_, b)) => (b.model.unary.clone(), serde_json::Value::Null),
+        None => unary_stage(&stages, args, for_unary, &fp)?,
+    };
+    let detector = match &base {
+        Some((_, b)) => {
+            b.model.detector.clone().ok_or("--pose-only: that model has no detector")?
+        }
+        None => detector_stage(&stages, args, &train)?,
     };
     let wf = match &base {
-        Some(b) => b.model.wireframe.clone(),
+        Some((_, b)) => b.model.wireframe.clone(),
         None => default_wireframe()?,
     };
     let models = CarModels::new(&wf, &fp);
@@ -525,7 +548,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
     let mut report = serde_json::Map::new();
     // Stage 3: the segmentation experiment's weights, model by model.
     match &base {
-        Some(b) => weights = b.model.weights.clone(),
+        Some((_, b)) => weights = b.model.weights.clone(),
         None => {
             for kind in
                 [ModelKind::Unary, ModelKind::UnaryPairwise, ModelKind::Shape, ModelKind::Volume]
@@ -590,7 +613,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
         pose_weights.insert(kind, w);
     }
     let command = std::env::args().collect::<Vec<_>>().join(" ");
-    if let Some(b) = base {
+    if let Some((from, b)) = base {
         // FROM's model with the new pose weights; its training record
         // keeps what made the other parts.
         let mut training = b.info.training.clone();
@@ -599,7 +622,6 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
             t.insert("pose_only".into(), serde_json::json!({ "from": b.info.command, "data": desc, "seconds": start.elapsed().as_secs_f64() }));
         }
         let model = Model { pose_weights, pose_leaf: pose_leaf_values(args), ..b.model };
-        let from = args.pose_only.as_deref().expect("a base comes from --pose-only");
         save_pose_only(&ModelDir { model, info: ModelInfo { command, training } }, from, &out)?;
         std::fs::remove_dir_all(&stages.dir)
             .map_err(|e| format!("{}: {e}", stages.dir.display()))?;

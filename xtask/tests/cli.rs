@@ -104,6 +104,25 @@ fn bad_arguments_are_refused() {
         let (ok, err) = xtask(&[cmd, v]);
         assert!(!ok && err.contains("--segment-inset") && err.contains("≥ 0"), "{err}");
     }
+    // `--pose-only` keeps the unaries and the detector: their settings are
+    // refused beside it, and a folder that is not a model is named.
+    let (ok, err) = xtask(&["train", "--pose-only", "fixtures/models/default", "--rounds", "5"]);
+    assert!(!ok && err.contains("cannot be used with"), "{err}");
+    let dir = tmp("pose-only");
+    let none = dir.join("none");
+    let (ok, err) = xtask(&[
+        "train",
+        "--pose-only",
+        none.to_str().unwrap(),
+        "--n-train",
+        "2",
+        "--n-val",
+        "1",
+        "--no-turntable",
+        "--out",
+        dir.join("out").to_str().unwrap(),
+    ]);
+    assert!(!ok && err.contains("no such model folder"), "{err}");
 }
 
 #[test]
@@ -501,7 +520,17 @@ fn a_killed_train_resumes() {
     // `--pose-only`: the same pose stage with other leaves for Volume, every
     // other part of the model the given folder's, byte for byte.
     let only = dir.join("only");
-    let mut c = args(&only);
+    // Without the unaries' and segmentation weights' settings, which
+    // `--pose-only` refuses.
+    let mut c: Vec<String> = Vec::new();
+    let mut it = args(&only).into_iter();
+    while let Some(a) = it.next() {
+        if a == "--rounds" || a == "--passes" {
+            it.next();
+        } else {
+            c.push(a);
+        }
+    }
     c.extend(
         ["--pose-only", whole.to_str().unwrap(), "--volume-pose-leaf-value", "exact"]
             .map(String::from),

@@ -116,11 +116,15 @@ impl PoseRunSpec {
     /// value, or else the one its pose weights were learnt with
     /// ([`Model::pose_search`]; No-Seg has no pose weights of its own).
     pub fn search(&self, model: &Model, base: &PoseParams) -> PoseParams {
-        match (self.leaf, self.model) {
+        let kind = match self.model {
+            PoseModel::NoSeg => None,
+            PoseModel::Shape => Some(ModelKind::Shape),
+            PoseModel::Volume => Some(ModelKind::Volume),
+        };
+        match (self.leaf, kind) {
             (Some(leaf_value), _) => PoseParams { leaf_value, ..base.clone() },
-            (None, PoseModel::NoSeg) => base.clone(),
-            (None, PoseModel::Shape) => model.pose_search(ModelKind::Shape, base),
-            (None, PoseModel::Volume) => model.pose_search(ModelKind::Volume, base),
+            (None, Some(k)) => model.pose_search(k, base),
+            (None, None) => base.clone(),
         }
     }
 

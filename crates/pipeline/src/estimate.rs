@@ -23,7 +23,7 @@ use crate::error::{invalid, Result};
 use crate::frame::{Frame, FrameParams};
 use crate::joint::{joint_from, JointMethod, JointParams, JointResult, JointStart};
 use crate::labels::{PixelMask, SuperpixelLabels};
-use crate::pose::{search_pose, search_pose_models, PoseObjective, PoseParams};
+use crate::pose::{search_pose_models, PoseObjective, PoseParams};
 use crate::shape::CarModel3d;
 
 /// A trained model: how frames are prepared, the unaries, the 3-D car
@@ -611,9 +611,11 @@ impl Estimator {
     }
 
     /// The pose given a segmentation `labels` with the pose experiment's
-    /// weights of `kind`, inside `restrict`: over the model's mixture when
-    /// it has one (one branch and bound over (model, cell), every model
-    /// inside `restrict`), else with its wireframe.
+    /// weights of `kind` and the leaf value they were learnt with
+    /// ([`Model::pose_search`]), inside `restrict`: one branch and bound
+    /// over (model, cell) of the model's mixture, every model inside
+    /// `restrict` (without a mixture, over its wireframe alone, which is
+    /// the plain search).
     fn pose_given(
         &self,
         frame: &Frame,
@@ -623,12 +625,6 @@ impl Estimator {
     ) -> Result<Found> {
         let wp = self.model.pose_weights(kind)?;
         let pp = &self.model.pose_search(kind, &self.params.joint.pose);
-        if self.model.mixture.is_empty() {
-            let cm = self.car_model(frame.camera)?;
-            let obj = PoseObjective::new(frame, &cm, &wp, Some(labels), pp)?.sharing();
-            let (pose, score, expanded) = search_pose(&obj, &self.params.space, pp, restrict)?;
-            return Ok(Found { pose, score, expanded, mixture: None });
-        }
         let models = self.mixture_models(frame.camera)?;
         let objs = models
             .iter()
@@ -639,7 +635,8 @@ impl Estimator {
         let refs: Vec<&PoseObjective<'_>> = objs.iter().collect();
         let restricts = vec![restrict; refs.len()];
         let m = search_pose_models(&refs, &restricts, &self.params.space, pp)?;
-        Ok(Found { pose: m.pose, score: m.score, expanded: m.expanded, mixture: Some(m.model) })
+        let mixture = (!self.model.mixture.is_empty()).then_some(m.model);
+        Ok(Found { pose: m.pose, score: m.score, expanded: m.expanded, mixture })
     }
 
     /// The 3-D car model a result's pose belongs to: model `mixture` of the
@@ -651,12 +648,11 @@ impl Estimator {
     /// the models' errors.
     pub fn pose_model(&self, camera: Camera, mixture: Option<usize>) -> Result<Arc<CarModel3d>> {
         let Some(k) = mixture else { return self.car_model(camera) };
-        let models = self.mixture_models(camera)?;
         let n = self.model.mixture.len();
-        match models.get(k) {
-            Some(m) if k < n => Ok(m.clone()),
-            _ => Err(invalid("mixture model", format!("{k} (the mixture has {n})"))),
+        if k >= n {
+            return Err(invalid("mixture model", format!("{k} (the mixture has {n})")));
         }
+        Ok(self.mixture_models(camera)?[k].clone())
     }
 
     /// [`Estimator::joint_on`] inside a car box `bbox` (the box whose
