@@ -16,7 +16,8 @@ use pipeline::appearance::{UnaryModel, UnaryParams};
 use pipeline::hog3d::{ExtractParams, Wireframe};
 use pipeline::{
     learn_pose_weights, learn_seg_weights, train_unaries, BoxPriorParams, CarModels, FrameParams,
-    Labelling, Model, ModelInfo, ModelKind, PoseExample, PoseParams, SegExample, Weights,
+    Labelling, Model, ModelInfo, ModelKind, PoseExample, PoseLabel, PoseParams, SegExample,
+    Weights,
 };
 
 use crate::common::{bar, workspace_root, Result};
@@ -70,8 +71,11 @@ pub(crate) struct TrainArgs {
     #[arg(long, value_enum)]
     pub(crate) volume_pose_leaf_value: Option<crate::eval::LeafArg>,
     /// Learn only the pose experiment's weights; every other part of the
-    /// model (frames, unaries, detector, wireframe, segmentation weights)
-    /// is the model folder `FROM`'s, unchanged.
+    /// model (frames, unaries, detector, wireframe, segmentation weights,
+    /// mixture) is the model folder `FROM`'s, unchanged. With a mixture
+    /// (`mixture.json`), the oracle searches its models, with one set of
+    /// weights for them all; an example's true model is the one whose
+    /// volume fits its true mask best at its true pose.
     #[arg(
         long,
         value_name = "FROM",
@@ -294,7 +298,7 @@ pub(crate) fn pose_weights_stage(
     args: &TrainArgs,
     name: &str,
     kind: ModelKind,
-    data: &[(PoseExample, geometry::Pose)],
+    data: &[(PoseExample, PoseLabel)],
     passes: usize,
     extra: serde_json::Value,
 ) -> Result<(Weights, serde_json::Value)> {
@@ -372,7 +376,11 @@ pub(crate) fn seg_weights_stage(
 /// Writes `model.json` of `dir` (a model that differs from the folder
 /// `from`'s only there) into `out`, and every other file of `from` into
 /// `out` as it is, byte for byte (nothing when `out` is `from`).
-fn save_pose_only(dir: &ModelDir, from: &std::path::Path, out: &std::path::Path) -> Result<()> {
+pub(crate) fn save_pose_only(
+    dir: &ModelDir,
+    from: &std::path::Path,
+    out: &std::path::Path,
+) -> Result<()> {
     let files = dir.model.to_files(&dir.info).map_err(|e| format!("{}: {e}", out.display()))?;
     let same = |a: &std::path::Path, b: &std::path::Path| matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y);
     if !same(from, out) {
@@ -495,6 +503,12 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
         Some(from) => Some((from, ModelDir::load(from)?)),
         None => None,
     };
+    // With `--kitti`: the pose weights from KITTI's cars instead.
+    if let (Some((from, _)), Some(dir)) = (&base, &args.kitti) {
+        let from = from.to_path_buf();
+        let (_, b) = base.expect("matched above");
+        return crate::train_real::kitti_pose_only(args, &from, b, dir);
+    }
     let (roots, conv, desc) = roots(&args.data)?;
     let (train, counts) = load(&roots, &conv, Split::Train)?;
     eprintln!("train: {} samples from {desc} ({counts:?})", train.len());
@@ -542,7 +556,13 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
         Some((_, b)) => b.model.wireframe.clone(),
         None => default_wireframe()?,
     };
-    let models = CarModels::new(&wf, &fp);
+    // FROM's mixture, if it has one: the pose oracle searches its models
+    // (one set of weights for all of them).
+    let mixture: Vec<Wireframe> = match &base {
+        Some((_, b)) => b.model.mixture.iter().map(|m| m.wireframe.clone()).collect(),
+        None => Vec::new(),
+    };
+    let models = CarModels::with_mixture(&wf, &mixture, &fp);
     let mut data = examples(&models, for_weights, &unary, &fp, "frames")?;
     let mut weights = BTreeMap::new();
     let mut report = serde_json::Map::new();
@@ -566,7 +586,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
     let n_pose = args.pose_examples.min(data.len());
     let mut pose_weights = BTreeMap::new();
     let mut pose_report = serde_json::Map::new();
-    let mut pose_data: Option<Vec<(PoseExample, geometry::Pose)>> = None;
+    let mut pose_data: Option<Vec<(PoseExample, PoseLabel)>> = None;
     for kind in [ModelKind::Shape, ModelKind::Volume] {
         let name = format!("pose_{}.json", kind.name());
         if let Some((w, info)) = stages.weights_done(&name)? {
@@ -579,20 +599,30 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
             // examples rather than being copied.
             let mut v = Vec::new();
             for ((x, y), s) in std::mem::take(&mut data).into_iter().zip(for_weights).take(n_pose) {
+                let prior = |m: &pipeline::CarModel3d| {
+                    pipeline::box_prior(m, &space, s.bbox, &BoxPriorParams::default())
+                        .map_err(|e| format!("{}: {e}", s.id))
+                };
                 let model = models.get(x.frame.camera).map_err(|e| e.to_string())?;
-                let restrict =
-                    pipeline::box_prior(&model, &space, s.bbox, &BoxPriorParams::default())
-                        .map_err(|e| format!("{}: {e}", s.id))?;
-                v.push((
-                    PoseExample {
-                        frame: x.frame,
-                        model,
-                        labels: y.labels,
-                        space,
-                        restrict: Some(restrict),
-                    },
-                    s.pose,
-                ));
+                let restrict = prior(&model)?;
+                let members = if mixture.is_empty() {
+                    Vec::new()
+                } else {
+                    let all = models.mixture(x.frame.camera).map_err(|e| e.to_string())?;
+                    all.iter()
+                        .map(|m| Ok((m.clone(), Some(prior(m)?))))
+                        .collect::<Result<Vec<_>>>()?
+                };
+                let example = PoseExample {
+                    frame: x.frame,
+                    model,
+                    labels: y.labels,
+                    space,
+                    restrict: Some(restrict),
+                    mixture: members,
+                };
+                let truth = example.truth(s.pose).map_err(|e| format!("{}: {e}", s.id))?;
+                v.push((example, truth));
             }
             pose_data = Some(v);
         }
@@ -600,15 +630,18 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
         if pd.is_empty() {
             return Err("train: no examples for the pose experiment".into());
         }
-        let (w, info) = pose_weights_stage(
-            &stages,
-            args,
-            &name,
-            kind,
-            pd,
-            args.pose_passes,
-            serde_json::json!({}),
-        )?;
+        // With a mixture: how many examples take each model as their truth.
+        let extra = if mixture.is_empty() {
+            serde_json::json!({})
+        } else {
+            let mut counts = vec![0usize; mixture.len()];
+            for (_, y) in pd {
+                counts[y.model] += 1;
+            }
+            serde_json::json!({ "truth_models": counts })
+        };
+        let (w, info) =
+            pose_weights_stage(&stages, args, &name, kind, pd, args.pose_passes, extra)?;
         pose_report.insert(kind.name().into(), info);
         pose_weights.insert(kind, w);
     }

@@ -811,6 +811,108 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
     Ok(())
 }
 
+/// `train --pose-only FROM --kitti DIR`: only the pose experiment's Shape
+/// and Volume weights, learnt from the KITTI cars of `--kitti-fold` as
+/// `--kitti-poses repose` learns them ([`kitti_pose_examples`] with FROM's
+/// unaries, frame settings and Unary+Pairwise weights), over FROM's
+/// mixture when it has one (one set of weights for every model). The model
+/// then re-searches the pose after joint inference ([`Model::repose`]);
+/// every file of FROM but `model.json` is copied byte for byte.
+pub(crate) fn kitti_pose_only(
+    args: &TrainArgs,
+    from: &Path,
+    base: ModelDir,
+    dir: &Path,
+) -> Result<()> {
+    let start = Instant::now();
+    if !dir.is_dir() {
+        return Err(format!("--kitti {}: no such folder", dir.display()));
+    }
+    let out = args.out.clone().unwrap_or_else(crate::train::default_out);
+    let stages = Stages::open(
+        &out,
+        &serde_json::json!({
+            "pose_only": from, "kitti": dir, "kitti_fold": args.kitti_fold,
+            "pose_budget": args.pose_budget, "pose_leaf_value": args.pose_leaf_value,
+            "volume_pose_leaf_value": args.volume_pose_leaf_value, "lambda": args.lambda,
+        }),
+    )?;
+    let m = &base.model;
+    let up = m
+        .weights
+        .get(&ModelKind::UnaryPairwise)
+        .copied()
+        .ok_or("--pose-only: that model has no Unary+Pairwise weights")?;
+    let mixture: Vec<_> = m.mixture.iter().map(|n| n.wireframe.clone()).collect();
+    let models = CarModels::with_mixture(&m.wireframe, &mixture, &m.frame);
+    let mut data = None;
+    let mut infos = serde_json::Map::new();
+    let mut pose_weights = m.pose_weights.clone();
+    for kind in [ModelKind::Shape, ModelKind::Volume] {
+        let name = format!("kitti_pose_{}.json", kind.name());
+        let (w, info) = match stages.weights_done(&name)? {
+            Some(done) => done,
+            None => {
+                let data = match &data {
+                    Some(d) => d,
+                    None => data.insert(kitti_pose_examples(
+                        dir,
+                        args.kitti_fold,
+                        &m.unary,
+                        &m.frame,
+                        &models,
+                        &up,
+                    )?),
+                };
+                let mut extra = serde_json::json!({ "kitti_poses": data.len(), "kitti_fold": args.kitti_fold, "azimuth_half_deg": KITTI_POSE_AZIMUTH_HALF.to_degrees() });
+                if models.has_mixture() {
+                    let mut counts = vec![0usize; mixture.len()];
+                    for (_, y) in data.iter() {
+                        counts[y.model] += 1;
+                    }
+                    extra["truth_models"] = serde_json::json!(counts);
+                }
+                crate::train::pose_weights_stage(
+                    &stages,
+                    args,
+                    &name,
+                    kind,
+                    data,
+                    KITTI_POSE_PASSES,
+                    extra,
+                )?
+            }
+        };
+        pose_weights.insert(kind, w);
+        infos.insert(kind.name().into(), info);
+    }
+    let command = std::env::args().collect::<Vec<_>>().join(" ");
+    let mut training = base.info.training.clone();
+    if let Some(t) = training.as_object_mut() {
+        t.insert("volume_kitti_poses".into(), serde_json::Value::Object(infos));
+        t.insert("pose_weights".into(), "from KITTI (train --pose-only --kitti)".into());
+        t.insert("pose_only".into(), serde_json::json!({ "from": base.info.command, "kitti": dir, "seconds": start.elapsed().as_secs_f64() }));
+    }
+    let model = Model {
+        pose_weights,
+        repose: true,
+        pose_leaf: crate::train::pose_leaf_values(args),
+        ..base.model
+    };
+    crate::train::save_pose_only(
+        &ModelDir { model, info: ModelInfo { command, training } },
+        from,
+        &out,
+    )?;
+    std::fs::remove_dir_all(stages.path("")).map_err(|e| format!("{}: {e}", out.display()))?;
+    eprintln!(
+        "train: pose weights from KITTI written with the other parts of the given model to {} in {:.0} s",
+        out.display(),
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
 /// How far from the true azimuth the loss-augmented searches of the KITTI
 /// pose stage look (each side, radians): at inference the viewpoint
 /// classifier's sector decides the rough view, so the pose terms have to
@@ -831,7 +933,7 @@ pub(crate) fn kitti_pose_examples(
     fp: &pipeline::FrameParams,
     models: &CarModels,
     up: &Weights,
-) -> Result<Vec<(pipeline::PoseExample, geometry::Pose)>> {
+) -> Result<Vec<(pipeline::PoseExample, pipeline::PoseLabel)>> {
     let root = KittiRoot::under(dir);
     let ids: Vec<String> = root
         .ids()
@@ -846,9 +948,9 @@ pub(crate) fn kitti_pose_examples(
     }
     let kp = experiments::KittiParams::default();
     let b = bar(ids.len(), "kitti poses");
-    let per_frame: Vec<Vec<(pipeline::PoseExample, geometry::Pose)>> = ids
+    let per_frame: Vec<Vec<(pipeline::PoseExample, pipeline::PoseLabel)>> = ids
         .par_iter()
-        .map(|id| -> Result<Vec<(pipeline::PoseExample, geometry::Pose)>> {
+        .map(|id| -> Result<Vec<(pipeline::PoseExample, pipeline::PoseLabel)>> {
             let f = root.frame(id).map_err(|e| e.to_string())?;
             let e = |e: String| format!("KITTI {id}: {e}");
             let (w, h) = f.image.dimensions();
@@ -890,16 +992,31 @@ pub(crate) fn kitti_pose_examples(
                     continue;
                 };
                 let restrict = prior.with(geometry::Dim::Azimuth, az);
-                out.push((
-                    pipeline::PoseExample {
-                        frame,
-                        model: cm,
-                        labels,
-                        space,
-                        restrict: Some(restrict),
-                    },
-                    truth,
-                ));
+                // With a mixture, each model inside its own box prior and
+                // the same azimuths.
+                let mut mixture = Vec::new();
+                if models.has_mixture() {
+                    for m in models.mixture(vcam).map_err(pe)?.iter() {
+                        let p = pipeline::box_prior(
+                            m,
+                            &space,
+                            bx,
+                            &pipeline::BoxPriorParams::default(),
+                        )
+                        .map_err(pe)?;
+                        mixture.push((m.clone(), Some(p.with(geometry::Dim::Azimuth, az))));
+                    }
+                }
+                let example = pipeline::PoseExample {
+                    frame,
+                    model: cm,
+                    labels,
+                    space,
+                    restrict: Some(restrict),
+                    mixture,
+                };
+                let truth = example.truth(truth).map_err(pe)?;
+                out.push((example, truth));
             }
             b.inc(1);
             Ok(out)
@@ -1063,7 +1180,9 @@ mod tests {
         }
         assert!(!alphas.is_empty());
         assert_eq!(ex.len(), alphas.len());
-        for ((x, truth), alpha) in ex.iter().zip(&alphas) {
+        for ((x, label), alpha) in ex.iter().zip(&alphas) {
+            assert!(x.mixture.is_empty() && label.model == 0);
+            let truth = &label.pose;
             assert!(truth.u == 0.0 && truth.v == 0.0, "{truth:?}");
             // The pose's azimuth is camera 2's view of the car (from the
             // yaw and the location); the file's α, written with two
@@ -1089,6 +1208,33 @@ mod tests {
         )
         .unwrap();
         assert!(odd.len() < ex.len());
+        // With a mixture (the wireframe and the same car 20 % longer): each
+        // model inside its own box prior, at the same azimuths; the truth
+        // names one of them.
+        let mut long = m.wireframe.clone();
+        for p in &mut long.primitives {
+            p.p.x *= 1.2;
+        }
+        let mixed = CarModels::with_mixture(&m.wireframe, &[m.wireframe.clone(), long], &m.frame);
+        let mx = kitti_pose_examples(
+            &kitti,
+            crate::eval::KittiFold::Odd,
+            &m.unary,
+            &m.frame,
+            &mixed,
+            &up,
+        )
+        .unwrap();
+        assert_eq!(mx.len(), odd.len());
+        for ((x, label), (y, plain)) in mx.iter().zip(&odd) {
+            assert_eq!(x.mixture.len(), 2);
+            assert!(label.model < 2 && label.pose == plain.pose);
+            let az = |r: &Option<geometry::PoseCell>| r.unwrap().get(geometry::Dim::Azimuth);
+            assert_eq!(az(&x.mixture[0].1), az(&y.restrict));
+            assert_eq!(az(&x.mixture[1].1), az(&y.restrict));
+            // The same wireframe: the same prior as without a mixture.
+            assert_eq!(x.mixture[0].1, y.restrict);
+        }
         let err = kitti_pose_examples(&root.join("nowhere"), all, &m.unary, &m.frame, &models, &up)
             .err()
             .unwrap();

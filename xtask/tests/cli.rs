@@ -553,6 +553,33 @@ fn a_killed_train_resumes() {
     assert!(w.get("pose_leaf_values").is_none());
     assert!(m["training"]["pose_only"]["from"].as_str().is_some_and(|c| c.contains("train")));
     assert!(!only.join("stages").exists());
+    // From a folder with a mixture: the oracle searches its models, the
+    // report counts the examples' truth models, the mixture is kept.
+    let mixed = dir.join("mixed");
+    std::fs::create_dir_all(&mixed).unwrap();
+    for f in ["model.json", "unary.json", "detector.json", "wireframe.json"] {
+        std::fs::copy(whole.join(f), mixed.join(f)).unwrap();
+    }
+    run_ok(&["model", "--blueprints", "--out", mixed.to_str().unwrap()], &data);
+    let only_mixed = dir.join("only-mixed");
+    let mut c: Vec<String> = c.into_iter().take_while(|a| a != "--pose-only").collect();
+    if let Some(i) = c.iter().position(|a| a == "--out") {
+        c[i + 1] = only_mixed.to_str().unwrap().to_string();
+    }
+    c.extend(["--pose-only", mixed.to_str().unwrap()].map(String::from));
+    run_ok(&c.iter().map(String::as_str).collect::<Vec<_>>(), &data);
+    assert_eq!(
+        std::fs::read(mixed.join("mixture.json")).unwrap(),
+        std::fs::read(only_mixed.join("mixture.json")).unwrap()
+    );
+    let m = read_json(&only_mixed.join("model.json"));
+    let counts = &m["training"]["pose_bcfw"]["volume"]["truth_models"];
+    let counts: Vec<u64> = counts.as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
+    assert_eq!(counts.len(), 4, "{counts:?}");
+    assert_eq!(
+        counts.iter().sum::<u64>(),
+        m["training"]["pose_bcfw"]["volume"]["examples"].as_u64().unwrap()
+    );
 }
 
 /// An IG02 folder of synthetic street scenes: `n_train` training and

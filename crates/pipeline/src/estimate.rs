@@ -154,6 +154,11 @@ impl CarModels {
         }
     }
 
+    /// Whether a mixture was given.
+    pub fn has_mixture(&self) -> bool {
+        !self.mixture.is_empty()
+    }
+
     /// The models of the mixture for a camera, in the mixture's order (built
     /// on first use); without a mixture, the one model of [`CarModels::get`].
     ///

@@ -125,7 +125,7 @@ pub fn learn_seg_weights(
 /// [`crate::Error::InvalidParameter`] for a kind other than Shape or
 /// Volume; the learner's errors.
 pub fn learn_pose_weights(
-    data: &[(PoseExample, geometry::Pose)],
+    data: &[(PoseExample, PoseLabel)],
     kind: ModelKind,
     search: &crate::pose::PoseParams,
     params: &ssvm_learn::BcfwParams,
@@ -182,7 +182,7 @@ pub enum MixedTruth {
     /// The true labelling of a [`MixedExample::Seg`].
     Labels(Labelling),
     /// The true pose of a [`MixedExample::Pose`].
-    Pose(geometry::Pose),
+    Pose(PoseLabel),
 }
 
 /// Both experiments as one structured model over [`MixedExample`]s.
@@ -245,8 +245,9 @@ impl StructuredModel for MixedExperiment {
     }
 }
 
-/// One example of the pose experiment: a frame, its car model and the
-/// ground-truth segmentation (superpixel labels), searched over `space`.
+/// One example of the pose experiment: a frame, its car model (or a
+/// mixture of models) and the ground-truth segmentation (superpixel
+/// labels), searched over `space`.
 pub struct PoseExample {
     /// The image, prepared.
     pub frame: Frame,
@@ -259,6 +260,91 @@ pub struct PoseExample {
     pub space: geometry::PoseSpace,
     /// A part of the grid the oracle searches (a box prior), or `None`.
     pub restrict: Option<geometry::PoseCell>,
+    /// A mixture of car models, each with its own restriction (a box prior
+    /// depends on the model's size). When it is not empty the oracle
+    /// searches these instead of `model`, one branch and bound over
+    /// (model, cell) as inference does, and a [`PoseLabel`]'s `model`
+    /// indexes it; the weights are shared by the models.
+    pub mixture: Vec<(std::sync::Arc<crate::shape::CarModel3d>, Option<geometry::PoseCell>)>,
+}
+
+/// An answer of the pose experiment: a pose of one of the example's models
+/// (`model` indexes [`PoseExample::mixture`]; 0, the example's own model,
+/// without a mixture).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PoseLabel {
+    /// The model of the mixture.
+    pub model: usize,
+    /// The pose.
+    pub pose: geometry::Pose,
+}
+
+impl From<geometry::Pose> for PoseLabel {
+    /// A pose of the example's own model.
+    fn from(pose: geometry::Pose) -> PoseLabel {
+        PoseLabel { model: 0, pose }
+    }
+}
+
+impl PoseExample {
+    /// The models the oracle searches, each with its restriction: the
+    /// mixture, or the example's model alone.
+    fn members(&self) -> Vec<(&crate::shape::CarModel3d, Option<geometry::PoseCell>)> {
+        if self.mixture.is_empty() {
+            vec![(&*self.model, self.restrict)]
+        } else {
+            self.mixture.iter().map(|(m, r)| (&**m, *r)).collect()
+        }
+    }
+
+    /// The truth of a true pose: without a mixture, the pose of the
+    /// example's model; with one, the model whose projected volume at that
+    /// pose overlaps the true segmentation best (intersection over union
+    /// of pixels; the first of equals). \[DESIGN\]: the data name a pose,
+    /// not a model, and this choice does not depend on the weights, so
+    /// the learning stays a plain structured SVM rather than a latent one.
+    ///
+    /// # Errors
+    /// The volume model's errors.
+    pub fn truth(&self, pose: geometry::Pose) -> crate::Result<PoseLabel> {
+        if self.mixture.is_empty() {
+            return Ok(pose.into());
+        }
+        let area = &self.frame.graph.area;
+        let car: f64 =
+            self.labels.iter().zip(area).filter(|(&c, _)| c).map(|(_, &a)| a as f64).sum();
+        let mut best = (f64::NEG_INFINITY, 0);
+        for (k, (m, _)) in self.mixture.iter().enumerate() {
+            let terms = PoseTerms::new(&self.frame, m, &pose)?;
+            let hull: f64 = terms.inside.iter().map(|&i| f64::from(i)).sum();
+            let both: f64 = terms
+                .inside
+                .iter()
+                .zip(self.labels.iter())
+                .filter(|(_, &c)| c)
+                .map(|(&i, _)| f64::from(i))
+                .sum();
+            let union = car + hull - both;
+            let iou = if union > 0.0 { both / union } else { 0.0 };
+            if iou > best.0 {
+                best = (iou, k);
+            }
+        }
+        Ok(PoseLabel { model: best.1, pose })
+    }
+
+    /// The model a label names.
+    fn member(&self, model: usize) -> crate::Result<&crate::shape::CarModel3d> {
+        if self.mixture.is_empty() && model == 0 {
+            return Ok(&self.model);
+        }
+        self.mixture.get(model).map(|(m, _)| &**m).ok_or_else(|| {
+            crate::error::invalid(
+                "pose label",
+                format!("model {model} of a mixture of {}", self.mixture.len().max(1)),
+            )
+        })
+    }
 }
 
 /// Pose given the true segmentation (the paper's second experiment kind)
@@ -340,51 +426,54 @@ impl PoseExperiment {
 impl StructuredModel for PoseExperiment {
     type Error = Error;
     type Input = PoseExample;
-    type Output = geometry::Pose;
+    type Output = PoseLabel;
 
     fn dim(&self) -> usize {
         FEATURES
     }
 
-    /// The pose part of `Ψ` (the other terms are constant in `T`).
-    fn joint_feature(
-        &self,
-        x: &PoseExample,
-        y: &geometry::Pose,
-        out: &mut [f64],
-    ) -> crate::Result<()> {
-        let terms = PoseTerms::new(&x.frame, &x.model, y)?;
+    /// The pose part of `Ψ` under the label's model (the other terms are
+    /// constant in `T`; the shape term is normalised by that model's
+    /// primitives).
+    fn joint_feature(&self, x: &PoseExample, y: &PoseLabel, out: &mut [f64]) -> crate::Result<()> {
+        let terms = PoseTerms::new(&x.frame, x.member(y.model)?, &y.pose)?;
         let psi = features(&x.frame, &x.labels, Some(&terms))?;
         out.copy_from_slice(&psi.restricted(self.kind).pose_part().to_array());
         Ok(())
     }
 
-    fn loss(&self, y_true: &geometry::Pose, y: &geometry::Pose) -> f64 {
-        bnb_pose::AzimuthLoss { target: y_true.azimuth }.loss(y.azimuth)
+    /// The azimuth loss; the model is free (a pose of another model at the
+    /// true azimuth costs nothing).
+    fn loss(&self, y_true: &PoseLabel, y: &PoseLabel) -> f64 {
+        bnb_pose::AzimuthLoss { target: y_true.pose.azimuth }.loss(y.pose.azimuth)
     }
 
-    fn oracle(
-        &self,
-        w: &[f64],
-        x: &PoseExample,
-        y_true: &geometry::Pose,
-    ) -> crate::Result<geometry::Pose> {
-        {
-            let objective = crate::pose::PoseObjective::new(
-                &x.frame,
-                &x.model,
-                &self.pose_weights(w),
-                Some(&x.labels),
-                &self.params,
-            )?;
-            let la = LossAugmented {
-                objective,
-                loss: bnb_pose::AzimuthLoss { target: y_true.azimuth },
-                exact_leaves: self.params.leaf_value == crate::pose::LeafValue::CentreScore,
-            };
-            let (pose, _, _) =
-                crate::pose::best_pose(&la, &x.space, &self.params, x.restrict, None)?;
-            Ok(pose)
-        }
+    /// One branch and bound over (model, cell) of `w·S(T) + Δ2(T)`, each
+    /// model inside its own restriction.
+    fn oracle(&self, w: &[f64], x: &PoseExample, y_true: &PoseLabel) -> crate::Result<PoseLabel> {
+        let weights = self.pose_weights(w);
+        let exact_leaves = self.params.leaf_value == crate::pose::LeafValue::CentreScore;
+        let members = x.members();
+        let objectives = members
+            .iter()
+            .map(|&(m, _)| {
+                Ok(LossAugmented {
+                    objective: crate::pose::PoseObjective::new(
+                        &x.frame,
+                        m,
+                        &weights,
+                        Some(&x.labels),
+                        &self.params,
+                    )?,
+                    loss: bnb_pose::AzimuthLoss { target: y_true.pose.azimuth },
+                    exact_leaves,
+                })
+            })
+            .collect::<crate::Result<Vec<_>>>()?;
+        let models: Vec<(&LossAugmented<'_>, Option<geometry::PoseCell>)> =
+            objectives.iter().zip(&members).map(|(o, &(_, r))| (o, r)).collect();
+        let (model, pose, _) =
+            crate::pose::search_and_descend(&models, &x.space, &self.params, None)?;
+        Ok(PoseLabel { model, pose })
     }
 }

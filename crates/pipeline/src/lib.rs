@@ -19,7 +19,8 @@
 //!   as a structured-SVM model, area-weighted Hamming loss, exact
 //!   loss-augmented oracle; [`PoseExperiment`]: the pose experiment (given
 //!   the true segmentation), azimuth loss, branch-and-bound oracle exact on
-//!   the leaf grid.
+//!   the leaf grid, over one model or a mixture of models with shared
+//!   weights ([`PoseExample::mixture`], answers [`PoseLabel`]).
 //! - [`metrics`]: dataset-level I/U.
 //!
 //! - [`Estimator`]: the one entry point on an image, `estimate(image,
@@ -73,7 +74,7 @@ pub use joint::{
 pub use labels::{PixelMask, SuperpixelLabels};
 pub use learn::{
     learn_mixed_weights, learn_pose_weights, learn_seg_weights, Labelling, MixedExample,
-    MixedTruth, PoseExample, PoseExperiment, SegExample, SegExperiment,
+    MixedTruth, PoseExample, PoseExperiment, PoseLabel, SegExample, SegExperiment,
 };
 pub use modelfile::{
     mixture_from_json, mixture_to_json, view_from_json, ModelInfo, MIXTURE_FILE, MODEL_FILES,

@@ -387,7 +387,7 @@ pub fn best_pose<O: Objective<Error = crate::Error> + ?Sized>(
 /// best open cell to a leaf, always into the child of larger bound (about
 /// 21 bisections), whose centre is kept if it is worth more than the best
 /// leaf seen. Returns the model and pose.
-fn search_and_descend<O: Objective<Error = crate::Error> + ?Sized>(
+pub(crate) fn search_and_descend<O: Objective<Error = crate::Error> + ?Sized>(
     models: &[(&O, Option<PoseCell>)],
     space: &PoseSpace,
     params: &PoseParams,

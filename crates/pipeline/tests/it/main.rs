@@ -12,8 +12,8 @@ use pipeline::metrics::IouCounts;
 use pipeline::SuperpixelLabels;
 use pipeline::{
     best_pose, joint, pairwise, segment_given_pose, superpixels, CarModel3d, Frame, FrameParams,
-    FrameTimings, JointMethod, JointParams, Labelling, LeafValue, ModelKind, PoseObjective,
-    PoseParams, PoseTerms, SegExample, SegExperiment, Weights,
+    FrameTimings, JointMethod, JointParams, Labelling, LeafValue, ModelKind, PoseLabel,
+    PoseObjective, PoseParams, PoseTerms, SegExample, SegExperiment, Weights,
 };
 use ssvm_learn::StructuredModel;
 use superpixel::{RegionGraph, Segmentation};
@@ -353,7 +353,7 @@ fn the_view_prior_bound_is_sound() {
 /// and the paper's leaf values, batches of 1 and 4.
 #[test]
 fn a_mixture_search_equals_exhaustive_search_over_models_and_leaves() {
-    let hatch = CarParams::mean(synth::BodyType::Hatchback).build().unwrap();
+    let hatch = CarParams::mean(synth::BodyType::Suv).build().unwrap();
     let wf = Wireframe::from_mesh(
         &hatch.mesh,
         &ExtractParams { spacing: 0.15, ..ExtractParams::default() },
@@ -457,7 +457,14 @@ fn the_pose_oracle_is_the_exhaustive_argmin_on_a_coarse_grid() {
     let (scene, frame, model) = own_car_scene(21, (160, 120));
     let space = coarse_space();
     let labels = frame.majority(&frame.pixel_mask(scene.mask.clone()).unwrap()).unwrap();
-    let x = PoseExample { frame, model: std::sync::Arc::new(model), labels, space, restrict: None };
+    let x = PoseExample {
+        frame,
+        model: std::sync::Arc::new(model),
+        labels,
+        space,
+        restrict: None,
+        mixture: Vec::new(),
+    };
     let exp = PoseExperiment {
         params: PoseParams {
             max_expansions: None,
@@ -467,13 +474,17 @@ fn the_pose_oracle_is_the_exhaustive_argmin_on_a_coarse_grid() {
         },
         kind: ModelKind::Volume,
     };
+    let truth = PoseLabel::from(scene.pose);
     let value = |w: &[f64], t: &geometry::Pose| {
         let mut psi = vec![0.0; FEATURES];
-        exp.joint_feature(&x, t, &mut psi).unwrap();
-        psi.iter().zip(w).map(|(p, w)| p * w).sum::<f64>() - exp.loss(&scene.pose, t)
+        let t = PoseLabel::from(*t);
+        exp.joint_feature(&x, &t, &mut psi).unwrap();
+        psi.iter().zip(w).map(|(p, w)| p * w).sum::<f64>() - exp.loss(&truth, &t)
     };
     for w in [[0.0, 0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.5, 2.0, 2.0], [0.0; 5]] {
-        let got = exp.oracle(&w, &x, &scene.pose).unwrap();
+        let got = exp.oracle(&w, &x, &truth).unwrap();
+        assert_eq!(got.model, 0);
+        let got = got.pose;
         // Every leaf centre of the grid.
         let mut best = f64::INFINITY;
         let mut stack = vec![space.root()];
@@ -493,7 +504,84 @@ fn the_pose_oracle_is_the_exhaustive_argmin_on_a_coarse_grid() {
             value(&w, &got)
         );
     }
-    assert_eq!(exp.loss(&scene.pose, &scene.pose), 0.0);
+    assert_eq!(exp.loss(&truth, &truth), 0.0);
+}
+
+/// Over a mixture the oracle returns the (model, grid pose) that minimises
+/// `w·Ψ(T) − Δ2(T)` among every model's leaf centres, each model inside its
+/// own restriction; the truth is the model whose volume fits the true
+/// segmentation best; a label past the mixture is an error.
+#[test]
+fn the_pose_oracle_over_a_mixture_is_the_exhaustive_argmin_over_models() {
+    use pipeline::{PoseExample, PoseExperiment};
+    let (scene, frame, model) = own_car_scene(22, (160, 120));
+    let space = coarse_space();
+    let labels = frame.majority(&frame.pixel_mask(scene.mask.clone()).unwrap()).unwrap();
+    // A smaller, boxier car beside the scene's own model, and the own
+    // model restricted to half the azimuths.
+    let small = CarParams::mean(synth::BodyType::Suv).build().unwrap();
+    let wf = Wireframe::from_mesh(
+        &small.mesh,
+        &ExtractParams { spacing: 0.15, ..ExtractParams::default() },
+    )
+    .unwrap();
+    let camera = *model.volume.camera();
+    let other = CarModel3d::new(&wf, camera, 8, volume_bounds::AlphaParams::default()).unwrap();
+    let model = std::sync::Arc::new(model);
+    let half = space.root().with(Dim::Azimuth, Interval::new(0.0, std::f64::consts::PI).unwrap());
+    let x = PoseExample {
+        frame,
+        model: model.clone(),
+        labels,
+        space,
+        restrict: None,
+        mixture: vec![(std::sync::Arc::new(other), None), (model, Some(half))],
+    };
+    let truth = x.truth(scene.pose).unwrap();
+    assert_eq!(truth.model, 1, "the scene's own car fits its mask best");
+    assert_eq!(truth.pose, scene.pose);
+    let exp = PoseExperiment {
+        params: PoseParams {
+            max_expansions: None,
+            batch: 1,
+            leaf_value: LeafValue::CentreScore,
+            ..PoseParams::default()
+        },
+        kind: ModelKind::Volume,
+    };
+    let value = |w: &[f64], t: &PoseLabel| {
+        let mut psi = vec![0.0; FEATURES];
+        exp.joint_feature(&x, t, &mut psi).unwrap();
+        psi.iter().zip(w).map(|(p, w)| p * w).sum::<f64>() - exp.loss(&truth, t)
+    };
+    for w in [[0.0, 0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.5, 2.0, 2.0], [0.0, 0.0, 0.1, 3.0, 0.5]] {
+        let got = exp.oracle(&w, &x, &truth).unwrap();
+        let mut best = f64::INFINITY;
+        for (k, root) in [(0, space.root()), (1, half)] {
+            let mut stack = vec![root];
+            while let Some(c) = stack.pop() {
+                match space.split_dim(&c) {
+                    None => best = best.min(value(&w, &PoseLabel { model: k, pose: c.centre() })),
+                    Some(d) => {
+                        let (a, b) = c.split(d);
+                        stack.push(a);
+                        stack.push(b);
+                    }
+                }
+            }
+        }
+        assert!(
+            (value(&w, &got) - best).abs() < 1e-9,
+            "{w:?}: oracle {} (model {}) vs exhaustive {best}",
+            value(&w, &got),
+            got.model
+        );
+        if got.model == 1 {
+            assert!(half.contains(&got.pose), "{:?} outside its restriction", got.pose);
+        }
+    }
+    let mut psi = vec![0.0; FEATURES];
+    assert!(exp.joint_feature(&x, &PoseLabel { model: 2, pose: scene.pose }, &mut psi).is_err());
 }
 
 /// One BCFW run over both kinds of example: given only segmentation
@@ -518,7 +606,10 @@ fn mixed_examples_learn_what_each_experiment_learns_alone() {
         let labels = frame.majority(&frame.pixel_mask(scene.mask.clone()).unwrap()).unwrap();
         let space = coarse_space();
         let model = std::sync::Arc::new(model);
-        (PoseExample { frame, model, labels, space, restrict: None }, scene.pose)
+        (
+            PoseExample { frame, model, labels, space, restrict: None, mixture: Vec::new() },
+            scene.pose.into(),
+        )
     };
     let params = ssvm_learn::BcfwParams { lambda: Some(1e-2), max_passes: 4, ..Default::default() };
     let search = PoseParams { max_expansions: Some(400), ..PoseParams::default() };
@@ -599,7 +690,7 @@ fn sector_search_refines_without_losing_score() {
 #[test]
 fn pose_given_the_true_mask_finds_the_rendered_azimuth() {
     use pipeline::{box_prior, search_pose, BoxPriorParams, RefineParams};
-    let body = CarParams::mean(synth::BodyType::Hatchback);
+    let body = CarParams::mean(synth::BodyType::Suv);
     let car = body.build().unwrap();
     let wf = Wireframe::from_mesh(&car.mesh, &ExtractParams::default()).unwrap();
     let params = SceneParams {
