@@ -373,6 +373,19 @@ pub(crate) fn seg_weights_stage(
     Ok((w, info))
 }
 
+/// How many examples take each model of their mixture as their truth
+/// (the counts, in the mixture's order).
+pub(crate) fn truth_counts(data: &[(PoseExample, PoseLabel)]) -> serde_json::Value {
+    let n = data.iter().map(|(x, _)| x.mixture.len()).max().unwrap_or(0);
+    let mut counts = vec![0usize; n];
+    for (_, y) in data {
+        if let Some(c) = counts.get_mut(y.model) {
+            *c += 1;
+        }
+    }
+    serde_json::json!(counts)
+}
+
 /// Writes `model.json` of `dir` (a model that differs from the folder
 /// `from`'s only there) into `out`, and every other file of `from` into
 /// `out` as it is, byte for byte (nothing when `out` is `from`).
@@ -634,11 +647,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
         let extra = if mixture.is_empty() {
             serde_json::json!({})
         } else {
-            let mut counts = vec![0usize; mixture.len()];
-            for (_, y) in pd {
-                counts[y.model] += 1;
-            }
-            serde_json::json!({ "truth_models": counts })
+            serde_json::json!({ "truth_models": truth_counts(pd) })
         };
         let (w, info) =
             pose_weights_stage(&stages, args, &name, kind, pd, args.pose_passes, extra)?;

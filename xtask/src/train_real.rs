@@ -715,41 +715,13 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
     let mut pose_weights = base.pose_weights.clone();
     let repose = match (&args.kitti, args.kitti_poses) {
         (Some(dir), KittiPoses::Repose) => {
-            // The examples are made only for a stage not yet done.
-            let mut data = None;
-            let mut infos = serde_json::Map::new();
-            for kind in [ModelKind::Shape, ModelKind::Volume] {
-                let name = format!("kitti_pose_{}.json", kind.name());
-                let (w, info) = match stages.weights_done(&name)? {
-                    Some(done) => done,
-                    None => {
-                        let data = match &data {
-                            Some(d) => d,
-                            None => data.insert(kitti_pose_examples(
-                                dir,
-                                args.kitti_fold,
-                                &final_unary,
-                                &fp,
-                                &models,
-                                &up,
-                            )?),
-                        };
-                        let extra = serde_json::json!({ "kitti_poses": data.len(), "kitti_fold": args.kitti_fold, "azimuth_half_deg": KITTI_POSE_AZIMUTH_HALF.to_degrees() });
-                        crate::train::pose_weights_stage(
-                            &stages,
-                            args,
-                            &name,
-                            kind,
-                            data,
-                            KITTI_POSE_PASSES,
-                            extra,
-                        )?
-                    }
-                };
-                pose_weights.insert(kind, w);
-                infos.insert(kind.name().into(), info);
-            }
-            kitti_pose = serde_json::Value::Object(infos);
+            kitti_pose = kitti_pose_stages(
+                &stages,
+                args,
+                dir,
+                (&final_unary, &fp, &models, &up),
+                &mut pose_weights,
+            )?;
             true
         }
         _ => false,
@@ -811,6 +783,56 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
     Ok(())
 }
 
+/// The pose experiment's Shape and Volume weights from the KITTI cars of
+/// `--kitti-fold` ([`kitti_pose_examples`], made only for a stage not yet
+/// done; stages `kitti_pose_<kind>.json`), written into `pose_weights`.
+/// Gives the stages' reports by kind.
+fn kitti_pose_stages(
+    stages: &Stages,
+    args: &TrainArgs,
+    dir: &Path,
+    (unary, fp, models, up): PoseSetting<'_>,
+    pose_weights: &mut BTreeMap<ModelKind, Weights>,
+) -> Result<serde_json::Value> {
+    let mut data = None;
+    let mut infos = serde_json::Map::new();
+    for kind in [ModelKind::Shape, ModelKind::Volume] {
+        let name = format!("kitti_pose_{}.json", kind.name());
+        let (w, info) = match stages.weights_done(&name)? {
+            Some(done) => done,
+            None => {
+                let data = match &data {
+                    Some(d) => d,
+                    None => data.insert(kitti_pose_examples(
+                        dir,
+                        args.kitti_fold,
+                        unary,
+                        fp,
+                        models,
+                        up,
+                    )?),
+                };
+                let mut extra = serde_json::json!({ "kitti_poses": data.len(), "kitti_fold": args.kitti_fold, "azimuth_half_deg": KITTI_POSE_AZIMUTH_HALF.to_degrees() });
+                if models.has_mixture() {
+                    extra["truth_models"] = crate::train::truth_counts(data);
+                }
+                crate::train::pose_weights_stage(
+                    stages,
+                    args,
+                    &name,
+                    kind,
+                    data,
+                    KITTI_POSE_PASSES,
+                    extra,
+                )?
+            }
+        };
+        pose_weights.insert(kind, w);
+        infos.insert(kind.name().into(), info);
+    }
+    Ok(serde_json::Value::Object(infos))
+}
+
 /// `train --pose-only FROM --kitti DIR`: only the pose experiment's Shape
 /// and Volume weights, learnt from the KITTI cars of `--kitti-fold` as
 /// `--kitti-poses repose` learns them ([`kitti_pose_examples`] with FROM's
@@ -845,51 +867,18 @@ pub(crate) fn kitti_pose_only(
         .ok_or("--pose-only: that model has no Unary+Pairwise weights")?;
     let mixture: Vec<_> = m.mixture.iter().map(|n| n.wireframe.clone()).collect();
     let models = CarModels::with_mixture(&m.wireframe, &mixture, &m.frame);
-    let mut data = None;
-    let mut infos = serde_json::Map::new();
     let mut pose_weights = m.pose_weights.clone();
-    for kind in [ModelKind::Shape, ModelKind::Volume] {
-        let name = format!("kitti_pose_{}.json", kind.name());
-        let (w, info) = match stages.weights_done(&name)? {
-            Some(done) => done,
-            None => {
-                let data = match &data {
-                    Some(d) => d,
-                    None => data.insert(kitti_pose_examples(
-                        dir,
-                        args.kitti_fold,
-                        &m.unary,
-                        &m.frame,
-                        &models,
-                        &up,
-                    )?),
-                };
-                let mut extra = serde_json::json!({ "kitti_poses": data.len(), "kitti_fold": args.kitti_fold, "azimuth_half_deg": KITTI_POSE_AZIMUTH_HALF.to_degrees() });
-                if models.has_mixture() {
-                    let mut counts = vec![0usize; mixture.len()];
-                    for (_, y) in data.iter() {
-                        counts[y.model] += 1;
-                    }
-                    extra["truth_models"] = serde_json::json!(counts);
-                }
-                crate::train::pose_weights_stage(
-                    &stages,
-                    args,
-                    &name,
-                    kind,
-                    data,
-                    KITTI_POSE_PASSES,
-                    extra,
-                )?
-            }
-        };
-        pose_weights.insert(kind, w);
-        infos.insert(kind.name().into(), info);
-    }
+    let infos = kitti_pose_stages(
+        &stages,
+        args,
+        dir,
+        (&m.unary, &m.frame, &models, &up),
+        &mut pose_weights,
+    )?;
     let command = std::env::args().collect::<Vec<_>>().join(" ");
     let mut training = base.info.training.clone();
     if let Some(t) = training.as_object_mut() {
-        t.insert("volume_kitti_poses".into(), serde_json::Value::Object(infos));
+        t.insert("volume_kitti_poses".into(), infos);
         t.insert("pose_weights".into(), "from KITTI (train --pose-only --kitti)".into());
         t.insert("pose_only".into(), serde_json::json!({ "from": base.info.command, "kitti": dir, "seconds": start.elapsed().as_secs_f64() }));
     }

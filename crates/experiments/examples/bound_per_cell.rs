@@ -1,8 +1,10 @@
 //! What the shape bound costs per cell inside real searches: on turntable
 //! views (the synthetic 3DObject layout, rendered here), the Volume
 //! model's pose search given the true mask inside the box prior of the
-//! mask's box (Table 3's default protocol: a leaf worth its bound, 3 000
-//! cells at most) records every cell it bounds; the cells are then bounded
+//! mask's box (Table 3's default protocol: 3 000 cells at most, each leaf
+//! worth what the model's Volume search gives it, `Model::pose_search`;
+//! `--paper-leaves`: its bound) records every cell it bounds, and the time
+//! of the search itself; the cells are then bounded
 //! again, in the search's order, by the shape model alone
 //! - `uncached`: `ShapeModel::bound_det`, everything per cell (what the
 //!   criterion bench `hog3d/bound` times on one cell),
@@ -53,6 +55,13 @@ struct Args {
     /// Times each view's cells are bounded again (the smallest time kept).
     #[arg(long, default_value_t = 3)]
     repeats: usize,
+    /// A leaf is worth its bound (the paper's search), whatever the
+    /// model's Volume search.
+    #[arg(long)]
+    paper_leaves: bool,
+    /// The search's budget (cells expanded).
+    #[arg(long, default_value_t = 3000)]
+    max_expansions: u64,
 }
 
 /// A pose objective that records the cells it is asked to bound.
@@ -96,13 +105,19 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     let (model, _) = Model::from_files(&read(m)?, &read(w)?, &read(u)?, None)?;
     let est = Estimator::new(model, EstimatorParams::default())?;
     let weights = est.model().pose_weights(ModelKind::Volume)?;
-    let pp = &est.params().joint.pose;
+    let base = pipeline::PoseParams {
+        max_expansions: Some(args.max_expansions),
+        ..est.params().joint.pose.clone()
+    };
+    let pp =
+        &if args.paper_leaves { base } else { est.model().pose_search(ModelKind::Volume, &base) };
     let space = &est.params().space;
     let t = TurntableParams::default();
     let views = t.views();
     let step = (views.len() / args.views.max(1)).max(1);
     let (mut cells_all, mut unc_all, mut cac_all, mut warm_all, mut hits_all) =
         (0usize, 0.0, 0.0, 0.0, 0usize);
+    let mut search_all = 0.0;
     for (i, v) in views.iter().step_by(step).take(args.views).enumerate() {
         let scene = t.render(*v)?;
         let (wd, ht) = scene.image.dimensions();
@@ -116,7 +131,10 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             inner: PoseObjective::new(&frame, &cm, &weights, Some(&labels), pp)?,
             cells: Mutex::new(Vec::new()),
         };
+        let t0 = Instant::now();
         let (_, _, info) = best_pose(&obj, space, pp, Some(restrict), None)?;
+        let search_s = t0.elapsed().as_secs_f64();
+        search_all += search_s;
         let cells = obj.cells.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner);
         let shape = &cm.shape;
         let map = &frame.map;
@@ -145,7 +163,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         let n = cells.len().max(1);
         let hits = cells.len() - held.min(cells.len());
         println!(
-            "view={i} cells={} expanded={} uncached_us={:.1} cached_us={:.1} warm_us={:.1} boxes={held} hit_rate={:.3}",
+            "view={i} cells={} expanded={} search_s={search_s:.3} uncached_us={:.1} cached_us={:.1} warm_us={:.1} boxes={held} hit_rate={:.3}",
             cells.len(),
             info.expanded,
             1e6 * unc / n as f64,
@@ -161,7 +179,8 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     }
     let n = cells_all.max(1) as f64;
     println!(
-        "cells={cells_all} uncached_us={:.1} cached_us={:.1} warm_us={:.1} hit_rate={:.3} seconds={:.1}",
+        "cells={cells_all} search_us={:.1} uncached_us={:.1} cached_us={:.1} warm_us={:.1} hit_rate={:.3} seconds={:.1}",
+        1e6 * search_all / n,
         1e6 * unc_all / n,
         1e6 * cac_all / n,
         1e6 * warm_all / n,

@@ -448,6 +448,22 @@ fn alternating_minimisation_never_raises_the_energy() {
     let _ = scene;
 }
 
+/// The centres of every leaf of `space` inside `root`.
+fn leaf_centres(space: &PoseSpace, root: geometry::PoseCell) -> Vec<geometry::Pose> {
+    let (mut out, mut stack) = (Vec::new(), vec![root]);
+    while let Some(c) = stack.pop() {
+        match space.split_dim(&c) {
+            None => out.push(c.centre()),
+            Some(d) => {
+                let (a, b) = c.split(d);
+                stack.push(a);
+                stack.push(b);
+            }
+        }
+    }
+    out
+}
+
 /// The pose experiment's loss-augmented oracle returns the grid pose that
 /// minimises `w·Ψ(T) − Δ2(T)`, as exhaustive search over the coarse grid's
 /// leaf centres finds it.
@@ -486,18 +502,10 @@ fn the_pose_oracle_is_the_exhaustive_argmin_on_a_coarse_grid() {
         assert_eq!(got.model, 0);
         let got = got.pose;
         // Every leaf centre of the grid.
-        let mut best = f64::INFINITY;
-        let mut stack = vec![space.root()];
-        while let Some(c) = stack.pop() {
-            match space.split_dim(&c) {
-                None => best = best.min(value(&w, &c.centre())),
-                Some(d) => {
-                    let (a, b) = c.split(d);
-                    stack.push(a);
-                    stack.push(b);
-                }
-            }
-        }
+        let best = leaf_centres(&space, space.root())
+            .iter()
+            .map(|p| value(&w, p))
+            .fold(f64::INFINITY, f64::min);
         assert!(
             (value(&w, &got) - best).abs() < 1e-9,
             "{w:?}: oracle {} vs exhaustive {best}",
@@ -554,22 +562,17 @@ fn the_pose_oracle_over_a_mixture_is_the_exhaustive_argmin_over_models() {
         exp.joint_feature(&x, t, &mut psi).unwrap();
         psi.iter().zip(w).map(|(p, w)| p * w).sum::<f64>() - exp.loss(&truth, t)
     };
+    let mut chosen = [false; 2];
     for w in [[0.0, 0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.5, 2.0, 2.0], [0.0, 0.0, 0.1, 3.0, 0.5]] {
         let got = exp.oracle(&w, &x, &truth).unwrap();
-        let mut best = f64::INFINITY;
-        for (k, root) in [(0, space.root()), (1, half)] {
-            let mut stack = vec![root];
-            while let Some(c) = stack.pop() {
-                match space.split_dim(&c) {
-                    None => best = best.min(value(&w, &PoseLabel { model: k, pose: c.centre() })),
-                    Some(d) => {
-                        let (a, b) = c.split(d);
-                        stack.push(a);
-                        stack.push(b);
-                    }
-                }
-            }
-        }
+        chosen[got.model] = true;
+        let best = [(0, space.root()), (1, half)]
+            .iter()
+            .flat_map(|&(model, root)| {
+                leaf_centres(&space, root).into_iter().map(move |pose| PoseLabel { model, pose })
+            })
+            .map(|t| value(&w, &t))
+            .fold(f64::INFINITY, f64::min);
         assert!(
             (value(&w, &got) - best).abs() < 1e-9,
             "{w:?}: oracle {} (model {}) vs exhaustive {best}",
@@ -580,6 +583,7 @@ fn the_pose_oracle_over_a_mixture_is_the_exhaustive_argmin_over_models() {
             assert!(half.contains(&got.pose), "{:?} outside its restriction", got.pose);
         }
     }
+    assert_eq!(chosen, [true, true], "the weights pick either model");
     let mut psi = vec![0.0; FEATURES];
     assert!(exp.joint_feature(&x, &PoseLabel { model: 2, pose: scene.pose }, &mut psi).is_err());
 }
