@@ -42,6 +42,18 @@ pub struct SearchParams {
     /// cell's bound (beyond a relative 1e-9); otherwise only count it in
     /// [`SearchInfo::bound_violations`]. Defaults to on in debug builds.
     pub fail_on_unsound_bound: bool,
+    /// Value leaves lazily: a new leaf is queued with its
+    /// [`Objective::bound`], and its leaf value
+    /// ([`Objective::evaluate`] with `leaf = true`) is computed only when
+    /// it reaches the top of the queue (then it is queued again with that
+    /// value). Leaves that are pruned, or never reached before a budget
+    /// stops the search, are never valued. The answer of a search run to
+    /// its end is the same leaf; for objectives whose leaf value costs far
+    /// more than a bound (an exact score at the centre) it is much
+    /// cheaper. Requires `leaf value ≤ bound(leaf)`, as soundness already
+    /// does. Off by default (a leaf is valued when it is made). Resolving a
+    /// leaf is not an expansion: the budget counts splits.
+    pub lazy_leaves: bool,
 }
 
 impl Default for SearchParams {
@@ -54,6 +66,7 @@ impl Default for SearchParams {
             batch: 1,
             prune: true,
             fail_on_unsound_bound: cfg!(debug_assertions),
+            lazy_leaves: false,
         }
     }
 }
@@ -112,6 +125,9 @@ pub struct SearchInfo {
     pub bounds_evaluated: u64,
     /// Calls of [`Objective::score`].
     pub scores_evaluated: u64,
+    /// Leaves valued when they reached the top of the queue
+    /// ([`SearchParams::lazy_leaves`]; 0 otherwise).
+    pub leaves_resolved: u64,
     /// Children dropped because their bound was below the best score.
     pub pruned: u64,
     /// Largest number of queued cells.
@@ -139,12 +155,14 @@ impl SearchInfo {
     }
 }
 
-/// A queued cell: its bound, its model and its code (48 bytes).
+/// A queued cell: its bound, its model, its code and whether it is a
+/// leaf still to be valued (48 bytes).
 #[derive(Clone, Copy, Debug)]
 struct Entry {
     bound: f64,
     model: u32,
     code: CellCode,
+    pending: bool,
 }
 
 impl PartialEq for Entry {
@@ -160,12 +178,14 @@ impl PartialOrd for Entry {
 }
 impl Ord for Entry {
     /// Larger bound first; among equal bounds the model of smaller index,
-    /// then the canonically smaller cell.
+    /// then the canonically smaller cell, then a valued leaf before a
+    /// pending one.
     fn cmp(&self, other: &Self) -> Ordering {
         self.bound
             .total_cmp(&other.bound)
             .then_with(|| other.model.cmp(&self.model))
             .then_with(|| other.code.canonical_cmp(&self.code))
+            .then_with(|| other.pending.cmp(&self.pending))
     }
 }
 
@@ -175,6 +195,7 @@ pub(crate) fn violates(score: f64, bound: f64) -> bool {
 }
 
 /// One evaluated cell.
+#[derive(Clone, Copy)]
 struct Evaluated {
     model: u32,
     code: CellCode,
@@ -182,6 +203,18 @@ struct Evaluated {
     bound: f64,
     centre: Pose,
     score: f64,
+    /// A leaf bounded but not yet valued (lazy leaves).
+    pending: bool,
+}
+
+/// How a cell is evaluated.
+#[derive(Clone, Copy, PartialEq)]
+enum Mode {
+    /// As the search makes it: [`Objective::evaluate`], except that with
+    /// lazy leaves a leaf gets only its bound.
+    New { lazy: bool },
+    /// A pending leaf reaching the top: its leaf value.
+    Resolve,
 }
 
 fn evaluate<O: Objective + ?Sized>(
@@ -190,8 +223,17 @@ fn evaluate<O: Objective + ?Sized>(
     model: u32,
     code: CellCode,
     cell: PoseCell,
+    mode: Mode,
 ) -> Result<Evaluated, O::Error> {
     let leaf = !can_split(space, &cell, &code);
+    if leaf && mode == (Mode::New { lazy: true }) {
+        let bound = obj.bound(&cell)?;
+        if bound.is_nan() {
+            return Err(Error::NotANumber { what: "bound", cell: Box::new(cell) }.into());
+        }
+        let (centre, score) = (cell.centre(), f64::NEG_INFINITY);
+        return Ok(Evaluated { model, code, cell, bound, centre, score, pending: true });
+    }
     let v = obj.evaluate(&cell, leaf)?;
     if v.bound.is_nan() {
         return Err(Error::NotANumber { what: "bound", cell: Box::new(cell) }.into());
@@ -199,35 +241,55 @@ fn evaluate<O: Objective + ?Sized>(
     if v.score.is_nan() {
         return Err(Error::NotANumber { what: "score", cell: Box::new(cell) }.into());
     }
-    Ok(Evaluated { model, code, cell, bound: v.bound, centre: cell.centre(), score: v.score })
+    let (bound, centre, score) = (v.bound, cell.centre(), v.score);
+    Ok(Evaluated { model, code, cell, bound, centre, score, pending: false })
 }
 
-/// Splits each cell and evaluates both children, the cells in parallel when
-/// the feature is on and there are several; results keep the input order.
+/// What a step does with a cell taken from the queue.
+#[derive(Clone, Copy)]
+enum Work {
+    /// Split it and evaluate both halves.
+    Split(u32, CellCode),
+    /// Value a pending leaf (queued with this bound).
+    Resolve(u32, CellCode, f64),
+}
+
+/// Does each step's work — splits a cell and evaluates both children, or
+/// values a pending leaf — the cells in parallel when the feature is on and
+/// there are several; results keep the input order.
 fn expand_all<O: Objective + ?Sized>(
     models: &[Root<'_, O>],
     space: &PoseSpace,
-    cells: &[(u32, CellCode)],
-) -> Result<Vec<[Evaluated; 2]>, O::Error> {
-    let one = |&(m, code): &(u32, CellCode)| -> Result<[Evaluated; 2], O::Error> {
+    work: &[Work],
+    lazy: bool,
+) -> Result<Vec<Vec<Evaluated>>, O::Error> {
+    let one = |w: &Work| -> Result<Vec<Evaluated>, O::Error> {
+        let (Work::Split(m, code) | Work::Resolve(m, code, _)) = *w;
         let Root { objective, cell: root } = &models[m as usize];
         let cell = code.decode(root);
+        if let Work::Resolve(..) = w {
+            return Ok(vec![evaluate(*objective, space, m, code, cell, Mode::Resolve)?]);
+        }
         let dim = space.split_dim(&cell).expect("only non-leaf cells are expanded");
         let (ca, cb) = code.split(dim);
         let (a, b) = cell.split(dim);
         // The two children of one cell are evaluated in turn: handing them to
         // the pool costs microseconds, more than a cheap objective. Batches
         // of several cells are what runs in parallel.
-        Ok([evaluate(*objective, space, m, ca, a)?, evaluate(*objective, space, m, cb, b)?])
+        let mode = Mode::New { lazy };
+        Ok(vec![
+            evaluate(*objective, space, m, ca, a, mode)?,
+            evaluate(*objective, space, m, cb, b, mode)?,
+        ])
     };
     #[cfg(feature = "parallel")]
     {
         use rayon::prelude::*;
-        if cells.len() > 1 {
-            return cells.par_iter().map(one).collect();
+        if work.len() > 1 {
+            return work.par_iter().map(one).collect();
         }
     }
-    cells.iter().map(one).collect()
+    work.iter().map(one).collect()
 }
 
 /// A model's objective and the root cell it is searched over.
@@ -353,6 +415,7 @@ pub fn search_models<O: Objective + ?Sized>(
         expanded: 0,
         bounds_evaluated: 0,
         scores_evaluated: 0,
+        leaves_resolved: 0,
         pruned: 0,
         queue_peak: 0,
         queued_cell_bytes: std::mem::size_of::<Entry>(),
@@ -365,19 +428,21 @@ pub fn search_models<O: Objective + ?Sized>(
     let mut best: Option<(f64, Pose, u32)> = None;
     let mut heap = BinaryHeap::new();
     for (m, r) in roots.iter().enumerate().filter(|(m, _)| active[*m]) {
-        let first = evaluate(r.objective, space, m as u32, CellCode::ROOT, r.cell)?;
+        let mode = Mode::New { lazy: params.lazy_leaves };
+        let first = evaluate(r.objective, space, m as u32, CellCode::ROOT, r.cell, mode)?;
         info.bounds_evaluated += 1;
-        info.scores_evaluated += 1;
+        info.scores_evaluated += u64::from(!first.pending);
         check_violation(&first, params, &mut info)?;
         if best.is_none_or(|b| first.score > b.0) {
             best = Some((first.score, first.centre, m as u32));
         }
-        heap.push(Entry { bound: first.bound, model: m as u32, code: CellCode::ROOT });
+        let (bound, pending) = (first.bound, first.pending);
+        heap.push(Entry { bound, model: m as u32, code: CellCode::ROOT, pending });
     }
     let (mut best_score, mut best_pose, mut best_model) = best.expect("a model is searched");
     info.queue_peak = heap.len();
 
-    let mut batch: Vec<(u32, CellCode)> = Vec::with_capacity(params.batch);
+    let mut batch: Vec<Work> = Vec::with_capacity(params.batch);
     let finish = |top: Option<(PoseCell, f64, u32)>,
                   stop: StopReason,
                   info: &mut SearchInfo,
@@ -410,30 +475,48 @@ pub fn search_models<O: Objective + ?Sized>(
         if let Some(stop) = stop {
             return Ok(finish(top_at, stop, &mut info, best_now));
         }
-        if top_is_leaf {
+        if top_is_leaf && !top.pending {
             return Ok(finish(top_at, StopReason::Optimal, &mut info, best_now));
         }
-        // Take up to `batch` non-leaf cells from the top.
+        // Take up to `batch` cells from the top: cells to split and
+        // pending leaves to value, up to the first valued leaf.
         batch.clear();
+        let mut splits = 0u64;
         while batch.len() < params.batch {
             let Some(&e) = heap.peek() else { break };
-            if !batch.is_empty() && !can_split(space, &decode(&e), &e.code) {
+            let work = if e.pending {
+                Work::Resolve(e.model, e.code, e.bound)
+            } else if can_split(space, &decode(&e), &e.code) {
+                splits += 1;
+                Work::Split(e.model, e.code)
+            } else {
                 break;
-            }
+            };
             heap.pop();
-            batch.push((e.model, e.code));
+            batch.push(work);
             if let Some(m) = params.max_expansions {
-                if info.expanded + batch.len() as u64 >= m {
+                if info.expanded + splits >= m {
                     break;
                 }
             }
         }
-        let children = expand_all(&roots, space, &batch)?;
-        for pair in children {
-            info.expanded += 1;
-            for child in pair {
-                info.bounds_evaluated += 1;
-                info.scores_evaluated += 1;
+        let results = expand_all(&roots, space, &batch, params.lazy_leaves)?;
+        for (work, evaluated) in batch.iter().zip(results) {
+            match work {
+                Work::Split(..) => info.expanded += 1,
+                Work::Resolve(..) => info.leaves_resolved += 1,
+            }
+            for child in evaluated {
+                match *work {
+                    Work::Split(..) => info.bounds_evaluated += 1,
+                    // A leaf's value must not exceed the bound it was
+                    // queued with (else a leaf ranked below it might be
+                    // worth more).
+                    Work::Resolve(.., queued) => {
+                        check_violation(&Evaluated { bound: queued, ..child }, params, &mut info)?
+                    }
+                }
+                info.scores_evaluated += u64::from(!child.pending);
                 check_violation(&child, params, &mut info)?;
                 if child.score > best_score {
                     best_score = child.score;
@@ -443,7 +526,12 @@ pub fn search_models<O: Objective + ?Sized>(
                 if params.prune && child.bound < best_score {
                     info.pruned += 1;
                 } else {
-                    heap.push(Entry { bound: child.bound, model: child.model, code: child.code });
+                    heap.push(Entry {
+                        bound: child.bound,
+                        model: child.model,
+                        code: child.code,
+                        pending: child.pending,
+                    });
                 }
             }
         }

@@ -68,6 +68,7 @@ struct Args {
 struct Recording<'a> {
     inner: PoseObjective<'a>,
     cells: Mutex<Vec<PoseCell>>,
+    leaves: Mutex<Vec<PoseCell>>,
 }
 
 impl Recording<'_> {
@@ -90,6 +91,9 @@ impl Objective for Recording<'_> {
 
     fn evaluate(&self, cell: &PoseCell, leaf: bool) -> pipeline::Result<CellValue> {
         self.record(cell);
+        if leaf {
+            self.leaves.lock().unwrap_or_else(std::sync::PoisonError::into_inner).push(*cell);
+        }
         Objective::evaluate(&self.inner, cell, leaf)
     }
 }
@@ -118,6 +122,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     let (mut cells_all, mut unc_all, mut cac_all, mut warm_all, mut hits_all) =
         (0usize, 0.0, 0.0, 0.0, 0usize);
     let mut search_all = 0.0;
+    let (mut leaves_all, mut leaf_value_all, mut leaf_bound_all) = (0usize, 0.0, 0.0);
     for (i, v) in views.iter().step_by(step).take(args.views).enumerate() {
         let scene = t.render(*v)?;
         let (wd, ht) = scene.image.dimensions();
@@ -130,11 +135,28 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         let obj = Recording {
             inner: PoseObjective::new(&frame, &cm, &weights, Some(&labels), pp)?,
             cells: Mutex::new(Vec::new()),
+            leaves: Mutex::new(Vec::new()),
         };
         let t0 = Instant::now();
         let (_, _, info) = best_pose(&obj, space, pp, Some(restrict), None)?;
         let search_s = t0.elapsed().as_secs_f64();
         search_all += search_s;
+        // What a leaf costs: its value (as the search asks for it) and its
+        // interval bound, over the leaves the search valued.
+        let leaves = obj.leaves.lock().unwrap_or_else(std::sync::PoisonError::into_inner).clone();
+        let t0 = Instant::now();
+        for c in &leaves {
+            obj.inner.leaf_value(c)?;
+        }
+        let leaf_value_s = t0.elapsed().as_secs_f64();
+        let t0 = Instant::now();
+        for c in &leaves {
+            obj.inner.bound(c)?;
+        }
+        let leaf_bound_s = t0.elapsed().as_secs_f64();
+        leaves_all += leaves.len();
+        leaf_value_all += leaf_value_s;
+        leaf_bound_all += leaf_bound_s;
         let cells = obj.cells.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner);
         let shape = &cm.shape;
         let map = &frame.map;
@@ -178,6 +200,12 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         hits_all += hits;
     }
     let n = cells_all.max(1) as f64;
+    let nl = leaves_all.max(1) as f64;
+    println!(
+        "leaves={leaves_all} leaf_value_us={:.1} leaf_bound_us={:.1}",
+        1e6 * leaf_value_all / nl,
+        1e6 * leaf_bound_all / nl
+    );
     println!(
         "cells={cells_all} search_us={:.1} uncached_us={:.1} cached_us={:.1} warm_us={:.1} hit_rate={:.3} seconds={:.1}",
         1e6 * search_all / n,

@@ -71,6 +71,16 @@ pub enum LeafValue {
     PooledShape,
 }
 
+impl LeafValue {
+    /// Whether valuing a leaf costs far more than bounding it (an exact
+    /// volume term at the centre: an alpha shape): the search then values
+    /// leaves lazily ([`bnb_pose::SearchParams::lazy_leaves`]), only those
+    /// that reach the top of its queue.
+    pub fn is_costly(self) -> bool {
+        matches!(self, LeafValue::CentreScore | LeafValue::PooledShape)
+    }
+}
+
 impl Default for PoseParams {
     fn default() -> Self {
         PoseParams {
@@ -401,6 +411,9 @@ pub(crate) fn search_and_descend<O: Objective<Error = crate::Error> + ?Sized>(
         stop_above,
         batch: params.batch,
         fail_on_unsound_bound: params.fail_on_unsound_bound,
+        // A leaf worth an exact score at its centre costs an alpha shape
+        // (about ten bounds): value it only when it reaches the top.
+        lazy_leaves: params.leaf_value.is_costly(),
         ..SearchParams::default()
     };
     let (sol, info) = bnb_pose::search_models(models, space, &sp)?;

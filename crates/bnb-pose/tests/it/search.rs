@@ -344,3 +344,94 @@ fn a_mixture_skips_models_whose_restriction_is_empty() {
     let empty: [(&dyn Objective<Error = Error>, Option<geometry::PoseCell>); 0] = [];
     assert!(matches!(search_models(&empty, &space, &strict()), Err(Error::InvalidParams { .. })));
 }
+
+/// `Coupled` whose leaves are worth their centre's score (below their
+/// bound), as an exact-leaf pose search values them; larger cells' centres
+/// are not scored (they are not grid poses).
+struct LeafScored(Coupled);
+
+impl Objective for LeafScored {
+    type Error = Error;
+    fn score(&self, p: &geometry::Pose) -> bnb_pose::Result<f64> {
+        Ok(self.0.s(p))
+    }
+    fn bound(&self, c: &geometry::PoseCell) -> bnb_pose::Result<f64> {
+        Ok(self.0.b(c))
+    }
+    fn evaluate(&self, c: &geometry::PoseCell, leaf: bool) -> bnb_pose::Result<CellValue> {
+        if leaf {
+            let s = self.0.s(&c.centre());
+            return Ok(CellValue { bound: s, score: s });
+        }
+        Ok(CellValue { bound: self.0.b(c), score: f64::NEG_INFINITY })
+    }
+}
+
+/// Lazy leaves: the same leaf as exhaustive search over the leaf values
+/// and as the eager search, with fewer leaves valued, for batches of 1 and
+/// 4, on one thread or several; over a mixture of models too.
+#[test]
+fn lazy_leaves_find_the_leaf_of_largest_value() {
+    use bnb_pose::{exhaustive_models, search_models};
+    let space = space_6d();
+    for seed in 1..=40u64 {
+        let obj = LeafScored(Coupled::random(&mut Rng(9000 + seed), &space));
+        for batch in [1, 4] {
+            let eager = SearchParams { batch, ..strict() };
+            let lazy = SearchParams { lazy_leaves: true, ..eager.clone() };
+            let what = format!("seed {seed}, batch {batch}");
+            let (e, ei) = agree(&obj, &space, &eager, &format!("{what}, eager"));
+            let (l, li) = agree(&obj, &space, &lazy, &format!("{what}, lazy"));
+            assert_eq!((l.cell, l.cell_bound), (e.cell, e.cell_bound), "{what}");
+            assert_eq!(ei.leaves_resolved, 0, "{what}");
+            assert!(li.leaves_resolved >= 1, "{what}: the answer is a valued leaf");
+            // Every leaf made was valued by the eager search; the lazy one
+            // valued only those that reached the top.
+            assert!(
+                li.scores_evaluated < ei.scores_evaluated,
+                "{what}: lazy {} vs eager {} values",
+                li.scores_evaluated,
+                ei.scores_evaluated
+            );
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
+            let (l3, mut i3) = pool.install(|| search(&obj, &space, &lazy).unwrap());
+            i3.elapsed = li.elapsed;
+            assert_eq!((l3, i3), (l, li), "{what}: threads");
+        }
+    }
+    // Over models: the (model, leaf) of largest value.
+    let objs: Vec<LeafScored> =
+        (0..3).map(|k| LeafScored(Coupled::random(&mut Rng(9500 + k), &space))).collect();
+    let dyns: Vec<&dyn Objective<Error = Error>> =
+        objs.iter().map(|o| o as &dyn Objective<Error = Error>).collect();
+    let models: Vec<_> = dyns.iter().map(|&o| (o, None)).collect();
+    let ex = exhaustive_models(&dyns, &space, 1 << 22).unwrap();
+    let lazy = SearchParams { lazy_leaves: true, batch: 4, ..strict() };
+    let (sol, info) = search_models(&models, &space, &lazy).unwrap();
+    assert_eq!(info.stop, StopReason::Optimal);
+    assert_eq!((sol.model, sol.cell, sol.cell_bound), (ex.model, ex.cell, ex.bound));
+}
+
+/// A leaf value above the bound the leaf was queued with is an unsound
+/// bound, found when the leaf is valued.
+#[test]
+fn lazy_leaves_catch_a_leaf_value_above_its_bound() {
+    struct Over(Coupled);
+    impl Objective for Over {
+        type Error = Error;
+        fn score(&self, p: &geometry::Pose) -> bnb_pose::Result<f64> {
+            Ok(self.0.s(p))
+        }
+        fn bound(&self, c: &geometry::PoseCell) -> bnb_pose::Result<f64> {
+            Ok(self.0.b(c))
+        }
+        fn evaluate(&self, c: &geometry::PoseCell, leaf: bool) -> bnb_pose::Result<CellValue> {
+            let b = self.0.b(c) + if leaf { 1.0 } else { 0.0 };
+            Ok(CellValue { bound: b, score: if leaf { b } else { self.0.s(&c.centre()) } })
+        }
+    }
+    let space = space_6d();
+    let obj = Over(Coupled::random(&mut Rng(3), &space));
+    let lazy = SearchParams { lazy_leaves: true, ..strict() };
+    assert!(matches!(search(&obj, &space, &lazy), Err(Error::UnsoundBound { .. })));
+}

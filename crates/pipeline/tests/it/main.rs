@@ -353,7 +353,7 @@ fn the_view_prior_bound_is_sound() {
 /// and the paper's leaf values, batches of 1 and 4.
 #[test]
 fn a_mixture_search_equals_exhaustive_search_over_models_and_leaves() {
-    let hatch = CarParams::mean(synth::BodyType::Suv).build().unwrap();
+    let hatch = CarParams::mean(synth::BodyType::Hatchback).build().unwrap();
     let wf = Wireframe::from_mesh(
         &hatch.mesh,
         &ExtractParams { spacing: 0.15, ..ExtractParams::default() },
@@ -694,7 +694,7 @@ fn sector_search_refines_without_losing_score() {
 #[test]
 fn pose_given_the_true_mask_finds_the_rendered_azimuth() {
     use pipeline::{box_prior, search_pose, BoxPriorParams, RefineParams};
-    let body = CarParams::mean(synth::BodyType::Suv);
+    let body = CarParams::mean(synth::BodyType::Hatchback);
     let car = body.build().unwrap();
     let wf = Wireframe::from_mesh(&car.mesh, &ExtractParams::default()).unwrap();
     let params = SceneParams {
