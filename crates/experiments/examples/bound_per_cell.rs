@@ -17,8 +17,10 @@
 //!
 //! and the sums are checked equal to the bit.
 //!
-//! `cargo run --release -p experiments --example bound_per_cell -- [--views N] [--model DIR]`
-//! prints one line per view and last `cells=… uncached_us=… cached_us=… hit_rate=… seconds=…`.
+//! `cargo run --release -p experiments --example bound_per_cell -- [--views N] [--model DIR]
+//! [--max-expansions N] [--paper-leaves] [--eager-leaves]` prints one line per view, the
+//! cost of a leaf's value and of its bound (`leaves=… leaf_value_us=… leaf_bound_us=…`),
+//! and last `cells=… search_us=… uncached_us=… cached_us=… hit_rate=… seconds=…`.
 
 #![allow(clippy::print_stdout)]
 
@@ -59,6 +61,10 @@ struct Args {
     /// model's Volume search.
     #[arg(long)]
     paper_leaves: bool,
+    /// Value every leaf when the search makes it (not only those that reach
+    /// the top of its queue).
+    #[arg(long)]
+    eager_leaves: bool,
     /// The search's budget (cells expanded).
     #[arg(long, default_value_t = 3000)]
     max_expansions: u64,
@@ -111,6 +117,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     let weights = est.model().pose_weights(ModelKind::Volume)?;
     let base = pipeline::PoseParams {
         max_expansions: Some(args.max_expansions),
+        eager_leaves: args.eager_leaves,
         ..est.params().joint.pose.clone()
     };
     let pp =

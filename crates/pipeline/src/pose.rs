@@ -44,6 +44,12 @@ pub struct PoseParams {
     /// in release builds, as [`bnb_pose::SearchParams`]'s default.
     #[serde(default = "debug_build")]
     pub fail_on_unsound_bound: bool,
+    /// Value every leaf when it is made, even a costly one
+    /// ([`LeafValue::is_costly`]; by default those are valued lazily, when
+    /// they reach the top of the queue). For measuring what the lazy
+    /// valuation saves.
+    #[serde(default)]
+    pub eager_leaves: bool,
 }
 
 fn debug_build() -> bool {
@@ -91,6 +97,7 @@ impl Default for PoseParams {
             leaf_value: LeafValue::Bound,
             refine: None,
             fail_on_unsound_bound: debug_build(),
+            eager_leaves: false,
         }
     }
 }
@@ -413,7 +420,7 @@ pub(crate) fn search_and_descend<O: Objective<Error = crate::Error> + ?Sized>(
         fail_on_unsound_bound: params.fail_on_unsound_bound,
         // A leaf worth an exact score at its centre costs an alpha shape
         // (about ten bounds): value it only when it reaches the top.
-        lazy_leaves: params.leaf_value.is_costly(),
+        lazy_leaves: params.leaf_value.is_costly() && !params.eager_leaves,
         ..SearchParams::default()
     };
     let (sol, info) = bnb_pose::search_models(models, space, &sp)?;
