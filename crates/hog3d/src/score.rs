@@ -527,30 +527,6 @@ fn diamond(x: f64, y: f64) -> f64 {
     }
 }
 
-/// [`diamond`] as one division and selects (no branch to mispredict on
-/// the bound's hot path): with `r = |y|/(|x| + |y|)` the four quadrants
-/// give `r`, `2 − r`, `2 + r` and `4 − r`. It agrees with [`diamond`] to a
-/// few ulps (the quadrant formulas round differently), far inside the
-/// margin [`bins_of`] adds.
-#[inline(always)]
-fn diamond_selects(x: f64, y: f64) -> f64 {
-    let r = y.abs() / (x.abs() + y.abs());
-    let (upper, right) = (y >= 0.0, x >= 0.0);
-    let base = if upper {
-        if right {
-            0.0
-        } else {
-            2.0
-        }
-    } else if right {
-        4.0
-    } else {
-        2.0
-    };
-    let sign = if upper == right { 1.0 } else { -1.0 };
-    base + sign * r
-}
-
 /// Diamond angles of the bin sectors' edges: bin `o` holds the gradients
 /// within ±10° of `20°·o` (mod 180°).
 fn sector_edges() -> &'static [(f64, f64); BINS] {
@@ -579,17 +555,17 @@ fn bins_of(t: [Interval; 2]) -> u16 {
         return 0x1ff;
     }
     // Gradient = tangent turned by 90°: (x, y) → (−y, x).
-    let g = |x: f64, y: f64| diamond_selects(-y, x);
+    let g = |x: f64, y: f64| diamond(-y, x);
     let base = g(tx.mid(), ty.mid());
     let rel = |x: f64, y: f64| {
         // Relative diamond angle in (−2, 2]: the box spans less than 180°.
-        let a = g(x, y) - base;
-        let a = if a <= -2.0 { a + 4.0 } else { a };
-        if a > 2.0 {
-            a - 4.0
-        } else {
-            a
+        let mut a = g(x, y) - base;
+        if a <= -2.0 {
+            a += 4.0;
+        } else if a > 2.0 {
+            a -= 4.0;
         }
+        a
     };
     let corners = [(tx.lo(), ty.lo()), (tx.lo(), ty.hi()), (tx.hi(), ty.lo()), (tx.hi(), ty.hi())];
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -673,22 +649,6 @@ mod tests {
             {
                 assert!(mask.count_ones() <= 2, "{t:?}: {mask:09b}");
             }
-        }
-    }
-
-    /// The branch-free diamond angle is the branchy one to a few ulps, on
-    /// every quadrant and axis.
-    #[test]
-    fn diamond_selects_is_diamond() {
-        let mut r = xorshift(5);
-        let mut cases: Vec<(f64, f64)> =
-            vec![(1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0), (-0.0, 2.0), (3.0, -0.0)];
-        for _ in 0..100_000 {
-            cases.push((r() * 4.0 - 2.0, r() * 4.0 - 2.0));
-        }
-        for (x, y) in cases {
-            let (a, b) = (diamond(x, y), diamond_selects(x, y));
-            assert!((a - b).abs() <= 1e-15 * 4.0, "({x}, {y}): {a} vs {b}");
         }
     }
 
