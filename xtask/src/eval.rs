@@ -130,8 +130,10 @@ pub(crate) struct EvalArgs {
     /// (with `--azimuth8-images 480`, every view of the set).
     #[arg(long)]
     pub(crate) table3_no_box: bool,
-    /// Branch-and-bound budget of each pose search (cells expanded).
-    #[arg(long, default_value_t = 3000)]
+    /// Branch-and-bound budget of each pose search (cells expanded; 3000
+    /// until 2026-12-21: the Volume search with exact leaves orients more
+    /// cars with more cells, docs/experiments.md).
+    #[arg(long, default_value_t = 10_000)]
     pub(crate) max_expansions: u64,
     /// The weight of the viewpoint classifier's log-probabilities in the
     /// pose score, for a model that has one (`view.json`) and a known box
