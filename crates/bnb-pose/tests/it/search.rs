@@ -222,23 +222,13 @@ fn loss_augmented_sum_equals_exhaustive() {
 /// a leaf centre. The search tells the objective which cells are leaves.
 #[test]
 fn scoring_only_the_leaves_finds_the_same_leaf() {
-    struct LeavesOnly(Coupled);
-    impl Objective for LeavesOnly {
-        type Error = Error;
-        fn score(&self, p: &geometry::Pose) -> bnb_pose::Result<f64> {
-            Ok(self.0.s(p))
-        }
-        fn bound(&self, c: &geometry::PoseCell) -> bnb_pose::Result<f64> {
-            Ok(self.0.b(c))
-        }
-        fn evaluate(&self, c: &geometry::PoseCell, leaf: bool) -> bnb_pose::Result<CellValue> {
-            let score = if leaf { self.0.s(&c.centre()) } else { f64::NEG_INFINITY };
-            Ok(CellValue { bound: self.0.b(c), score })
-        }
-    }
+    let leaves_only = |o: &Coupled, c: &geometry::PoseCell, leaf: bool| {
+        let score = if leaf { o.s(&c.centre()) } else { f64::NEG_INFINITY };
+        CellValue { bound: o.b(c), score }
+    };
     let space = space_6d();
     for seed in 1..=30u64 {
-        let obj = LeavesOnly(Coupled::random(&mut Rng(seed), &space));
+        let obj = Valued(Coupled::random(&mut Rng(seed), &space), leaves_only);
         let (sol, _) = agree(&obj, &space, &strict(), &format!("leaves only, seed {seed}"));
         assert!(space.split_dim(&sol.cell).is_none());
         assert!(sol.score.is_finite(), "seed {seed}: the best pose is a scored leaf centre");
@@ -345,12 +335,11 @@ fn a_mixture_skips_models_whose_restriction_is_empty() {
     assert!(matches!(search_models(&empty, &space, &strict()), Err(Error::InvalidParams { .. })));
 }
 
-/// `Coupled` whose leaves are worth their centre's score (below their
-/// bound), as an exact-leaf pose search values them; larger cells' centres
-/// are not scored (they are not grid poses).
-struct LeafScored(Coupled);
+/// `Coupled` with its own [`Objective::evaluate`]: what the search records
+/// for a cell, given whether it is a leaf.
+struct Valued<F>(Coupled, F);
 
-impl Objective for LeafScored {
+impl<F: Fn(&Coupled, &geometry::PoseCell, bool) -> CellValue + Sync> Objective for Valued<F> {
     type Error = Error;
     fn score(&self, p: &geometry::Pose) -> bnb_pose::Result<f64> {
         Ok(self.0.s(p))
@@ -359,12 +348,19 @@ impl Objective for LeafScored {
         Ok(self.0.b(c))
     }
     fn evaluate(&self, c: &geometry::PoseCell, leaf: bool) -> bnb_pose::Result<CellValue> {
-        if leaf {
-            let s = self.0.s(&c.centre());
-            return Ok(CellValue { bound: s, score: s });
-        }
-        Ok(CellValue { bound: self.0.b(c), score: f64::NEG_INFINITY })
+        Ok((self.1)(&self.0, c, leaf))
     }
+}
+
+/// Leaves worth their centre's score (below their bound), as an exact-leaf
+/// pose search values them; larger cells' centres are not scored (they are
+/// not grid poses).
+fn leaf_scored(o: &Coupled, c: &geometry::PoseCell, leaf: bool) -> CellValue {
+    if leaf {
+        let s = o.s(&c.centre());
+        return CellValue { bound: s, score: s };
+    }
+    CellValue { bound: o.b(c), score: f64::NEG_INFINITY }
 }
 
 /// Lazy leaves: the same leaf as exhaustive search over the leaf values
@@ -375,7 +371,7 @@ fn lazy_leaves_find_the_leaf_of_largest_value() {
     use bnb_pose::{exhaustive_models, search_models};
     let space = space_6d();
     for seed in 1..=40u64 {
-        let obj = LeafScored(Coupled::random(&mut Rng(9000 + seed), &space));
+        let obj = Valued(Coupled::random(&mut Rng(9000 + seed), &space), leaf_scored);
         for batch in [1, 4] {
             let eager = SearchParams { batch, ..strict() };
             let lazy = SearchParams { lazy_leaves: true, ..eager.clone() };
@@ -400,8 +396,8 @@ fn lazy_leaves_find_the_leaf_of_largest_value() {
         }
     }
     // Over models: the (model, leaf) of largest value.
-    let objs: Vec<LeafScored> =
-        (0..3).map(|k| LeafScored(Coupled::random(&mut Rng(9500 + k), &space))).collect();
+    let objs: Vec<_> =
+        (0..3).map(|k| Valued(Coupled::random(&mut Rng(9500 + k), &space), leaf_scored)).collect();
     let dyns: Vec<&dyn Objective<Error = Error>> =
         objs.iter().map(|o| o as &dyn Objective<Error = Error>).collect();
     let models: Vec<_> = dyns.iter().map(|&o| (o, None)).collect();
@@ -416,22 +412,12 @@ fn lazy_leaves_find_the_leaf_of_largest_value() {
 /// bound, found when the leaf is valued.
 #[test]
 fn lazy_leaves_catch_a_leaf_value_above_its_bound() {
-    struct Over(Coupled);
-    impl Objective for Over {
-        type Error = Error;
-        fn score(&self, p: &geometry::Pose) -> bnb_pose::Result<f64> {
-            Ok(self.0.s(p))
-        }
-        fn bound(&self, c: &geometry::PoseCell) -> bnb_pose::Result<f64> {
-            Ok(self.0.b(c))
-        }
-        fn evaluate(&self, c: &geometry::PoseCell, leaf: bool) -> bnb_pose::Result<CellValue> {
-            let b = self.0.b(c) + if leaf { 1.0 } else { 0.0 };
-            Ok(CellValue { bound: b, score: if leaf { b } else { self.0.s(&c.centre()) } })
-        }
-    }
+    let over = |o: &Coupled, c: &geometry::PoseCell, leaf: bool| {
+        let b = o.b(c) + if leaf { 1.0 } else { 0.0 };
+        CellValue { bound: b, score: if leaf { b } else { o.s(&c.centre()) } }
+    };
     let space = space_6d();
-    let obj = Over(Coupled::random(&mut Rng(3), &space));
+    let obj = Valued(Coupled::random(&mut Rng(3), &space), over);
     let lazy = SearchParams { lazy_leaves: true, ..strict() };
     assert!(matches!(search(&obj, &space, &lazy), Err(Error::UnsoundBound { .. })));
 }

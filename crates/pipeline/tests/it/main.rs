@@ -448,6 +448,20 @@ fn alternating_minimisation_never_raises_the_energy() {
     let _ = scene;
 }
 
+/// The Volume pose experiment whose oracle runs to the grid's best leaf
+/// centre (exact leaves, no budget, one cell at a time).
+fn exact_volume_experiment() -> pipeline::PoseExperiment {
+    pipeline::PoseExperiment {
+        params: PoseParams {
+            max_expansions: None,
+            batch: 1,
+            leaf_value: LeafValue::CentreScore,
+            ..PoseParams::default()
+        },
+        kind: ModelKind::Volume,
+    }
+}
+
 /// The centres of every leaf of `space` inside `root`.
 fn leaf_centres(space: &PoseSpace, root: geometry::PoseCell) -> Vec<geometry::Pose> {
     let (mut out, mut stack) = (Vec::new(), vec![root]);
@@ -469,7 +483,7 @@ fn leaf_centres(space: &PoseSpace, root: geometry::PoseCell) -> Vec<geometry::Po
 /// leaf centres finds it.
 #[test]
 fn the_pose_oracle_is_the_exhaustive_argmin_on_a_coarse_grid() {
-    use pipeline::{PoseExample, PoseExperiment};
+    use pipeline::PoseExample;
     let (scene, frame, model) = own_car_scene(21, (160, 120));
     let space = coarse_space();
     let labels = frame.majority(&frame.pixel_mask(scene.mask.clone()).unwrap()).unwrap();
@@ -481,15 +495,7 @@ fn the_pose_oracle_is_the_exhaustive_argmin_on_a_coarse_grid() {
         restrict: None,
         mixture: Vec::new(),
     };
-    let exp = PoseExperiment {
-        params: PoseParams {
-            max_expansions: None,
-            batch: 1,
-            leaf_value: LeafValue::CentreScore,
-            ..PoseParams::default()
-        },
-        kind: ModelKind::Volume,
-    };
+    let exp = exact_volume_experiment();
     let truth = PoseLabel::from(scene.pose);
     let value = |w: &[f64], t: &geometry::Pose| {
         let mut psi = vec![0.0; FEATURES];
@@ -521,7 +527,7 @@ fn the_pose_oracle_is_the_exhaustive_argmin_on_a_coarse_grid() {
 /// segmentation best; a label past the mixture is an error.
 #[test]
 fn the_pose_oracle_over_a_mixture_is_the_exhaustive_argmin_over_models() {
-    use pipeline::{PoseExample, PoseExperiment};
+    use pipeline::PoseExample;
     let (scene, frame, model) = own_car_scene(22, (160, 120));
     let space = coarse_space();
     let labels = frame.majority(&frame.pixel_mask(scene.mask.clone()).unwrap()).unwrap();
@@ -548,15 +554,7 @@ fn the_pose_oracle_over_a_mixture_is_the_exhaustive_argmin_over_models() {
     let truth = x.truth(scene.pose).unwrap();
     assert_eq!(truth.model, 1, "the scene's own car fits its mask best");
     assert_eq!(truth.pose, scene.pose);
-    let exp = PoseExperiment {
-        params: PoseParams {
-            max_expansions: None,
-            batch: 1,
-            leaf_value: LeafValue::CentreScore,
-            ..PoseParams::default()
-        },
-        kind: ModelKind::Volume,
-    };
+    let exp = exact_volume_experiment();
     let value = |w: &[f64], t: &PoseLabel| {
         let mut psi = vec![0.0; FEATURES];
         exp.joint_feature(&x, t, &mut psi).unwrap();
