@@ -569,13 +569,12 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
         Some((_, b)) => b.model.wireframe.clone(),
         None => default_wireframe()?,
     };
-    // FROM's mixture, if it has one: the pose oracle searches its models
-    // (one set of weights for all of them).
-    let mixture: Vec<Wireframe> = match &base {
-        Some((_, b)) => b.model.mixture.iter().map(|m| m.wireframe.clone()).collect(),
-        None => Vec::new(),
+    // FROM's models, with its mixture if it has one: the pose oracle
+    // searches them (one set of weights for all of them).
+    let models = match &base {
+        Some((_, b)) => CarModels::of_model(&b.model),
+        None => CarModels::new(&wf, &fp),
     };
-    let models = CarModels::with_mixture(&wf, &mixture, &fp);
     let mut data = examples(&models, for_weights, &unary, &fp, "frames")?;
     let mut weights = BTreeMap::new();
     let mut report = serde_json::Map::new();
@@ -618,7 +617,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
                 };
                 let model = models.get(x.frame.camera).map_err(|e| e.to_string())?;
                 let restrict = prior(&model)?;
-                let members = if mixture.is_empty() {
+                let members = if !models.has_mixture() {
                     Vec::new()
                 } else {
                     let all = models.mixture(x.frame.camera).map_err(|e| e.to_string())?;
@@ -644,7 +643,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
             return Err("train: no examples for the pose experiment".into());
         }
         // With a mixture: how many examples take each model as their truth.
-        let extra = if mixture.is_empty() {
+        let extra = if !models.has_mixture() {
             serde_json::json!({})
         } else {
             serde_json::json!({ "truth_models": truth_counts(pd) })

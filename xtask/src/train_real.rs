@@ -865,8 +865,7 @@ pub(crate) fn kitti_pose_only(
         .get(&ModelKind::UnaryPairwise)
         .copied()
         .ok_or("--pose-only: that model has no Unary+Pairwise weights")?;
-    let mixture: Vec<_> = m.mixture.iter().map(|n| n.wireframe.clone()).collect();
-    let models = CarModels::with_mixture(&m.wireframe, &mixture, &m.frame);
+    let models = CarModels::of_model(m);
     let mut pose_weights = m.pose_weights.clone();
     let infos = kitti_pose_stages(
         &stages,

@@ -1316,3 +1316,37 @@ fn model_builds_a_mixture_that_eval_reads_and_refuses_bad_meshes() {
     let (ok, err) = xtask(&["model", "--out", o]);
     assert!(!ok && err.contains("--meshes"), "{err}");
 }
+
+/// `train --pose-only FROM --kitti DIR`: the pose weights from the KITTI
+/// sample's cars, every other file of FROM byte for byte, the model
+/// re-searching its pose after joint inference; a KITTI folder that is not
+/// there is named.
+#[test]
+fn pose_only_learns_the_pose_weights_from_kitti() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let real = root.join("fixtures/models/real");
+    let kitti = root.join("fixtures/kitti");
+    let out = tmp("pose-only-kitti").join("model");
+    let (from, k, o) = (real.to_str().unwrap(), kitti.to_str().unwrap(), out.to_str().unwrap());
+    let (ok, err) =
+        xtask(&["train", "--pose-only", from, "--kitti", k, "--pose-budget", "60", "--out", o]);
+    assert!(ok, "{err}");
+    for f in ["unary.json", "detector.json", "wireframe.json", "view.json"] {
+        assert_eq!(
+            std::fs::read(real.join(f)).unwrap(),
+            std::fs::read(out.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    let (m, r) = (read_json(&out.join("model.json")), read_json(&real.join("model.json")));
+    assert_eq!((&m["weights"], &m["frame"]), (&r["weights"], &r["frame"]));
+    assert_eq!(m["repose"], true);
+    let volume = &m["training"]["volume_kitti_poses"]["volume"];
+    assert!(volume["kitti_poses"].as_u64().is_some_and(|n| n > 0), "{volume}");
+    assert!(m["training"]["pose_only"]["kitti"].as_str().is_some());
+    assert!(!out.join("stages").exists());
+    let nowhere = root.join("fixtures/no-such-kitti");
+    let (ok, err) =
+        xtask(&["train", "--pose-only", from, "--kitti", nowhere.to_str().unwrap(), "--out", o]);
+    assert!(!ok && err.contains("no-such-kitti") && err.contains("no such folder"), "{err}");
+}

@@ -154,6 +154,13 @@ impl CarModels {
         }
     }
 
+    /// The models of a model file's wireframe and mixture, with its frame
+    /// settings.
+    pub fn of_model(model: &Model) -> CarModels {
+        let mixture: Vec<Wireframe> = model.mixture.iter().map(|m| m.wireframe.clone()).collect();
+        CarModels::with_mixture(&model.wireframe, &mixture, &model.frame)
+    }
+
     /// Whether a mixture was given.
     pub fn has_mixture(&self) -> bool {
         !self.mixture.is_empty()
@@ -446,8 +453,7 @@ impl Estimator {
                 format!("{} (need finite ≥ 0)", params.view_weight),
             ));
         }
-        let mixture: Vec<Wireframe> = model.mixture.iter().map(|m| m.wireframe.clone()).collect();
-        let models = Arc::new(CarModels::with_mixture(&model.wireframe, &mixture, &model.frame));
+        let models = Arc::new(CarModels::of_model(&model));
         Ok(Estimator { model: Arc::new(model), params, models })
     }
 

@@ -310,21 +310,14 @@ impl PoseExample {
         if self.mixture.is_empty() {
             return Ok(pose.into());
         }
-        let area = &self.frame.graph.area;
-        let car: f64 =
-            self.labels.iter().zip(area).filter(|(&c, _)| c).map(|(_, &a)| a as f64).sum();
+        let (w, h) = self.frame.image.dimensions();
+        let car = volume_bounds::Mask::from_bools(w, h, &self.frame.paint(&self.labels)?)?;
+        let n_car = car.count() as f64;
         let mut best = (f64::NEG_INFINITY, 0);
         for (k, (m, _)) in self.mixture.iter().enumerate() {
-            let terms = PoseTerms::new(&self.frame, m, &pose)?;
-            let hull: f64 = terms.inside.iter().map(|&i| f64::from(i)).sum();
-            let both: f64 = terms
-                .inside
-                .iter()
-                .zip(self.labels.iter())
-                .filter(|(_, &c)| c)
-                .map(|(&i, _)| f64::from(i))
-                .sum();
-            let union = car + hull - both;
+            let hull = m.volume.hull(&pose)?.mask;
+            let both = hull.and_count(&car)? as f64;
+            let union = n_car + hull.count() as f64 - both;
             let iou = if union > 0.0 { both / union } else { 0.0 };
             if iou > best.0 {
                 best = (iou, k);
