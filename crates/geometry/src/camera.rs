@@ -833,6 +833,24 @@ impl CellShift {
         })
     }
 
+    /// `tan u` over the cell (outward rounded).
+    pub fn tan_u(&self) -> Interval {
+        self.tu
+    }
+
+    /// `tan v` over the cell (outward rounded).
+    pub fn tan_v(&self) -> Interval {
+        self.tv
+    }
+
+    /// The focal lengths `f_x`, `f_y` (pixels) and the principal point:
+    /// a point of normalised coordinates `n` at translation `t = (tan u,
+    /// tan v)` is seen at `f ∘ (n + t) + pp`, a translation common to every
+    /// point.
+    pub fn focal_and_centre(&self) -> (DVec2, DVec2) {
+        (self.f, self.pp)
+    }
+
     /// The pixel rectangle of normalised coordinates `(xn, yn)` (the same
     /// outward-rounded operations as every projection of this module).
     #[inline(always)]

@@ -170,7 +170,114 @@ impl Builder<'_> {
 /// (fewer than 3 distinct points, or all collinear). Coordinates should be
 /// finite: with NaN or ∞ the result is unspecified (but the call returns);
 /// [`delaunay`](crate::delaunay) checks them and reports an error.
+///
+/// The sweep-hull construction with plain `f64` predicates can, on runs of
+/// nearly collinear points (projected straight wireframe edges), make
+/// triangles that overlap. That is caught in O(n) — the triangles' areas
+/// then add up to more than the area inside the hull edges — and such
+/// inputs are triangulated again by spade (robust predicates, about 4×
+/// slower), as are inputs where the sweep could not place a point (which
+/// would leave a corner of the hull out).
 pub fn triangulate(pts: &[DVec2]) -> Option<Delaunay> {
+    let (t, dropped) = sweep(pts)?;
+    if !dropped && t.is_consistent(pts) {
+        Some(t)
+    } else {
+        robust(pts)
+    }
+}
+
+impl Delaunay {
+    /// Whether every triangle is counter-clockwise, the triangles' areas
+    /// add up to the area the hull edges enclose (to rounding; otherwise
+    /// some overlap), and those edges turn left at every vertex (otherwise
+    /// a part of the points' hull is left out), once around.
+    fn is_consistent(&self, pts: &[DVec2]) -> bool {
+        let p = |e: usize| pts[self.triangles[e] as usize];
+        let next = |e: usize| if e % 3 == 2 { e - 2 } else { e + 1 };
+        let (mut sum, mut scale) = (0.0f64, 0.0f64);
+        for t in self.triangles.chunks_exact(3) {
+            let [a, b, c] = [0, 1, 2].map(|k| pts[t[k] as usize]);
+            let ar = ccw(a, b, c);
+            if ar.is_nan() || ar < 0.0 {
+                return false;
+            }
+            sum += ar;
+            scale += ar.abs();
+        }
+        let mut enclosed = 0.0f64;
+        // The hull's turn at every vertex: left (to rounding), else the
+        // boundary cuts into the points' hull.
+        let mut after = vec![u32::MAX; pts.len()];
+        for e in 0..self.triangles.len() {
+            if self.halfedges[e] == NO_EDGE {
+                enclosed += p(e).perp_dot(p(next(e)));
+                after[self.triangles[e] as usize] = self.triangles[next(e)];
+            }
+        }
+        let mut turning = 0.0f64;
+        for e in 0..self.triangles.len() {
+            if self.halfedges[e] == NO_EDGE {
+                let (a, b) = (self.triangles[e], self.triangles[next(e)]);
+                let c = after[b as usize];
+                if c == u32::MAX {
+                    return false;
+                }
+                let (pa, pb, pc) = (pts[a as usize], pts[b as usize], pts[c as usize]);
+                let turn = ccw(pa, pb, pc);
+                if turn < -1e-9 * (pb - pa).length() * (pc - pb).length() {
+                    return false;
+                }
+                turning += turn.atan2((pb - pa).dot(pc - pb));
+            }
+        }
+        // Once around, not twice (a boundary that winds twice turns left
+        // everywhere too, and its triangles overlap consistently).
+        (turning - std::f64::consts::TAU).abs() <= 1e-6
+            && (sum - enclosed).abs() <= 1e-9 * scale.max(1e-300)
+    }
+}
+
+/// The triangulation by spade ([`triangulate`]'s fallback), in the same
+/// layout: the input indices of each inner face's corners, counter-
+/// clockwise, and the twin of every half-edge.
+fn robust(pts: &[DVec2]) -> Option<Delaunay> {
+    use spade::{DelaunayTriangulation, Point2, Triangulation};
+    use std::collections::HashMap;
+    let sp = DelaunayTriangulation::<Point2<f64>>::bulk_load(
+        pts.iter().map(|p| Point2::new(p.x, p.y)).collect(),
+    )
+    .ok()?;
+    // spade merges duplicates and numbers vertices its own way: back to the
+    // first input index at each position.
+    let mut index: HashMap<(u64, u64), u32> = HashMap::with_capacity(pts.len());
+    for (i, p) in pts.iter().enumerate() {
+        index.entry((p.x.to_bits(), p.y.to_bits())).or_insert(i as u32);
+    }
+    let mut triangles = Vec::new();
+    for f in sp.inner_faces() {
+        for v in f.positions() {
+            let key = (v.x.to_bits(), v.y.to_bits());
+            triangles.push(*index.get(&key)?);
+        }
+    }
+    if triangles.is_empty() {
+        return None;
+    }
+    let mut edge: HashMap<(u32, u32), u32> = HashMap::with_capacity(triangles.len());
+    let next = |e: usize| if e % 3 == 2 { e - 2 } else { e + 1 };
+    for e in 0..triangles.len() {
+        edge.insert((triangles[e], triangles[next(e)]), e as u32);
+    }
+    let halfedges = (0..triangles.len())
+        .map(|e| edge.get(&(triangles[next(e)], triangles[e])).copied().unwrap_or(NO_EDGE))
+        .collect();
+    Some(Delaunay { triangles, halfedges })
+}
+
+/// The sweep-hull construction of [`triangulate`], and whether it left out
+/// a point it could not place (other than an exact duplicate).
+fn sweep(pts: &[DVec2]) -> Option<(Delaunay, bool)> {
     let n = pts.len();
     if n < 3 || n >= (u32::MAX / 4) as usize {
         return None;
@@ -236,6 +343,7 @@ pub fn triangulate(pts: &[DVec2]) -> Option<Delaunay> {
     }
     bld.add(i0, i1, i2, NO_EDGE, NO_EDGE, NO_EDGE);
     let mut prev: Option<DVec2> = None;
+    let mut dropped = false;
     for &i in &ids {
         let p = pts[i as usize];
         // Skip exact duplicates (they sort next to each other) and seeds.
@@ -255,6 +363,7 @@ pub fn triangulate(pts: &[DVec2]) -> Option<Delaunay> {
             }
         }
         if start == NO_EDGE {
+            dropped = true;
             continue;
         }
         let start = bld.hull_prev[start as usize];
@@ -272,6 +381,7 @@ pub fn triangulate(pts: &[DVec2]) -> Option<Delaunay> {
             }
         }
         if !found {
+            dropped = true;
             continue; // a near-duplicate or a degenerate point: left out
         }
         let ht = bld.hull_tri[e as usize];
@@ -316,7 +426,7 @@ pub fn triangulate(pts: &[DVec2]) -> Option<Delaunay> {
         let ke = bld.key(pts[e as usize]);
         bld.hull_hash[ke] = e;
     }
-    Some(Delaunay { triangles: bld.triangles, halfedges: bld.halfedges })
+    Some((Delaunay { triangles: bld.triangles, halfedges: bld.halfedges }, dropped))
 }
 
 impl Delaunay {

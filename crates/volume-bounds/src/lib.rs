@@ -38,7 +38,13 @@
 //! (and the percentile that decides it) can change anywhere in the cell,
 //! and the shape of points sampled along curves can lose all its interior.
 //! The certified bound is therefore `|Xᶜ|` — sound, and constant over
-//! cells. The paper's recipe ([`BoundKind::Paper`]) is tighter but
+//! cells — unless `π` is the convex hull (`AlphaParams::alpha =
+//! Some(f64::INFINITY)`, [`VolumeModel::is_convex`]): then the pixels that
+//! every pose of the cell covers are certified (the hull vertices'
+//! rectangles, the 16 corner-to-corner lines of each hull edge, the common
+//! translation by `u`, `v` taken out of the rectangles, the cell cut into
+//! parts along azimuth, elevation and depth) and the bound is `|Xᶜ|` less
+//! the background among them. The paper's recipe ([`BoundKind::Paper`]) is tighter but
 //! heuristic; its failure rate is measured in the tests and
 //! `docs/benchmarks.md`.
 //!

@@ -103,6 +103,13 @@ pub struct VolumeModel {
     normalised: OrientationCache<Normalised>,
 }
 
+/// What the bounds of one cell start from ([`VolumeModel::cell_rects`]).
+struct CellRects {
+    /// Pixel rectangles `[x0, x1, y0, y1]`, widened.
+    rects: Vec<[f64; 4]>,
+    shift: CellShift,
+}
+
 /// Normalised coordinates of the hull vertices over one box.
 type Normalised = Vec<Option<(Interval, Interval)>>;
 
@@ -125,6 +132,140 @@ const HULL_TOLERANCE: f64 = 2e-3;
 
 /// Directions of the polygon that encloses the interval rectangles.
 const DIRS: usize = 16;
+
+/// Inward slack of the certainly covered polygon (pixels): far above the
+/// rounding of the fill's crossings and of the projections, far below a
+/// pixel.
+const COVER_SLACK: f64 = 1e-6;
+
+/// Parts per dimension (azimuth, elevation, depth) of a cell whose
+/// certainly covered pixels are intersected ([`VolumeModel::bound`] with a
+/// convex volume).
+const COVER_SPLITS: usize = 2;
+
+/// A cell's depth is cut into parts of at most this ratio of width to
+/// nearest depth, and at most [`COVER_DEPTH_SPLITS`] of them.
+const COVER_DEPTH_RATIO: f64 = 0.04;
+
+/// The most parts a cell's depth is cut into.
+const COVER_DEPTH_SPLITS: usize = 8;
+
+/// Clips `poly` (normalised coordinates less nothing: the image points'
+/// `f⁻¹ ∘ (c − pp)`) to the points that the hull of the vertices with
+/// normalised rectangles `norm` covers at every translation of `shift`;
+/// `false` when nothing is left.
+fn clip_to_certain(
+    norm: &[(Interval, Interval)],
+    shift: &CellShift,
+    poly: &mut Vec<DVec2>,
+    scratch: &mut Vec<DVec2>,
+) -> bool {
+    let centres: Vec<DVec2> = norm.iter().map(|(x, y)| DVec2::new(x.mid(), y.mid())).collect();
+    // Any subsequence of the vertices bounds a part of the hull: keep,
+    // along the hull's order, only vertices whose rectangle is apart from
+    // the last kept one's (two overlapping rectangles leave no point
+    // certainly on the left of their edge).
+    let apart = |i: usize, j: usize| {
+        let ((xi, yi), (xj, yj)) = (norm[i], norm[j]);
+        xi.hi() < xj.lo() || xj.hi() < xi.lo() || yi.hi() < yj.lo() || yj.hi() < yi.lo()
+    };
+    let mut order: Vec<usize> = Vec::new();
+    for i in convex_hull_2d(&centres) {
+        if order.last().is_none_or(|&l| apart(l, i)) {
+            order.push(i);
+        }
+    }
+    while order.len() > 2 && !apart(order[order.len() - 1], order[0]) {
+        order.pop();
+    }
+    if order.len() < 3 {
+        return false;
+    }
+    let (f, _) = shift.focal_and_centre();
+    let (tu, tv) = (shift.tan_u(), shift.tan_v());
+    let corners = |(x, y): &(Interval, Interval)| {
+        [
+            DVec2::new(x.lo(), y.lo()),
+            DVec2::new(x.hi(), y.lo()),
+            DVec2::new(x.hi(), y.hi()),
+            DVec2::new(x.lo(), y.hi()),
+        ]
+    };
+    // Normalised units per pixel, for the slack.
+    let slack = COVER_SLACK / f.x.max(f.y);
+    for (k, &i) in order.iter().enumerate() {
+        let j = order[(k + 1) % order.len()];
+        for a in corners(&norm[i]) {
+            for b in corners(&norm[j]) {
+                let d = b - a;
+                let len = d.length();
+                if len.is_nan() || len <= 0.0 {
+                    return false;
+                }
+                // d × (n − a) = m·n − d × a with m = (−d.y, d.x): keep
+                // {c : m·(c − t) ≥ d × a + slack·|d| for every t}, that is
+                // m·c ≥ d × a + slack·|d| + max_t m·t.
+                let m = DVec2::new(-d.y, d.x);
+                let support =
+                    (m.x * tu.lo()).max(m.x * tu.hi()) + (m.y * tv.lo()).max(m.y * tv.hi());
+                let rhs = d.perp_dot(a) + slack * len + support;
+                clip_half_plane(poly, scratch, |c| m.dot(c) - rhs);
+                std::mem::swap(poly, scratch);
+                if poly.len() < 3 {
+                    return false;
+                }
+            }
+        }
+    }
+    true
+}
+
+/// The points of `pts` on their convex hull, in order with a positive turn
+/// (`(b − a) × (c − b) > 0`), collinear points left out (Andrew's monotone
+/// chain). Fewer than 3 when the points are collinear.
+fn convex_hull_2d(pts: &[DVec2]) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..pts.len()).collect();
+    idx.sort_by(|&a, &b| pts[a].x.total_cmp(&pts[b].x).then(pts[a].y.total_cmp(&pts[b].y)));
+    idx.dedup_by(|a, b| pts[*a] == pts[*b]);
+    if idx.len() < 3 {
+        return idx;
+    }
+    let turn = |o: DVec2, a: DVec2, b: DVec2| (a - o).perp_dot(b - o);
+    let mut hull: Vec<usize> = Vec::with_capacity(2 * idx.len());
+    for pass in 0..2 {
+        let start = hull.len();
+        let seq: Box<dyn Iterator<Item = &usize>> =
+            if pass == 0 { Box::new(idx.iter()) } else { Box::new(idx.iter().rev()) };
+        for &i in seq {
+            while hull.len() >= start + 2
+                && turn(pts[hull[hull.len() - 2]], pts[hull[hull.len() - 1]], pts[i]) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(i);
+        }
+        hull.pop();
+    }
+    hull
+}
+
+/// `out` = the part of the convex polygon `poly` where `f ≥ 0` (`f` affine;
+/// Sutherland–Hodgman against one half-plane).
+fn clip_half_plane(poly: &[DVec2], out: &mut Vec<DVec2>, f: impl Fn(DVec2) -> f64) {
+    out.clear();
+    let n = poly.len();
+    for k in 0..n {
+        let (p, q) = (poly[k], poly[(k + 1) % n]);
+        let (fp, fq) = (f(p), f(q));
+        if fp >= 0.0 {
+            out.push(p);
+        }
+        if (fp >= 0.0) != (fq >= 0.0) {
+            let t = fp / (fp - fq);
+            out.push(p + (q - p) * t);
+        }
+    }
+}
 
 impl VolumeModel {
     /// A model from its points.
@@ -241,16 +382,145 @@ impl VolumeModel {
     pub fn bound(&self, seg: &Segment, cell: &PoseCell, kind: BoundKind) -> Result<VolumeTerms> {
         self.check(seg)?;
         let trivial = VolumeTerms { inside: seg.fg as f64, outside: seg.background() as f64 };
-        let Some(rects) = self.rects(cell) else { return Ok(trivial) };
+        let Some(CellRects { rects, shift }) = self.cell_rects(cell) else {
+            return Ok(trivial);
+        };
         Ok(match kind {
-            BoundKind::Certified => self.certified(seg, &rects),
+            BoundKind::Certified => {
+                let mut t = self.certified(seg, &rects);
+                if self.is_convex() {
+                    let covered = self.covered_background(seg, cell, &shift);
+                    t.outside = (seg.background() - covered) as f64;
+                }
+                t
+            }
             BoundKind::Paper => self.paper(seg, cell, &rects)?,
         })
     }
 
-    /// The interval rectangle of every point over the cell, or `None` if
-    /// some point may be behind the camera.
-    fn rects(&self, cell: &PoseCell) -> Option<Vec<[f64; 4]>> {
+    /// Whether `π` is the convex hull of the projected points (a fixed
+    /// alpha of `+∞`): then the pixels that every pose of a cell covers
+    /// can be certified, and the outside term has a real bound.
+    pub fn is_convex(&self) -> bool {
+        self.alpha.alpha == Some(f64::INFINITY)
+    }
+
+    /// The background pixels that `π(T)` covers at every pose `T` of the
+    /// cell, for a convex `π`.
+    ///
+    /// For a part of the cell, let `R_i` be the rectangles of the hull
+    /// vertices' normalised coordinates over its azimuth, elevation, tilt
+    /// and depth. The vertices `q_1 … q_k` (in the order of the convex hull
+    /// of the rectangles' centres) are model points, so `conv{q_i} ⊆ π(T)`.
+    /// A point `c` strictly left of every directed edge `q_i → q_{i+1}` of a
+    /// closed polygon is swept around with a positive winding number, hence
+    /// lies in `conv{q_i}`. `cross(q_{i+1} − q_i, c − q_i)` is affine in each
+    /// of `q_i`, `q_{i+1}` alone, so its least value over the two rectangles
+    /// is at a pair of corners: `c` is certainly covered when it is left of
+    /// all 16 corner-to-corner lines of every edge. The translation `t =
+    /// (tan u, tan v)` moves every point alike (the image point is `f ∘ (n +
+    /// t) + pp`), so it is not put into the rectangles: a half-plane
+    /// `a·n ≥ h` of normalised coordinates holds at every `t` of the cell's
+    /// box `B` for the image points with `a·(f⁻¹ ∘ (c − pp)) ≥ h + max_B a·t`.
+    /// Depth and elevation move the points nearly together too, which
+    /// independent rectangles cannot say, so the cell is cut into
+    /// [`COVER_SPLITS`] parts along each of azimuth, elevation and depth, and
+    /// a pixel counts when it is certain in every part (each pose of the
+    /// cell lies in one). What is left is a convex polygon (with an inward
+    /// slack); the count is of the pixels of `Xᶜ` whose centre lies in it.
+    fn covered_background(&self, seg: &Segment, cell: &PoseCell, shift: &CellShift) -> u64 {
+        let (w, h) = (self.camera.width() as f64, self.camera.height() as f64);
+        let (f, pp) = shift.focal_and_centre();
+        // The image, one pixel wider on each side, in normalised
+        // coordinates; listed with a positive turn (cross > 0 at every
+        // corner), as the hull's order.
+        let lo = (DVec2::new(-1.0, -1.0) - pp) / f;
+        let hi = (DVec2::new(w + 1.0, h + 1.0) - pp) / f;
+        let mut poly = vec![lo, DVec2::new(hi.x, lo.y), hi, DVec2::new(lo.x, hi.y)];
+        let mut scratch = Vec::with_capacity(16);
+        let mut norm = Vec::with_capacity(self.projector.len());
+        let parts = |d: Dim| {
+            let iv = cell.get(d);
+            let n = if iv.width().is_nan() || iv.width() <= 0.0 {
+                1
+            } else if d == Dim::Depth {
+                // The points' images scale by the depth's ratio.
+                let ratio = iv.width() / iv.lo().max(1e-3);
+                ((ratio / COVER_DEPTH_RATIO).ceil() as usize).clamp(1, COVER_DEPTH_SPLITS)
+            } else {
+                COVER_SPLITS
+            };
+            (0..n).map(move |k| {
+                let a = iv.lo() + iv.width() * k as f64 / n as f64;
+                let b = if k + 1 == n {
+                    iv.hi()
+                } else {
+                    iv.lo() + iv.width() * (k + 1) as f64 / n as f64
+                };
+                Interval::new(a, b).unwrap_or(iv)
+            })
+        };
+        for az in parts(Dim::Azimuth) {
+            for el in parts(Dim::Elevation) {
+                for dp in parts(Dim::Depth) {
+                    let part =
+                        cell.with(Dim::Azimuth, az).with(Dim::Elevation, el).with(Dim::Depth, dp);
+                    self.projector.project_normalised(&part, &mut norm);
+                    let Some(rects) = norm.iter().copied().collect::<Option<Vec<_>>>() else {
+                        return 0;
+                    };
+                    if !clip_to_certain(&rects, shift, &mut poly, &mut scratch) {
+                        return 0;
+                    }
+                }
+            }
+        }
+        // To pixels (a positive diagonal scale and a shift: still convex,
+        // the same turn).
+        for p in &mut poly {
+            *p = *p * f + pp;
+        }
+        let (ylo, yhi) = poly
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, u), p| (l.min(p.y), u.max(p.y)));
+        let y0 = (ylo - 0.5 + COVER_SLACK).ceil().max(0.0);
+        let y1 = (yhi - 0.5 - COVER_SLACK).floor().min(h - 1.0);
+        if y0.partial_cmp(&y1).is_none_or(|o| o.is_gt()) {
+            return 0;
+        }
+        let mut covered = 0u64;
+        for y in y0 as i64..=y1 as i64 {
+            let yc = y as f64 + 0.5;
+            let (mut xl, mut xr) = (f64::INFINITY, f64::NEG_INFINITY);
+            for (k, &p) in poly.iter().enumerate() {
+                let q = poly[(k + 1) % poly.len()];
+                if (p.y <= yc && yc <= q.y) || (q.y <= yc && yc <= p.y) {
+                    let (xa, xb) = if p.y == q.y {
+                        (p.x, q.x)
+                    } else {
+                        let x = p.x + (yc - p.y) * (q.x - p.x) / (q.y - p.y);
+                        (x, x)
+                    };
+                    xl = xl.min(xa.min(xb));
+                    xr = xr.max(xa.max(xb));
+                }
+            }
+            if xl.partial_cmp(&xr).is_none_or(|o| o.is_gt()) {
+                continue;
+            }
+            let x0 = (xl - 0.5 + COVER_SLACK).ceil().max(0.0) as i64;
+            let x1 = ((xr - 0.5 - COVER_SLACK).floor().min(w - 1.0) as i64) + 1;
+            if x0 < x1 {
+                covered += (x1 - x0) as u64 - seg.integral.count(x0, y, x1, y + 1);
+            }
+        }
+        covered.min(seg.background())
+    }
+
+    /// The interval rectangle of every hull vertex over the cell, widened
+    /// so that their hull holds every model point, with the cell's shift,
+    /// or `None` if some point may be behind the camera.
+    fn cell_rects(&self, cell: &PoseCell) -> Option<CellRects> {
         // Every model point is within δ = chord + 2·JITTER·R of the hull of
         // the projected vertices (the chord walk, then the moved points of
         // the hull construction). A point at
@@ -269,15 +539,15 @@ impl VolumeModel {
             self.camera.focal_max() * delta * (z_min + self.radius) / (z_min * z_min) * 2.0 + 1e-9;
         let shift = CellShift::new(&self.camera, cell)?;
         let normalised = self.normalised(cell);
-        normalised
+        let norm = normalised.iter().copied().collect::<Option<Vec<_>>>()?;
+        let rects = norm
             .iter()
-            .map(|n| {
-                n.map(|(xn, yn)| {
-                    let r = shift.rect(xn, yn);
-                    [r.x.lo() - m, r.x.hi() + m, r.y.lo() - m, r.y.hi() + m]
-                })
+            .map(|&(xn, yn)| {
+                let r = shift.rect(xn, yn);
+                [r.x.lo() - m, r.x.hi() + m, r.y.lo() - m, r.y.hi() + m]
             })
-            .collect()
+            .collect();
+        Some(CellRects { rects, shift })
     }
 
     /// The hull vertices' normalised coordinates over the cell, from the

@@ -195,42 +195,89 @@ fn curved_points() -> Vec<DVec3> {
 #[test]
 fn certified_bounds_hold_and_the_papers_recipe_is_measured() {
     let cam = Camera::new(160, 120).unwrap();
+    let convex = AlphaParams { alpha: Some(f64::INFINITY), ..AlphaParams::default() };
     for (name, pts) in [("box", car_points()), ("curved", curved_points())] {
-        check_bounds(name, VolumeModel::new(pts, cam, AlphaParams::default()).unwrap());
+        check_bounds(name, VolumeModel::new(pts.clone(), cam, AlphaParams::default()).unwrap());
+        check_bounds(&format!("{name}, convex"), VolumeModel::new(pts, cam, convex).unwrap());
     }
 }
 
-/// The projections kept by azimuth, elevation, tilt and depth give the
-/// bounds of cells that differ in `u`, `v` only, to the bit, as a model that
-/// has seen none of them; and the shift does move those bounds.
+/// With a convex `π` the outside term's bound counts the background that
+/// every pose of the cell covers: never below the term anywhere in the
+/// cell (64 poses of each, corners among them), below `|Xᶜ|` on a third of
+/// the box car's leaf cells of the paper's grid at least (they are wide at 160 × 120:
+/// `u` alone moves the car 9 px), and, on a cell a micro-radian wide, within a
+/// band of about a pixel along the hull's outline of the term at its centre.
 #[test]
-fn cached_projections_give_the_same_bounds_as_a_cold_model() {
+fn the_outside_bound_of_a_convex_volume_holds_and_bites() {
     let cam = Camera::new(160, 120).unwrap();
-    let warm = VolumeModel::new(curved_points(), cam, AlphaParams::default()).unwrap();
-    let mut rng = Rng(91);
-    let seg = Segment::new(
-        Mask::from_fn(160, 120, |x, y| (x as f64 - 80.0).hypot(y as f64 - 60.0) < 35.0).unwrap(),
-    );
-    let mut moved = 0;
-    for _ in 0..40 {
-        let cell = random_cell(&mut rng);
-        let base = warm.bound(&seg, &cell, BoundKind::Certified).unwrap();
-        for k in 0..3 {
-            let (u, v) = (cell.get(Dim::U), cell.get(Dim::V));
-            let du = (k as f64 - 1.0) * 0.4 * u.width() + 0.02 * (rng.f64() - 0.5);
-            let shifted = cell
-                .with(Dim::U, Interval::new(u.lo() + du, u.hi() + du).unwrap())
-                .with(Dim::V, Interval::new(v.lo() - du, v.hi() - du).unwrap());
-            let got = warm.bound(&seg, &shifted, BoundKind::Certified).unwrap();
-            let cold = VolumeModel::new(curved_points(), cam, AlphaParams::default()).unwrap();
-            let want = cold.bound(&seg, &shifted, BoundKind::Certified).unwrap();
-            assert_eq!(got.inside.to_bits(), want.inside.to_bits());
-            assert_eq!(got.outside.to_bits(), want.outside.to_bits());
-            moved += usize::from(got.inside != base.inside);
+    let convex = AlphaParams { alpha: Some(f64::INFINITY), ..AlphaParams::default() };
+    let space = PoseSpace::default();
+    let res = space.resolution();
+    // The curved outline's hull vertices are dense: on a leaf their
+    // rectangles overlap their neighbours' and little is certain, so only
+    // the box car is held to biting.
+    for (pts, bite) in [(car_points(), true), (curved_points(), false)] {
+        let model = VolumeModel::new(pts, cam, convex).unwrap();
+        let mut rng = Rng(17);
+        let (mut bites, mut leaves) = (0, 0);
+        for round in 0..90 {
+            // An empty segmentation (all background: the bound is then the
+            // image less the covered pixels), a disc, or a car.
+            let seg = match round % 3 {
+                0 => Segment::new(Mask::new(160, 120).unwrap()),
+                1 => Segment::new(
+                    Mask::from_fn(160, 120, |x, y| (x as f64 - 70.0).hypot(y as f64 - 55.0) < 30.0)
+                        .unwrap(),
+                ),
+                _ => Segment::new(model.hull(&random_cell(&mut rng).centre()).unwrap().mask),
+            };
+            // Cells of 1 to 16 leaf widths, one leaf, or nearly a pose.
+            let mut cell = random_cell(&mut rng);
+            let kind = (round / 3) % 3;
+            if kind > 0 {
+                for d in Dim::ALL {
+                    let iv = cell.get(d);
+                    let w = if kind == 1 { res[d as usize] } else { 1e-6 };
+                    cell = cell.with(d, Interval::new(iv.lo(), iv.lo() + w).unwrap());
+                }
+            }
+            let b = model.bound(&seg, &cell, BoundKind::Certified).unwrap();
+            let mut worst = 0.0f64;
+            for k in 0..64 {
+                let t: [f64; 6] = std::array::from_fn(|j| {
+                    if k < 16 {
+                        f64::from(u8::from((k >> (j % 4)) & 1 == 1))
+                    } else {
+                        rng.f64()
+                    }
+                });
+                let exact = model.terms(&seg, &cell.lerp(t)).unwrap();
+                assert!(
+                    exact.outside <= b.outside,
+                    "round {round}: |Xᶜ∩πᶜ| = {} above its bound {} over {cell:?} at {t:?}",
+                    exact.outside,
+                    b.outside
+                );
+                worst = worst.max(exact.outside);
+            }
+            if kind == 1 {
+                leaves += 1;
+                bites += usize::from(b.outside < seg.background() as f64);
+            }
+            if kind == 2 {
+                let hull = model.hull(&cell.centre()).unwrap();
+                let band = 4.0 * hull.area.sqrt() * 1.5 + 4.0;
+                assert!(
+                    b.outside - worst <= band,
+                    "round {round}: a pose's bound {} is {} px above the term (band {band})",
+                    b.outside,
+                    b.outside - worst
+                );
+            }
         }
+        assert!(!bite || bites * 3 >= leaves, "below |Xᶜ| on only {bites} of {leaves} leaves");
     }
-    // (Most cells hold the whole disc whatever the shift.)
-    assert!(moved >= 15, "the shift moved only {moved} of 120 bounds");
 }
 
 #[allow(clippy::print_stdout)]
@@ -404,6 +451,49 @@ fn triangulation_equals_delaunator() {
     };
     let (sa, sb) = (area(&a), area(&b));
     assert!((sa - sb).abs() <= 1e-9 * sa, "hull areas {sa} and {sb}");
+}
+
+/// A projected box wireframe on which the plain-`f64` sweep made
+/// overlapping triangles (found by the convex volume's bound test: the
+/// hull lost 870 of its 7 457 pixels between two poses a micro-radian
+/// apart): the triangles now tile the convex hull, as delaunator's do.
+#[test]
+fn a_wireframe_that_broke_the_sweep_is_tiled_without_overlap() {
+    let cam = Camera::new(160, 120).unwrap();
+    let pose = Pose {
+        azimuth: 2.3121058068377467,
+        elevation: 0.7016759866087774,
+        tilt: 0.0,
+        depth: 4.000001,
+        u: -0.21358426153714252,
+        v: -0.23639586183705907,
+    };
+    let pts: Vec<DVec2> = car_points().iter().filter_map(|&p| cam.project(p, &pose)).collect();
+    let ours = volume_bounds::triangulate(&pts).unwrap();
+    let area: f64 = ours
+        .triangles
+        .chunks_exact(3)
+        .map(|t| {
+            let [a, b, c] = [0, 1, 2].map(|k| pts[t[k] as usize]);
+            0.5 * (b - a).perp_dot(c - a)
+        })
+        .sum();
+    let theirs = delaunator::triangulate(
+        &pts.iter().map(|p| delaunator::Point { x: p.x, y: p.y }).collect::<Vec<_>>(),
+    );
+    let hull: f64 = theirs
+        .triangles
+        .chunks_exact(3)
+        .map(|t| {
+            let [a, b, c] = [0, 1, 2].map(|k| pts[t[k]]);
+            0.5 * (b - a).perp_dot(c - a).abs()
+        })
+        .sum();
+    assert!((area - hull).abs() <= 1e-9 * hull, "triangles cover {area} px², the hull {hull}");
+    assert_eq!(ours.triangles.len() / 3, theirs.triangles.len() / 3);
+    let convex = AlphaParams { alpha: Some(f64::INFINITY), ..AlphaParams::default() };
+    let shape = alpha_shape(&pts, 160, 120, &convex).unwrap();
+    assert!((shape.area - hull).abs() <= 1e-9 * hull);
 }
 
 /// The sweep-hull triangulation equals spade's on points in general
