@@ -62,6 +62,37 @@ pub trait Objective: Sync {
         let _ = leaf;
         Ok(CellValue { bound: self.bound(cell)?, score: self.score(&cell.centre())? })
     }
+
+    /// [`Objective::evaluate`] of a cell of the search's space, given also
+    /// `centres`, the box of its leaves' centres
+    /// ([`geometry::PoseSpace::centre_hull`]). By default `evaluate(cell,
+    /// leaf)`. An objective whose leaves are worth a function of their
+    /// centre alone may bound the cell over `centres` instead: branch and
+    /// bound maximises over the leaves, so a bound need only hold at their
+    /// centres.
+    ///
+    /// # Errors
+    /// The objective's own.
+    fn evaluate_with_centres(
+        &self,
+        cell: &PoseCell,
+        centres: &PoseCell,
+        leaf: bool,
+    ) -> Result<CellValue, Self::Error> {
+        let _ = centres;
+        self.evaluate(cell, leaf)
+    }
+
+    /// [`Objective::bound`] of a cell of the search's space, given the box
+    /// of its leaves' centres (as [`Objective::evaluate_with_centres`]). By
+    /// default `bound(cell)`.
+    ///
+    /// # Errors
+    /// The objective's own.
+    fn bound_with_centres(&self, cell: &PoseCell, centres: &PoseCell) -> Result<f64, Self::Error> {
+        let _ = centres;
+        self.bound(cell)
+    }
 }
 
 impl<O: Objective + ?Sized> Objective for &O {
@@ -75,6 +106,17 @@ impl<O: Objective + ?Sized> Objective for &O {
     fn evaluate(&self, cell: &PoseCell, leaf: bool) -> Result<CellValue, O::Error> {
         (**self).evaluate(cell, leaf)
     }
+    fn evaluate_with_centres(
+        &self,
+        cell: &PoseCell,
+        centres: &PoseCell,
+        leaf: bool,
+    ) -> Result<CellValue, O::Error> {
+        (**self).evaluate_with_centres(cell, centres, leaf)
+    }
+    fn bound_with_centres(&self, cell: &PoseCell, centres: &PoseCell) -> Result<f64, O::Error> {
+        (**self).bound_with_centres(cell, centres)
+    }
 }
 
 impl<O: Objective + ?Sized> Objective for Box<O> {
@@ -87,6 +129,17 @@ impl<O: Objective + ?Sized> Objective for Box<O> {
     }
     fn evaluate(&self, cell: &PoseCell, leaf: bool) -> Result<CellValue, O::Error> {
         (**self).evaluate(cell, leaf)
+    }
+    fn evaluate_with_centres(
+        &self,
+        cell: &PoseCell,
+        centres: &PoseCell,
+        leaf: bool,
+    ) -> Result<CellValue, O::Error> {
+        (**self).evaluate_with_centres(cell, centres, leaf)
+    }
+    fn bound_with_centres(&self, cell: &PoseCell, centres: &PoseCell) -> Result<f64, O::Error> {
+        (**self).bound_with_centres(cell, centres)
     }
 }
 

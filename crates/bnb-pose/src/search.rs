@@ -226,15 +226,16 @@ fn evaluate<O: Objective + ?Sized>(
     mode: Mode,
 ) -> Result<Evaluated, O::Error> {
     let leaf = !can_split(space, &cell, &code);
+    let centres = space.centre_hull(&cell);
     if leaf && mode == (Mode::New { lazy: true }) {
-        let bound = obj.bound(&cell)?;
+        let bound = obj.bound_with_centres(&cell, &centres)?;
         if bound.is_nan() {
             return Err(Error::NotANumber { what: "bound", cell: Box::new(cell) }.into());
         }
         let (centre, score) = (cell.centre(), f64::NEG_INFINITY);
         return Ok(Evaluated { model, code, cell, bound, centre, score, pending: true });
     }
-    let v = obj.evaluate(&cell, leaf)?;
+    let v = obj.evaluate_with_centres(&cell, &centres, leaf)?;
     if v.bound.is_nan() {
         return Err(Error::NotANumber { what: "bound", cell: Box::new(cell) }.into());
     }

@@ -65,6 +65,10 @@ struct Args {
     /// the top of its queue).
     #[arg(long)]
     eager_leaves: bool,
+    /// Bound every cell over the whole cell, as before 2026-12-21, not over
+    /// its leaves' centres (with exact leaves).
+    #[arg(long)]
+    whole_cells: bool,
     /// The search's budget (cells expanded).
     #[arg(long, default_value_t = 3000)]
     max_expansions: u64,
@@ -73,6 +77,7 @@ struct Args {
 /// A pose objective that records the cells it is asked to bound.
 struct Recording<'a> {
     inner: PoseObjective<'a>,
+    whole_cells: bool,
     cells: Mutex<Vec<PoseCell>>,
     leaves: Mutex<Vec<PoseCell>>,
 }
@@ -101,6 +106,30 @@ impl Objective for Recording<'_> {
             self.leaves.lock().unwrap_or_else(std::sync::PoisonError::into_inner).push(*cell);
         }
         Objective::evaluate(&self.inner, cell, leaf)
+    }
+
+    fn evaluate_with_centres(
+        &self,
+        cell: &PoseCell,
+        centres: &PoseCell,
+        leaf: bool,
+    ) -> pipeline::Result<CellValue> {
+        if self.whole_cells {
+            return self.evaluate(cell, leaf);
+        }
+        self.record(cell);
+        if leaf {
+            self.leaves.lock().unwrap_or_else(std::sync::PoisonError::into_inner).push(*cell);
+        }
+        self.inner.evaluate_with_centres(cell, centres, leaf)
+    }
+
+    fn bound_with_centres(&self, cell: &PoseCell, centres: &PoseCell) -> pipeline::Result<f64> {
+        if self.whole_cells {
+            return self.bound(cell);
+        }
+        self.record(cell);
+        self.inner.bound_with_centres(cell, centres)
     }
 }
 
@@ -141,6 +170,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         let restrict = box_prior(&cm, space, bbox, &est.params().box_prior)?;
         let obj = Recording {
             inner: PoseObjective::new(&frame, &cm, &weights, Some(&labels), pp)?,
+            whole_cells: args.whole_cells,
             cells: Mutex::new(Vec::new()),
             leaves: Mutex::new(Vec::new()),
         };
@@ -192,9 +222,10 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         let n = cells.len().max(1);
         let hits = cells.len() - held.min(cells.len());
         println!(
-            "view={i} cells={} expanded={} search_s={search_s:.3} uncached_us={:.1} cached_us={:.1} warm_us={:.1} boxes={held} hit_rate={:.3}",
+            "view={i} cells={} expanded={} valued={} search_s={search_s:.3} uncached_us={:.1} cached_us={:.1} warm_us={:.1} boxes={held} hit_rate={:.3}",
             cells.len(),
             info.expanded,
+            info.leaves_resolved,
             1e6 * unc / n as f64,
             1e6 * cac / n as f64,
             1e6 * warm / n as f64,

@@ -375,6 +375,46 @@ impl PoseSpace {
         Some((d, a, b))
     }
 
+    /// The smallest box holding the centre of every leaf that bisecting
+    /// `cell` can reach: each side moved in by half the narrowest leaf
+    /// width of its parameter (the width halved until it is within the
+    /// resolution, as bisection stops there), less a relative 10⁻⁹ so
+    /// that the centres computed by bisection stay inside. A leaf gives
+    /// (about) its centre. An objective whose leaves are worth a function
+    /// of their centre alone may bound a cell over this box.
+    ///
+    /// ```
+    /// use geometry::{Dim, PoseSpace};
+    ///
+    /// let space = PoseSpace::default();
+    /// let root = space.root();
+    /// let hull = space.centre_hull(&root);
+    /// // 64 azimuth leaves: their centres span all but half a leaf each side.
+    /// let a = hull.get(Dim::Azimuth);
+    /// let leaf = root.get(Dim::Azimuth).width() / 64.0;
+    /// assert!((a.lo() - (root.get(Dim::Azimuth).lo() + leaf / 2.0)).abs() < 1e-9);
+    /// assert!(a.lo() < a.hi());
+    /// ```
+    pub fn centre_hull(&self, cell: &PoseCell) -> PoseCell {
+        let mut out = *cell;
+        for d in Dim::ALL {
+            let iv = cell.get(d);
+            let r = self.resolution[d as usize];
+            let mut leaf = iv.width();
+            if !(leaf.is_finite() && r > 0.0) {
+                continue;
+            }
+            while leaf / r > 1.0 + LEAF_SLACK {
+                leaf *= 0.5;
+            }
+            let inset = 0.5 * leaf * (1.0 - 1e-9);
+            if let Ok(shrunk) = Interval::new(iv.lo() + inset, iv.hi() - inset) {
+                out = out.with(d, shrunk);
+            }
+        }
+        out
+    }
+
     /// How many halvings each parameter of the root needs to reach its
     /// resolution.
     pub fn leaf_depths(&self) -> [u32; 6] {

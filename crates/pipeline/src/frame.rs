@@ -42,6 +42,40 @@ pub struct FrameParams {
     /// Quantise `H` to this many levels (`None`: not quantised).
     #[serde(default)]
     pub match_levels: Option<u32>,
+    /// What the projected volume `π` is (the paper's alpha shape by
+    /// default).
+    #[serde(default)]
+    pub volume_hull: VolumeHull,
+}
+
+/// The projected volume `π(T)` of the volume terms.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VolumeHull {
+    /// The paper's: the alpha shape of the projected model points, alpha
+    /// the 95th percentile of the Delaunay edge lengths. The outside
+    /// term's certified bound is then the constant `|Xᶜ|`.
+    #[default]
+    AlphaShape,
+    /// \[DESIGN\] The convex hull of the projected points: it covers the
+    /// concavities (under the body, between bonnet and windscreen), and
+    /// the outside term gets a real certified bound (the background that
+    /// every pose of a cell covers), so a search can rule out cells of
+    /// hulls far larger than the segment.
+    Convex,
+}
+
+impl VolumeHull {
+    /// The alpha-shape settings of this volume.
+    pub fn alpha(self) -> volume_bounds::AlphaParams {
+        match self {
+            VolumeHull::AlphaShape => volume_bounds::AlphaParams::default(),
+            VolumeHull::Convex => volume_bounds::AlphaParams {
+                alpha: Some(f64::INFINITY),
+                ..volume_bounds::AlphaParams::default()
+            },
+        }
+    }
 }
 
 impl Default for FrameParams {
@@ -57,6 +91,7 @@ impl Default for FrameParams {
             segment_inset: 0.0,
             match_norm: MatchNorm::Plain,
             match_levels: None,
+            volume_hull: VolumeHull::AlphaShape,
         }
     }
 }

@@ -67,6 +67,7 @@ pub use estimate::{
 };
 pub use frame::{
     in_box, pairwise, superpixels, train_unaries, Frame, FrameColour, FrameParams, FrameTimings,
+    VolumeHull,
 };
 pub use joint::{
     joint, joint_from, no_seg_start, JointMethod, JointParams, JointResult, JointStart, Step,

@@ -279,6 +279,16 @@ impl<'a> PoseObjective<'a> {
             })
     }
 
+    /// The box a cell's bound is taken over: its leaves' centres when a
+    /// leaf is worth its centre's score, else the cell.
+    fn bounded_box<'c>(&self, cell: &'c PoseCell, centres: &'c PoseCell) -> &'c PoseCell {
+        if self.leaf_value == LeafValue::CentreScore {
+            centres
+        } else {
+            cell
+        }
+    }
+
     fn uses_volume(&self) -> bool {
         self.w.volume_in > 0.0 || self.w.volume_out > 0.0
     }
@@ -367,13 +377,31 @@ impl Objective for PoseObjective<'_> {
     /// larger cell has its interval bound and, unless only leaves are
     /// scored, its centre's exact score.
     fn evaluate(&self, cell: &PoseCell, leaf: bool) -> Result<CellValue> {
+        self.evaluate_with_centres(cell, cell, leaf)
+    }
+
+    /// With [`LeafValue::CentreScore`] a leaf is worth the exact score at
+    /// its centre, so a larger cell is bounded over the box of its leaves'
+    /// centres only (half a leaf in from each side): a cell of two leaves
+    /// along a parameter is bounded over the segment between their centres,
+    /// not over both leaves. Otherwise over the whole cell.
+    fn evaluate_with_centres(
+        &self,
+        cell: &PoseCell,
+        centres: &PoseCell,
+        leaf: bool,
+    ) -> Result<CellValue> {
         if leaf {
             let v = self.leaf_value(cell)?;
             return Ok(CellValue { bound: v, score: v });
         }
-        let bound = PoseObjective::bound(self, cell)?;
+        let bound = PoseObjective::bound(self, self.bounded_box(cell, centres))?;
         let score = if self.leaves_only { f64::NEG_INFINITY } else { self.score(&cell.centre())? };
         Ok(CellValue { bound, score })
+    }
+
+    fn bound_with_centres(&self, cell: &PoseCell, centres: &PoseCell) -> Result<f64> {
+        PoseObjective::bound(self, self.bounded_box(cell, centres))
     }
 }
 

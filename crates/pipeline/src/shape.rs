@@ -36,8 +36,8 @@ impl CarModel3d {
         })
     }
 
-    /// The models for frames prepared with `params`: its HOG cell size and
-    /// segment inset, the default alpha shapes.
+    /// The models for frames prepared with `params`: its HOG cell size,
+    /// segment inset and volume ([`crate::VolumeHull`]).
     ///
     /// # Errors
     /// As [`CarModel3d::new`]; [`crate::Error::Hog`] for a negative or
@@ -47,7 +47,8 @@ impl CarModel3d {
         camera: Camera,
         params: &crate::FrameParams,
     ) -> Result<CarModel3d> {
-        let mut m = CarModel3d::new(wireframe, camera, params.cell_size, AlphaParams::default())?;
+        let mut m =
+            CarModel3d::new(wireframe, camera, params.cell_size, params.volume_hull.alpha())?;
         m.shape = m.shape.with_inset(params.segment_inset)?;
         Ok(m)
     }

@@ -138,22 +138,29 @@ const DIRS: usize = 16;
 /// pixel.
 const COVER_SLACK: f64 = 1e-6;
 
-/// Parts per dimension (azimuth, elevation, depth) of a cell whose
-/// certainly covered pixels are intersected ([`VolumeModel::bound`] with a
-/// convex volume).
-const COVER_SPLITS: usize = 2;
-
 /// A cell's depth is cut into parts of at most this ratio of width to
 /// nearest depth, and at most [`COVER_DEPTH_SPLITS`] of them.
 const COVER_DEPTH_RATIO: f64 = 0.04;
 
-/// The most parts a cell's depth is cut into.
-const COVER_DEPTH_SPLITS: usize = 8;
+/// The least length of a hull edge of the certain region, in sums of its
+/// ends' rectangle diagonals: the corner-to-corner lines of a short edge
+/// between wide rectangles tilt far and cut deep, while long edges cut off
+/// the hull's curves. (Measured on the default search: the best of 0.5, 1
+/// and 2 saves 5 % of the cells for three times the work.)
+const COVER_EDGE_RATIO: f64 = 1.0;
 
-/// Clips `poly` (normalised coordinates less nothing: the image points'
-/// `f⁻¹ ∘ (c − pp)`) to the points that the hull of the vertices with
-/// normalised rectangles `norm` covers at every translation of `shift`;
-/// `false` when nothing is left.
+/// The most hull vertices the certain region is clipped with (clipping
+/// costs their square).
+const COVER_MAX_VERTICES: usize = 24;
+
+/// The most parts a cell's depth is cut into.
+const COVER_DEPTH_SPLITS: usize = 4;
+
+/// Clips `poly` (the image points' `f⁻¹ ∘ (c − pp)`) to the points that
+/// the hull of the vertices with normalised rectangles `norm` covers at
+/// every translation of `shift`, using hull vertices [`COVER_EDGE_RATIO`]
+/// sums of rectangle diagonals apart at least; `false` when nothing is
+/// left.
 fn clip_to_certain(
     norm: &[(Interval, Interval)],
     shift: &CellShift,
@@ -165,9 +172,9 @@ fn clip_to_certain(
     // along the hull's order, only vertices whose rectangle is apart from
     // the last kept one's (two overlapping rectangles leave no point
     // certainly on the left of their edge).
+    let diag = |i: usize| norm[i].0.width().hypot(norm[i].1.width());
     let apart = |i: usize, j: usize| {
-        let ((xi, yi), (xj, yj)) = (norm[i], norm[j]);
-        xi.hi() < xj.lo() || xj.hi() < xi.lo() || yi.hi() < yj.lo() || yj.hi() < yi.lo()
+        centres[i].distance(centres[j]) > COVER_EDGE_RATIO * (diag(i) + diag(j))
     };
     let mut order: Vec<usize> = Vec::new();
     for i in convex_hull_2d(&centres) {
@@ -177,6 +184,12 @@ fn clip_to_certain(
     }
     while order.len() > 2 && !apart(order[order.len() - 1], order[0]) {
         order.pop();
+    }
+    // Clipping costs the square of the vertices: keep evenly spaced ones
+    // (still a subsequence, so still a part of the hull).
+    if order.len() > COVER_MAX_VERTICES {
+        let n = order.len();
+        order = (0..COVER_MAX_VERTICES).map(|k| order[k * n / COVER_MAX_VERTICES]).collect();
     }
     if order.len() < 3 {
         return false;
@@ -422,11 +435,11 @@ impl VolumeModel {
     /// t) + pp`), so it is not put into the rectangles: a half-plane
     /// `a·n ≥ h` of normalised coordinates holds at every `t` of the cell's
     /// box `B` for the image points with `a·(f⁻¹ ∘ (c − pp)) ≥ h + max_B a·t`.
-    /// Depth and elevation move the points nearly together too, which
-    /// independent rectangles cannot say, so the cell is cut into
-    /// [`COVER_SPLITS`] parts along each of azimuth, elevation and depth, and
-    /// a pixel counts when it is certain in every part (each pose of the
-    /// cell lies in one). What is left is a convex polygon (with an inward
+    /// Depth scales the points' images about the same centre, which
+    /// independent rectangles cannot say, so the cell's depth range is cut
+    /// into parts ([`COVER_DEPTH_RATIO`], at most [`COVER_DEPTH_SPLITS`]),
+    /// and a pixel counts when it is certain in every part (each pose of
+    /// the cell lies in one). What is left is a convex polygon (with an inward
     /// slack); the count is of the pixels of `Xᶜ` whose centre lies in it.
     fn covered_background(&self, seg: &Segment, cell: &PoseCell, shift: &CellShift) -> u64 {
         let (w, h) = (self.camera.width() as f64, self.camera.height() as f64);
@@ -436,48 +449,47 @@ impl VolumeModel {
         // corner), as the hull's order.
         let lo = (DVec2::new(-1.0, -1.0) - pp) / f;
         let hi = (DVec2::new(w + 1.0, h + 1.0) - pp) / f;
-        let mut poly = vec![lo, DVec2::new(hi.x, lo.y), hi, DVec2::new(lo.x, hi.y)];
-        let mut scratch = Vec::with_capacity(16);
-        let mut norm = Vec::with_capacity(self.projector.len());
-        let parts = |d: Dim| {
-            let iv = cell.get(d);
-            let n = if iv.width().is_nan() || iv.width() <= 0.0 {
-                1
-            } else if d == Dim::Depth {
-                // The points' images scale by the depth's ratio.
-                let ratio = iv.width() / iv.lo().max(1e-3);
-                ((ratio / COVER_DEPTH_RATIO).ceil() as usize).clamp(1, COVER_DEPTH_SPLITS)
-            } else {
-                COVER_SPLITS
-            };
-            (0..n).map(move |k| {
-                let a = iv.lo() + iv.width() * k as f64 / n as f64;
-                let b = if k + 1 == n {
-                    iv.hi()
-                } else {
-                    iv.lo() + iv.width() * (k + 1) as f64 / n as f64
-                };
-                Interval::new(a, b).unwrap_or(iv)
-            })
+        let image = [lo, DVec2::new(hi.x, lo.y), hi, DVec2::new(lo.x, hi.y)];
+        // Depth scales the points' images, which independent rectangles
+        // cannot say: the depth range is cut into parts, and a pixel counts
+        // when it is certain in every part.
+        let depth = cell.get(Dim::Depth);
+        let parts = if depth.width() > 0.0 {
+            let ratio = depth.width() / depth.lo().max(1e-3);
+            ((ratio / COVER_DEPTH_RATIO).ceil() as usize).clamp(1, COVER_DEPTH_SPLITS)
+        } else {
+            1
         };
-        for az in parts(Dim::Azimuth) {
-            for el in parts(Dim::Elevation) {
-                for dp in parts(Dim::Depth) {
-                    let part =
-                        cell.with(Dim::Azimuth, az).with(Dim::Elevation, el).with(Dim::Depth, dp);
-                    self.projector.project_normalised(&part, &mut norm);
-                    let Some(rects) = norm.iter().copied().collect::<Option<Vec<_>>>() else {
-                        return 0;
-                    };
-                    if !clip_to_certain(&rects, shift, &mut poly, &mut scratch) {
-                        return 0;
-                    }
-                }
+        let mut norm = Vec::with_capacity(self.projector.len());
+        let mut poly = image.to_vec();
+        let mut scratch = Vec::with_capacity(16);
+        for k in 0..parts {
+            let a = depth.lo() + depth.width() * k as f64 / parts as f64;
+            let b = if k + 1 == parts {
+                depth.hi()
+            } else {
+                depth.lo() + depth.width() * (k + 1) as f64 / parts as f64
+            };
+            let part = cell.with(Dim::Depth, Interval::new(a, b).unwrap_or(depth));
+            self.projector.project_normalised(&part, &mut norm);
+            let Some(rects) = norm.iter().copied().collect::<Option<Vec<_>>>() else {
+                return 0;
+            };
+            if !clip_to_certain(&rects, shift, &mut poly, &mut scratch) {
+                return 0;
             }
         }
+        self.count_background_in(seg, &mut poly, shift)
+    }
+
+    /// The pixels of `Xᶜ` whose centre lies in the convex polygon `poly`
+    /// (normalised coordinates; turned into pixels here).
+    fn count_background_in(&self, seg: &Segment, poly: &mut [DVec2], shift: &CellShift) -> u64 {
+        let (w, h) = (self.camera.width() as f64, self.camera.height() as f64);
+        let (f, pp) = shift.focal_and_centre();
         // To pixels (a positive diagonal scale and a shift: still convex,
         // the same turn).
-        for p in &mut poly {
+        for p in poly.iter_mut() {
             *p = *p * f + pp;
         }
         let (ylo, yhi) = poly

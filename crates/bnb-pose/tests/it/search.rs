@@ -421,3 +421,98 @@ fn lazy_leaves_catch_a_leaf_value_above_its_bound() {
     let lazy = SearchParams { lazy_leaves: true, ..strict() };
     assert!(matches!(search(&obj, &space, &lazy), Err(Error::UnsoundBound { .. })));
 }
+
+/// Leaves worth their centre's score, bounded over the box of the leaves'
+/// centres ([`Objective::evaluate_with_centres`]).
+struct CentreBounded(Coupled);
+
+impl Objective for CentreBounded {
+    type Error = Error;
+    fn score(&self, p: &geometry::Pose) -> bnb_pose::Result<f64> {
+        Ok(self.0.s(p))
+    }
+    fn bound(&self, c: &geometry::PoseCell) -> bnb_pose::Result<f64> {
+        Ok(self.0.b(c))
+    }
+    fn evaluate(&self, c: &geometry::PoseCell, leaf: bool) -> bnb_pose::Result<CellValue> {
+        Ok(leaf_scored(&self.0, c, leaf))
+    }
+    fn evaluate_with_centres(
+        &self,
+        c: &geometry::PoseCell,
+        centres: &geometry::PoseCell,
+        leaf: bool,
+    ) -> bnb_pose::Result<CellValue> {
+        Ok(leaf_scored(&self.0, if leaf { c } else { centres }, leaf))
+    }
+    fn bound_with_centres(
+        &self,
+        _: &geometry::PoseCell,
+        centres: &geometry::PoseCell,
+    ) -> bnb_pose::Result<f64> {
+        Ok(self.0.b(centres))
+    }
+}
+
+/// Bounding cells over their leaves' centres only: every leaf centre lies
+/// in the box (`PoseSpace::centre_hull`), so the search finds the leaf of
+/// largest value that exhaustive search finds, eagerly and lazily, on 1
+/// and 3 threads, with fewer cells than whole-cell bounds.
+#[test]
+fn bounds_over_the_leaves_centres_keep_the_best_leaf() {
+    let space = space_6d();
+    let (mut fewer, mut runs) = (0, 0);
+    for seed in 1..=40u64 {
+        let whole = Valued(Coupled::random(&mut Rng(9000 + seed), &space), leaf_scored);
+        let centred = CentreBounded(Coupled::random(&mut Rng(9000 + seed), &space));
+        for lazy_leaves in [false, true] {
+            let p = SearchParams { lazy_leaves, batch: 2, ..strict() };
+            let what = format!("seed {seed}, lazy {lazy_leaves}");
+            let (w, wi) = agree(&whole, &space, &p, &format!("{what}, whole cells"));
+            let (c, ci) = agree(&centred, &space, &p, &format!("{what}, centres"));
+            assert_eq!((c.cell, c.cell_bound), (w.cell, w.cell_bound), "{what}");
+            runs += 1;
+            fewer += usize::from(ci.expanded < wi.expanded);
+            assert!(ci.expanded <= wi.expanded, "{what}: {} > {}", ci.expanded, wi.expanded);
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
+            let (c3, mut i3) = pool.install(|| search(&centred, &space, &p).unwrap());
+            i3.elapsed = ci.elapsed;
+            assert_eq!((c3, i3), (c, ci), "{what}: threads");
+        }
+    }
+    assert!(fewer * 2 >= runs, "fewer cells in only {fewer} of {runs} searches");
+}
+
+/// The box of a cell's leaf centres holds the centre of every leaf that
+/// bisection reaches from it, and is the leaf's centre for a leaf.
+#[test]
+fn the_centre_hull_holds_every_leaf_centre() {
+    let space = space_6d();
+    let mut rng = Rng(44);
+    for _ in 0..30 {
+        // A random cell reached by bisection: a few random halvings.
+        let mut cell = space.root();
+        for _ in 0..(rng.range(0.0, 12.0) as usize) {
+            let Some((_, a, b)) = space.bisect(&cell) else { break };
+            cell = if rng.range(0.0, 1.0) < 0.5 { a } else { b };
+        }
+        let hull = space.centre_hull(&cell);
+        let mut stack = vec![cell];
+        let mut leaves = 0;
+        while let Some(c) = stack.pop() {
+            match space.bisect(&c) {
+                Some((_, a, b)) if leaves + stack.len() < 4096 => stack.extend([a, b]),
+                Some(_) => {}
+                None => {
+                    leaves += 1;
+                    let p = c.centre();
+                    for d in Dim::ALL {
+                        let v = p.to_array()[d as usize];
+                        assert!(hull.get(d).contains(v), "{d:?}: {v} outside {:?}", hull.get(d));
+                    }
+                }
+            }
+        }
+        assert!(leaves > 0);
+    }
+}

@@ -349,8 +349,9 @@ fn the_view_prior_bound_is_sound() {
 
 /// The mixture's search over (model, cell) returns what exhaustive search
 /// over every model's leaves does: the scene's own car and the mean
-/// hatchback, on three scenes, with and without segmentation, the exact
-/// and the paper's leaf values, batches of 1 and 4.
+/// hatchback (with the segmentation, also with a convex volume), on three
+/// scenes, with and without segmentation, the exact leaves (their cells
+/// bounded over the leaves' centres) and the paper's, batches of 1 and 4.
 #[test]
 fn a_mixture_search_equals_exhaustive_search_over_models_and_leaves() {
     let hatch = CarParams::mean(synth::BodyType::Hatchback).build().unwrap();
@@ -364,6 +365,10 @@ fn a_mixture_search_equals_exhaustive_search_over_models_and_leaves() {
         let (scene, frame, own) = own_car_scene(seed, (160, 120));
         let other =
             CarModel3d::new(&wf, frame.camera, 8, volume_bounds::AlphaParams::default()).unwrap();
+        // The hatchback again with a convex volume, whose outside term has a
+        // real bound (with the segmentation).
+        let convex =
+            CarModel3d::new(&wf, frame.camera, 8, pipeline::VolumeHull::Convex.alpha()).unwrap();
         let labels = frame.majority(&frame.pixel_mask(scene.mask.clone()).unwrap()).unwrap();
         let w = Weights::paper([0.0, 0.0, 1.0, 3.0, 3.0]);
         for seg in [None, Some(&labels)] {
@@ -374,13 +379,18 @@ fn a_mixture_search_equals_exhaustive_search_over_models_and_leaves() {
                     fail_on_unsound_bound: true,
                     ..PoseParams::default()
                 };
-                let objs =
-                    [&own, &other].map(|m| PoseObjective::new(&frame, m, &w, seg, &pp).unwrap());
+                let models =
+                    if seg.is_some() { vec![&own, &other, &convex] } else { vec![&own, &other] };
+                let objs: Vec<_> = models
+                    .iter()
+                    .map(|m| PoseObjective::new(&frame, m, &w, seg, &pp).unwrap())
+                    .collect();
                 let refs: Vec<&PoseObjective<'_>> = objs.iter().collect();
                 let ex = bnb_pose::exhaustive_models(&refs, &space, 1 << 21).unwrap();
                 for batch in [1, 4] {
                     let pb = PoseParams { batch, ..pp.clone() };
-                    let m = pipeline::best_pose_models(&refs, &[None, None], &space, &pb).unwrap();
+                    let none = vec![None; refs.len()];
+                    let m = pipeline::best_pose_models(&refs, &none, &space, &pb).unwrap();
                     let leaf = space.leaf_containing(&m.pose).unwrap();
                     let what = format!("seed {seed}, {lv:?}, batch {batch}, seg {}", seg.is_some());
                     assert_eq!(m.model, ex.model, "{what}: model");
