@@ -391,6 +391,30 @@ impl bnb_pose::Objective for LossAugmented<'_> {
         let v = self.objective.leaf_value(cell)? + loss;
         Ok(bnb_pose::CellValue { bound: v, score: v })
     }
+
+    /// With exact leaves a leaf is worth a function of its centre, so a
+    /// larger cell is bounded over its leaves' centres (the objective's
+    /// bound and the loss's maximum there).
+    fn evaluate_with_centres(
+        &self,
+        cell: &geometry::PoseCell,
+        centres: &geometry::PoseCell,
+        leaf: bool,
+    ) -> crate::Result<bnb_pose::CellValue> {
+        if leaf || !self.exact_leaves {
+            return self.evaluate(cell, leaf);
+        }
+        let bound = self.bound(centres)?;
+        Ok(bnb_pose::CellValue { bound, score: f64::NEG_INFINITY })
+    }
+
+    fn bound_with_centres(
+        &self,
+        cell: &geometry::PoseCell,
+        centres: &geometry::PoseCell,
+    ) -> crate::Result<f64> {
+        self.bound(if self.exact_leaves { centres } else { cell })
+    }
 }
 
 /// `kind` if it is Shape or Volume (the kinds `who` learns), an error
