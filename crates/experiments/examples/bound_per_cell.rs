@@ -29,7 +29,7 @@ use std::process::ExitCode;
 use std::sync::Mutex;
 use std::time::Instant;
 
-use geometry::{Pose, PoseCell};
+use geometry::{Dim, Pose, PoseCell};
 use pipeline::bnb_pose::{CellValue, Objective};
 use pipeline::hog3d::BoundCache;
 use pipeline::{best_pose, box_prior, Estimator, EstimatorParams, Model, ModelKind, PixelMask};
@@ -65,10 +65,13 @@ struct Args {
     /// the top of its queue).
     #[arg(long)]
     eager_leaves: bool,
-    /// Bound every cell over the whole cell, as before 2026-12-21, not over
-    /// its leaves' centres (with exact leaves).
+    /// Bound cells over their leaves' centres (`PoseParams::centre_bounds`,
+    /// with exact leaves), not over the whole cell.
     #[arg(long)]
-    whole_cells: bool,
+    centre_bounds: bool,
+    /// Search the whole pose space, not the box prior of the mask's box.
+    #[arg(long)]
+    no_prior: bool,
     /// The search's budget (cells expanded).
     #[arg(long, default_value_t = 3000)]
     max_expansions: u64,
@@ -77,7 +80,6 @@ struct Args {
 /// A pose objective that records the cells it is asked to bound.
 struct Recording<'a> {
     inner: PoseObjective<'a>,
-    whole_cells: bool,
     cells: Mutex<Vec<PoseCell>>,
     leaves: Mutex<Vec<PoseCell>>,
 }
@@ -114,9 +116,6 @@ impl Objective for Recording<'_> {
         centres: &PoseCell,
         leaf: bool,
     ) -> pipeline::Result<CellValue> {
-        if self.whole_cells {
-            return self.evaluate(cell, leaf);
-        }
         self.record(cell);
         if leaf {
             self.leaves.lock().unwrap_or_else(std::sync::PoisonError::into_inner).push(*cell);
@@ -125,9 +124,6 @@ impl Objective for Recording<'_> {
     }
 
     fn bound_with_centres(&self, cell: &PoseCell, centres: &PoseCell) -> pipeline::Result<f64> {
-        if self.whole_cells {
-            return self.bound(cell);
-        }
         self.record(cell);
         self.inner.bound_with_centres(cell, centres)
     }
@@ -147,6 +143,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     let base = pipeline::PoseParams {
         max_expansions: Some(args.max_expansions),
         eager_leaves: args.eager_leaves,
+        centre_bounds: args.centre_bounds,
         ..est.params().joint.pose.clone()
     };
     let pp =
@@ -168,14 +165,35 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         let labels = frame.majority(&mask)?;
         let bbox = mask.bbox().ok_or("an empty turntable mask")?;
         let restrict = box_prior(&cm, space, bbox, &est.params().box_prior)?;
+        // The grid's leaves inside the prior (each parameter halved until
+        // within its resolution, as bisection does).
+        let prior_leaves: f64 = Dim::ALL
+            .iter()
+            .map(|&d| {
+                let (mut w, r) = (restrict.get(d).width(), space.resolution()[d as usize]);
+                let mut n = 1.0;
+                while r > 0.0 && w / r > 1.0 + 1e-9 {
+                    w *= 0.5;
+                    n *= 2.0;
+                }
+                n
+            })
+            .product();
         let obj = Recording {
             inner: PoseObjective::new(&frame, &cm, &weights, Some(&labels), pp)?,
-            whole_cells: args.whole_cells,
             cells: Mutex::new(Vec::new()),
             leaves: Mutex::new(Vec::new()),
         };
         let t0 = Instant::now();
-        let (_, _, info) = best_pose(&obj, space, pp, Some(restrict), None)?;
+        let prior = (!args.no_prior).then_some(restrict);
+        let (found, score, info) = best_pose(&obj, space, pp, prior, None)?;
+        let truth = obj.inner.score(&scene.pose)?;
+        let turn = (found.azimuth - scene.pose.azimuth).rem_euclid(std::f64::consts::TAU);
+        let err = turn.min(std::f64::consts::TAU - turn).to_degrees();
+        println!(
+            "view={i} azimuth_error={err:.1} depth={:.2}/{:.2} score={score:.5} truth_score={truth:.5}",
+            found.depth, scene.pose.depth
+        );
         let search_s = t0.elapsed().as_secs_f64();
         search_all += search_s;
         // What a leaf costs: its value (as the search asks for it) and its
@@ -222,10 +240,11 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         let n = cells.len().max(1);
         let hits = cells.len() - held.min(cells.len());
         println!(
-            "view={i} cells={} expanded={} valued={} search_s={search_s:.3} uncached_us={:.1} cached_us={:.1} warm_us={:.1} boxes={held} hit_rate={:.3}",
+            "view={i} cells={} expanded={} valued={} prior_leaves={prior_leaves} stop={:?} search_s={search_s:.3} uncached_us={:.1} cached_us={:.1} warm_us={:.1} boxes={held} hit_rate={:.3}",
             cells.len(),
             info.expanded,
             info.leaves_resolved,
+            info.stop,
             1e6 * unc / n as f64,
             1e6 * cac / n as f64,
             1e6 * warm / n as f64,

@@ -361,6 +361,7 @@ struct LossAugmented<'a> {
     objective: crate::pose::PoseObjective<'a>,
     loss: bnb_pose::AzimuthLoss,
     exact_leaves: bool,
+    centre_bounds: bool,
 }
 
 impl bnb_pose::Objective for LossAugmented<'_> {
@@ -392,16 +393,17 @@ impl bnb_pose::Objective for LossAugmented<'_> {
         Ok(bnb_pose::CellValue { bound: v, score: v })
     }
 
-    /// With exact leaves a leaf is worth a function of its centre, so a
-    /// larger cell is bounded over its leaves' centres (the objective's
-    /// bound and the loss's maximum there).
+    /// With exact leaves a leaf is worth a function of its centre, so with
+    /// [`crate::PoseParams::centre_bounds`] a larger cell is bounded over
+    /// its leaves' centres (the objective's bound and the loss's maximum
+    /// there).
     fn evaluate_with_centres(
         &self,
         cell: &geometry::PoseCell,
         centres: &geometry::PoseCell,
         leaf: bool,
     ) -> crate::Result<bnb_pose::CellValue> {
-        if leaf || !self.exact_leaves {
+        if leaf || !self.centre_bounds {
             return self.evaluate(cell, leaf);
         }
         let bound = self.bound(centres)?;
@@ -413,7 +415,7 @@ impl bnb_pose::Objective for LossAugmented<'_> {
         cell: &geometry::PoseCell,
         centres: &geometry::PoseCell,
     ) -> crate::Result<f64> {
-        self.bound(if self.exact_leaves { centres } else { cell })
+        self.bound(if self.centre_bounds { centres } else { cell })
     }
 }
 
@@ -470,6 +472,7 @@ impl StructuredModel for PoseExperiment {
     fn oracle(&self, w: &[f64], x: &PoseExample, y_true: &PoseLabel) -> crate::Result<PoseLabel> {
         let weights = self.pose_weights(w);
         let exact_leaves = self.params.leaf_value == crate::pose::LeafValue::CentreScore;
+        let centre_bounds = exact_leaves && self.params.centre_bounds;
         let members = x.members();
         let objectives = members
             .iter()
@@ -484,6 +487,7 @@ impl StructuredModel for PoseExperiment {
                     )?,
                     loss: bnb_pose::AzimuthLoss { target: y_true.pose.azimuth },
                     exact_leaves,
+                    centre_bounds,
                 })
             })
             .collect::<crate::Result<Vec<_>>>()?;

@@ -50,6 +50,15 @@ pub struct PoseParams {
     /// valuation saves.
     #[serde(default)]
     pub eager_leaves: bool,
+    /// With [`LeafValue::CentreScore`], bound a cell over the box of its
+    /// leaves' centres ([`geometry::PoseSpace::centre_hull`]) rather than
+    /// over the whole cell: tighter, so a search run to its end expands
+    /// fewer cells, but leaves are then bounded at their centre, nearly at
+    /// their value, and a search stopped by its budget spends it on large
+    /// cells and values few leaves (measured worse on the default `eval`,
+    /// docs/experiments.md). Off by default.
+    #[serde(default)]
+    pub centre_bounds: bool,
 }
 
 fn debug_build() -> bool {
@@ -98,6 +107,7 @@ impl Default for PoseParams {
             refine: None,
             fail_on_unsound_bound: debug_build(),
             eager_leaves: false,
+            centre_bounds: false,
         }
     }
 }
@@ -192,6 +202,8 @@ pub struct PoseObjective<'a> {
     kind: BoundKind,
     leaves_only: bool,
     leaf_value: LeafValue,
+    /// Bound cells over their leaves' centres ([`PoseParams::centre_bounds`]).
+    centre_bounds: bool,
     /// The shape bound's work that does not depend on a cell's `u`, `v`:
     /// this objective's own, or the frame's ([`PoseObjective::sharing`]).
     parts: std::sync::Arc<hog3d::BoundCache>,
@@ -230,6 +242,7 @@ impl<'a> PoseObjective<'a> {
             kind,
             leaves_only: params.score_leaves_only,
             leaf_value: params.leaf_value,
+            centre_bounds: params.centre_bounds && params.leaf_value == LeafValue::CentreScore,
             parts: Default::default(),
         })
     }
@@ -279,10 +292,10 @@ impl<'a> PoseObjective<'a> {
             })
     }
 
-    /// The box a cell's bound is taken over: its leaves' centres when a
-    /// leaf is worth its centre's score, else the cell.
+    /// The box a cell's bound is taken over: its leaves' centres with
+    /// [`PoseParams::centre_bounds`] (and exact leaves), else the cell.
     fn bounded_box<'c>(&self, cell: &'c PoseCell, centres: &'c PoseCell) -> &'c PoseCell {
-        if self.leaf_value == LeafValue::CentreScore {
+        if self.centre_bounds {
             centres
         } else {
             cell
@@ -381,10 +394,11 @@ impl Objective for PoseObjective<'_> {
     }
 
     /// With [`LeafValue::CentreScore`] a leaf is worth the exact score at
-    /// its centre, so a larger cell is bounded over the box of its leaves'
-    /// centres only (half a leaf in from each side): a cell of two leaves
-    /// along a parameter is bounded over the segment between their centres,
-    /// not over both leaves. Otherwise over the whole cell.
+    /// its centre, so with [`PoseParams::centre_bounds`] a larger cell is
+    /// bounded over the box of its leaves' centres only (half a leaf in from
+    /// each side): a cell of two leaves along a parameter is bounded over
+    /// the segment between their centres, not over both leaves. Otherwise
+    /// over the whole cell.
     fn evaluate_with_centres(
         &self,
         cell: &PoseCell,

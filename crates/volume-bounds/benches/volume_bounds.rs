@@ -96,6 +96,19 @@ fn benches(c: &mut Criterion) {
             curved.bound(&seg2, &cells[i], BoundKind::Certified)
         })
     });
+    // A convex volume: the outside term's bound certifies the background
+    // every pose of the cell covers.
+    let convex_params = AlphaParams { alpha: Some(f64::INFINITY), ..AlphaParams::default() };
+    for (name, pts) in [("box", pts.clone()), ("curved", curved_points())] {
+        let convex = VolumeModel::new(pts, cam, convex_params).expect("model");
+        let seg3 = Segment::new(convex.hull(&pose).expect("hull").mask);
+        g.bench_function(format!("bound-certified-convex-{name}/500x375"), |b| {
+            b.iter(|| {
+                i = (i + 1) % cells.len();
+                convex.bound(&seg3, &cells[i], BoundKind::Certified)
+            })
+        });
+    }
     let _ = Mask::new(1, 1);
     g.finish();
 }

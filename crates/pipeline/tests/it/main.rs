@@ -377,6 +377,8 @@ fn a_mixture_search_equals_exhaustive_search_over_models_and_leaves() {
                     max_expansions: None,
                     leaf_value: lv,
                     fail_on_unsound_bound: true,
+                    // Exact leaves: cells bounded over their leaves' centres.
+                    centre_bounds: lv == LeafValue::CentreScore,
                     ..PoseParams::default()
                 };
                 let models =
@@ -513,8 +515,15 @@ fn the_pose_oracle_is_the_exhaustive_argmin_on_a_coarse_grid() {
         exp.joint_feature(&x, &t, &mut psi).unwrap();
         psi.iter().zip(w).map(|(p, w)| p * w).sum::<f64>() - exp.loss(&truth, &t)
     };
-    for w in [[0.0, 0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.5, 2.0, 2.0], [0.0; 5]] {
-        let got = exp.oracle(&w, &x, &truth).unwrap();
+    // With cells bounded over the whole cell, and over their leaves' centres.
+    let centred = pipeline::PoseExperiment {
+        params: PoseParams { centre_bounds: true, ..exp.params.clone() },
+        kind: exp.kind,
+    };
+    for (e, w) in [&exp, &centred].into_iter().flat_map(|e| {
+        [[0.0, 0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.5, 2.0, 2.0], [0.0; 5]].map(|w| (e, w))
+    }) {
+        let got = e.oracle(&w, &x, &truth).unwrap();
         assert_eq!(got.model, 0);
         let got = got.pose;
         // Every leaf centre of the grid.
