@@ -43,8 +43,9 @@ pub struct FrameParams {
     #[serde(default)]
     pub match_levels: Option<u32>,
     /// What the projected volume `π` is (the paper's alpha shape by
-    /// default).
-    #[serde(default)]
+    /// default, which is not written, so model files from before stay the
+    /// same bytes).
+    #[serde(default, skip_serializing_if = "VolumeHull::is_alpha_shape")]
     pub volume_hull: VolumeHull,
 }
 
@@ -66,6 +67,11 @@ pub enum VolumeHull {
 }
 
 impl VolumeHull {
+    /// Whether this is the paper's alpha shape (the default).
+    pub fn is_alpha_shape(&self) -> bool {
+        *self == VolumeHull::AlphaShape
+    }
+
     /// The alpha-shape settings of this volume.
     pub fn alpha(self) -> volume_bounds::AlphaParams {
         match self {

@@ -56,8 +56,8 @@ pub struct PoseParams {
     /// fewer cells, but leaves are then bounded at their centre, nearly at
     /// their value, and a search stopped by its budget spends it on large
     /// cells and values few leaves (measured worse on the default `eval`,
-    /// docs/experiments.md). Off by default.
-    #[serde(default)]
+    /// docs/experiments.md). Off by default (and then not written).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub centre_bounds: bool,
 }
 
