@@ -29,7 +29,7 @@ use std::process::ExitCode;
 use std::sync::Mutex;
 use std::time::Instant;
 
-use geometry::{Dim, Pose, PoseCell};
+use geometry::{Pose, PoseCell};
 use pipeline::bnb_pose::{CellValue, Objective};
 use pipeline::hog3d::BoundCache;
 use pipeline::{best_pose, box_prior, Estimator, EstimatorParams, Model, ModelKind, PixelMask};
@@ -165,20 +165,9 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         let labels = frame.majority(&mask)?;
         let bbox = mask.bbox().ok_or("an empty turntable mask")?;
         let restrict = box_prior(&cm, space, bbox, &est.params().box_prior)?;
-        // The grid's leaves inside the prior (each parameter halved until
-        // within its resolution, as bisection does).
-        let prior_leaves: f64 = Dim::ALL
-            .iter()
-            .map(|&d| {
-                let (mut w, r) = (restrict.get(d).width(), space.resolution()[d as usize]);
-                let mut n = 1.0;
-                while r > 0.0 && w / r > 1.0 + 1e-9 {
-                    w *= 0.5;
-                    n *= 2.0;
-                }
-                n
-            })
-            .product();
+        // The grid's leaves inside the prior.
+        let prior_leaves: f64 =
+            space.halvings_of(&restrict).iter().map(|&k| 2f64.powi(k as i32)).product();
         let obj = Recording {
             inner: PoseObjective::new(&frame, &cm, &weights, Some(&labels), pp)?,
             cells: Mutex::new(Vec::new()),

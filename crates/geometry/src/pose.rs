@@ -219,6 +219,17 @@ impl PoseCell {
 /// power-of-two subdivision.
 const LEAF_SLACK: f64 = 1e-9;
 
+/// How many halvings take `width` within the resolution `r` (0 for a
+/// width already within it, or one that no halving can bring there).
+fn halvings(mut width: f64, r: f64) -> u32 {
+    let mut k = 0;
+    while width.is_finite() && r > 0.0 && width / r > 1.0 + LEAF_SLACK {
+        width *= 0.5;
+        k += 1;
+    }
+    k
+}
+
 /// The search space of the pose: the root cell and the leaf resolution per
 /// parameter.
 ///
@@ -400,13 +411,10 @@ impl PoseSpace {
         for d in Dim::ALL {
             let iv = cell.get(d);
             let r = self.resolution[d as usize];
-            let mut leaf = iv.width();
-            if !(leaf.is_finite() && r > 0.0) {
+            if !(iv.width().is_finite() && r > 0.0) {
                 continue;
             }
-            while leaf / r > 1.0 + LEAF_SLACK {
-                leaf *= 0.5;
-            }
+            let leaf = iv.width() * 0.5f64.powi(halvings(iv.width(), r) as i32);
             let inset = 0.5 * leaf * (1.0 - 1e-9);
             if let Ok(shrunk) = Interval::new(iv.lo() + inset, iv.hi() - inset) {
                 out = out.with(d, shrunk);
@@ -418,16 +426,13 @@ impl PoseSpace {
     /// How many halvings each parameter of the root needs to reach its
     /// resolution.
     pub fn leaf_depths(&self) -> [u32; 6] {
-        let mut out = [0u32; 6];
-        for d in Dim::ALL {
-            let mut w = self.root.get(d).width();
-            let r = self.resolution[d as usize];
-            while w / r > 1.0 + LEAF_SLACK {
-                w *= 0.5;
-                out[d as usize] += 1;
-            }
-        }
-        out
+        self.halvings_of(&self.root)
+    }
+
+    /// How many halvings each parameter of `cell` needs to reach its
+    /// resolution (as bisection stops there).
+    pub fn halvings_of(&self, cell: &PoseCell) -> [u32; 6] {
+        Dim::ALL.map(|d| halvings(cell.get(d).width(), self.resolution[d as usize]))
     }
 
     /// Number of leaf cells per parameter (`2^depth`).

@@ -42,8 +42,8 @@
 //! Some(f64::INFINITY)`, [`VolumeModel::is_convex`]): then the pixels that
 //! every pose of the cell covers are certified (the hull vertices'
 //! rectangles, the 16 corner-to-corner lines of each hull edge, the common
-//! translation by `u`, `v` taken out of the rectangles, the cell cut into
-//! parts along azimuth, elevation and depth) and the bound is `|Xᶜ|` less
+//! translation by `u`, `v` taken out of the rectangles, the cell's depth
+//! range cut into parts) and the bound is `|Xᶜ|` less
 //! the background among them. The paper's recipe ([`BoundKind::Paper`]) is tighter but
 //! heuristic; its failure rate is measured in the tests and
 //! `docs/benchmarks.md`.

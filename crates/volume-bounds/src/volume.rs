@@ -244,12 +244,13 @@ fn convex_hull_2d(pts: &[DVec2]) -> Vec<usize> {
         return idx;
     }
     let turn = |o: DVec2, a: DVec2, b: DVec2| (a - o).perp_dot(b - o);
-    let mut hull: Vec<usize> = Vec::with_capacity(2 * idx.len());
+    let n = idx.len();
+    let mut hull: Vec<usize> = Vec::with_capacity(2 * n);
+    // The lower chain left to right, then the upper one right to left.
     for pass in 0..2 {
         let start = hull.len();
-        let seq: Box<dyn Iterator<Item = &usize>> =
-            if pass == 0 { Box::new(idx.iter()) } else { Box::new(idx.iter().rev()) };
-        for &i in seq {
+        for k in 0..n {
+            let i = if pass == 0 { idx[k] } else { idx[n - 1 - k] };
             while hull.len() >= start + 2
                 && turn(pts[hull[hull.len() - 2]], pts[hull[hull.len() - 1]], pts[i]) <= 0.0
             {
@@ -460,7 +461,6 @@ impl VolumeModel {
         } else {
             1
         };
-        let mut norm = Vec::with_capacity(self.projector.len());
         let mut poly = image.to_vec();
         let mut scratch = Vec::with_capacity(16);
         for k in 0..parts {
@@ -470,9 +470,12 @@ impl VolumeModel {
             } else {
                 depth.lo() + depth.width() * (k + 1) as f64 / parts as f64
             };
+            // The parts' projections are kept with the cells' own
+            // (`normalised`): cells that differ in `u`, `v` share them, and a
+            // part that is the whole cell is already there.
             let part = cell.with(Dim::Depth, Interval::new(a, b).unwrap_or(depth));
-            self.projector.project_normalised(&part, &mut norm);
-            let Some(rects) = norm.iter().copied().collect::<Option<Vec<_>>>() else {
+            let Some(rects) = self.normalised(&part).iter().copied().collect::<Option<Vec<_>>>()
+            else {
                 return 0;
             };
             if !clip_to_certain(&rects, shift, &mut poly, &mut scratch) {
@@ -550,15 +553,16 @@ impl VolumeModel {
         let m =
             self.camera.focal_max() * delta * (z_min + self.radius) / (z_min * z_min) * 2.0 + 1e-9;
         let shift = CellShift::new(&self.camera, cell)?;
-        let normalised = self.normalised(cell);
-        let norm = normalised.iter().copied().collect::<Option<Vec<_>>>()?;
-        let rects = norm
+        let rects = self
+            .normalised(cell)
             .iter()
-            .map(|&(xn, yn)| {
-                let r = shift.rect(xn, yn);
-                [r.x.lo() - m, r.x.hi() + m, r.y.lo() - m, r.y.hi() + m]
+            .map(|n| {
+                n.map(|(xn, yn)| {
+                    let r = shift.rect(xn, yn);
+                    [r.x.lo() - m, r.x.hi() + m, r.y.lo() - m, r.y.hi() + m]
+                })
             })
-            .collect();
+            .collect::<Option<Vec<_>>>()?;
         Some(CellRects { rects, shift })
     }
 
