@@ -7,11 +7,15 @@
 //! - `shape`: the exact `f_seg` given the true mask,
 //! - `volume`: the Volume model's exact score (shape and volume terms with
 //!   the model's pose weights),
+//! - `grid-vol`: the same at the centre of the grid leaf holding the pose
+//!   in `b, d, u, v` (what a search that values leaves at their centres
+//!   can reach at best; the azimuth kept),
 //!
 //! for `H` plain (the paper's rescaled channels), zero-meaned per cell, and
 //! either quantised to 4 levels; then `shape` and `volume` again for a
 //! mixture of the four blueprint body types' mean cars (the best model and
-//! azimuth) and for the oracle that knows the view's body type.
+//! azimuth) and for the oracle that knows the view's body type, and
+//! `gmix-vol`, the mixture at the grid leaves' centres.
 //!
 //! With `--search`, also Table 3's boxed searches (Shape and Volume given
 //! the true mask, inside the box prior of the mask's box, 3 000 cells,
@@ -32,10 +36,11 @@ use geometry::Pose;
 use pipeline::hog3d::{hog, HogParams, MatchMap, MatchNorm};
 use pipeline::hog3d::{ExtractParams, Wireframe};
 use pipeline::metrics::azimuth8;
-use pipeline::{best_pose, box_prior, CarModel3d, LeafValue, PoseParams};
+use pipeline::{best_pose, best_pose_by_sectors, box_prior, refine_pose, CarModel3d, LeafValue};
 use pipeline::{
     Estimator, EstimatorParams, Model, ModelKind, PixelMask, PoseObjective, Weights, MODEL_FILES,
 };
+use pipeline::{PoseParams, RefineParams};
 use synth::{BodyType, CarParams, TurntableParams};
 
 fn main() -> ExitCode {
@@ -86,6 +91,9 @@ struct Args {
     /// Search the single model only (no mixture).
     #[arg(long)]
     single: bool,
+    /// Halvings of the refinement's steps (`RefineParams::rounds`).
+    #[arg(long, default_value_t = 4)]
+    refine_rounds: usize,
     /// Print each search.
     #[arg(long)]
     verbose: bool,
@@ -138,13 +146,15 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         bodies.push(Wireframe::from_mesh(&car.mesh, &ExtractParams::default())?);
     }
     // right[map][bound, shape, volume, mixture shape, mixture volume,
-    // oracle shape, oracle volume]
-    let mut right = vec![[0usize; 7]; maps.len()];
-    let mut flips = vec![[0usize; 7]; maps.len()];
+    // oracle shape, oracle volume, volume and mixture volume at the grid
+    // leaf's centre in b, d, u, v]
+    let mut right = vec![[0usize; 9]; maps.len()];
+    let mut flips = vec![[0usize; 9]; maps.len()];
     let searching = args.search;
-    // found[map][shape bound, shape centre, volume bound, volume centre]
+    // found[map][shape bound, shape centre, volume bound, volume centre,
+    // volume centre refined, volume by sectors refined]
     // by [single, mixture]
-    let mut found = vec![[[0usize; 2]; 4]; maps.len()];
+    let mut found = vec![[[0usize; 2]; 6]; maps.len()];
     let mut done = 0;
     for v in views.iter().step_by(step).take(n) {
         let scene = t.render(*v)?;
@@ -166,12 +176,19 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             let pp = &est.params().joint.pose;
             let shape = PoseObjective::new(&frame, &cm, &shape_w, Some(&labels), pp)?;
             let volume = PoseObjective::new(&frame, &cm, &volume_w, Some(&labels), pp)?;
-            let mut best = [(f64::NEG_INFINITY, 0.0f64); 3];
+            let mut best = [(f64::NEG_INFINITY, 0.0f64); 4];
             for s in 0..72 {
                 let a = Pose::wrap_angle((s as f64 * 5.0).to_radians());
                 let pose = Pose { azimuth: a, ..scene.pose };
                 let leaf = est.params().space.leaf_containing(&pose).ok_or("pose off the grid")?;
-                let vals = [shape.bound(&leaf)?, shape.score(&pose)?, volume.score(&pose)?];
+                // The grid's nearest leaf centre in b, d, u, v (the azimuth kept).
+                let snapped = Pose { azimuth: a, ..leaf.centre() };
+                let vals = [
+                    shape.bound(&leaf)?,
+                    shape.score(&pose)?,
+                    volume.score(&pose)?,
+                    volume.score(&snapped)?,
+                ];
                 for (b, x) in best.iter_mut().zip(vals) {
                     if x > b.0 {
                         *b = (x, a);
@@ -183,11 +200,15 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             for bm in &models[1..] {
                 let sh = PoseObjective::new(&frame, bm, &shape_w, Some(&labels), pp)?;
                 let vo = PoseObjective::new(&frame, bm, &volume_w, Some(&labels), pp)?;
-                let mut b2 = [(f64::NEG_INFINITY, 0.0f64); 2];
+                let mut b2 = [(f64::NEG_INFINITY, 0.0f64); 3];
                 for s in 0..72 {
                     let a = Pose::wrap_angle((s as f64 * 5.0).to_radians());
                     let pose = Pose { azimuth: a, ..scene.pose };
-                    for (b, x) in b2.iter_mut().zip([sh.score(&pose)?, vo.score(&pose)?]) {
+                    let leaf =
+                        est.params().space.leaf_containing(&pose).ok_or("pose off the grid")?;
+                    let snapped = Pose { azimuth: a, ..leaf.centre() };
+                    let vals = [sh.score(&pose)?, vo.score(&pose)?, vo.score(&snapped)?];
+                    for (b, x) in b2.iter_mut().zip(vals) {
                         if x > b.0 {
                             *b = (x, a);
                         }
@@ -200,7 +221,17 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             };
             let body = scene.car.as_ref().map(|c| c.body).ok_or("a view without a blueprint")?;
             let oracle = by_body[BodyType::ALL.iter().position(|&b| b == body).expect("a body")];
-            let all = [best[0], best[1], best[2], pick(0), pick(1), oracle[0], oracle[1]];
+            let all = [
+                best[0],
+                best[1],
+                best[2],
+                pick(0),
+                pick(1),
+                oracle[0],
+                oracle[1],
+                best[3],
+                pick(2),
+            ];
             if searching {
                 let bbox = mask.bbox().ok_or("an empty mask")?;
                 let budget = args.budget;
@@ -221,6 +252,8 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                     let pp =
                         PoseParams { leaf_value: leaf, max_expansions: Some(budget), ..pp.clone() };
                     let mut best = (f64::NEG_INFINITY, 0.0);
+                    let mut refined = (f64::NEG_INFINITY, 0.0);
+                    let mut sectored = (f64::NEG_INFINITY, 0.0);
                     let single = args.single;
                     for (mi, m) in
                         models.iter().enumerate().take(if single { 1 } else { models.len() })
@@ -230,12 +263,19 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                         let o = PoseObjective::new(&frame, m, w, Some(&labels), &pp)?;
                         let (pose, score, info) =
                             best_pose(&o, &est.params().space, &pp, Some(restrict), None)?;
-                        let cell =
-                            est.params().space.leaf_containing(&pose).ok_or("off the grid")?;
-                        let value = o.leaf_value(&cell)?;
-                        if mi == 0 && args.verbose {
+                        // What the models are compared by: the leaf's bound for the
+                        // paper's search, else the exact score of the answer (the best
+                        // centre seen, which may lie on a leaf's side).
+                        let value = if leaf == LeafValue::Bound {
+                            let cell =
+                                est.params().space.leaf_containing(&pose).ok_or("off the grid")?;
+                            o.leaf_value(&cell)?
+                        } else {
+                            score
+                        };
+                        if args.verbose {
                             println!(
-                                "  view {done} {}: {:?} true az {:.0} d {:.1} | found az {:.0} d {:.1} b {:.2} score {score:.4} (truth {:.4}) {} cells {:?}",
+                                "  view {done} model {mi} {}: {:?} true az {:.0} d {:.1} | found az {:.0} d {:.1} b {:.2} score {score:.4} value {value:.4} (truth {:.4}) {} cells {:?}",
                                 maps[k].0,
                                 leaf,
                                 scene.pose.azimuth.to_degrees(),
@@ -253,8 +293,35 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                         } else if value > best.0 {
                             best = (value, pose.azimuth);
                         }
+                        // The Volume leaf-centre answer refined by pattern
+                        // search on the exact score inside the box prior.
+                        if j == 3 {
+                            let rp = RefineParams { sectors: 1, rounds: args.refine_rounds };
+                            let (p, s) =
+                                refine_pose(&o, &pose, &est.params().space, Some(&restrict), &rp)?;
+                            if mi == 0 {
+                                found[k][4][0] += usize::from(azimuth8(p.azimuth) == truth);
+                            } else if s > refined.0 {
+                                refined = (s, p.azimuth);
+                            }
+                            // One search per 45° sector, each refined, the
+                            // best refined score kept.
+                            let rs = RefineParams { sectors: 8, rounds: args.refine_rounds };
+                            let space = &est.params().space;
+                            let (p, s, _) =
+                                best_pose_by_sectors(&o, space, &pp, Some(restrict), &rs)?;
+                            if mi == 0 {
+                                found[k][5][0] += usize::from(azimuth8(p.azimuth) == truth);
+                            } else if s > sectored.0 {
+                                sectored = (s, p.azimuth);
+                            }
+                        }
                     }
                     found[k][j][1] += usize::from(azimuth8(best.1) == truth);
+                    if j == 3 {
+                        found[k][4][1] += usize::from(azimuth8(refined.1) == truth);
+                        found[k][5][1] += usize::from(azimuth8(sectored.1) == truth);
+                    }
                 }
             }
             for ((r, f), b) in right[k].iter_mut().zip(flips[k].iter_mut()).zip(all) {
@@ -267,8 +334,17 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     }
     println!("8-way right (turned by 180°) of {done} views:");
     println!(
-        "{:12} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
-        "map", "bound", "shape", "volume", "mix-shape", "mix-vol", "orc-shape", "orc-vol"
+        "{:12} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "map",
+        "bound",
+        "shape",
+        "volume",
+        "mix-shape",
+        "mix-vol",
+        "orc-shape",
+        "orc-vol",
+        "grid-vol",
+        "gmix-vol"
     );
     for (((name, _, _), r), f) in maps.iter().zip(&right).zip(&flips) {
         let cells: Vec<String> = r.iter().zip(f).map(|(r, f)| format!("{r} ({f})")).collect();
@@ -277,8 +353,14 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     if searching {
         println!("Table 3 boxed searches, 8-way right of {done} (committed wireframe / mixture):");
         println!(
-            "{:12} {:>12} {:>12} {:>12} {:>12}",
-            "map", "shape-bound", "shape-centre", "vol-bound", "vol-centre"
+            "{:12} {:>12} {:>12} {:>12} {:>12} {:>12} {:>12}",
+            "map",
+            "shape-bound",
+            "shape-centre",
+            "vol-bound",
+            "vol-centre",
+            "vol-refined",
+            "vol-sectors"
         );
         for ((name, _, _), f) in maps.iter().zip(&found) {
             let cells: Vec<String> =
