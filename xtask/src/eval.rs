@@ -152,6 +152,15 @@ pub(crate) struct EvalArgs {
     /// one search and its leaf centre (see docs/experiments.md).
     #[arg(long)]
     pub(crate) refine: bool,
+    /// With exact leaves, bound cells over their leaves' centres
+    /// (`PoseParams::centre_bounds`; off: the whole cell).
+    #[arg(long)]
+    pub(crate) centre_bounds: bool,
+    /// Every N expansions, dive from the best open cell to a leaf and
+    /// value it (`PoseParams::dive_every`; the same answer for a search run
+    /// to its end, more leaves valued under the budget).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    pub(crate) dive_every: Option<u64>,
     /// Read a primitive's segment label this many pixels inside the
     /// model's silhouette instead of the model's own setting (0: the
     /// paper's `f_seg`).
@@ -230,6 +239,12 @@ pub(crate) struct Settings {
     pub(crate) overlays: usize,
     pub(crate) leaf_value: Option<LeafArg>,
     pub(crate) refine: bool,
+    /// `--centre-bounds`.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub(crate) centre_bounds: bool,
+    /// `--dive-every`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub(crate) dive_every: Option<u64>,
     pub(crate) segment_inset: f64,
     /// The KITTI folder of the real-photo table, if it ran.
     pub(crate) kitti: Option<String>,
@@ -338,6 +353,8 @@ fn estimator(args: &EvalArgs, mut model: Model) -> Result<Estimator> {
         max_expansions: Some(args.max_expansions),
         leaf_value: args.leaf_value.unwrap_or(LeafArg::Bound).value(),
         refine: args.refine.then(pipeline::RefineParams::default),
+        centre_bounds: args.centre_bounds,
+        dive_every: args.dive_every,
         ..PoseParams::default()
     };
     let params = EstimatorParams {
@@ -531,6 +548,8 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         overlays: args.overlays,
         leaf_value: args.leaf_value,
         refine: args.refine,
+        centre_bounds: args.centre_bounds,
+        dive_every: args.dive_every,
         segment_inset: est.model().frame.segment_inset,
         kitti: kitti_dir.as_ref().map(|d| d.display().to_string()),
         kitti_detections: args.kitti_detections,

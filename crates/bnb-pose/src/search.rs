@@ -54,6 +54,17 @@ pub struct SearchParams {
     /// does. Off by default (a leaf is valued when it is made). Resolving a
     /// leaf is not an expansion: the budget counts splits.
     pub lazy_leaves: bool,
+    /// Every this many expansions, dive: take the top cell and split it
+    /// down to a leaf, following the child of larger bound (ties: the
+    /// larger centre score, then the first half) and queueing the other,
+    /// then value that leaf. A best-first search with loose bounds on large
+    /// cells and tight ones near the leaves spends a budget on the large
+    /// cells and values few leaves; dives give it leaves, hence a best
+    /// score to return and to prune by, early. Dives change the order, not
+    /// the answer of a search run to its end: every cell made is queued or
+    /// pruned by the same rule. Their splits count against
+    /// [`SearchParams::max_expansions`]. `None` (the default): never.
+    pub dive_every: Option<u64>,
 }
 
 impl Default for SearchParams {
@@ -67,6 +78,7 @@ impl Default for SearchParams {
             prune: true,
             fail_on_unsound_bound: cfg!(debug_assertions),
             lazy_leaves: false,
+            dive_every: None,
         }
     }
 }
@@ -126,8 +138,10 @@ pub struct SearchInfo {
     /// Calls of [`Objective::score`].
     pub scores_evaluated: u64,
     /// Leaves valued when they reached the top of the queue
-    /// ([`SearchParams::lazy_leaves`]; 0 otherwise).
+    /// ([`SearchParams::lazy_leaves`]; 0 otherwise), or at a dive's end.
     pub leaves_resolved: u64,
+    /// Dives made ([`SearchParams::dive_every`]).
+    pub dives: u64,
     /// Children dropped because their bound was below the best score.
     pub pruned: u64,
     /// Largest number of queued cells.
@@ -417,6 +431,7 @@ pub fn search_models<O: Objective + ?Sized>(
         bounds_evaluated: 0,
         scores_evaluated: 0,
         leaves_resolved: 0,
+        dives: 0,
         pruned: 0,
         queue_peak: 0,
         queued_cell_bytes: std::mem::size_of::<Entry>(),
@@ -426,7 +441,7 @@ pub fn search_models<O: Objective + ?Sized>(
         bound_violations: 0,
         first_violation: None,
     };
-    let mut best: Option<(f64, Pose, u32)> = None;
+    let mut first_best: Option<(f64, Pose, u32)> = None;
     let mut heap = BinaryHeap::new();
     for (m, r) in roots.iter().enumerate().filter(|(m, _)| active[*m]) {
         let mode = Mode::New { lazy: params.lazy_leaves };
@@ -434,13 +449,15 @@ pub fn search_models<O: Objective + ?Sized>(
         info.bounds_evaluated += 1;
         info.scores_evaluated += u64::from(!first.pending);
         check_violation(&first, params, &mut info)?;
-        if best.is_none_or(|b| first.score > b.0) {
-            best = Some((first.score, first.centre, m as u32));
+        if first_best.is_none_or(|b| first.score > b.0) {
+            first_best = Some((first.score, first.centre, m as u32));
         }
         let (bound, pending) = (first.bound, first.pending);
         heap.push(Entry { bound, model: m as u32, code: CellCode::ROOT, pending });
     }
-    let (mut best_score, mut best_pose, mut best_model) = best.expect("a model is searched");
+    let (score, pose, model) = first_best.expect("a model is searched");
+    let mut best = Best { score, pose, model };
+    let mut next_dive = params.dive_every.unwrap_or(0);
     info.queue_peak = heap.len();
 
     let mut batch: Vec<Work> = Vec::with_capacity(params.batch);
@@ -457,11 +474,11 @@ pub fn search_models<O: Objective + ?Sized>(
     };
     let decode = |e: &Entry| e.code.decode(&roots[e.model as usize].cell);
     loop {
-        let best_now = (best_pose, best_score, best_model);
+        let best_now = (best.pose, best.score, best.model);
         let Some(&top) = heap.peek() else {
             return Ok(finish(None, StopReason::Exhausted, &mut info, best_now));
         };
-        let stop = if params.stop_above.is_some_and(|t| best_score > t) {
+        let stop = if params.stop_above.is_some_and(|t| best.score > t) {
             Some(StopReason::Target)
         } else if params.max_expansions.is_some_and(|m| info.expanded >= m) {
             Some(StopReason::NodeBudget)
@@ -503,40 +520,136 @@ pub fn search_models<O: Objective + ?Sized>(
         }
         let results = expand_all(&roots, space, &batch, params.lazy_leaves)?;
         for (work, evaluated) in batch.iter().zip(results) {
-            match work {
-                Work::Split(..) => info.expanded += 1,
-                Work::Resolve(..) => info.leaves_resolved += 1,
-            }
             for child in evaluated {
-                match *work {
-                    Work::Split(..) => info.bounds_evaluated += 1,
-                    // A leaf's value must not exceed the bound it was
-                    // queued with (else a leaf ranked below it might be
-                    // worth more).
-                    Work::Resolve(.., queued) => {
-                        check_violation(&Evaluated { bound: queued, ..child }, params, &mut info)?
-                    }
-                }
-                info.scores_evaluated += u64::from(!child.pending);
-                check_violation(&child, params, &mut info)?;
-                if child.score > best_score {
-                    best_score = child.score;
-                    best_pose = child.centre;
-                    best_model = child.model;
-                }
-                if params.prune && child.bound < best_score {
-                    info.pruned += 1;
-                } else {
-                    heap.push(Entry {
-                        bound: child.bound,
-                        model: child.model,
-                        code: child.code,
-                        pending: child.pending,
-                    });
-                }
+                let child = take(work, child, params, &mut info, &mut best)?;
+                queue(child, params, &mut info, best.score, &mut heap);
             }
+            count(work, &mut info);
         }
         info.queue_peak = info.queue_peak.max(heap.len());
+        if let Some(every) = params.dive_every {
+            if info.expanded >= next_dive {
+                dive(&roots, space, params, &mut info, &mut best, &mut heap)?;
+                next_dive = info.expanded + every.max(1);
+                info.queue_peak = info.queue_peak.max(heap.len());
+            }
+        }
+    }
+}
+
+/// The incumbent: the best centre scored so far, and its model.
+struct Best {
+    score: f64,
+    pose: Pose,
+    model: u32,
+}
+
+/// Counts a finished piece of work.
+fn count(work: &Work, info: &mut SearchInfo) {
+    match work {
+        Work::Split(..) => info.expanded += 1,
+        Work::Resolve(..) => info.leaves_resolved += 1,
+    }
+}
+
+/// Checks and counts a cell the work made, and keeps its centre if it is
+/// the best so far; returns it for queueing.
+fn take(
+    work: &Work,
+    child: Evaluated,
+    params: &SearchParams,
+    info: &mut SearchInfo,
+    best: &mut Best,
+) -> Result<Evaluated> {
+    match *work {
+        Work::Split(..) => info.bounds_evaluated += 1,
+        // A leaf's value must not exceed the bound it was queued with
+        // (else a leaf ranked below it might be worth more).
+        Work::Resolve(.., queued) => {
+            check_violation(&Evaluated { bound: queued, ..child }, params, info)?
+        }
+    }
+    info.scores_evaluated += u64::from(!child.pending);
+    check_violation(&child, params, info)?;
+    if child.score > best.score {
+        *best = Best { score: child.score, pose: child.centre, model: child.model };
+    }
+    Ok(child)
+}
+
+/// Queues a cell, or drops it when it cannot beat the best score.
+fn queue(
+    child: Evaluated,
+    params: &SearchParams,
+    info: &mut SearchInfo,
+    best_score: f64,
+    heap: &mut BinaryHeap<Entry>,
+) {
+    if params.prune && child.bound < best_score {
+        info.pruned += 1;
+    } else {
+        heap.push(Entry {
+            bound: child.bound,
+            model: child.model,
+            code: child.code,
+            pending: child.pending,
+        });
+    }
+}
+
+/// One dive ([`SearchParams::dive_every`]): from the top of the queue down
+/// to a leaf, queueing every other child on the way, then the leaf valued
+/// and queued. Stops early at the node budget (the cell reached goes back
+/// into the queue) or when the followed cell is pruned.
+fn dive<O: Objective + ?Sized>(
+    roots: &[Root<'_, O>],
+    space: &PoseSpace,
+    params: &SearchParams,
+    info: &mut SearchInfo,
+    best: &mut Best,
+    heap: &mut BinaryHeap<Entry>,
+) -> Result<(), O::Error> {
+    let Some(mut at) = heap.pop() else { return Ok(()) };
+    info.dives += 1;
+    loop {
+        let cell = at.code.decode(&roots[at.model as usize].cell);
+        let work = if at.pending {
+            Work::Resolve(at.model, at.code, at.bound)
+        } else if can_split(space, &cell, &at.code)
+            && params.max_expansions.is_none_or(|m| info.expanded < m)
+        {
+            Work::Split(at.model, at.code)
+        } else {
+            // A valued leaf, or out of budget: back where it was.
+            heap.push(at);
+            return Ok(());
+        };
+        let mut made = expand_all(roots, space, &[work], params.lazy_leaves)?
+            .pop()
+            .expect("one result per piece of work");
+        count(&work, info);
+        if let Work::Resolve(..) = work {
+            let leaf = made.pop().expect("a resolved leaf");
+            let leaf = take(&work, leaf, params, info, best)?;
+            queue(leaf, params, info, best.score, heap);
+            return Ok(());
+        }
+        let (b, a) = (made.pop().expect("two halves"), made.pop().expect("two halves"));
+        let (a, b) = (take(&work, a, params, info, best)?, take(&work, b, params, info, best)?);
+        // Follow the larger bound, then the larger centre score, then `a`.
+        let b_first = b.bound.total_cmp(&a.bound).then(b.score.total_cmp(&a.score)).is_gt();
+        let (follow, other) = if b_first { (b, a) } else { (a, b) };
+        queue(other, params, info, best.score, heap);
+        if params.prune && follow.bound < best.score {
+            info.pruned += 1;
+            return Ok(());
+        }
+        at = Entry {
+            bound: follow.bound,
+            model: follow.model,
+            code: follow.code,
+            pending: follow.pending,
+        };
     }
 }
 

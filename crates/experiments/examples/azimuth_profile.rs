@@ -9,7 +9,8 @@
 //!   the model's pose weights),
 //! - `grid-vol`: the same at the centre of the grid leaf holding the pose
 //!   in `b, d, u, v` (what a search that values leaves at their centres
-//!   can reach at best; the azimuth kept),
+//!   can reach at best; the azimuth kept; `--grid-divide K`: a grid K
+//!   times finer in those four),
 //!
 //! for `H` plain (the paper's rescaled channels), zero-meaned per cell, and
 //! either quantised to 4 levels; then `shape` and `volume` again for a
@@ -32,7 +33,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use geometry::Pose;
+use geometry::{Dim, Pose};
 use pipeline::hog3d::{hog, HogParams, MatchMap, MatchNorm};
 use pipeline::hog3d::{ExtractParams, Wireframe};
 use pipeline::metrics::azimuth8;
@@ -88,9 +89,25 @@ struct Args {
     /// Search only the Volume rows.
     #[arg(long)]
     volume_only: bool,
+    /// Search only the Volume row with exact leaves.
+    #[arg(long)]
+    centre_only: bool,
     /// Search the single model only (no mixture).
     #[arg(long)]
     single: bool,
+    /// The grid of the `grid-vol` columns: the space's leaves in
+    /// elevation, depth, `u` and `v` cut into this many along each.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    grid_divide: u32,
+    /// Search over the `--grid-divide` grid instead of the space's.
+    #[arg(long)]
+    search_on_grid: bool,
+    /// Bound cells over their leaves' centres (`PoseParams::centre_bounds`).
+    #[arg(long)]
+    centre_bounds: bool,
+    /// Azimuth sectors of the `vol-sectors` column (`RefineParams::sectors`).
+    #[arg(long, default_value_t = 8)]
+    sectors: usize,
     /// Halvings of the refinement's steps (`RefineParams::rounds`).
     #[arg(long, default_value_t = 4)]
     refine_rounds: usize,
@@ -137,6 +154,14 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         .into_iter()
         .filter(|m| keep.as_ref().is_none_or(|k| k.iter().any(|n| n == m.0)))
         .collect();
+    let space = est.params().space;
+    let mut fine = space.resolution();
+    for d in [Dim::Elevation, Dim::Depth, Dim::U, Dim::V] {
+        fine[d as usize] /= f64::from(args.grid_divide);
+    }
+    let grid = geometry::PoseSpace::new(space.root(), fine)?;
+    // `--search-on-grid`: the searches' leaves are that grid's.
+    let search_space = if args.search_on_grid { &grid } else { &space };
     let t = TurntableParams::default();
     let views = t.views();
     let step = (views.len() / n.max(1)).max(1);
@@ -182,7 +207,8 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                 let pose = Pose { azimuth: a, ..scene.pose };
                 let leaf = est.params().space.leaf_containing(&pose).ok_or("pose off the grid")?;
                 // The grid's nearest leaf centre in b, d, u, v (the azimuth kept).
-                let snapped = Pose { azimuth: a, ..leaf.centre() };
+                let near = grid.leaf_containing(&pose).ok_or("pose off the grid")?;
+                let snapped = Pose { azimuth: a, ..near.centre() };
                 let vals = [
                     shape.bound(&leaf)?,
                     shape.score(&pose)?,
@@ -204,9 +230,8 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                 for s in 0..72 {
                     let a = Pose::wrap_angle((s as f64 * 5.0).to_radians());
                     let pose = Pose { azimuth: a, ..scene.pose };
-                    let leaf =
-                        est.params().space.leaf_containing(&pose).ok_or("pose off the grid")?;
-                    let snapped = Pose { azimuth: a, ..leaf.centre() };
+                    let near = grid.leaf_containing(&pose).ok_or("pose off the grid")?;
+                    let snapped = Pose { azimuth: a, ..near.centre() };
                     let vals = [sh.score(&pose)?, vo.score(&pose)?, vo.score(&snapped)?];
                     for (b, x) in b2.iter_mut().zip(vals) {
                         if x > b.0 {
@@ -246,11 +271,15 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                 .into_iter()
                 .enumerate()
                 {
-                    if args.volume_only && j < 2 {
+                    if (args.volume_only && j < 2) || (args.centre_only && j != 3) {
                         continue;
                     }
-                    let pp =
-                        PoseParams { leaf_value: leaf, max_expansions: Some(budget), ..pp.clone() };
+                    let pp = PoseParams {
+                        leaf_value: leaf,
+                        max_expansions: Some(budget),
+                        centre_bounds: args.centre_bounds,
+                        ..pp.clone()
+                    };
                     let mut best = (f64::NEG_INFINITY, 0.0);
                     let mut refined = (f64::NEG_INFINITY, 0.0);
                     let mut sectored = (f64::NEG_INFINITY, 0.0);
@@ -262,13 +291,12 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                             box_prior(m, &est.params().space, bbox, &est.params().box_prior)?;
                         let o = PoseObjective::new(&frame, m, w, Some(&labels), &pp)?;
                         let (pose, score, info) =
-                            best_pose(&o, &est.params().space, &pp, Some(restrict), None)?;
+                            best_pose(&o, search_space, &pp, Some(restrict), None)?;
                         // What the models are compared by: the leaf's bound for the
                         // paper's search, else the exact score of the answer (the best
                         // centre seen, which may lie on a leaf's side).
                         let value = if leaf == LeafValue::Bound {
-                            let cell =
-                                est.params().space.leaf_containing(&pose).ok_or("off the grid")?;
+                            let cell = search_space.leaf_containing(&pose).ok_or("off the grid")?;
                             o.leaf_value(&cell)?
                         } else {
                             score
@@ -298,7 +326,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                         if j == 3 {
                             let rp = RefineParams { sectors: 1, rounds: args.refine_rounds };
                             let (p, s) =
-                                refine_pose(&o, &pose, &est.params().space, Some(&restrict), &rp)?;
+                                refine_pose(&o, &pose, search_space, Some(&restrict), &rp)?;
                             if mi == 0 {
                                 found[k][4][0] += usize::from(azimuth8(p.azimuth) == truth);
                             } else if s > refined.0 {
@@ -306,8 +334,9 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                             }
                             // One search per 45° sector, each refined, the
                             // best refined score kept.
-                            let rs = RefineParams { sectors: 8, rounds: args.refine_rounds };
-                            let space = &est.params().space;
+                            let rs =
+                                RefineParams { sectors: args.sectors, rounds: args.refine_rounds };
+                            let space = search_space;
                             let (p, s, _) =
                                 best_pose_by_sectors(&o, space, &pp, Some(restrict), &rs)?;
                             if mi == 0 {

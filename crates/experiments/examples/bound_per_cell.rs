@@ -69,6 +69,9 @@ struct Args {
     /// with exact leaves), not over the whole cell.
     #[arg(long)]
     centre_bounds: bool,
+    /// Dive to a leaf every N expansions (`PoseParams::dive_every`).
+    #[arg(long, value_name = "N")]
+    dive_every: Option<u64>,
     /// Search the whole pose space, not the box prior of the mask's box.
     #[arg(long)]
     no_prior: bool,
@@ -144,6 +147,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         max_expansions: Some(args.max_expansions),
         eager_leaves: args.eager_leaves,
         centre_bounds: args.centre_bounds,
+        dive_every: args.dive_every,
         ..est.params().joint.pose.clone()
     };
     let pp =
@@ -229,10 +233,11 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         let n = cells.len().max(1);
         let hits = cells.len() - held.min(cells.len());
         println!(
-            "view={i} cells={} expanded={} valued={} prior_leaves={prior_leaves} stop={:?} search_s={search_s:.3} uncached_us={:.1} cached_us={:.1} warm_us={:.1} boxes={held} hit_rate={:.3}",
+            "view={i} cells={} expanded={} valued={} dives={} prior_leaves={prior_leaves} stop={:?} search_s={search_s:.3} uncached_us={:.1} cached_us={:.1} warm_us={:.1} boxes={held} hit_rate={:.3}",
             cells.len(),
             info.expanded,
             info.leaves_resolved,
+            info.dives,
             info.stop,
             1e6 * unc / n as f64,
             1e6 * cac / n as f64,

@@ -59,6 +59,12 @@ pub struct PoseParams {
     /// docs/experiments.md). Off by default (and then not written).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub centre_bounds: bool,
+    /// Every this many expansions, dive from the best open cell to a leaf
+    /// and value it ([`bnb_pose::SearchParams::dive_every`]; \[DESIGN\]):
+    /// the same answer for a search run to its end, more leaves valued
+    /// under a budget. `None` (the default, and then not written): never.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dive_every: Option<u64>,
 }
 
 fn debug_build() -> bool {
@@ -108,6 +114,7 @@ impl Default for PoseParams {
             fail_on_unsound_bound: debug_build(),
             eager_leaves: false,
             centre_bounds: false,
+            dive_every: None,
         }
     }
 }
@@ -463,6 +470,7 @@ pub(crate) fn search_and_descend<O: Objective<Error = crate::Error> + ?Sized>(
         // A leaf worth an exact score at its centre costs an alpha shape
         // (about ten bounds): value it only when it reaches the top.
         lazy_leaves: params.leaf_value.is_costly() && !params.eager_leaves,
+        dive_every: params.dive_every,
         ..SearchParams::default()
     };
     let (sol, info) = bnb_pose::search_models(models, space, &sp)?;

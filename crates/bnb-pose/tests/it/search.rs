@@ -516,3 +516,53 @@ fn the_centre_hull_holds_every_leaf_centre() {
         assert!(leaves > 0);
     }
 }
+
+/// Dives ([`SearchParams::dive_every`]) change the order, not the answer:
+/// run to its end, the search with dives finds the leaf exhaustive search
+/// finds (whole-cell and centre bounds, eager and lazy leaves, on 1 and 3
+/// threads). Under a budget too small to reach a leaf best-first, dives
+/// still value leaves, so the search has a best score to return, and the
+/// budget holds.
+#[test]
+fn dives_keep_the_answer_and_reach_leaves_under_a_budget() {
+    let space = space_6d();
+    let (mut starved, mut runs) = (0, 0);
+    for seed in 1..=10u64 {
+        let whole = Valued(Coupled::random(&mut Rng(7000 + seed), &space), leaf_scored);
+        let centred = CentreBounded(Coupled::random(&mut Rng(7000 + seed), &space));
+        let objectives: [(&dyn Objective<Error = Error>, &str); 2] =
+            [(&whole, "whole cells"), (&centred, "centres")];
+        for (obj, name) in objectives {
+            for lazy_leaves in [false, true] {
+                let plain = SearchParams { lazy_leaves, batch: 2, ..strict() };
+                let what = format!("seed {seed}, {name}, lazy {lazy_leaves}");
+                let (p, _) = agree(obj, &space, &plain, &format!("{what}, no dives"));
+                for every in [1, 7] {
+                    let diving = SearchParams { dive_every: Some(every), ..plain.clone() };
+                    let w = format!("{what}, a dive every {every}");
+                    let (d, di) = agree(obj, &space, &diving, &w);
+                    assert_eq!((d.cell, d.cell_bound), (p.cell, p.cell_bound), "{w}");
+                    assert!(di.dives >= 1, "{w}: no dive");
+                    let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
+                    let (d3, mut i3) = pool.install(|| search(obj, &space, &diving).unwrap());
+                    i3.elapsed = di.elapsed;
+                    assert_eq!((d3, i3), (d, di), "{w}: threads");
+                }
+                // A budget of 40 splits: best-first rarely reaches a leaf
+                // (the space's leaves are 21 bisections deep); the first
+                // dive, after 4 splits, does.
+                let depth: u32 = space.leaf_depths().iter().sum();
+                assert!(depth + 4 <= 40, "leaves {depth} deep");
+                let budget = SearchParams { max_expansions: Some(40), ..plain.clone() };
+                let (b, bi) = search(obj, &space, &budget).unwrap();
+                let diving = SearchParams { dive_every: Some(4), ..budget.clone() };
+                let (d, di) = search(obj, &space, &diving).unwrap();
+                assert!(bi.expanded <= 40 && di.expanded <= 40, "{what}: over the budget");
+                assert!(d.score.is_finite(), "{what}: the dive valued no leaf");
+                runs += 1;
+                starved += usize::from(!b.score.is_finite());
+            }
+        }
+    }
+    assert!(starved * 2 >= runs, "best-first reached a leaf in {} of {runs} runs", runs - starved);
+}

@@ -390,11 +390,17 @@ fn a_mixture_search_equals_exhaustive_search_over_models_and_leaves() {
                 let refs: Vec<&PoseObjective<'_>> = objs.iter().collect();
                 let ex = bnb_pose::exhaustive_models(&refs, &space, 1 << 21).unwrap();
                 for batch in [1, 4] {
-                    let pb = PoseParams { batch, ..pp.clone() };
+                    // Batches of 4 also dive to a leaf every 16 expansions:
+                    // the same answer.
+                    let dive_every = (batch > 1).then_some(16);
+                    let pb = PoseParams { batch, dive_every, ..pp.clone() };
                     let none = vec![None; refs.len()];
                     let m = pipeline::best_pose_models(&refs, &none, &space, &pb).unwrap();
                     let leaf = space.leaf_containing(&m.pose).unwrap();
-                    let what = format!("seed {seed}, {lv:?}, batch {batch}, seg {}", seg.is_some());
+                    let what = format!(
+                        "seed {seed}, {lv:?}, batch {batch}, dives {dive_every:?}, seg {}",
+                        seg.is_some()
+                    );
                     assert_eq!(m.model, ex.model, "{what}: model");
                     assert!(
                         (objs[m.model].leaf_value(&leaf).unwrap() - ex.bound).abs() < 1e-9,
