@@ -19,10 +19,16 @@
 //! `gmix-vol`, the mixture at the grid leaves' centres.
 //!
 //! With `--search`, also Table 3's boxed searches (Shape and Volume given
-//! the true mask, inside the box prior of the mask's box, 3 000 cells,
-//! a leaf worth its bound or its centre's exact score), by the committed
-//! wireframe alone and by the mixture (each body searched, the best leaf
-//! value kept).
+//! the true mask, inside the box prior of the mask's box, `--budget`
+//! cells, a leaf worth its bound or its centre's exact score), by the
+//! committed wireframe alone and by the mixture (each body searched with
+//! its own budget; the bodies compared by the leaf's bound for the
+//! paper's search, else by the answer's exact score). For the exact-leaf
+//! Volume search also `vol-refined` (its answer refined by
+//! `refine_pose`) and `vol-sectors` (`best_pose_by_sectors`, `--sectors`
+//! searches sharing the budget, each refined). `--search-on-grid` searches
+//! the `--grid-divide` grid; `--centre-bounds`, `--centre-only`,
+//! `--single`, `--volume-only` and `--verbose` as their help says.
 //!
 //! `cargo run --release -p experiments --example azimuth_profile -- [--views N] [--model DIR] [--search]`
 //! prints one line per map and last `views=… seconds=…`.
