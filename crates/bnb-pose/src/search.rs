@@ -221,6 +221,13 @@ struct Evaluated {
     pending: bool,
 }
 
+impl Evaluated {
+    /// The queue entry of this cell.
+    fn entry(&self) -> Entry {
+        Entry { bound: self.bound, model: self.model, code: self.code, pending: self.pending }
+    }
+}
+
 /// How a cell is evaluated.
 #[derive(Clone, Copy, PartialEq)]
 enum Mode {
@@ -441,7 +448,7 @@ pub fn search_models<O: Objective + ?Sized>(
         bound_violations: 0,
         first_violation: None,
     };
-    let mut first_best: Option<(f64, Pose, u32)> = None;
+    let mut first_best: Option<Best> = None;
     let mut heap = BinaryHeap::new();
     for (m, r) in roots.iter().enumerate().filter(|(m, _)| active[*m]) {
         let mode = Mode::New { lazy: params.lazy_leaves };
@@ -449,14 +456,12 @@ pub fn search_models<O: Objective + ?Sized>(
         info.bounds_evaluated += 1;
         info.scores_evaluated += u64::from(!first.pending);
         check_violation(&first, params, &mut info)?;
-        if first_best.is_none_or(|b| first.score > b.0) {
-            first_best = Some((first.score, first.centre, m as u32));
+        if first_best.as_ref().is_none_or(|b| first.score > b.score) {
+            first_best = Some(Best { score: first.score, pose: first.centre, model: m as u32 });
         }
-        let (bound, pending) = (first.bound, first.pending);
-        heap.push(Entry { bound, model: m as u32, code: CellCode::ROOT, pending });
+        heap.push(first.entry());
     }
-    let (score, pose, model) = first_best.expect("a model is searched");
-    let mut best = Best { score, pose, model };
+    let mut best = first_best.expect("a model is searched");
     let mut next_dive = params.dive_every.unwrap_or(0);
     info.queue_peak = heap.len();
 
@@ -588,12 +593,7 @@ fn queue(
     if params.prune && child.bound < best_score {
         info.pruned += 1;
     } else {
-        heap.push(Entry {
-            bound: child.bound,
-            model: child.model,
-            code: child.code,
-            pending: child.pending,
-        });
+        heap.push(child.entry());
     }
 }
 
@@ -644,12 +644,7 @@ fn dive<O: Objective + ?Sized>(
             info.pruned += 1;
             return Ok(());
         }
-        at = Entry {
-            bound: follow.bound,
-            model: follow.model,
-            code: follow.code,
-            pending: follow.pending,
-        };
+        at = follow.entry();
     }
 }
 
