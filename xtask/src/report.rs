@@ -269,11 +269,7 @@ fn markdown(
              `_box` rows search inside the box prior of the built-in detector's best box (our stand-in for the paper's DPM). \
              Shape and Volume use the pose experiment's learnt weights.\n\n",
             fp.max_expansions,
-            if fp.refine {
-                ", run once per 45° azimuth sector, the best answer by exact score after a local refinement kept"
-            } else {
-                ""
-            }
+            search_options(fp)
         );
         md += "| model | det. acc. @0.5 | AP @0.5 | oriented acc. | median azimuth error (°) | median cells | paper oriented acc. |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: |\n";
         for run in POSE_RUNS {
@@ -309,8 +305,9 @@ fn markdown(
             "inside the box prior of the mask's box"
         };
         md += &format!(
-            "{views} views spread over the set; the pose given the view's mask, searched {searched}, at most {} cells.\n\n",
-            fp.max_expansions
+            "{views} views spread over the set; the pose given the view's mask, searched {searched}, at most {} cells{}.\n\n",
+            fp.max_expansions,
+            search_options(fp)
         );
         md += "| model | ours | paper |\n| --- | ---: | ---: |\n";
         for &model in AZIMUTH8_RUNS {
@@ -781,4 +778,20 @@ fn plots(out: &Path, t: &Tables, images: &[ImageRecord], views: &[ViewRecord]) -
         )?;
     }
     Ok(p)
+}
+
+/// The words for the search options a run was given beyond the leaf value
+/// and the budget (`--refine`, `--centre-bounds`, `--dive-every`).
+fn search_options(fp: &Settings) -> String {
+    let mut words = String::new();
+    if fp.refine {
+        words += ", run once per 45° azimuth sector, the best answer by exact score after a local refinement kept";
+    }
+    if fp.centre_bounds {
+        words += ", exact-leaf searches bounding cells over their leaves' centres";
+    }
+    if let Some(n) = fp.dive_every {
+        words += &format!(", diving to a leaf every {n} expansions");
+    }
+    words
 }
