@@ -202,6 +202,9 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         let labels = frame.majority(&mask)?;
         let features = hog(&frame.image, &HogParams { cell_size: est.model().frame.cell_size })?;
         let truth = azimuth8(scene.pose.azimuth);
+        // The centre of the grid leaf holding the true pose: its b, d, u, v
+        // (the azimuth is set per step below).
+        let near = grid.leaf_containing(&scene.pose).ok_or("pose off the grid")?.centre();
         for (k, &(_, norm, levels)) in maps.iter().enumerate() {
             frame.map = MatchMap::with_norm(&features, norm, levels);
             let pp = &est.params().joint.pose;
@@ -212,9 +215,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                 let a = Pose::wrap_angle((s as f64 * 5.0).to_radians());
                 let pose = Pose { azimuth: a, ..scene.pose };
                 let leaf = est.params().space.leaf_containing(&pose).ok_or("pose off the grid")?;
-                // The grid's nearest leaf centre in b, d, u, v (the azimuth kept).
-                let near = grid.leaf_containing(&pose).ok_or("pose off the grid")?;
-                let snapped = Pose { azimuth: a, ..near.centre() };
+                let snapped = Pose { azimuth: a, ..near };
                 let vals = [
                     shape.bound(&leaf)?,
                     shape.score(&pose)?,
@@ -236,8 +237,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                 for s in 0..72 {
                     let a = Pose::wrap_angle((s as f64 * 5.0).to_radians());
                     let pose = Pose { azimuth: a, ..scene.pose };
-                    let near = grid.leaf_containing(&pose).ok_or("pose off the grid")?;
-                    let snapped = Pose { azimuth: a, ..near.centre() };
+                    let snapped = Pose { azimuth: a, ..near };
                     let vals = [sh.score(&pose)?, vo.score(&pose)?, vo.score(&snapped)?];
                     for (b, x) in b2.iter_mut().zip(vals) {
                         if x > b.0 {
