@@ -130,9 +130,9 @@ pub(crate) struct EvalArgs {
     /// (with `--azimuth8-images 480`, every view of the set).
     #[arg(long)]
     pub(crate) table3_no_box: bool,
-    /// Branch-and-bound budget of each pose search (cells expanded; 3000
-    /// until 2026-12-21: the Volume search with exact leaves orients more
-    /// cars with more cells, docs/experiments.md).
+    /// Branch-and-bound budget of each pose search, per model of a mixture
+    /// (cells expanded; 3000 until 2026-12-21: the Volume search with exact
+    /// leaves orients more cars with more cells, docs/experiments.md).
     #[arg(long, default_value_t = 10_000)]
     pub(crate) max_expansions: u64,
     /// The weight of the viewpoint classifier's log-probabilities in the

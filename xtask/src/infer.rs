@@ -73,8 +73,8 @@ pub(crate) struct InferArgs {
     /// Output folder (default target/infer).
     #[arg(long)]
     pub(crate) out: Option<PathBuf>,
-    /// Branch-and-bound budget per pose search (cells expanded; default:
-    /// the estimator's, 3 000, as in the evaluation).
+    /// Branch-and-bound budget per pose search, per model of a mixture
+    /// (cells expanded; default: the estimator's, 3 000).
     #[arg(long)]
     pub(crate) max_expansions: Option<u64>,
     /// The weight of the viewpoint classifier's log-probabilities in the

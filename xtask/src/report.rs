@@ -265,7 +265,7 @@ fn markdown(
         let leaf = format!("{leaf}{}", own.join(";"));
         let n = pose.runs.values().next().map_or(0, |r| r.images);
         md += &format!(
-            "First {n} validation images; every search is {leaf}, {} cells at most{}. \
+            "First {n} validation images; every search is {leaf}, {} cells at most per model{}. \
              `_box` rows search inside the box prior of the built-in detector's best box (our stand-in for the paper's DPM). \
              Shape and Volume use the pose experiment's learnt weights.\n\n",
             fp.max_expansions,
@@ -305,7 +305,7 @@ fn markdown(
             "inside the box prior of the mask's box"
         };
         md += &format!(
-            "{views} views spread over the set; the pose given the view's mask, searched {searched}, at most {} cells{}.\n\n",
+            "{views} views spread over the set; the pose given the view's mask, searched {searched}, at most {} cells per model{}.\n\n",
             fp.max_expansions,
             search_options(fp)
         );

@@ -56,7 +56,8 @@ pub(crate) struct TrainArgs {
     /// BCFW passes of the pose experiment (each oracle call is a search).
     #[arg(long, default_value_t = 4)]
     pub(crate) pose_passes: usize,
-    /// Branch-and-bound budget (cells) of each loss-augmented search.
+    /// Branch-and-bound budget (cells) of each loss-augmented search, per
+    /// model of a mixture.
     #[arg(long, default_value_t = 3000)]
     pub(crate) pose_budget: u64,
     /// What a leaf is worth to the loss-augmented searches (`exact`: the

@@ -20,6 +20,10 @@ pub struct PoseParams {
     /// Certified volume bounds (default) or the paper's recipe.
     pub paper_volume_bound: bool,
     /// Stop after this many cell expansions (`None`: to the optimal leaf).
+    /// A budget per model: a search over a mixture of `K` models
+    /// ([`best_pose_models`], [`search_pose_models`]) may expand `K` times
+    /// as many cells in all, so that a mixture does not starve each model
+    /// of the cells one model would get (\[DESIGN\]).
     pub max_expansions: Option<u64>,
     /// Cells expanded together (in parallel); the result does not depend
     /// on the thread count.
@@ -463,7 +467,8 @@ pub(crate) fn search_and_descend<O: Objective<Error = crate::Error> + ?Sized>(
         return Err(invalid("batch", "0 (at least 1)"));
     }
     let sp = SearchParams {
-        max_expansions: params.max_expansions,
+        // The budget is per model ([`PoseParams::max_expansions`]).
+        max_expansions: params.max_expansions.map(|m| m.saturating_mul(models.len() as u64)),
         stop_above,
         batch: params.batch,
         fail_on_unsound_bound: params.fail_on_unsound_bound,
@@ -687,8 +692,8 @@ fn check_mixture(objectives: &[&PoseObjective<'_>], restricts: &[Option<PoseCell
 }
 
 /// [`search_pose`] over a mixture: [`best_pose_models`], or with
-/// `params.refine` [`best_pose_by_sectors`] per model (the budget split
-/// between the models) and the best refined exact score.
+/// `params.refine` [`best_pose_by_sectors`] per model (each with the
+/// budget of one model) and the best refined exact score.
 ///
 /// # Errors
 /// As [`best_pose_models`] and [`best_pose_by_sectors`].
@@ -702,14 +707,10 @@ pub fn search_pose_models(
         return best_pose_models(objectives, restricts, space, params);
     };
     check_mixture(objectives, restricts)?;
-    let per = PoseParams {
-        max_expansions: params.max_expansions.map(|m| (m / objectives.len() as u64).max(1)),
-        ..params.clone()
-    };
     let mut best: Option<ModelPose> = None;
     let mut expanded = 0;
     for (k, (o, restrict)) in objectives.iter().zip(restricts).enumerate() {
-        let (pose, score, e) = best_pose_by_sectors(o, space, &per, *restrict, r)?;
+        let (pose, score, e) = best_pose_by_sectors(o, space, params, *restrict, r)?;
         expanded += e;
         if best.is_none_or(|b| score > b.score) {
             best = Some(ModelPose { model: k, pose, score, expanded: 0 });

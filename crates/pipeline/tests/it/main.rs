@@ -415,6 +415,41 @@ fn a_mixture_search_equals_exhaustive_search_over_models_and_leaves() {
     }
 }
 
+/// `PoseParams::max_expansions` is a budget per model: a mixture of `K`
+/// copies of one model expands up to `K` times the cells of the model
+/// alone, more than one model's budget; with refinement each model's
+/// sector search has the whole budget too, and the copies answer the
+/// model's pose.
+#[test]
+fn a_mixture_has_a_budget_per_model() {
+    let (_, frame, own) = own_car_scene(7, (160, 120));
+    let space = coarse_space();
+    let w = Weights::paper([0.0, 0.0, 1.0, 3.0, 3.0]);
+    let budget = 40;
+    let pp = PoseParams {
+        max_expansions: Some(budget),
+        batch: 1,
+        fail_on_unsound_bound: true,
+        ..PoseParams::default()
+    };
+    let obj = PoseObjective::new(&frame, &own, &w, None, &pp).unwrap();
+    let (_, _, info) = pipeline::best_pose(&obj, &space, &pp, None, None).unwrap();
+    assert!(info.budget_hit(), "the test needs a search the budget stops");
+    assert_eq!(info.expanded, budget);
+    for k in [2u64, 3] {
+        let refs = vec![&obj; k as usize];
+        let none = vec![None; refs.len()];
+        let m = pipeline::best_pose_models(&refs, &none, &space, &pp).unwrap();
+        assert!(m.expanded > budget && m.expanded <= k * budget, "{k} models: {}", m.expanded);
+    }
+    let refine = pipeline::RefineParams { sectors: 2, rounds: 1 };
+    let pr = PoseParams { refine: Some(refine), ..pp.clone() };
+    let one = pipeline::search_pose_models(&[&obj], &[None], &space, &pr).unwrap();
+    let two = pipeline::search_pose_models(&[&obj, &obj], &[None, None], &space, &pr).unwrap();
+    assert_eq!(two.expanded, 2 * one.expanded);
+    assert_eq!((two.model, two.pose), (0, one.pose));
+}
+
 #[test]
 fn alternating_minimisation_never_raises_the_energy() {
     let (scene, frame, model) = own_car_scene(9, (160, 120));
