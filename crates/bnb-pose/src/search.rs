@@ -63,7 +63,8 @@ pub struct SearchParams {
     /// score to return and to prune by, early. Dives change the order, not
     /// the answer of a search run to its end: every cell made is queued or
     /// pruned by the same rule. Their splits count against
-    /// [`SearchParams::max_expansions`]. `None` (the default): never.
+    /// [`SearchParams::max_expansions`]. `None` (the default): never;
+    /// `Some(0)` is an error.
     pub dive_every: Option<u64>,
 }
 
@@ -405,6 +406,13 @@ pub fn search_models<O: Objective + ?Sized>(
             Error::InvalidParams { what: "batch", message: "must be at least 1".into() }.into()
         );
     }
+    if params.dive_every == Some(0) {
+        return Err(Error::InvalidParams {
+            what: "dive_every",
+            message: "must be at least 1 expansion (or none)".into(),
+        }
+        .into());
+    }
     if models.is_empty() || models.len() > u32::MAX as usize {
         return Err(Error::InvalidParams {
             what: "models",
@@ -535,7 +543,7 @@ pub fn search_models<O: Objective + ?Sized>(
         if let Some(every) = params.dive_every {
             if info.expanded >= next_dive {
                 dive(&roots, space, params, &mut info, &mut best, &mut heap)?;
-                next_dive = info.expanded + every.max(1);
+                next_dive = info.expanded + every;
                 info.queue_peak = info.queue_peak.max(heap.len());
             }
         }

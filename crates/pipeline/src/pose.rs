@@ -66,7 +66,9 @@ pub struct PoseParams {
     /// Every this many expansions, dive from the best open cell to a leaf
     /// and value it ([`bnb_pose::SearchParams::dive_every`]; \[DESIGN\]):
     /// the same answer for a search run to its end, more leaves valued
-    /// under a budget. `None` (the default, and then not written): never.
+    /// under a budget. `None` (the default, and then not written): never;
+    /// `Some(0)` (say, written by hand into a model file): the search's
+    /// [`bnb_pose::Error::InvalidParams`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dive_every: Option<u64>,
 }

@@ -148,6 +148,11 @@ fn budgets_targets_and_restrictions() {
     assert!(matches!(search(&obj, &space, &p), Err(Error::EmptyRestriction { .. })));
     let p = SearchParams { batch: 0, ..strict() };
     assert!(matches!(search(&obj, &space, &p), Err(Error::InvalidParams { .. })));
+    let p = SearchParams { dive_every: Some(0), ..strict() };
+    assert!(matches!(
+        search(&obj, &space, &p),
+        Err(Error::InvalidParams { what: "dive_every", .. })
+    ));
     assert!(matches!(exhaustive(&obj, &space, 1000), Err(Error::TooManyLeaves { .. })));
 }
 
