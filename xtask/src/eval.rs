@@ -245,6 +245,13 @@ pub(crate) struct Settings {
     /// `--dive-every`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub(crate) dive_every: Option<u64>,
+    /// The names of the synthetic tables' model mixture (empty: the model's
+    /// one wireframe).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub(crate) mixture: Vec<String>,
+    /// … and of the real-photo tables' model.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub(crate) real_mixture: Vec<String>,
     pub(crate) segment_inset: f64,
     /// The KITTI folder of the real-photo table, if it ran.
     pub(crate) kitti: Option<String>,
@@ -550,6 +557,8 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         refine: args.refine,
         centre_bounds: args.centre_bounds,
         dive_every: args.dive_every,
+        mixture: est.model().mixture.iter().map(|m| m.name.clone()).collect(),
+        real_mixture: est_real.model().mixture.iter().map(|m| m.name.clone()).collect(),
         segment_inset: est.model().frame.segment_inset,
         kitti: kitti_dir.as_ref().map(|d| d.display().to_string()),
         kitti_detections: args.kitti_detections,

@@ -225,9 +225,21 @@ fn markdown(
     plots: &Plots,
 ) -> String {
     let mut md = String::from("# Evaluation report\n\n");
-    md += &format!("Data: {}, {images} validation images. Model: `{}`.\n\n", fp.data, fp.model);
+    md += &format!(
+        "Data: {}, {images} validation images. Model: `{}`{}.\n\n",
+        fp.data,
+        fp.model,
+        mixture_words("its pose experiments' searches (Tables 3 and 4)", &fp.mixture)
+    );
     if fp.kitti.is_some() || fp.ig02.is_some() || fp.stanford_cars_3d.is_some() {
-        md += &format!("The real-photo tables use the model `{}`.\n\n", fp.real_model);
+        md += &format!(
+            "The real-photo tables use the model `{}`{}.\n\n",
+            fp.real_model,
+            mixture_words(
+                "its pose given a mask, and the last pose search of joint inference when the model re-searches it (`repose`),",
+                &fp.real_mixture
+            )
+        );
     }
     md += "## Table 1 — segmentation given the ground-truth pose (I/U, %)\n\n";
     md += "| model | Bg. | Car | Mean | paper Bg. | paper Car | paper Mean |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: |\n";
@@ -782,6 +794,20 @@ fn plots(out: &Path, t: &Tables, images: &[ImageRecord], views: &[ViewRecord]) -
 
 /// The words for the search options a run was given beyond the leaf value
 /// and the budget (`--refine`, `--centre-bounds`, `--dive-every`).
+/// What a model's mixture means for `searches`, or nothing.
+fn mixture_words(searches: &str, names: &[String]) -> String {
+    if names.is_empty() {
+        return String::new();
+    }
+    let list: Vec<String> = names.iter().map(|n| format!("`{n}`")).collect();
+    format!(
+        "; {searches} run over a mixture of {} 3-D models ({}), \
+         one branch and bound over (model, pose) with each model's budget, the best answer kept",
+        names.len(),
+        list.join(", ")
+    )
+}
+
 fn search_options(fp: &Settings) -> String {
     let mut words = String::new();
     if fp.refine {
