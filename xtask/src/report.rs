@@ -801,7 +801,7 @@ fn mixture_words(searches: &str, names: &[String]) -> String {
     }
     let list: Vec<String> = names.iter().map(|n| format!("`{n}`")).collect();
     format!(
-        "; {searches} run over a mixture of {} 3-D models ({}), \
+        "; {searches} run over a mixture of 3-D car models ({} of them: {}), \
          one branch and bound over (model, pose) with each model's budget, the best answer kept",
         names.len(),
         list.join(", ")
