@@ -297,6 +297,26 @@ fn markdown(
                 or_dash(run.paper_oriented(), 2),
             );
         }
+        let per_model: Vec<String> = POSE_RUNS
+            .iter()
+            .filter_map(|run| {
+                let key = run.key();
+                let r = pose.runs.get(&key).filter(|_| fp.mixture.len() > 1)?;
+                // The counts stop at the last model that answered.
+                let counts: Vec<String> = (0..fp.mixture.len().max(r.models.len()))
+                    .map(|m| r.models.get(m).copied().unwrap_or(0).to_string())
+                    .collect();
+                Some(format!("{key} {}", counts.join(" / ")))
+            })
+            .collect();
+        if !per_model.is_empty() {
+            let names: Vec<String> = fp.mixture.iter().map(|n| format!("`{n}`")).collect();
+            md += &format!(
+                "\nImages whose pose belongs to each model of the mixture ({}): {}.\n",
+                names.join(" / "),
+                per_model.join("; ")
+            );
+        }
         if let Some(d) = &pose.detector {
             md += &format!(
                 "\nThe detector's own best box: detection accuracy @0.5 {}, AP @0.5 {}.\n\n",

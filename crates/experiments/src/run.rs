@@ -46,6 +46,10 @@ pub struct PoseRecord {
     pub expanded: u64,
     /// Seconds.
     pub seconds: f64,
+    /// The model of the estimator's mixture the pose belongs to (its
+    /// index; 0 without a mixture).
+    #[serde(default)]
+    pub model: usize,
 }
 
 /// One joint-inference run's result.
@@ -282,6 +286,7 @@ fn image_experiments(
                     score,
                     expanded,
                     seconds,
+                    model: k,
                 },
             );
         }

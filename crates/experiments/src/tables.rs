@@ -65,6 +65,14 @@ pub struct PoseRow {
     pub ap_curve: Vec<f64>,
     /// Median cells expanded.
     pub expanded_median: f64,
+    /// How many images' poses belong to each model of the mixture, in its
+    /// order (not written for one model).
+    #[serde(skip_serializing_if = "one_model")]
+    pub models: Vec<usize>,
+}
+
+fn one_model(counts: &[usize]) -> bool {
+    counts.len() <= 1
 }
 
 /// The detector's own best box, as a row beside Table 4.
@@ -179,7 +187,20 @@ fn pose_row(runs: &[&PoseRecord]) -> PoseRow {
         detection_accuracy_curve: curve(|t| detection_accuracy(&ovs, t)),
         ap_curve: curve(|t| average_precision(&dets, n, t)),
         expanded_median: median(runs.iter().map(|p| p.expanded as f64).collect()),
+        models: model_counts(runs.iter().map(|p| p.model)),
     }
+}
+
+/// Counts of each model index, up to the largest one seen.
+fn model_counts(models: impl Iterator<Item = usize>) -> Vec<usize> {
+    let mut counts = Vec::new();
+    for m in models {
+        if counts.len() <= m {
+            counts.resize(m + 1, 0);
+        }
+        counts[m] += 1;
+    }
+    counts
 }
 
 fn joint_row(runs: &[&JointRecord]) -> JointRow {
@@ -334,6 +355,7 @@ mod tests {
             score,
             expanded,
             seconds: 0.1,
+            model: 0,
         }
     }
 
@@ -360,7 +382,8 @@ mod tests {
         a.detection = Some(DetectionRecord { bbox: [0.0; 4], score: 2.0, overlap: 0.7 });
         let mut b = ImageRecord { index: 1, id: "b".into(), ..ImageRecord::default() };
         b.seg.insert("volume".into(), counts([10, 30], [20, 80]));
-        b.pose.insert(key.clone(), pose(0.4, 30.0, 0.95, 300));
+        // b's pose belongs to the third model of a mixture.
+        b.pose.insert(key.clone(), PoseRecord { model: 2, ..pose(0.4, 30.0, 0.95, 300) });
         b.joint.insert("am".into(), joint(counts([20, 10], [40, 10]), 0.5, 1.0, 4));
         b.detection = Some(DetectionRecord { bbox: [0.0; 4], score: 1.0, overlap: 0.2 });
         let views = [
@@ -390,6 +413,10 @@ mod tests {
         assert!((at(&p.ap, 0.5).unwrap() - 25.0).abs() < 1e-9);
         assert!((at(&p.ap, 0.3).unwrap() - 100.0).abs() < 1e-9);
         assert_eq!(p.expanded_median, 300.0);
+        // One pose of the first model, none of the second, one of the third.
+        assert_eq!(p.models, [1, 0, 1]);
+        assert_eq!(model_counts([0, 0].into_iter()), [2]);
+        assert!(model_counts(std::iter::empty()).is_empty());
         assert_eq!(p.detection_accuracy_curve.len(), CURVE_POINTS);
         assert_eq!(p.detection_accuracy_curve[0], 100.0);
         assert_eq!(p.detection_accuracy_curve[CURVE_POINTS - 1], 0.0);

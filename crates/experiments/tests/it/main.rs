@@ -12,7 +12,15 @@ use experiments::{
 use pipeline::metrics::IouCounts;
 
 fn pose_record(overlap: f64, azimuth_error_deg: f64, score: f64, expanded: u64) -> PoseRecord {
-    PoseRecord { azimuth_deg: 0.0, overlap, azimuth_error_deg, score, expanded, seconds: 0.1 }
+    PoseRecord {
+        azimuth_deg: 0.0,
+        overlap,
+        azimuth_error_deg,
+        score,
+        expanded,
+        seconds: 0.1,
+        model: 0,
+    }
 }
 
 /// Four images whose Table 4 and Table 5 figures are worked out by hand.
