@@ -310,10 +310,9 @@ fn markdown(
             })
             .collect();
         if !per_model.is_empty() {
-            let names: Vec<String> = fp.mixture.iter().map(|n| format!("`{n}`")).collect();
             md += &format!(
                 "\nImages whose pose belongs to each model of the mixture ({}): {}.\n",
-                names.join(" / "),
+                code_list(&fp.mixture, " / "),
                 per_model.join("; ")
             );
         }
@@ -812,22 +811,26 @@ fn plots(out: &Path, t: &Tables, images: &[ImageRecord], views: &[ViewRecord]) -
     Ok(p)
 }
 
-/// The words for the search options a run was given beyond the leaf value
-/// and the budget (`--refine`, `--centre-bounds`, `--dive-every`).
 /// What a model's mixture means for `searches`, or nothing.
 fn mixture_words(searches: &str, names: &[String]) -> String {
     if names.is_empty() {
         return String::new();
     }
-    let list: Vec<String> = names.iter().map(|n| format!("`{n}`")).collect();
     format!(
         "; {searches} run over a mixture of 3-D car models ({} of them: {}), \
          one branch and bound over (model, pose) with each model's budget, the best answer kept",
         names.len(),
-        list.join(", ")
+        code_list(names, ", ")
     )
 }
 
+/// Names in backquotes, joined by `sep`.
+fn code_list(names: &[String], sep: &str) -> String {
+    names.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(sep)
+}
+
+/// The words for the search options a run was given beyond the leaf value
+/// and the budget (`--refine`, `--centre-bounds`, `--dive-every`).
 fn search_options(fp: &Settings) -> String {
     let mut words = String::new();
     if fp.refine {
