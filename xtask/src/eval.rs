@@ -46,6 +46,26 @@ impl LeafArg {
     }
 }
 
+/// How a search over a mixture of models ranks them
+/// ([`pipeline::MixtureSearch`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub(crate) enum MixtureArg {
+    /// One branch and bound over (model, cell).
+    Joint,
+    /// A search per model; their answers compared by exact score.
+    PerModel,
+}
+
+impl MixtureArg {
+    pub(crate) fn value(self) -> pipeline::MixtureSearch {
+        match self {
+            MixtureArg::Joint => pipeline::MixtureSearch::Joint,
+            MixtureArg::PerModel => pipeline::MixtureSearch::PerModel,
+        }
+    }
+}
+
 /// The IG02 split lists.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -161,6 +181,10 @@ pub(crate) struct EvalArgs {
     /// to its end, more leaves valued under the budget).
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
     pub(crate) dive_every: Option<u64>,
+    /// How a search over a mixture of models ranks them. Without it: one
+    /// branch and bound over (model, cell) (`PoseParams::mixture_search`).
+    #[arg(long, value_enum)]
+    pub(crate) mixture_search: Option<MixtureArg>,
     /// Read a primitive's segment label this many pixels inside the
     /// model's silhouette instead of the model's own setting (0: the
     /// paper's `f_seg`).
@@ -245,6 +269,9 @@ pub(crate) struct Settings {
     /// `--dive-every`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub(crate) dive_every: Option<u64>,
+    /// `--mixture-search`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub(crate) mixture_search: Option<MixtureArg>,
     /// The names of the synthetic tables' model mixture (empty: the model's
     /// one wireframe).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -362,6 +389,7 @@ fn estimator(args: &EvalArgs, mut model: Model) -> Result<Estimator> {
         refine: args.refine.then(pipeline::RefineParams::default),
         centre_bounds: args.centre_bounds,
         dive_every: args.dive_every,
+        mixture_search: args.mixture_search.map_or(Default::default(), MixtureArg::value),
         ..PoseParams::default()
     };
     let params = EstimatorParams {
@@ -557,6 +585,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         refine: args.refine,
         centre_bounds: args.centre_bounds,
         dive_every: args.dive_every,
+        mixture_search: args.mixture_search,
         mixture: est.model().mixture.iter().map(|m| m.name.clone()).collect(),
         real_mixture: est_real.model().mixture.iter().map(|m| m.name.clone()).collect(),
         segment_inset: est.model().frame.segment_inset,

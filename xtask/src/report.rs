@@ -22,7 +22,7 @@ use pipeline::Estimator;
 use serde::Serialize;
 
 use crate::common::{write_atomic, Result};
-use crate::eval::{Context, Counts, LeafArg, ModelSummary, Partial, Settings};
+use crate::eval::{Context, Counts, LeafArg, MixtureArg, ModelSummary, Partial, Settings};
 use crate::plot::{Axes, Series};
 
 /// The real-photo section of `metrics.json` (`real`).
@@ -229,7 +229,11 @@ fn markdown(
         "Data: {}, {images} validation images. Model: `{}`{}.\n\n",
         fp.data,
         fp.model,
-        mixture_words("its pose experiments' searches (Tables 3 and 4)", &fp.mixture)
+        mixture_words(
+            "its pose experiments' searches (Tables 3 and 4)",
+            &fp.mixture,
+            fp.mixture_search
+        )
     );
     if fp.kitti.is_some() || fp.ig02.is_some() || fp.stanford_cars_3d.is_some() {
         md += &format!(
@@ -237,7 +241,8 @@ fn markdown(
             fp.real_model,
             mixture_words(
                 "its pose given a mask, and the last pose search of joint inference when the model re-searches it (`repose`),",
-                &fp.real_mixture
+                &fp.real_mixture,
+                fp.mixture_search
             )
         );
     }
@@ -812,13 +817,20 @@ fn plots(out: &Path, t: &Tables, images: &[ImageRecord], views: &[ViewRecord]) -
 }
 
 /// What a model's mixture means for `searches`, or nothing.
-fn mixture_words(searches: &str, names: &[String]) -> String {
+fn mixture_words(searches: &str, names: &[String], how: Option<MixtureArg>) -> String {
     if names.is_empty() {
         return String::new();
     }
+    let ranked = match how {
+        None | Some(MixtureArg::Joint) => {
+            "one branch and bound over (model, pose) with each model's budget"
+        }
+        Some(MixtureArg::PerModel) => {
+            "a search per model with its budget, the answer of best exact score kept"
+        }
+    };
     format!(
-        "; {searches} run over a mixture of 3-D car models ({} of them: {}), \
-         one branch and bound over (model, pose) with each model's budget, the best answer kept",
+        "; {searches} run over a mixture of 3-D car models ({} of them: {}), {ranked}",
         names.len(),
         code_list(names, ", ")
     )

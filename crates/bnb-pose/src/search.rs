@@ -62,7 +62,10 @@ pub struct SearchParams {
     /// cells and values few leaves; dives give it leaves, hence a best
     /// score to return and to prune by, early. Dives change the order, not
     /// the answer of a search run to its end: every cell made is queued or
-    /// pruned by the same rule. Their splits count against
+    /// pruned by the same rule. (Among leaves of equal value the returned
+    /// [`Solution::cell`] is the canonical one either way, while
+    /// [`Solution::pose`], the first best centre scored, may be a
+    /// dive's.) Their splits count against
     /// [`SearchParams::max_expansions`]. `None` (the default): never;
     /// `Some(0)` is an error.
     pub dive_every: Option<u64>,
@@ -167,6 +170,34 @@ impl SearchInfo {
     /// Whether a node or time budget ended the search.
     pub fn budget_hit(&self) -> bool {
         matches!(self.stop, StopReason::NodeBudget | StopReason::TimeBudget)
+    }
+
+    /// The diagnostics of this search and `other` run one after the
+    /// other, as one: counts and times added, the larger queue peak and
+    /// gap, the first violation of either; the stop is a budget's if
+    /// either search ended on one (the node budget's first), otherwise
+    /// this search's.
+    pub fn then(&self, other: &SearchInfo) -> SearchInfo {
+        let stop = [self.stop, other.stop]
+            .into_iter()
+            .find(|s| *s == StopReason::NodeBudget)
+            .or_else(|| [self.stop, other.stop].into_iter().find(|s| *s == StopReason::TimeBudget))
+            .unwrap_or(self.stop);
+        SearchInfo {
+            expanded: self.expanded + other.expanded,
+            bounds_evaluated: self.bounds_evaluated + other.bounds_evaluated,
+            scores_evaluated: self.scores_evaluated + other.scores_evaluated,
+            leaves_resolved: self.leaves_resolved + other.leaves_resolved,
+            dives: self.dives + other.dives,
+            pruned: self.pruned + other.pruned,
+            queue_peak: self.queue_peak.max(other.queue_peak),
+            queued_cell_bytes: self.queued_cell_bytes.max(other.queued_cell_bytes),
+            gap: self.gap.max(other.gap),
+            elapsed: self.elapsed + other.elapsed,
+            stop,
+            bound_violations: self.bound_violations + other.bound_violations,
+            first_violation: self.first_violation.or(other.first_violation),
+        }
     }
 }
 

@@ -83,7 +83,8 @@ pub use modelfile::{
 };
 pub use pose::{
     best_pose, best_pose_by_sectors, best_pose_models, refine_pose, search_pose,
-    search_pose_models, LeafValue, ModelPose, PoseObjective, PoseParams, RefineParams, ViewPrior,
+    search_pose_models, LeafValue, MixtureSearch, ModelPose, PoseObjective, PoseParams,
+    RefineParams, ViewPrior,
 };
 pub use shape::CarModel3d;
 pub use turn::warp_to_view;

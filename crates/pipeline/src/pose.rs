@@ -71,6 +71,36 @@ pub struct PoseParams {
     /// [`bnb_pose::Error::InvalidParams`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dive_every: Option<u64>,
+    /// How a search over a mixture of models ranks the models
+    /// ([`MixtureSearch`]; the default, and then not written:
+    /// [`MixtureSearch::Joint`]).
+    #[serde(default, skip_serializing_if = "MixtureSearch::is_joint")]
+    pub mixture_search: MixtureSearch,
+}
+
+/// How a pose search over a mixture of models ([`best_pose_models`], the
+/// pose SSVM's oracle) decides between the models (\[DESIGN\]; the
+/// paper has one model).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum MixtureSearch {
+    /// One branch and bound over (model, cell): the leaf of largest leaf
+    /// value over all models, the cells spent on the models whose bounds
+    /// are highest (the default).
+    #[default]
+    Joint,
+    /// A search per model, each with the whole budget of one model; the
+    /// answers are compared by their exact scores. With leaves worth their
+    /// bound the joint search compares the models' bounds, whose slack
+    /// differs between models; this compares what they score. (Measured on
+    /// the blueprint mixture it does not help Shape: docs/experiments.md.)
+    PerModel,
+}
+
+impl MixtureSearch {
+    /// Whether this is [`MixtureSearch::Joint`].
+    pub fn is_joint(&self) -> bool {
+        *self == MixtureSearch::Joint
+    }
 }
 
 fn debug_build() -> bool {
@@ -121,6 +151,7 @@ impl Default for PoseParams {
             eager_leaves: false,
             centre_bounds: false,
             dive_every: None,
+            mixture_search: MixtureSearch::Joint,
         }
     }
 }
@@ -455,7 +486,9 @@ pub fn best_pose<O: Objective<Error = crate::Error> + ?Sized>(
 }
 
 /// The search of [`best_pose`] and [`best_pose_models`]: branch and bound
-/// over (model, cell); when the node budget stops it, a descent from the
+/// over (model, cell), or over each model in turn with the answers
+/// compared by exact score ([`PoseParams::mixture_search`]); when the node
+/// budget stops a search, a descent from the
 /// best open cell to a leaf, always into the child of larger bound (about
 /// 21 bisections), whose centre is kept if it is worth more than the best
 /// leaf seen. Returns the model and pose.
@@ -467,6 +500,28 @@ pub(crate) fn search_and_descend<O: Objective<Error = crate::Error> + ?Sized>(
 ) -> Result<(usize, Pose, SearchInfo)> {
     if params.batch == 0 {
         return Err(invalid("batch", "0 (at least 1)"));
+    }
+    // A model whose restriction leaves nothing of the space takes no part
+    // (as in the joint search, which errs only when every model is empty).
+    let searched: Vec<usize> = (0..models.len())
+        .filter(|&k| models[k].1.is_none_or(|r| space.root().intersect(&r).is_some()))
+        .collect();
+    if models.len() > 1 && !searched.is_empty() && params.mixture_search == MixtureSearch::PerModel
+    {
+        // Each model searched on its own; the answers compared by exact
+        // score (ties to the smaller index).
+        let mut best: Option<(usize, Pose, f64)> = None;
+        let mut all: Option<SearchInfo> = None;
+        for (k, m) in searched.into_iter().map(|k| (k, &models[k])) {
+            let (_, pose, info) = search_and_descend(&[*m], space, params, stop_above)?;
+            let score = m.0.score(&pose)?;
+            if best.as_ref().is_none_or(|b| score > b.2) {
+                best = Some((k, pose, score));
+            }
+            all = Some(all.map_or(info, |a| a.then(&info)));
+        }
+        let (k, pose, _) = best.expect("at least one model");
+        return Ok((k, pose, all.expect("at least one model")));
     }
     let sp = SearchParams {
         // The budget is per model ([`PoseParams::max_expansions`]).
@@ -660,11 +715,14 @@ pub struct ModelPose {
 /// [`best_pose`] over a mixture: `objectives[k]` is model `k`'s objective
 /// (the same frame, weights and segmentation) and `restricts[k]` its
 /// restriction (a box prior depends on the model's size; `None`: the
-/// whole space). One branch and bound over (model, cell)
-/// ([`bnb_pose::search_models`]) returns the model and leaf of largest
-/// leaf value; when the node budget stops it, a greedy descent from the
-/// best open cell in its own model, as in [`best_pose`]. With one model
-/// this is [`best_pose`].
+/// whole space). How the models are ranked is
+/// [`PoseParams::mixture_search`]: one branch and bound over (model, cell)
+/// ([`bnb_pose::search_models`]), the model and leaf of largest leaf value
+/// ([`MixtureSearch::Joint`], the default), or one search per model and
+/// the answer of best exact score ([`MixtureSearch::PerModel`]). When the
+/// node budget stops a
+/// search, a greedy descent from the best open cell in its own model, as in
+/// [`best_pose`]. With one model this is [`best_pose`].
 ///
 /// # Errors
 /// The search's errors; [`crate::Error::InvalidParameter`] for no models
@@ -720,4 +778,27 @@ pub fn search_pose_models(
     }
     let b = best.expect("at least one model");
     Ok(ModelPose { expanded, ..b })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The mixture ranking round-trips through JSON, the default is not
+    /// written, and a file without it reads the default.
+    #[test]
+    fn the_mixture_search_round_trips_and_defaults_to_joint() {
+        let joint = PoseParams::default();
+        let text = serde_json::to_string(&joint).unwrap();
+        assert!(!text.contains("mixture_search"), "{text}");
+        let back: PoseParams = serde_json::from_str(&text).unwrap();
+        assert_eq!(back.mixture_search, MixtureSearch::Joint);
+        let per = PoseParams { mixture_search: MixtureSearch::PerModel, ..PoseParams::default() };
+        let text = serde_json::to_string(&per).unwrap();
+        assert!(text.contains("\"mixture_search\":\"PerModel\""), "{text}");
+        let back: PoseParams = serde_json::from_str(&text).unwrap();
+        assert_eq!(back.mixture_search, MixtureSearch::PerModel);
+        let bad = text.replace("PerModel", "Sideways");
+        assert!(serde_json::from_str::<PoseParams>(&bad).is_err());
+    }
 }

@@ -571,3 +571,34 @@ fn dives_keep_the_answer_and_reach_leaves_under_a_budget() {
     }
     assert!(starved * 2 >= runs, "best-first reached a leaf in {} of {runs} runs", runs - starved);
 }
+
+/// Two searches' diagnostics as one (`SearchInfo::then`): counts and times
+/// add, peaks and gaps take the larger, the first violation is kept, and
+/// the stop is a budget's when either search ended on one.
+#[test]
+fn two_searches_diagnostics_combine() {
+    let space = space_6d();
+    let obj = Coupled::random(&mut Rng(41), &space);
+    let (_, done) = search(&obj, &space, &strict()).unwrap();
+    let budget = SearchParams { max_expansions: Some(5), ..strict() };
+    let (_, cut) = search(&obj, &space, &budget).unwrap();
+    assert_eq!((done.stop, cut.stop), (StopReason::Optimal, StopReason::NodeBudget));
+    for (a, b) in [(done, cut), (cut, done)] {
+        let c = a.then(&b);
+        assert_eq!(c.expanded, a.expanded + b.expanded);
+        assert_eq!(c.bounds_evaluated, a.bounds_evaluated + b.bounds_evaluated);
+        assert_eq!(c.scores_evaluated, a.scores_evaluated + b.scores_evaluated);
+        assert_eq!(c.pruned, a.pruned + b.pruned);
+        assert_eq!(c.queue_peak, a.queue_peak.max(b.queue_peak));
+        assert_eq!(c.gap, a.gap.max(b.gap));
+        assert_eq!(c.elapsed, a.elapsed + b.elapsed);
+        assert_eq!(c.stop, StopReason::NodeBudget);
+        assert!(c.budget_hit());
+    }
+    assert_eq!(done.then(&done).stop, StopReason::Optimal);
+    let mut timed = done;
+    timed.stop = StopReason::TimeBudget;
+    assert_eq!(done.then(&timed).stop, StopReason::TimeBudget);
+    assert_eq!(timed.then(&cut).stop, StopReason::NodeBudget);
+    assert_eq!(done.then(&done).first_violation, None);
+}

@@ -352,6 +352,10 @@ fn the_view_prior_bound_is_sound() {
 /// hatchback (with the segmentation, also with a convex volume), on three
 /// scenes, with and without segmentation, the exact leaves (their cells
 /// bounded over the leaves' centres) and the paper's, batches of 1 and 4.
+/// Searched one model at a time ([`pipeline::MixtureSearch::PerModel`]),
+/// the answer is a leaf of largest value of its model, and its exact score
+/// is at least the worst exact score among every model's such leaves and
+/// at most the best (ties are common when a leaf is worth its bound).
 #[test]
 fn a_mixture_search_equals_exhaustive_search_over_models_and_leaves() {
     let hatch = CarParams::mean(synth::BodyType::Hatchback).build().unwrap();
@@ -389,18 +393,58 @@ fn a_mixture_search_equals_exhaustive_search_over_models_and_leaves() {
                     .collect();
                 let refs: Vec<&PoseObjective<'_>> = objs.iter().collect();
                 let ex = bnb_pose::exhaustive_models(&refs, &space, 1 << 21).unwrap();
-                for batch in [1, 4] {
+                // Per model: each model's leaves of largest value (ties are
+                // common when a leaf is worth its bound), with the range of
+                // exact scores at their centres.
+                let per_model: Vec<(f64, f64, f64)> = refs
+                    .iter()
+                    .map(|o| {
+                        let values: Vec<(f64, f64)> = leaf_centres(&space, space.root())
+                            .iter()
+                            .map(|c| {
+                                let leaf = space.leaf_containing(c).unwrap();
+                                (o.leaf_value(&leaf).unwrap(), o.score(c).unwrap())
+                            })
+                            .collect();
+                        let top = values.iter().map(|v| v.0).fold(f64::NEG_INFINITY, f64::max);
+                        let tied = values.iter().filter(|v| v.0 >= top - 1e-12).map(|v| v.1);
+                        let lo = tied.clone().fold(f64::INFINITY, f64::min);
+                        (top, lo, tied.fold(f64::NEG_INFINITY, f64::max))
+                    })
+                    .collect();
+                let searches = [pipeline::MixtureSearch::Joint, pipeline::MixtureSearch::PerModel];
+                for (batch, mixture_search) in
+                    [1, 4].into_iter().flat_map(|b| searches.iter().map(move |m| (b, *m)))
+                {
                     // Batches of 4 also dive to a leaf every 16 expansions:
                     // the same answer.
                     let dive_every = (batch > 1).then_some(16);
-                    let pb = PoseParams { batch, dive_every, ..pp.clone() };
+                    let pb = PoseParams { batch, dive_every, mixture_search, ..pp.clone() };
+                    let what = format!(
+                        "seed {seed}, {lv:?}, {:?}, batch {batch}, dives {dive_every:?}, seg {}",
+                        pb.mixture_search,
+                        seg.is_some()
+                    );
+                    if pb.mixture_search == pipeline::MixtureSearch::PerModel {
+                        // The answer is a leaf of largest value of its model,
+                        // and scores at least what every model's worst such
+                        // leaf does, at most what the best does.
+                        let none = vec![None; refs.len()];
+                        let m = pipeline::best_pose_models(&refs, &none, &space, &pb).unwrap();
+                        let leaf = space.leaf_containing(&m.pose).unwrap();
+                        let lv_m = objs[m.model].leaf_value(&leaf).unwrap();
+                        assert!((lv_m - per_model[m.model].0).abs() < 1e-12, "{what}: leaf value");
+                        assert!((m.score - objs[m.model].score(&m.pose).unwrap()).abs() < 1e-12);
+                        let hi = per_model.iter().map(|p| p.2).fold(f64::NEG_INFINITY, f64::max);
+                        assert!(m.score <= hi + 1e-12, "{what}: {} above {hi}", m.score);
+                        for (k, p) in per_model.iter().enumerate() {
+                            assert!(m.score >= p.1 - 1e-12, "{what}: {} below model {k}", m.score);
+                        }
+                        continue;
+                    }
                     let none = vec![None; refs.len()];
                     let m = pipeline::best_pose_models(&refs, &none, &space, &pb).unwrap();
                     let leaf = space.leaf_containing(&m.pose).unwrap();
-                    let what = format!(
-                        "seed {seed}, {lv:?}, batch {batch}, dives {dive_every:?}, seg {}",
-                        seg.is_some()
-                    );
                     assert_eq!(m.model, ex.model, "{what}: model");
                     assert!(
                         (objs[m.model].leaf_value(&leaf).unwrap() - ex.bound).abs() < 1e-9,
