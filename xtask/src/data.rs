@@ -76,6 +76,19 @@ struct Manifest {
     mesh_split: MeshSplit,
 }
 
+impl Manifest {
+    /// Whether a set rendered as `self` serves a request for `want`: the
+    /// same set, or the same set with its turntable when the request has
+    /// none (`--no-turntable` then reads the streets without rendering
+    /// them again).
+    fn covers(&self, want: &Manifest) -> bool {
+        self == want
+            || (self.turntable
+                && !want.turntable
+                && Manifest { turntable: false, meshes: self.meshes.clone(), ..*self } == *want)
+    }
+}
+
 fn default_dir(d: &DataArgs) -> PathBuf {
     workspace_root()
         .join("target")
@@ -173,7 +186,7 @@ pub(crate) fn synth(args: &SynthArgs) -> Result<PathBuf> {
     };
     let mpath = dir.join("manifest.json");
     if let Ok(text) = std::fs::read_to_string(&mpath) {
-        if serde_json::from_str::<Manifest>(&text).ok().as_ref() == Some(&manifest) {
+        if serde_json::from_str::<Manifest>(&text).is_ok_and(|m| m.covers(&manifest)) {
             eprintln!("synth: {} is up to date", dir.display());
             return Ok(dir);
         }
@@ -290,4 +303,35 @@ pub(crate) fn load(
         .collect();
     b.finish_and_clear();
     Ok((out?, counts))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn manifest(turntable: bool) -> Manifest {
+        Manifest {
+            version: 1,
+            n_train: 300,
+            n_val: 150,
+            seed: 1,
+            turntable,
+            meshes: None,
+            mesh_split: MeshSplit::default(),
+        }
+    }
+
+    /// A set with its turntable serves a request without one, not the
+    /// other way round, and any other difference renders again.
+    #[test]
+    fn a_cached_set_with_a_turntable_serves_a_request_without() {
+        assert!(manifest(true).covers(&manifest(true)));
+        assert!(manifest(false).covers(&manifest(false)));
+        assert!(manifest(true).covers(&manifest(false)));
+        assert!(!manifest(false).covers(&manifest(true)));
+        let other_seed = Manifest { seed: 2, ..manifest(false) };
+        assert!(!manifest(true).covers(&other_seed));
+        let meshes = Manifest { meshes: Some("m".into()), ..manifest(false) };
+        assert!(!manifest(true).covers(&meshes));
+    }
 }
