@@ -488,10 +488,10 @@ pub fn best_pose<O: Objective<Error = crate::Error> + ?Sized>(
 /// The search of [`best_pose`] and [`best_pose_models`]: branch and bound
 /// over (model, cell), or over each model in turn with the answers
 /// compared by exact score ([`PoseParams::mixture_search`]); when the node
-/// budget stops a search, a descent from the
-/// best open cell to a leaf, always into the child of larger bound (about
-/// 21 bisections), whose centre is kept if it is worth more than the best
-/// leaf seen. Returns the model and pose.
+/// budget stops a search, a descent from the best open cell to a leaf,
+/// always into the child of larger bound (about 21 bisections), whose
+/// centre is kept if it is worth more than the best leaf seen. Returns the
+/// model and pose.
 pub(crate) fn search_and_descend<O: Objective<Error = crate::Error> + ?Sized>(
     models: &[(&O, Option<PoseCell>)],
     space: &PoseSpace,
@@ -720,9 +720,9 @@ pub struct ModelPose {
 /// ([`bnb_pose::search_models`]), the model and leaf of largest leaf value
 /// ([`MixtureSearch::Joint`], the default), or one search per model and
 /// the answer of best exact score ([`MixtureSearch::PerModel`]). When the
-/// node budget stops a
-/// search, a greedy descent from the best open cell in its own model, as in
-/// [`best_pose`]. With one model this is [`best_pose`].
+/// node budget stops a search, a greedy descent from the best open cell in
+/// its own model, as in [`best_pose`]. With one model this is
+/// [`best_pose`].
 ///
 /// # Errors
 /// The search's errors; [`crate::Error::InvalidParameter`] for no models
