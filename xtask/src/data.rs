@@ -64,7 +64,7 @@ pub(crate) struct SynthArgs {
 
 /// What a synthetic set is; written last, so its presence means the set is
 /// complete (the cache check).
-#[derive(Serialize, Deserialize, PartialEq, Debug)]
+#[derive(Clone, Serialize, Deserialize, PartialEq, Debug)]
 struct Manifest {
     version: u32,
     n_train: usize,
@@ -82,10 +82,8 @@ impl Manifest {
     /// none (`--no-turntable` then reads the streets without rendering
     /// them again).
     fn covers(&self, want: &Manifest) -> bool {
-        self == want
-            || (self.turntable
-                && !want.turntable
-                && Manifest { turntable: false, meshes: self.meshes.clone(), ..*self } == *want)
+        self.turntable >= want.turntable
+            && *self == Manifest { turntable: self.turntable, ..want.clone() }
     }
 }
 

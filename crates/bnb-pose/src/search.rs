@@ -178,11 +178,14 @@ impl SearchInfo {
     /// either search ended on one (the node budget's first), otherwise
     /// this search's.
     pub fn then(&self, other: &SearchInfo) -> SearchInfo {
-        let stop = [self.stop, other.stop]
-            .into_iter()
-            .find(|s| *s == StopReason::NodeBudget)
-            .or_else(|| [self.stop, other.stop].into_iter().find(|s| *s == StopReason::TimeBudget))
-            .unwrap_or(self.stop);
+        let either = |s: StopReason| self.stop == s || other.stop == s;
+        let stop = if either(StopReason::NodeBudget) {
+            StopReason::NodeBudget
+        } else if either(StopReason::TimeBudget) {
+            StopReason::TimeBudget
+        } else {
+            self.stop
+        };
         SearchInfo {
             expanded: self.expanded + other.expanded,
             bounds_evaluated: self.bounds_evaluated + other.bounds_evaluated,

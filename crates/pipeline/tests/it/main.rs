@@ -425,13 +425,13 @@ fn a_mixture_search_equals_exhaustive_search_over_models_and_leaves() {
                         pb.mixture_search,
                         seg.is_some()
                     );
+                    let none = vec![None; refs.len()];
+                    let m = pipeline::best_pose_models(&refs, &none, &space, &pb).unwrap();
+                    let leaf = space.leaf_containing(&m.pose).unwrap();
                     if pb.mixture_search == pipeline::MixtureSearch::PerModel {
                         // The answer is a leaf of largest value of its model,
                         // and scores at least what every model's worst such
                         // leaf does, at most what the best does.
-                        let none = vec![None; refs.len()];
-                        let m = pipeline::best_pose_models(&refs, &none, &space, &pb).unwrap();
-                        let leaf = space.leaf_containing(&m.pose).unwrap();
                         let lv_m = objs[m.model].leaf_value(&leaf).unwrap();
                         assert!((lv_m - per_model[m.model].0).abs() < 1e-12, "{what}: leaf value");
                         assert!((m.score - objs[m.model].score(&m.pose).unwrap()).abs() < 1e-12);
@@ -442,9 +442,6 @@ fn a_mixture_search_equals_exhaustive_search_over_models_and_leaves() {
                         }
                         continue;
                     }
-                    let none = vec![None; refs.len()];
-                    let m = pipeline::best_pose_models(&refs, &none, &space, &pb).unwrap();
-                    let leaf = space.leaf_containing(&m.pose).unwrap();
                     assert_eq!(m.model, ex.model, "{what}: model");
                     assert!(
                         (objs[m.model].leaf_value(&leaf).unwrap() - ex.bound).abs() < 1e-9,
