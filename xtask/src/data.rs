@@ -182,12 +182,10 @@ pub(crate) fn synth(args: &SynthArgs) -> Result<PathBuf> {
         meshes: args.meshes.as_ref().map(|m| m.display().to_string()),
         mesh_split: args.mesh_split,
     };
-    let mpath = dir.join("manifest.json");
-    if let Ok(text) = std::fs::read_to_string(&mpath) {
-        if serde_json::from_str::<Manifest>(&text).is_ok_and(|m| m.covers(&manifest)) {
-            eprintln!("synth: {} is up to date", dir.display());
-            return Ok(dir);
-        }
+    let cached = read_manifest(&dir);
+    if cached.as_ref().is_some_and(|m| m.covers(&manifest)) {
+        eprintln!("synth: {} is up to date", dir.display());
+        return Ok(dir);
     }
     if d.n_train == 0 || d.n_val == 0 {
         return Err("synth: --n-train and --n-val must be at least 1".into());
@@ -196,6 +194,18 @@ pub(crate) fn synth(args: &SynthArgs) -> Result<PathBuf> {
     if let Some(m) = &args.meshes {
         let models = load_named_meshes(m, args.mesh_split)?.into_iter().map(|(_, c)| c).collect();
         params.cars = synth::CarSource::Models(std::sync::Arc::new(models));
+    }
+    // The cached set lacks only its turntable: the streets are the same
+    // (rendering is deterministic), so only the turntable is rendered and
+    // put beside them, and a run reading the streets meanwhile is not
+    // disturbed.
+    let streets_only = Manifest { turntable: false, ..manifest.clone() };
+    if cached.is_some_and(|m| m == streets_only) {
+        let root = dir.join("3DObject");
+        add_folder(&root, |tmp| render_turntable(&params, d.seed, tmp))?;
+        write_manifest(&dir, &manifest)?;
+        eprintln!("synth: added the turntable to {}", dir.display());
+        return Ok(dir);
     }
     let base = d.seed.wrapping_mul(10_000_000);
     let render = |n: usize, offset: u64, name: &str, prefix: &str| -> Result<Vec<Sample>> {
@@ -221,37 +231,163 @@ pub(crate) fn synth(args: &SynthArgs) -> Result<PathBuf> {
     let cad_mesh =
         geometry::TriMesh::new(verts, cad.mesh.triangles().to_vec()).map_err(|e| e.to_string())?;
     eprintln!("synth: writing {} + {} samples under {}", train.len(), val.len(), dir.display());
-    datasets::write_dataset(&dir, &train, &val, Some(&cad_mesh), &WriteParams::default())
-        .map_err(|e| e.to_string())?;
-    drop((train, val));
-    if !d.no_turntable {
-        // With --meshes the turntable's cars are the meshes too.
-        let base = TurntableParams::default();
-        let scene = SceneParams { cars: params.cars.clone(), ..base.scene.clone() };
-        let t = TurntableParams { seed: d.seed, scene, ..base };
-        let views = t.views();
-        let b = bar(views.len(), "turntable");
-        let root = dir.join("3DObject");
-        views.par_iter().try_for_each(|&v| -> Result<()> {
-            let s = t.render(v).map_err(|e| format!("synth: turntable {v:?}: {e}"))?;
-            datasets::object3d::write_view(
-                &root,
-                (v.instance, v.azimuth, v.elevation, v.distance),
-                &s.image,
-                &s.mask,
-            )
+    // Everything is written into a folder of its own beside `dir` and put
+    // in place at the end, so that a run reading `dir` meanwhile, or a
+    // second run rendering it at the same time, never sees a set half
+    // replaced.
+    let installed = install_folder(&dir, &manifest, |tmp| {
+        datasets::write_dataset(tmp, &train, &val, Some(&cad_mesh), &WriteParams::default())
             .map_err(|e| e.to_string())?;
-            b.inc(1);
-            Ok(())
-        })?;
-        b.finish_and_clear();
+        if manifest.turntable {
+            render_turntable(&params, d.seed, &tmp.join("3DObject"))?;
+        }
+        write_manifest(tmp, &manifest)
+    })?;
+    if installed {
+        eprintln!("synth: done ({})", dir.display());
+    } else {
+        eprintln!("synth: {} was rendered meanwhile by another run", dir.display());
     }
-    write_atomic(
-        &mpath,
-        serde_json::to_string_pretty(&manifest).map_err(|e| e.to_string())?.as_bytes(),
-    )?;
-    eprintln!("synth: done ({})", dir.display());
     Ok(dir)
+}
+
+/// The manifest of the set in `dir`, if it has a readable one.
+fn read_manifest(dir: &Path) -> Option<Manifest> {
+    let text = std::fs::read_to_string(dir.join("manifest.json")).ok()?;
+    serde_json::from_str(&text).ok()
+}
+
+fn write_manifest(dir: &Path, manifest: &Manifest) -> Result<()> {
+    write_atomic(
+        &dir.join("manifest.json"),
+        serde_json::to_string_pretty(manifest).map_err(|e| e.to_string())?.as_bytes(),
+    )
+}
+
+/// Renders the turntable set (3DObject layout) into `root`.
+fn render_turntable(params: &SceneParams, seed: u64, root: &Path) -> Result<()> {
+    // With --meshes the turntable's cars are the meshes too.
+    let base = TurntableParams::default();
+    let scene = SceneParams { cars: params.cars.clone(), ..base.scene.clone() };
+    let t = TurntableParams { seed, scene, ..base };
+    let views = t.views();
+    let b = bar(views.len(), "turntable");
+    views.par_iter().try_for_each(|&v| -> Result<()> {
+        let s = t.render(v).map_err(|e| format!("synth: turntable {v:?}: {e}"))?;
+        datasets::object3d::write_view(
+            root,
+            (v.instance, v.azimuth, v.elevation, v.distance),
+            &s.image,
+            &s.mask,
+        )
+        .map_err(|e| e.to_string())?;
+        b.inc(1);
+        Ok(())
+    })?;
+    b.finish_and_clear();
+    Ok(())
+}
+
+/// A fresh name beside `path` for a folder being written (`tag`: what
+/// it is for), unique to this process and moment.
+fn sibling(path: &Path, tag: &str) -> PathBuf {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |t| t.subsec_nanos());
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("set");
+    path.with_file_name(format!(".{name}.{tag}-{}-{nanos}", std::process::id()))
+}
+
+/// Writes a whole set through `write` into a folder beside `dir`, then
+/// puts it in place of `dir` (two renames). If, once written, `dir`
+/// already holds a set covering `manifest` (another run finished first),
+/// the new folder is dropped and `dir` left alone: `Ok(false)`. A failed
+/// write leaves `dir` as it was and removes the new folder.
+fn install_folder(
+    dir: &Path,
+    manifest: &Manifest,
+    write: impl FnOnce(&Path) -> Result<()>,
+) -> Result<bool> {
+    check_replaceable(dir)?;
+    let tmp = sibling(dir, "part");
+    let cleanup = |e: String| {
+        let _ = std::fs::remove_dir_all(&tmp);
+        e
+    };
+    std::fs::create_dir_all(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    write(&tmp).map_err(cleanup)?;
+    if read_manifest(dir).is_some_and(|m| m.covers(manifest)) {
+        let _ = std::fs::remove_dir_all(&tmp);
+        return Ok(false);
+    }
+    swap_into(&tmp, dir).map_err(cleanup)?;
+    Ok(true)
+}
+
+/// What a synthetic set's folder holds (`datasets::write_dataset`'s three
+/// roots, the turntable and the manifest).
+const SET_ENTRIES: [&str; 5] =
+    ["VOCdevkit", "benchmark_RELEASE", "PASCAL3D+_release1.1", "3DObject", "manifest.json"];
+
+/// Refuses to replace a folder that holds anything but a synthetic set
+/// (`synth --out` given a folder of other files): it would be removed.
+fn check_replaceable(dir: &Path) -> Result<()> {
+    let entries = match std::fs::read_dir(dir) {
+        Ok(entries) => entries,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(format!("{}: {e}", dir.display())),
+    };
+    for entry in entries {
+        let entry = entry.map_err(|e| format!("{}: {e}", dir.display()))?;
+        let name = entry.file_name();
+        // Besides the set, only this module's own temporaries (an
+        // interrupted run's `.3DObject.part-…`).
+        let ours = name.to_str().is_some_and(|n| {
+            SET_ENTRIES.iter().any(|s| name == *s || n.starts_with(&format!(".{s}.")))
+        });
+        if !ours {
+            return Err(format!(
+                "synth: {} holds {} besides a synthetic set; give an empty or new folder",
+                dir.display(),
+                name.to_string_lossy()
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Writes a folder through `write` beside `root` and puts it in place of
+/// `root` (which may exist, e.g. left half-written by an interrupted run).
+fn add_folder(root: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let tmp = sibling(root, "part");
+    let cleanup = |e: String| {
+        let _ = std::fs::remove_dir_all(&tmp);
+        e
+    };
+    std::fs::create_dir_all(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    write(&tmp).map_err(cleanup)?;
+    swap_into(&tmp, root).map_err(cleanup)
+}
+
+/// Renames `from` to `to`, first moving an existing `to` aside (and then
+/// removing it).
+fn swap_into(from: &Path, to: &Path) -> Result<()> {
+    let old = sibling(to, "old");
+    let moved = match std::fs::rename(to, &old) {
+        Ok(()) => true,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => false,
+        Err(e) => return Err(format!("{}: {e}", to.display())),
+    };
+    if let Err(e) = std::fs::rename(from, to) {
+        if moved {
+            let _ = std::fs::rename(&old, to);
+        }
+        return Err(format!("{}: {e}", to.display()));
+    }
+    if moved {
+        let _ = std::fs::remove_dir_all(&old);
+    }
+    Ok(())
 }
 
 /// The dataset roots of the arguments (rendering the default synthetic set
@@ -317,6 +453,104 @@ mod tests {
             meshes: None,
             mesh_split: MeshSplit::default(),
         }
+    }
+
+    /// A fresh, empty folder under the system's temporary one.
+    fn scratch(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("xtask-data-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    /// The names in `dir`, sorted.
+    fn names(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+
+    /// A stand-in for a set's writer: one file of the layout and the
+    /// manifest.
+    fn write_set(dir: &Path, m: &Manifest, tag: &str) -> Result<()> {
+        std::fs::create_dir_all(dir.join("VOCdevkit")).unwrap();
+        std::fs::write(dir.join("VOCdevkit").join("tag"), tag).unwrap();
+        write_manifest(dir, m)
+    }
+
+    /// A set is put in place whole: over nothing, over an older set (which
+    /// goes), and not over one that another run put there meanwhile; a
+    /// failed write leaves the folder as it was. No temporary is left.
+    #[test]
+    fn a_set_is_installed_whole_or_not_at_all() {
+        let root = scratch("install");
+        let dir = root.join("set");
+        let (old, new) = (manifest(false), Manifest { seed: 9, ..manifest(false) });
+        assert!(install_folder(&dir, &old, |t| write_set(t, &old, "first")).unwrap());
+        assert_eq!(read_manifest(&dir), Some(old.clone()));
+        assert!(install_folder(&dir, &new, |t| write_set(t, &new, "second")).unwrap());
+        assert_eq!(read_manifest(&dir), Some(new.clone()));
+        assert_eq!(std::fs::read_to_string(dir.join("VOCdevkit/tag")).unwrap(), "second");
+        // Another run finishes the same set while this one writes.
+        let other = Manifest { seed: 5, ..manifest(false) };
+        let installed = install_folder(&dir, &other, |t| {
+            swap_into(
+                &{
+                    let d = root.join("theirs");
+                    write_set(&d, &other, "theirs").unwrap();
+                    d
+                },
+                &dir,
+            )?;
+            write_set(t, &other, "ours")
+        })
+        .unwrap();
+        assert!(!installed);
+        assert_eq!(std::fs::read_to_string(dir.join("VOCdevkit/tag")).unwrap(), "theirs");
+        // A failing writer.
+        let err = install_folder(&dir, &new, |_| Err("disk full".to_string())).unwrap_err();
+        assert!(err.contains("disk full"), "{err}");
+        assert_eq!(std::fs::read_to_string(dir.join("VOCdevkit/tag")).unwrap(), "theirs");
+        assert_eq!(names(&root), vec!["set".to_string()]);
+        std::fs::remove_dir_all(&root).unwrap();
+    }
+
+    /// A folder holding other files is never replaced, and is named.
+    #[test]
+    fn a_folder_of_other_files_is_refused_and_kept() {
+        let dir = scratch("foreign");
+        std::fs::write(dir.join("thesis.tex"), "mine").unwrap();
+        let m = manifest(false);
+        let err = install_folder(&dir, &m, |t| write_set(t, &m, "x")).unwrap_err();
+        assert!(err.contains("thesis.tex") && err.contains(&dir.display().to_string()), "{err}");
+        assert_eq!(std::fs::read_to_string(dir.join("thesis.tex")).unwrap(), "mine");
+        assert_eq!(
+            names(dir.parent().unwrap()).iter().filter(|n| n.contains("foreign")).count(),
+            1
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// The turntable goes in beside the streets, in place of a half-written
+    /// one, and nothing else in the set changes.
+    #[test]
+    fn a_turntable_is_added_beside_the_streets() {
+        let dir = scratch("turntable");
+        let m = manifest(false);
+        write_set(&dir, &m, "streets").unwrap();
+        std::fs::create_dir_all(dir.join("3DObject/half")).unwrap();
+        add_folder(&dir.join("3DObject"), |t| {
+            std::fs::write(t.join("view.png"), "v").map_err(|e| e.to_string())
+        })
+        .unwrap();
+        assert_eq!(names(&dir.join("3DObject")), vec!["view.png".to_string()]);
+        assert_eq!(names(&dir), vec!["3DObject", "VOCdevkit", "manifest.json"]);
+        assert_eq!(std::fs::read_to_string(dir.join("VOCdevkit/tag")).unwrap(), "streets");
+        check_replaceable(&dir).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     /// A set with its turntable serves a request without one, not the
