@@ -30,7 +30,13 @@
 //! the camera maps the hull onto the hull of the image points); the hull is
 //! computed once on points moved by a 10⁻¹⁰-relative jitter, and the
 //! rectangles are widened by the image of the resulting distance (a
-//! fraction of a micro-pixel), so the argument stays exact.
+//! fraction of a micro-pixel), so the argument stays exact. The bound is
+//! also capped by the most pixels any pose of the cell can cover,
+//! whatever its translation: `π(T)` lies in a translate of the convex hull
+//! `Q` of the rectangles taken before the translation, so it holds at most
+//! `A + L/2 + 1` pixel centres, `A` and `L` the area and perimeter of `Q`
+//! (Nosarzewski's lattice-point inequality for convex sets). That cap is
+//! what bounds cells of far, small cars whose translation is wide.
 //!
 //! *Term 2.* `|Xᶜ ∩ πᶜ(T)| = |Xᶜ| − |Xᶜ ∩ π(T)|`, so an upper bound needs a
 //! lower bound on how much of `π(T)` is certainly present. For an alpha

@@ -101,6 +101,8 @@ pub struct VolumeModel {
     /// a search splits `u` and `v` under each such box, and those cells need
     /// only the shift. At most [`NORMALISED_BOXES`] boxes are kept.
     normalised: OrientationCache<Normalised>,
+    /// [`VolumeModel::pixel_bound`] by the same boxes.
+    pixel_bounds: OrientationCache<f64>,
 }
 
 /// What the bounds of one cell start from ([`VolumeModel::cell_rects`]).
@@ -108,6 +110,8 @@ struct CellRects {
     /// Pixel rectangles `[x0, x1, y0, y1]`, widened.
     rects: Vec<[f64; 4]>,
     shift: CellShift,
+    /// How far (pixels) each rectangle was widened on every side.
+    widen: f64,
 }
 
 /// Normalised coordinates of the hull vertices over one box.
@@ -327,6 +331,7 @@ impl VolumeModel {
             chord,
             cache: Mutex::new(HashMap::new()),
             normalised: OrientationCache::new(NORMALISED_BOXES),
+            pixel_bounds: OrientationCache::new(NORMALISED_BOXES),
         })
     }
 
@@ -396,12 +401,13 @@ impl VolumeModel {
     pub fn bound(&self, seg: &Segment, cell: &PoseCell, kind: BoundKind) -> Result<VolumeTerms> {
         self.check(seg)?;
         let trivial = VolumeTerms { inside: seg.fg as f64, outside: seg.background() as f64 };
-        let Some(CellRects { rects, shift }) = self.cell_rects(cell) else {
+        let Some(CellRects { rects, shift, widen }) = self.cell_rects(cell) else {
             return Ok(trivial);
         };
         Ok(match kind {
             BoundKind::Certified => {
                 let mut t = self.certified(seg, &rects);
+                t.inside = t.inside.min(self.pixel_bound(cell, widen));
                 if self.is_convex() {
                     let covered = self.covered_background(seg, cell, &shift);
                     t.outside = (seg.background() - covered) as f64;
@@ -563,7 +569,66 @@ impl VolumeModel {
                 })
             })
             .collect::<Option<Vec<_>>>()?;
-        Some(CellRects { rects, shift })
+        Some(CellRects { rects, shift, widen: m })
+    }
+
+    /// An upper bound of `|π(T)|`, the pixels of the projected volume, over
+    /// every pose `T` of the cell, whatever its `u`, `v`: the most pixel
+    /// centres a convex polygon `Q` of the image can hold, with `Q` the
+    /// convex hull of the hull vertices' rectangles before the translation
+    /// (normalised coordinates scaled by the focal lengths, each rectangle
+    /// widened by `widen` as [`VolumeModel::cell_rects`] widens them).
+    ///
+    /// Why it holds: at a pose `T`, `π(T)` lies in the convex hull of the
+    /// projected model points (see the crate documentation), which is `Q`'s
+    /// subset moved by the pose's translation `f ∘ (tan u, tan v) + pp`. A
+    /// translate of a subset of `Q` has at most the area `A` and perimeter
+    /// `L` of `Q` (both grow with convex sets), and a convex set of area `A`
+    /// and perimeter `L` holds at most `A + L/2 + 1` points of a unit
+    /// lattice (Nosarzewski's inequality; the pixel centres are one). The
+    /// polygon is grown by a micro-pixel for the rounding of its corners
+    /// and of the rasteriser, and the bound rounded up.
+    ///
+    /// A cell of far, small cars is bounded by it however wide its
+    /// translation, where the polygon of every rectangle covers the whole
+    /// segment. The value depends on the azimuth, elevation, tilt and
+    /// depth only, and is kept with the cell's normalised coordinates.
+    fn pixel_bound(&self, cell: &PoseCell, widen: f64) -> f64 {
+        let everything = (self.camera.width() as f64) * (self.camera.height() as f64);
+        let norm = self.normalised(cell);
+        *self.pixel_bounds.get_or_insert(0, cell, || {
+            let f = self.camera.focal();
+            let m = widen + COVER_SLACK;
+            let mut corners = Vec::with_capacity(4 * norm.len());
+            for n in norm.iter() {
+                let Some((x, y)) = n else {
+                    return everything;
+                };
+                let (x0, x1) = (x.lo() * f.x - m, x.hi() * f.x + m);
+                let (y0, y1) = (y.lo() * f.y - m, y.hi() * f.y + m);
+                corners.extend([
+                    DVec2::new(x0, y0),
+                    DVec2::new(x1, y0),
+                    DVec2::new(x1, y1),
+                    DVec2::new(x0, y1),
+                ]);
+            }
+            let hull = convex_hull_2d(&corners);
+            if corners.iter().any(|c| !c.is_finite()) {
+                return everything;
+            }
+            let (mut area2, mut perimeter) = (0.0, 0.0);
+            for (k, &i) in hull.iter().enumerate() {
+                let (a, b) = (corners[i], corners[hull[(k + 1) % hull.len()]]);
+                area2 += a.perp_dot(b);
+                perimeter += a.distance(b);
+            }
+            // Relative rounding of the sums (far below the micro-pixel the
+            // polygon was grown by, which is also what covers the corners'
+            // own rounding), then up to the next whole pixel.
+            let bound = 0.5 * area2.abs() + 0.5 * perimeter + 1.0;
+            (bound * (1.0 + 1e-9) + 1e-6).ceil().min(everything)
+        })
     }
 
     /// The hull vertices' normalised coordinates over the cell, from the

@@ -608,3 +608,58 @@ fn triangulation_survives_degenerate_input() {
         );
     }
 }
+
+/// The inside term's bound never exceeds the most pixels a pose of the
+/// cell can cover: on cells of far cars whose translation spans the whole
+/// space (where the polygon of every rectangle holds the whole segment),
+/// it stays above the term at every pose sampled (corners among them),
+/// and falls below `|X|/2`.
+#[test]
+fn the_inside_bound_is_capped_by_the_pixels_a_far_car_covers() {
+    let cam = Camera::new(160, 120).unwrap();
+    let convex = AlphaParams { alpha: Some(f64::INFINITY), ..AlphaParams::default() };
+    let root = PoseSpace::default().root();
+    for (name, pts, alpha) in
+        [("box", car_points(), AlphaParams::default()), ("curved, convex", curved_points(), convex)]
+    {
+        let model = VolumeModel::new(pts, cam, alpha).unwrap();
+        let mut rng = Rng(23);
+        // Most of the image is car, or all of it (the term is then the
+        // hull's own pixel count).
+        let disc = Segment::new(
+            Mask::from_fn(160, 120, |x, y| (x as f64 - 80.0).hypot(y as f64 - 60.0) < 55.0)
+                .unwrap(),
+        );
+        let all = Segment::new(Mask::from_fn(160, 120, |_, _| true).unwrap());
+        let mut capped = 0;
+        for round in 0..24 {
+            let seg = if round % 2 == 0 { &disc } else { &all };
+            let mut cell = random_cell(&mut rng);
+            let near = 10.0 + 4.0 * rng.f64();
+            cell = cell
+                .with(Dim::Depth, Interval::new(near, near + 1.0).unwrap())
+                .with(Dim::U, root.get(Dim::U))
+                .with(Dim::V, root.get(Dim::V));
+            let b = model.bound(seg, &cell, BoundKind::Certified).unwrap();
+            for k in 0..64 {
+                let t: [f64; 6] = std::array::from_fn(|j| {
+                    if k < 16 {
+                        f64::from(u8::from((k >> (j % 4)) & 1 == 1))
+                    } else {
+                        rng.f64()
+                    }
+                });
+                let pose = cell.lerp(t);
+                let exact = model.terms(seg, &pose).unwrap();
+                assert!(
+                    exact.inside <= b.inside,
+                    "{name}, round {round}: {} car pixels above the bound {} over {cell:?} at {t:?}",
+                    exact.inside,
+                    b.inside
+                );
+            }
+            capped += usize::from(b.inside * 2.0 < seg.foreground() as f64);
+        }
+        assert!(capped >= 20, "{name}: below |X|/2 on only {capped} of 24 far cells");
+    }
+}
