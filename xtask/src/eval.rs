@@ -57,6 +57,25 @@ pub(crate) enum MixtureArg {
     PerModel,
 }
 
+/// The projected volume of the volume terms ([`pipeline::VolumeHull`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub(crate) enum HullArg {
+    /// The paper's alpha shape of the projected points.
+    Alpha,
+    /// Their convex hull: the outside term gets a real bound.
+    Convex,
+}
+
+impl HullArg {
+    pub(crate) fn value(self) -> pipeline::VolumeHull {
+        match self {
+            HullArg::Alpha => pipeline::VolumeHull::AlphaShape,
+            HullArg::Convex => pipeline::VolumeHull::Convex,
+        }
+    }
+}
+
 impl MixtureArg {
     pub(crate) fn value(self) -> pipeline::MixtureSearch {
         match self {
@@ -190,6 +209,13 @@ pub(crate) struct EvalArgs {
     /// paper's `f_seg`).
     #[arg(long, value_name = "PX", value_parser = crate::train::parse_inset)]
     pub(crate) segment_inset: Option<f64>,
+    /// The projected volume of the volume terms instead of the models'
+    /// own (`model.json`'s `frame.volume_hull`; the weights stay the
+    /// models'). With `convex`, `--centre-bounds` and about 40 000 cells
+    /// the Volume search given the mask reaches its proven optimum over
+    /// the whole space (docs/experiments.md).
+    #[arg(long, value_enum)]
+    pub(crate) volume_hull: Option<HullArg>,
     /// Alternation steps of the joint inference.
     #[arg(long, default_value_t = 5)]
     pub(crate) joint_iterations: usize,
@@ -272,6 +298,9 @@ pub(crate) struct Settings {
     /// `--mixture-search`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub(crate) mixture_search: Option<MixtureArg>,
+    /// `--volume-hull`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub(crate) volume_hull: Option<HullArg>,
     /// The names of the synthetic tables' model mixture (empty: the model's
     /// one wireframe).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -422,6 +451,9 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
     if let Some(px) = args.segment_inset {
         model.frame.segment_inset = px;
     }
+    if let Some(h) = args.volume_hull {
+        model.frame.volume_hull = h.value();
+    }
     let (roots, conv, desc) = roots(&args.data)?;
     let (val, counts) = load(&roots, &conv, Split::Val)?;
     let [k, n] = shard;
@@ -457,6 +489,9 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         let ModelDir { mut model, .. } = ModelDir::load(&real_dir)?;
         if let Some(px) = args.segment_inset {
             model.frame.segment_inset = px;
+        }
+        if let Some(h) = args.volume_hull {
+            model.frame.volume_hull = h.value();
         }
         estimator(args, model)?
     };
@@ -586,6 +621,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         centre_bounds: args.centre_bounds,
         dive_every: args.dive_every,
         mixture_search: args.mixture_search,
+        volume_hull: args.volume_hull,
         mixture: est.model().mixture.iter().map(|m| m.name.clone()).collect(),
         real_mixture: est_real.model().mixture.iter().map(|m| m.name.clone()).collect(),
         segment_inset: est.model().frame.segment_inset,

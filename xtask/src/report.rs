@@ -854,5 +854,14 @@ fn search_options(fp: &Settings) -> String {
     if let Some(n) = fp.dive_every {
         words += &format!(", diving to a leaf every {n} expansions");
     }
+    match fp.volume_hull {
+        Some(crate::eval::HullArg::Convex) => {
+            words += ", the projected volume the convex hull of the model's points";
+        }
+        Some(crate::eval::HullArg::Alpha) => {
+            words += ", the projected volume the paper's alpha shape";
+        }
+        None => {}
+    }
     words
 }

@@ -100,6 +100,8 @@ fn bad_arguments_are_refused() {
     assert_clean_failure(&["train", "--unary-fraction", "1.5"], "--unary-fraction");
     let (ok, err) = xtask(&["eval", "--n-train", "many"]);
     assert!(!ok && err.contains("invalid value"), "{err}");
+    let (ok, err) = xtask(&["eval", "--volume-hull", "round"]);
+    assert!(!ok && err.contains("invalid value 'round'"), "{err}");
     for (cmd, v) in [("eval", "--segment-inset=-1"), ("train", "--segment-inset=nan")] {
         let (ok, err) = xtask(&[cmd, v]);
         assert!(!ok && err.contains("--segment-inset") && err.contains("≥ 0"), "{err}");
@@ -324,6 +326,23 @@ fn metrics_without_timing(dir: &Path) -> serde_json::Value {
     let mut m = read_json(&dir.join("metrics.json"));
     m.as_object_mut().unwrap().remove("timing");
     m
+}
+
+/// `--volume-hull convex` reaches the searches' model and is recorded in
+/// the metrics and named in the report.
+#[test]
+fn eval_searches_with_the_volume_it_is_given() {
+    let dir = tmp("hull");
+    let data = dir.join("data");
+    let out = dir.join("convex");
+    let mut args = tiny_eval_with("78", "0");
+    args.extend(["--volume-hull", "convex", "--leaf-value", "exact", "--centre-bounds"]);
+    args.extend(["--out", out.to_str().unwrap()]);
+    run_ok(&args, &data);
+    let m = read_json(&out.join("metrics.json"));
+    assert_eq!(m["settings"]["volume_hull"], "convex", "{}", m["settings"]);
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("the convex hull of the model's points"), "{report}");
 }
 
 /// Two shards merged give the metrics of one run; the overlays come along;
