@@ -190,6 +190,8 @@ pub(crate) fn synth(args: &SynthArgs) -> Result<PathBuf> {
     if d.n_train == 0 || d.n_val == 0 {
         return Err("synth: --n-train and --n-val must be at least 1".into());
     }
+    // Before any rendering: a folder the set may not replace.
+    check_replaceable(&dir)?;
     let mut params = SceneParams::default();
     if let Some(m) = &args.meshes {
         let models = load_named_meshes(m, args.mesh_split)?.into_iter().map(|(_, c)| c).collect();
@@ -332,6 +334,10 @@ const SET_ENTRIES: [&str; 5] =
 /// Refuses to replace a folder that holds anything but a synthetic set
 /// (`synth --out` given a folder of other files): it would be removed.
 fn check_replaceable(dir: &Path) -> Result<()> {
+    // The set is renamed into place: `.`, `..` or `/` cannot be.
+    if dir.file_name().is_none() {
+        return Err(format!("synth: {}: give the set's folder by name", dir.display()));
+    }
     let entries = match std::fs::read_dir(dir) {
         Ok(entries) => entries,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
@@ -531,6 +537,9 @@ mod tests {
             names(dir.parent().unwrap()).iter().filter(|n| n.contains("foreign")).count(),
             1
         );
+        // A folder without a name cannot be renamed into place.
+        let err = install_folder(Path::new("."), &m, |t| write_set(t, &m, "x")).unwrap_err();
+        assert!(err.contains("by name"), "{err}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
