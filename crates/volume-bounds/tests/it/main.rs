@@ -174,6 +174,19 @@ fn random_cell(rng: &mut Rng) -> PoseCell {
     cell
 }
 
+/// The `k`-th of a cell's sample points, in the cell's unit coordinates:
+/// for `k < 16` a corner of the first four dimensions (each of the last
+/// two taken with the first two's choice), else a random point.
+fn sample_point(k: usize, rng: &mut Rng) -> [f64; 6] {
+    std::array::from_fn(|j| {
+        if k < 16 {
+            f64::from(u8::from((k >> (j % 4)) & 1 == 1))
+        } else {
+            rng.f64()
+        }
+    })
+}
+
 /// A curved car outline: no three consecutive points collinear.
 fn curved_points() -> Vec<DVec3> {
     let mut pts = Vec::new();
@@ -243,13 +256,7 @@ fn the_outside_bound_of_a_convex_volume_holds_and_bites() {
             let b = model.bound(&seg, &cell, BoundKind::Certified).unwrap();
             let mut worst = 0.0f64;
             for k in 0..64 {
-                let t: [f64; 6] = std::array::from_fn(|j| {
-                    if k < 16 {
-                        f64::from(u8::from((k >> (j % 4)) & 1 == 1))
-                    } else {
-                        rng.f64()
-                    }
-                });
+                let t = sample_point(k, &mut rng);
                 let exact = model.terms(&seg, &cell.lerp(t)).unwrap();
                 assert!(
                     exact.outside <= b.outside,
@@ -642,13 +649,7 @@ fn the_inside_bound_is_capped_by_the_pixels_a_far_car_covers() {
                 .with(Dim::V, root.get(Dim::V));
             let b = model.bound(seg, &cell, BoundKind::Certified).unwrap();
             for k in 0..64 {
-                let t: [f64; 6] = std::array::from_fn(|j| {
-                    if k < 16 {
-                        f64::from(u8::from((k >> (j % 4)) & 1 == 1))
-                    } else {
-                        rng.f64()
-                    }
-                });
+                let t = sample_point(k, &mut rng);
                 let pose = cell.lerp(t);
                 let exact = model.terms(seg, &pose).unwrap();
                 assert!(
