@@ -204,9 +204,17 @@ pub(crate) fn synth(args: &SynthArgs) -> Result<PathBuf> {
     let streets_only = Manifest { turntable: false, ..manifest.clone() };
     if cached.is_some_and(|m| m == streets_only) {
         let root = dir.join("3DObject");
-        add_folder(&root, |tmp| render_turntable(&params, d.seed, tmp))?;
-        write_manifest(&dir, &manifest)?;
-        eprintln!("synth: added the turntable to {}", dir.display());
+        // A run that added it first may be reading it: it is not replaced.
+        let done = || read_manifest(&dir).is_some_and(|m| m.covers(&manifest));
+        if add_folder(&root, |tmp| render_turntable(&params, d.seed, tmp), done)? {
+            write_manifest(&dir, &manifest)?;
+            eprintln!("synth: added the turntable to {}", dir.display());
+        } else {
+            eprintln!(
+                "synth: the turntable of {} was added meanwhile by another run",
+                dir.display()
+            );
+        }
         return Ok(dir);
     }
     let base = d.seed.wrapping_mul(10_000_000);
@@ -363,8 +371,14 @@ fn check_replaceable(dir: &Path) -> Result<()> {
 }
 
 /// Writes a folder through `write` beside `root` and puts it in place of
-/// `root` (which may exist, e.g. left half-written by an interrupted run).
-fn add_folder(root: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+/// `root` (which may exist, e.g. left half-written by an interrupted run),
+/// unless `done()` says, once it is written, that another run put it
+/// there meanwhile: then the new folder is dropped and `Ok(false)`.
+fn add_folder(
+    root: &Path,
+    write: impl FnOnce(&Path) -> Result<()>,
+    done: impl FnOnce() -> bool,
+) -> Result<bool> {
     let tmp = sibling(root, "part");
     let cleanup = |e: String| {
         let _ = std::fs::remove_dir_all(&tmp);
@@ -372,7 +386,12 @@ fn add_folder(root: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()
     };
     std::fs::create_dir_all(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
     write(&tmp).map_err(cleanup)?;
-    swap_into(&tmp, root).map_err(cleanup)
+    if done() {
+        let _ = std::fs::remove_dir_all(&tmp);
+        return Ok(false);
+    }
+    swap_into(&tmp, root).map_err(cleanup)?;
+    Ok(true)
 }
 
 /// Renames `from` to `to`, first moving an existing `to` aside (and then
@@ -551,10 +570,12 @@ mod tests {
         let m = manifest(false);
         write_set(&dir, &m, "streets").unwrap();
         std::fs::create_dir_all(dir.join("3DObject/half")).unwrap();
-        add_folder(&dir.join("3DObject"), |t| {
-            std::fs::write(t.join("view.png"), "v").map_err(|e| e.to_string())
-        })
-        .unwrap();
+        let view = |t: &Path| std::fs::write(t.join("view.png"), "v").map_err(|e| e.to_string());
+        assert!(add_folder(&dir.join("3DObject"), view, || false).unwrap());
+        assert_eq!(names(&dir.join("3DObject")), vec!["view.png".to_string()]);
+        // Another run's turntable, put there while this one rendered, stays.
+        let other = |t: &Path| std::fs::write(t.join("other.png"), "o").map_err(|e| e.to_string());
+        assert!(!add_folder(&dir.join("3DObject"), other, || true).unwrap());
         assert_eq!(names(&dir.join("3DObject")), vec!["view.png".to_string()]);
         assert_eq!(names(&dir), vec!["3DObject", "VOCdevkit", "manifest.json"]);
         assert_eq!(std::fs::read_to_string(dir.join("VOCdevkit/tag")).unwrap(), "streets");
