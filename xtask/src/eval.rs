@@ -660,6 +660,15 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
     Ok((partial, ctx))
 }
 
+/// `n` of `len` indices spread evenly, in order: `⌊i·len/n⌋` (all of
+/// them when `n ≥ len`). Unlike every `⌊len/n⌋`-th index, this does not
+/// fall on one phase of the set's layout when `len/n` is not whole (144 of
+/// the 480 turntable views, every third, would all be at one distance).
+fn spread(len: usize, n: usize) -> Vec<usize> {
+    let n = n.min(len);
+    (0..n).map(|i| i * len / n).collect()
+}
+
 /// Table 3: the views of this shard, read and evaluated.
 fn azimuth8_views(
     est: &Estimator,
@@ -672,9 +681,8 @@ fn azimuth8_views(
     if views.is_empty() {
         return Err(format!("{}: no 3DObject views", root.display()));
     }
-    let step = (views.len() / n.max(1)).max(1);
     let chosen: Vec<(usize, &object3d::ObjectView)> =
-        views.iter().step_by(step).take(n).enumerate().collect();
+        spread(views.len(), n).into_iter().map(|i| &views[i]).enumerate().collect();
     let total = chosen.len();
     let mine: Vec<_> = chosen.into_iter().filter(|(i, _)| i % shards == k - 1).collect();
     let b = bar(mine.len(), "azimuth8");
@@ -945,4 +953,26 @@ fn merge(args: &EvalArgs, out: &Path, start: Instant) -> Result<()> {
     let parts: Vec<Partial> = parts.into_iter().map(|(_, p)| p).collect();
     let ctx = ctx.ok_or("--merge: no shards")?;
     crate::report::write(out, &parts, &ctx, start)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::spread;
+
+    /// The turntable's 480 views are ordered by instance, azimuth, height
+    /// and distance (the last fastest): 144 spread views take each of the
+    /// 3 distances 48 times, 48 views are every tenth as before, and a
+    /// count above the set takes it whole.
+    #[test]
+    fn views_are_spread_over_every_phase_of_the_layout() {
+        let v = spread(480, 144);
+        assert_eq!(v.len(), 144);
+        assert!(v.windows(2).all(|w| w[0] < w[1]) && v[143] < 480);
+        for d in 0..3 {
+            assert_eq!(v.iter().filter(|&&i| i % 3 == d).count(), 48, "distance {d}");
+        }
+        assert_eq!(spread(480, 48), (0..48).map(|i| 10 * i).collect::<Vec<_>>());
+        assert_eq!(spread(5, 9), vec![0, 1, 2, 3, 4]);
+        assert!(spread(5, 0).is_empty());
+    }
 }
