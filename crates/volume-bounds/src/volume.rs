@@ -101,8 +101,6 @@ pub struct VolumeModel {
     /// a search splits `u` and `v` under each such box, and those cells need
     /// only the shift. At most [`NORMALISED_BOXES`] boxes are kept.
     normalised: OrientationCache<Normalised>,
-    /// [`VolumeModel::pixel_bound`] by the same boxes.
-    pixel_bounds: OrientationCache<f64>,
 }
 
 /// What the bounds of one cell start from ([`VolumeModel::cell_rects`]).
@@ -112,10 +110,18 @@ struct CellRects {
     shift: CellShift,
     /// How far (pixels) each rectangle was widened on every side.
     widen: f64,
+    /// The box's normalised coordinates the rectangles came from.
+    norm: Arc<Normalised>,
 }
 
-/// Normalised coordinates of the hull vertices over one box.
-type Normalised = Vec<Option<(Interval, Interval)>>;
+/// Normalised coordinates of the hull vertices over one box, and what is
+/// derived from them alone.
+#[derive(Debug)]
+struct Normalised {
+    rects: Vec<Option<(Interval, Interval)>>,
+    /// [`VolumeModel::pixel_bound`], once asked for.
+    pixels: std::sync::OnceLock<f64>,
+}
 
 /// Boxes of normalised coordinates a [`VolumeModel`] keeps (each about 33
 /// bytes per hull vertex).
@@ -331,7 +337,6 @@ impl VolumeModel {
             chord,
             cache: Mutex::new(HashMap::new()),
             normalised: OrientationCache::new(NORMALISED_BOXES),
-            pixel_bounds: OrientationCache::new(NORMALISED_BOXES),
         })
     }
 
@@ -401,13 +406,13 @@ impl VolumeModel {
     pub fn bound(&self, seg: &Segment, cell: &PoseCell, kind: BoundKind) -> Result<VolumeTerms> {
         self.check(seg)?;
         let trivial = VolumeTerms { inside: seg.fg as f64, outside: seg.background() as f64 };
-        let Some(CellRects { rects, shift, widen }) = self.cell_rects(cell) else {
+        let Some(CellRects { rects, shift, widen, norm }) = self.cell_rects(cell) else {
             return Ok(trivial);
         };
         Ok(match kind {
             BoundKind::Certified => {
                 let mut t = self.certified(seg, &rects);
-                t.inside = t.inside.min(self.pixel_bound(cell, widen));
+                t.inside = t.inside.min(self.pixel_bound(&norm, widen));
                 if self.is_convex() {
                     let covered = self.covered_background(seg, cell, &shift);
                     t.outside = (seg.background() - covered) as f64;
@@ -480,7 +485,8 @@ impl VolumeModel {
             // (`normalised`): cells that differ in `u`, `v` share them, and a
             // part that is the whole cell is already there.
             let part = cell.with(Dim::Depth, Interval::new(a, b).unwrap_or(depth));
-            let Some(rects) = self.normalised(&part).iter().copied().collect::<Option<Vec<_>>>()
+            let Some(rects) =
+                self.normalised(&part).rects.iter().copied().collect::<Option<Vec<_>>>()
             else {
                 return 0;
             };
@@ -559,8 +565,9 @@ impl VolumeModel {
         let m =
             self.camera.focal_max() * delta * (z_min + self.radius) / (z_min * z_min) * 2.0 + 1e-9;
         let shift = CellShift::new(&self.camera, cell)?;
-        let rects = self
-            .normalised(cell)
+        let norm = self.normalised(cell);
+        let rects = norm
+            .rects
             .iter()
             .map(|n| {
                 n.map(|(xn, yn)| {
@@ -569,7 +576,7 @@ impl VolumeModel {
                 })
             })
             .collect::<Option<Vec<_>>>()?;
-        Some(CellRects { rects, shift, widen: m })
+        Some(CellRects { rects, shift, widen: m, norm })
     }
 
     /// An upper bound of `|π(T)|`, the pixels of the projected volume, over
@@ -592,15 +599,15 @@ impl VolumeModel {
     /// A cell of far, small cars is bounded by it however wide its
     /// translation, where the polygon of every rectangle covers the whole
     /// segment. The value depends on the azimuth, elevation, tilt and
-    /// depth only, and is kept with the cell's normalised coordinates.
-    fn pixel_bound(&self, cell: &PoseCell, widen: f64) -> f64 {
+    /// depth only (as `widen` does), and is kept with the box's normalised
+    /// coordinates `norm`.
+    fn pixel_bound(&self, norm: &Normalised, widen: f64) -> f64 {
         let everything = (self.camera.width() as f64) * (self.camera.height() as f64);
-        let norm = self.normalised(cell);
-        *self.pixel_bounds.get_or_insert(0, cell, || {
+        *norm.pixels.get_or_init(|| {
             let f = self.camera.focal();
             let m = widen + COVER_SLACK;
-            let mut corners = Vec::with_capacity(4 * norm.len());
-            for n in norm.iter() {
+            let mut corners = Vec::with_capacity(4 * norm.rects.len());
+            for n in norm.rects.iter() {
                 let Some((x, y)) = n else {
                     return everything;
                 };
@@ -635,9 +642,9 @@ impl VolumeModel {
     /// cache when its azimuth, elevation, tilt and depth were seen.
     fn normalised(&self, cell: &PoseCell) -> Arc<Normalised> {
         self.normalised.get_or_insert(0, cell, || {
-            let mut out = Vec::with_capacity(self.projector.len());
-            self.projector.project_normalised(cell, &mut out);
-            out
+            let mut rects = Vec::with_capacity(self.projector.len());
+            self.projector.project_normalised(cell, &mut rects);
+            Normalised { rects, pixels: std::sync::OnceLock::new() }
         })
     }
 
