@@ -319,19 +319,7 @@ fn install_folder(
     write: impl FnOnce(&Path) -> Result<()>,
 ) -> Result<bool> {
     check_replaceable(dir)?;
-    let tmp = sibling(dir, "part");
-    let cleanup = |e: String| {
-        let _ = std::fs::remove_dir_all(&tmp);
-        e
-    };
-    std::fs::create_dir_all(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
-    write(&tmp).map_err(cleanup)?;
-    if read_manifest(dir).is_some_and(|m| m.covers(manifest)) {
-        let _ = std::fs::remove_dir_all(&tmp);
-        return Ok(false);
-    }
-    swap_into(&tmp, dir).map_err(cleanup)?;
-    Ok(true)
+    add_folder(dir, write, || read_manifest(dir).is_some_and(|m| m.covers(manifest)))
 }
 
 /// What a synthetic set's folder holds (`datasets::write_dataset`'s three

@@ -405,6 +405,18 @@ fn parse_shard(s: Option<&str>) -> Result<[usize; 2]> {
     Ok([k, n])
 }
 
+/// The model settings the evaluation's arguments replace
+/// (`--segment-inset`, `--volume-hull`), for the synthetic and the
+/// real-photo models alike.
+fn overrides(args: &EvalArgs, model: &mut Model) {
+    if let Some(px) = args.segment_inset {
+        model.frame.segment_inset = px;
+    }
+    if let Some(h) = args.volume_hull {
+        model.frame.volume_hull = h.value();
+    }
+}
+
 /// The estimator of the evaluation: the model with the evaluation's search
 /// settings.
 fn estimator(args: &EvalArgs, mut model: Model) -> Result<Estimator> {
@@ -448,12 +460,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
     }
     let model_dir = args.model.clone().unwrap_or_else(crate::modelfile::default_model_dir);
     let ModelDir { mut model, info } = ModelDir::load(&model_dir)?;
-    if let Some(px) = args.segment_inset {
-        model.frame.segment_inset = px;
-    }
-    if let Some(h) = args.volume_hull {
-        model.frame.volume_hull = h.value();
-    }
+    overrides(args, &mut model);
     let (roots, conv, desc) = roots(&args.data)?;
     let (val, counts) = load(&roots, &conv, Split::Val)?;
     let [k, n] = shard;
@@ -487,12 +494,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         est.with_params(est.params().clone()).map_err(|e| e.to_string())?
     } else {
         let ModelDir { mut model, .. } = ModelDir::load(&real_dir)?;
-        if let Some(px) = args.segment_inset {
-            model.frame.segment_inset = px;
-        }
-        if let Some(h) = args.volume_hull {
-            model.frame.volume_hull = h.value();
-        }
+        overrides(args, &mut model);
         estimator(args, model)?
     };
     let t = Instant::now();

@@ -328,8 +328,9 @@ fn metrics_without_timing(dir: &Path) -> serde_json::Value {
     m
 }
 
-/// `--volume-hull convex` reaches the searches' model and is recorded in
-/// the metrics and named in the report.
+/// An evaluation with `--volume-hull convex` (and the exact leaves and
+/// centre bounds it is meant with) runs, records it in the metrics and
+/// names it in the report.
 #[test]
 fn eval_searches_with_the_volume_it_is_given() {
     let dir = tmp("hull");

@@ -504,9 +504,13 @@ pub(crate) fn search_and_descend<O: Objective<Error = crate::Error> + ?Sized>(
     // A model whose restriction leaves nothing of the space takes no part
     // (as in the joint search, which errs only when every model is empty).
     let per_model = models.len() > 1 && params.mixture_search == MixtureSearch::PerModel;
-    let searched: Vec<usize> = (0..models.len())
-        .filter(|&k| per_model && models[k].1.is_none_or(|r| space.root().intersect(&r).is_some()))
-        .collect();
+    let searched: Vec<usize> = if per_model {
+        (0..models.len())
+            .filter(|&k| models[k].1.is_none_or(|r| space.root().intersect(&r).is_some()))
+            .collect()
+    } else {
+        Vec::new()
+    };
     if !searched.is_empty() {
         // Each model searched on its own; the answers compared by exact
         // score (ties to the smaller index).
