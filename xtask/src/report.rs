@@ -345,16 +345,20 @@ fn markdown(
             fp.max_expansions,
             search_options(fp)
         );
-        md += "| model | ours | paper |\n| --- | ---: | ---: |\n";
+        md += "| model | ours | paper | searches ended at their proven optimum |\n| --- | ---: | ---: | ---: |\n";
         for &model in AZIMUTH8_RUNS {
             let key = experiments::azimuth8_key(model);
+            let proved = a
+                .proved_optimal
+                .get(&key)
+                .map_or_else(|| "—".to_string(), |n| format!("{n} of {views}"));
             md += &format!(
-                "| {key} | {} | {:.2} |\n",
+                "| {key} | {} | {:.2} | {proved} |\n",
                 or_dash(a.runs.get(&key).copied(), 1),
                 paper_table3(model)
             );
         }
-        md += "\n";
+        md += "\nA search that ends on its budget answers the best leaf it reached, not the grid's optimum.\n\n";
         md += &plots.azimuth8;
     } else {
         md += "Not run (no 3DObject-layout set beside the data, or `--azimuth8-images 0`).\n\n";

@@ -91,7 +91,7 @@ pub struct ImageRecord {
 }
 
 /// One 3DObject view's result (Table 3).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ViewRecord {
     /// Index among the chosen views.
     pub index: usize,
@@ -99,6 +99,11 @@ pub struct ViewRecord {
     pub label: usize,
     /// The class found by each run, by key.
     pub found: BTreeMap<String, usize>,
+    /// Whether each run's search ended on its proof of optimality over the
+    /// grid (not on its budget), by key. Empty in records written before
+    /// it was kept.
+    #[serde(default)]
+    pub proved: BTreeMap<String, bool>,
 }
 
 /// Which experiments run on an image, and how.
@@ -395,7 +400,7 @@ pub fn azimuth8_view_in(
         // (unless the whole space is asked for).
         let bbox = mask.bbox().filter(|_| boxed);
         let pp = &est.params().joint.pose;
-        let mut found = BTreeMap::new();
+        let (mut found, mut proved) = (BTreeMap::new(), BTreeMap::new());
         for &model in AZIMUTH8_RUNS {
             let run = PoseRunSpec { model, prior: BoxPrior::Whole, leaf: None };
             let seg = run.with_segmentation().then_some(&labels);
@@ -403,8 +408,9 @@ pub fn azimuth8_view_in(
             let pp = &run.search(est.model(), pp);
             let m = search_mixture(est, &frame, &mixture, &w, seg, pp, bbox)?;
             found.insert(crate::spec::azimuth8_key(model), azimuth8(m.pose.azimuth));
+            proved.insert(crate::spec::azimuth8_key(model), m.proved);
         }
-        Ok(ViewRecord { index, label, found })
+        Ok(ViewRecord { index, label, found, proved })
     };
     on(&format!("view {index}"), view())
 }

@@ -113,6 +113,10 @@ pub struct Azimuth8Table {
     /// Views chosen in all (over every shard).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub chosen: Option<usize>,
+    /// Per run, the views whose search ended on its proof of optimality
+    /// over the grid rather than on its budget (views recording it only).
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub proved_optimal: BTreeMap<String, usize>,
     /// Why there are no rows.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub status: Option<String>,
@@ -278,7 +282,11 @@ pub fn summarize(images: &[ImageRecord], views: &[ViewRecord], views_total: usiz
         for &model in AZIMUTH8_RUNS {
             let key = azimuth8_key(model);
             let ok = views.iter().filter(|v| v.found.get(&key) == Some(&v.label)).count();
-            azimuth8.runs.insert(key, 100.0 * ok as f64 / views.len() as f64);
+            azimuth8.runs.insert(key.clone(), 100.0 * ok as f64 / views.len() as f64);
+            if views.iter().any(|v| v.proved.contains_key(&key)) {
+                let n = views.iter().filter(|v| v.proved.get(&key) == Some(&true)).count();
+                azimuth8.proved_optimal.insert(key, n);
+            }
         }
         azimuth8.images = Some(views.len());
         azimuth8.chosen = Some(views_total);
@@ -387,13 +395,15 @@ mod tests {
         b.joint.insert("am".into(), joint(counts([20, 10], [40, 10]), 0.5, 1.0, 4));
         b.detection = Some(DetectionRecord { bbox: [0.0; 4], score: 1.0, overlap: 0.2 });
         let views = [
-            ViewRecord { index: 0, label: 3, found: BTreeMap::new() },
-            ViewRecord { index: 1, label: 5, found: BTreeMap::new() },
+            ViewRecord { index: 0, label: 3, ..ViewRecord::default() },
+            ViewRecord { index: 1, label: 5, ..ViewRecord::default() },
         ];
         let mut views = views.to_vec();
         let k8 = azimuth8_key(AZIMUTH8_RUNS[0]);
         views[0].found.insert(k8.clone(), 3);
         views[1].found.insert(k8.clone(), 4);
+        views[0].proved.insert(k8.clone(), true);
+        views[1].proved.insert(k8.clone(), false);
         let t = summarize(&[b.clone(), a.clone()], &views, 5);
         // Table 1 pools the counts: bg (90+10)/(100+20), car (10+30)/(20+80).
         let v = t.seg_given_gt_pose["volume"];
@@ -434,6 +444,12 @@ mod tests {
         // Table 3: one view of two right, five chosen in all.
         assert_eq!(t.azimuth8.runs[&k8], 50.0);
         assert_eq!((t.azimuth8.images, t.azimuth8.chosen), (Some(2), Some(5)));
+        // One of the two searches ended on its proof; records without the
+        // field count nothing.
+        assert_eq!(t.azimuth8.proved_optimal, BTreeMap::from([(k8.clone(), 1)]));
+        let old: Vec<ViewRecord> =
+            views.iter().map(|v| ViewRecord { proved: BTreeMap::new(), ..v.clone() }).collect();
+        assert!(summarize(&[], &old, 5).azimuth8.proved_optimal.is_empty());
         // The same tables whatever the records' order.
         assert_eq!(summarize(&[a, b], &views, 5), t);
         // Medians: upper for even counts, NaN for none.

@@ -714,6 +714,12 @@ pub struct ModelPose {
     pub score: f64,
     /// Cells expanded in all.
     pub expanded: u64,
+    /// Whether the branch and bound ended on its proof that no leaf of the
+    /// grid (in any model searched) is worth more than the answer's
+    /// ([`bnb_pose::StopReason::Optimal`]). False when a budget stopped a
+    /// search, and always with [`PoseParams::refine`], whose refined pose
+    /// is not a grid leaf's.
+    pub proved: bool,
 }
 
 /// [`best_pose`] over a mixture: `objectives[k]` is model `k`'s objective
@@ -742,7 +748,8 @@ pub fn best_pose_models(
         objectives.iter().copied().zip(restricts.iter().copied()).collect();
     let (model, pose, info) = search_and_descend(&models, space, params, None)?;
     let score = objectives[model].score(&pose)?;
-    Ok(ModelPose { model, pose, score, expanded: info.expanded })
+    let proved = info.stop == bnb_pose::StopReason::Optimal;
+    Ok(ModelPose { model, pose, score, expanded: info.expanded, proved })
 }
 
 fn check_mixture(objectives: &[&PoseObjective<'_>], restricts: &[Option<PoseCell>]) -> Result<()> {
@@ -777,7 +784,7 @@ pub fn search_pose_models(
         let (pose, score, e) = best_pose_by_sectors(o, space, params, *restrict, r)?;
         expanded += e;
         if best.is_none_or(|b| score > b.score) {
-            best = Some(ModelPose { model: k, pose, score, expanded: 0 });
+            best = Some(ModelPose { model: k, pose, score, expanded: 0, proved: false });
         }
     }
     let b = best.expect("at least one model");

@@ -64,8 +64,18 @@ fn the_tables_of_hand_built_records_are_the_worked_answers() {
     // The order of the records does not matter.
     images.reverse();
     let views = vec![
-        ViewRecord { index: 0, label: 2, found: BTreeMap::from([("volume".into(), 2)]) },
-        ViewRecord { index: 1, label: 3, found: BTreeMap::from([("volume".into(), 4)]) },
+        ViewRecord {
+            index: 0,
+            label: 2,
+            found: BTreeMap::from([("volume".into(), 2)]),
+            ..ViewRecord::default()
+        },
+        ViewRecord {
+            index: 1,
+            label: 3,
+            found: BTreeMap::from([("volume".into(), 4)]),
+            ..ViewRecord::default()
+        },
     ];
     let t = summarize(&images, &views, 5);
     // Table 1: pooled counts, 0+10+20+30 over 5+25+45+65.

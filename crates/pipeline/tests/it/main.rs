@@ -427,6 +427,8 @@ fn a_mixture_search_equals_exhaustive_search_over_models_and_leaves() {
                     );
                     let none = vec![None; refs.len()];
                     let m = pipeline::best_pose_models(&refs, &none, &space, &pb).unwrap();
+                    // Without a budget every search ends on its proof.
+                    assert!(m.proved, "{what}: not proved without a budget");
                     let leaf = space.leaf_containing(&m.pose).unwrap();
                     if pb.mixture_search == pipeline::MixtureSearch::PerModel {
                         // The answer is a leaf of largest value of its model,
@@ -482,12 +484,14 @@ fn a_mixture_has_a_budget_per_model() {
         let none = vec![None; refs.len()];
         let m = pipeline::best_pose_models(&refs, &none, &space, &pp).unwrap();
         assert!(m.expanded > budget && m.expanded <= k * budget, "{k} models: {}", m.expanded);
+        assert!(!m.proved, "{k} models: a search its budget stopped proves nothing");
     }
     let refine = pipeline::RefineParams { sectors: 2, rounds: 1 };
     let pr = PoseParams { refine: Some(refine), ..pp.clone() };
     let one = pipeline::search_pose_models(&[&obj], &[None], &space, &pr).unwrap();
     let two = pipeline::search_pose_models(&[&obj, &obj], &[None, None], &space, &pr).unwrap();
     assert_eq!(two.expanded, 2 * one.expanded);
+    assert!(!one.proved && !two.proved, "a refined pose is not a grid leaf's optimum");
     assert_eq!((two.model, two.pose), (0, one.pose));
 }
 
