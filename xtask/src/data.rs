@@ -308,6 +308,43 @@ fn sibling(path: &Path, tag: &str) -> PathBuf {
     path.with_file_name(format!(".{name}.{tag}-{}-{nanos}", std::process::id()))
 }
 
+/// Removes what killed runs left beside `path`: `sibling` folders
+/// (`.{name}.{tag}-{pid}-{ns}`) whose process is no longer running. Only
+/// where `/proc` tells which processes run (Linux); elsewhere, and for a
+/// name that does not parse, nothing is removed. A process id reused
+/// since keeps its folder: the safe side.
+fn remove_stale_siblings(path: &Path) {
+    let proc = Path::new("/proc");
+    let (Some(parent), Some(name)) = (path.parent(), path.file_name().and_then(|n| n.to_str()))
+    else {
+        return;
+    };
+    if !proc.join("self").is_dir() {
+        return;
+    }
+    let parent = if parent.as_os_str().is_empty() { Path::new(".") } else { parent };
+    let Ok(entries) = std::fs::read_dir(parent) else { return };
+    let prefix = format!(".{name}.");
+    for entry in entries.flatten() {
+        let file = entry.file_name();
+        let Some(rest) = file.to_str().and_then(|f| f.strip_prefix(&prefix)) else { continue };
+        // `{tag}-{pid}-{ns}` with a tag of this module's.
+        let mut parts = rest.split('-');
+        let (Some(tag), Some(pid), Some(ns), None) =
+            (parts.next(), parts.next(), parts.next(), parts.next())
+        else {
+            continue;
+        };
+        let Ok(pid) = pid.parse::<u32>() else { continue };
+        if !["part", "old"].contains(&tag) || ns.parse::<u64>().is_err() {
+            continue;
+        }
+        if pid != std::process::id() && !proc.join(pid.to_string()).exists() {
+            let _ = std::fs::remove_dir_all(entry.path());
+        }
+    }
+}
+
 /// Writes a whole set through `write` into a folder beside `dir`, then
 /// puts it in place of `dir` (two renames). If, once written, `dir`
 /// already holds a set covering `manifest` (another run finished first),
@@ -367,6 +404,7 @@ fn add_folder(
     write: impl FnOnce(&Path) -> Result<()>,
     done: impl FnOnce() -> bool,
 ) -> Result<bool> {
+    remove_stale_siblings(root);
     let tmp = sibling(root, "part");
     let cleanup = |e: String| {
         let _ = std::fs::remove_dir_all(&tmp);
@@ -528,6 +566,35 @@ mod tests {
         assert!(err.contains("disk full"), "{err}");
         assert_eq!(std::fs::read_to_string(dir.join("VOCdevkit/tag")).unwrap(), "theirs");
         assert_eq!(names(&root), vec!["set".to_string()]);
+        std::fs::remove_dir_all(&root).unwrap();
+    }
+
+    /// The temporaries of a killed run (no such process) go when a set is
+    /// next written beside them; a running process's, and folders of
+    /// other names, stay.
+    #[test]
+    fn what_killed_runs_left_is_removed_and_a_live_runs_kept() {
+        let root = scratch("stale");
+        let dir = root.join("set");
+        // No process has the largest id (Linux's `pid_max` is at most 2²²).
+        let dead = [".set.part-4294967295-12", ".set.old-4294967295-7"];
+        let live = format!(".set.part-{}-3", std::process::id());
+        let other =
+            [".set.part-4294967295-x", ".set.note-4294967295-1", ".other.part-4294967295-1"];
+        for n in dead.iter().chain(&other).map(|n| n.to_string()).chain([live.clone()]) {
+            std::fs::create_dir_all(root.join(&n).join("VOCdevkit")).unwrap();
+        }
+        let m = manifest(false);
+        assert!(install_folder(&dir, &m, |t| write_set(t, &m, "x")).unwrap());
+        let left = names(&root);
+        let mut want: Vec<String> =
+            other.iter().map(|n| n.to_string()).chain([live, "set".to_string()]).collect();
+        if !Path::new("/proc/self").is_dir() {
+            // Without `/proc` nothing is taken for dead.
+            want.extend(dead.iter().map(|n| n.to_string()));
+        }
+        want.sort();
+        assert_eq!(left, want);
         std::fs::remove_dir_all(&root).unwrap();
     }
 
