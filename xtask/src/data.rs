@@ -305,12 +305,21 @@ fn sibling(path: &Path, tag: &str) -> PathBuf {
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |t| t.subsec_nanos());
     let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("set");
-    path.with_file_name(format!(".{name}.{tag}-{}-{nanos}", std::process::id()))
+    let host = host().unwrap_or_default();
+    path.with_file_name(format!(".{name}.{tag}-{}-{nanos}-{host}", std::process::id()))
+}
+
+/// This machine's name, where `/proc` gives it: a folder on shared storage
+/// may be another machine's, whose processes this one cannot see.
+fn host() -> Option<String> {
+    let h = std::fs::read_to_string("/proc/sys/kernel/hostname").ok()?;
+    Some(h.trim().to_string()).filter(|h| !h.is_empty())
 }
 
 /// Removes what killed runs left beside `path`: `sibling` folders
-/// (`.{name}.{tag}-{pid}-{ns}`) whose process is no longer running. Only
-/// where `/proc` tells which processes run (Linux); elsewhere, and for a
+/// (`.{name}.{tag}-{pid}-{ns}-{host}`) of this machine whose process is no
+/// longer running. Only where `/proc` tells which processes run (Linux);
+/// elsewhere, for another machine's folder (shared storage) and for a
 /// name that does not parse, nothing is removed. A process id reused
 /// since keeps its folder: the safe side.
 fn remove_stale_siblings(path: &Path) {
@@ -319,22 +328,24 @@ fn remove_stale_siblings(path: &Path) {
     else {
         return;
     };
-    if !proc.join("self").is_dir() {
-        return;
-    }
+    let Some(me) = host().filter(|_| proc.join("self").is_dir()) else { return };
     let parent = if parent.as_os_str().is_empty() { Path::new(".") } else { parent };
     let Ok(entries) = std::fs::read_dir(parent) else { return };
     let prefix = format!(".{name}.");
     for entry in entries.flatten() {
         let file = entry.file_name();
         let Some(rest) = file.to_str().and_then(|f| f.strip_prefix(&prefix)) else { continue };
-        // `{tag}-{pid}-{ns}` with a tag of this module's.
-        let mut parts = rest.split('-');
-        let (Some(tag), Some(pid), Some(ns), None) =
+        // `{tag}-{pid}-{ns}-{host}` with a tag of this module's (a host
+        // name may hold '-').
+        let mut parts = rest.splitn(4, '-');
+        let (Some(tag), Some(pid), Some(ns), Some(host)) =
             (parts.next(), parts.next(), parts.next(), parts.next())
         else {
             continue;
         };
+        if host != me {
+            continue;
+        }
         let Ok(pid) = pid.parse::<u32>() else { continue };
         if !["part", "old"].contains(&tag) || ns.parse::<u64>().is_err() {
             continue;
@@ -577,21 +588,29 @@ mod tests {
         let root = scratch("stale");
         let dir = root.join("set");
         // No process has the largest id (Linux's `pid_max` is at most 2²²).
-        let dead = [".set.part-4294967295-12", ".set.old-4294967295-7"];
-        let live = format!(".set.part-{}-3", std::process::id());
-        let other =
-            [".set.part-4294967295-x", ".set.note-4294967295-1", ".other.part-4294967295-1"];
-        for n in dead.iter().chain(&other).map(|n| n.to_string()).chain([live.clone()]) {
+        let me = host().unwrap_or_default();
+        let dead = [format!(".set.part-4294967295-12-{me}"), format!(".set.old-4294967295-7-{me}")];
+        let live = format!(".set.part-{}-3-{me}", std::process::id());
+        // Bad numbers, another tag, another folder, another machine, and
+        // the name without a host.
+        let other = [
+            format!(".set.part-4294967295-x-{me}"),
+            format!(".set.note-4294967295-1-{me}"),
+            format!(".other.part-4294967295-1-{me}"),
+            format!(".set.part-4294967295-1-{me}-elsewhere"),
+            ".set.part-4294967295-1".to_string(),
+        ];
+        for n in dead.iter().chain(&other).cloned().chain([live.clone()]) {
             std::fs::create_dir_all(root.join(&n).join("VOCdevkit")).unwrap();
         }
         let m = manifest(false);
         assert!(install_folder(&dir, &m, |t| write_set(t, &m, "x")).unwrap());
         let left = names(&root);
         let mut want: Vec<String> =
-            other.iter().map(|n| n.to_string()).chain([live, "set".to_string()]).collect();
-        if !Path::new("/proc/self").is_dir() {
+            other.iter().cloned().chain([live, "set".to_string()]).collect();
+        if !Path::new("/proc/self").is_dir() || host().is_none() {
             // Without `/proc` nothing is taken for dead.
-            want.extend(dead.iter().map(|n| n.to_string()));
+            want.extend(dead.iter().cloned());
         }
         want.sort();
         assert_eq!(left, want);
