@@ -57,6 +57,26 @@ pub(crate) enum MixtureArg {
     PerModel,
 }
 
+/// Which pose searches run over the model's mixture of 3-D models.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub(crate) enum MixtureUse {
+    /// Those `model.json`'s `mixture_kinds` names (every search when it
+    /// names none).
+    #[default]
+    Model,
+    /// Every pose search, No-Seg's and Shape's too.
+    All,
+    /// None: the model's one wireframe (the mixture dropped).
+    None,
+}
+
+impl MixtureUse {
+    fn is_model(&self) -> bool {
+        *self == MixtureUse::Model
+    }
+}
+
 /// The projected volume of the volume terms ([`pipeline::VolumeHull`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -188,9 +208,20 @@ pub(crate) struct EvalArgs {
     pub(crate) leaf_value: Option<LeafArg>,
     /// One search per 45° azimuth sector, each answer refined by local
     /// search on the exact score, the best kept — instead of the paper's
-    /// one search and its leaf centre (see docs/experiments.md).
+    /// one search and its leaf centre — in every search. Without it: in
+    /// the searches of the kinds `model.json`'s `pose_refine` names (the
+    /// committed default: Volume's; see docs/experiments.md).
     #[arg(long)]
     pub(crate) refine: bool,
+    /// Ignore `model.json`'s `pose_refine`: no search refines unless
+    /// `--refine` is given.
+    #[arg(long, conflicts_with = "refine")]
+    pub(crate) no_model_refine: bool,
+    /// Which pose searches run over the model's mixture of 3-D models
+    /// (`mixture.json`): those `model.json`'s `mixture_kinds` names (the
+    /// committed default: Volume's), all, or none.
+    #[arg(long, value_enum, default_value_t = MixtureUse::Model)]
+    pub(crate) mixture: MixtureUse,
     /// With exact leaves, bound cells over their leaves' centres
     /// (`PoseParams::centre_bounds`; off: the whole cell).
     #[arg(long)]
@@ -289,6 +320,12 @@ pub(crate) struct Settings {
     pub(crate) overlays: usize,
     pub(crate) leaf_value: Option<LeafArg>,
     pub(crate) refine: bool,
+    /// `--no-model-refine`.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub(crate) no_model_refine: bool,
+    /// `--mixture`.
+    #[serde(default, skip_serializing_if = "MixtureUse::is_model")]
+    pub(crate) mixture_use: MixtureUse,
     /// `--centre-bounds`.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub(crate) centre_bounds: bool,
@@ -355,6 +392,13 @@ pub(crate) struct ModelSummary {
     /// `--leaf-value`).
     #[serde(default)]
     pub(crate) pose_leaf_values: std::collections::BTreeMap<String, pipeline::LeafValue>,
+    /// The kinds whose searches refine by sectors ([`pipeline::Model::pose_refine`]).
+    #[serde(default)]
+    pub(crate) pose_refine: Vec<String>,
+    /// The kinds whose searches run over the mixture
+    /// ([`pipeline::Model::mixture_kinds`]; `None`: every search).
+    #[serde(default)]
+    pub(crate) mixture_kinds: Option<Vec<String>>,
 }
 
 /// What the report needs beside the records.
@@ -414,6 +458,14 @@ fn overrides(args: &EvalArgs, model: &mut Model) {
     }
     if let Some(h) = args.volume_hull {
         model.frame.volume_hull = h.value();
+    }
+    if args.no_model_refine {
+        model.pose_refine.clear();
+    }
+    match args.mixture {
+        MixtureUse::Model => {}
+        MixtureUse::All => model.mixture_kinds = None,
+        MixtureUse::None => model.mixture.clear(),
     }
 }
 
@@ -481,6 +533,11 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         weights: model.weights.iter().map(|(k, w)| (k.name().to_string(), *w)).collect(),
         pose_weights: model.pose_weights.iter().map(|(k, w)| (k.name().to_string(), *w)).collect(),
         pose_leaf_values: model.pose_leaf.iter().map(|(k, l)| (k.name().to_string(), *l)).collect(),
+        pose_refine: model.pose_refine.iter().map(|k| k.name().to_string()).collect(),
+        mixture_kinds: model
+            .mixture_kinds
+            .as_ref()
+            .map(|ks| ks.iter().map(|k| k.name().to_string()).collect()),
     };
     let real_dir = args.real_model.clone().unwrap_or_else(|| {
         let d = crate::modelfile::real_model_dir();
@@ -620,6 +677,8 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         overlays: args.overlays,
         leaf_value: args.leaf_value,
         refine: args.refine,
+        no_model_refine: args.no_model_refine,
+        mixture_use: args.mixture,
         centre_bounds: args.centre_bounds,
         dive_every: args.dive_every,
         mixture_search: args.mixture_search,

@@ -9,11 +9,12 @@ use std::time::Instant;
 use clap::Args;
 use geometry::shapes::{align, k_medoids, shape_distance, AlignParams};
 use pipeline::hog3d::{EdgePrimitive, ExtractParams, Wireframe};
-use pipeline::{mixture_to_json, NamedWireframe, MIXTURE_FILE};
+use pipeline::{mixture_to_json, ModelKind, NamedWireframe, MIXTURE_FILE};
 use rayon::prelude::*;
 
 use crate::common::{write_atomic, Result};
 use crate::data::{load_named_meshes, MeshSplit};
+use crate::modelfile::ModelDir;
 
 /// `cargo xtask model`.
 #[derive(Args, Clone, Debug)]
@@ -35,10 +36,27 @@ pub(crate) struct ModelArgs {
     /// Which meshes (sorted by file name) build the models.
     #[arg(long, value_enum, default_value_t = MeshSplit::All)]
     pub(crate) split: MeshSplit,
+    /// The kinds whose pose searches run over the mixture (`model.json`'s
+    /// `mixture_kinds`, e.g. `volume`; `DIR` must then hold a model).
+    /// Without it: every search, as before.
+    #[arg(long, value_name = "KINDS", value_delimiter = ',', value_parser = parse_kind)]
+    pub(crate) kinds: Option<Vec<ModelKind>>,
+    /// The kinds whose pose searches refine by sectors (`model.json`'s
+    /// `pose_refine`, e.g. `volume`; `DIR` must then hold a model).
+    #[arg(long, value_name = "KINDS", value_delimiter = ',', value_parser = parse_kind)]
+    pub(crate) refine: Option<Vec<ModelKind>>,
     /// Folder to write `mixture.json` into (a model folder, whose models
     /// then search the mixture).
     #[arg(long, value_name = "DIR")]
     pub(crate) out: PathBuf,
+}
+
+/// A model kind by its `model.json` name (`shape`, `volume`, …).
+fn parse_kind(s: &str) -> std::result::Result<ModelKind, String> {
+    ModelKind::from_name(s).ok_or_else(|| {
+        let names: Vec<&str> = ModelKind::ALL.iter().map(|k| k.name()).collect();
+        format!("no model kind {s:?} (one of {})", names.join(", "))
+    })
 }
 
 /// Rounds a wireframe's unit vectors to 1e-7 so the file stays smaller
@@ -116,9 +134,34 @@ pub(crate) fn run(args: &ModelArgs) -> Result<()> {
         return Err("model: no models (--k 0 with --no-mean)".into());
     }
     let text = mixture_to_json(&models).map_err(|e| e.to_string())?;
+    // The model whose model.json says which searches use the mixture is
+    // read before anything is written, so a bad folder writes nothing.
+    let settings = if args.kinds.is_some() || args.refine.is_some() {
+        let mut dir = ModelDir::load(&args.out)
+            .map_err(|e| format!("{e} (--kinds and --refine edit a model's model.json)"))?;
+        if let Some(k) = &args.kinds {
+            dir.model.mixture_kinds = Some(k.iter().copied().collect());
+        }
+        if let Some(k) = &args.refine {
+            dir.model.pose_refine = k.iter().copied().collect();
+        }
+        Some(dir)
+    } else {
+        None
+    };
     std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
     let path = args.out.join(MIXTURE_FILE);
     write_atomic(&path, text.as_bytes())?;
+    if let Some(dir) = settings {
+        // Only model.json is rewritten: the model's other files stay as
+        // they are, digit for digit.
+        let files = dir.model.to_files(&dir.info).map_err(|e| e.to_string())?;
+        let (name, text) = files
+            .into_iter()
+            .find(|(n, _)| *n == pipeline::MODEL_FILES[0])
+            .ok_or("model.json missing from the model's files")?;
+        write_atomic(&args.out.join(name), text.as_bytes())?;
+    }
     let sizes: Vec<String> =
         models.iter().map(|m| format!("{} {}", m.name, m.wireframe.primitives.len())).collect();
     println!(
@@ -130,4 +173,72 @@ pub(crate) fn run(args: &ModelArgs) -> Result<()> {
         start.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("xtask-model-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    fn args(out: &std::path::Path) -> ModelArgs {
+        ModelArgs {
+            meshes: None,
+            blueprints: true,
+            k: 4,
+            no_mean: false,
+            split: MeshSplit::All,
+            kinds: None,
+            refine: None,
+            out: out.to_path_buf(),
+        }
+    }
+
+    /// `--kinds` and `--refine` rewrite the folder's model.json only (the
+    /// other files stay byte for byte), and the model read back has the
+    /// mixture, its kinds and its refined kinds.
+    #[test]
+    fn kinds_and_refine_edit_model_json_alone() {
+        let out = scratch("kinds");
+        let src = crate::modelfile::default_model_dir();
+        for f in pipeline::MODEL_FILES {
+            std::fs::copy(src.join(f), out.join(f)).unwrap();
+        }
+        let a = ModelArgs {
+            kinds: Some(vec![ModelKind::Volume]),
+            refine: Some(vec![ModelKind::Volume, ModelKind::Shape]),
+            ..args(&out)
+        };
+        run(&a).unwrap();
+        for f in &pipeline::MODEL_FILES[1..] {
+            assert_eq!(std::fs::read(src.join(f)).unwrap(), std::fs::read(out.join(f)).unwrap());
+        }
+        let back = ModelDir::load(&out).unwrap().model;
+        assert_eq!(back.mixture.len(), synth::BodyType::ALL.len());
+        assert_eq!(back.mixture_kinds, Some([ModelKind::Volume].into()));
+        assert_eq!(back.pose_refine, [ModelKind::Shape, ModelKind::Volume].into());
+        let orig = ModelDir::load(&src).unwrap().model;
+        assert_eq!((back.weights, back.pose_weights), (orig.weights, orig.pose_weights));
+        let _ = std::fs::remove_dir_all(&out);
+    }
+
+    /// Without a model in the folder, `--kinds` is an error naming the
+    /// folder, and nothing is written.
+    #[test]
+    fn kinds_without_a_model_write_nothing() {
+        let out = scratch("nomodel");
+        let e = run(&ModelArgs { kinds: Some(vec![ModelKind::Volume]), ..args(&out) }).unwrap_err();
+        assert!(e.contains(&out.display().to_string()) && e.contains("--kinds"), "{e}");
+        assert_eq!(std::fs::read_dir(&out).unwrap().count(), 0);
+        // A kind is named by its model.json name.
+        assert_eq!(parse_kind("volume"), Ok(ModelKind::Volume));
+        let bad = parse_kind("wheels").unwrap_err();
+        assert!(bad.contains("wheels") && bad.contains("unary_pairwise"), "{bad}");
+        let _ = std::fs::remove_dir_all(&out);
+    }
 }

@@ -230,7 +230,7 @@ fn markdown(
         fp.data,
         fp.model,
         mixture_words(
-            "its pose experiments' searches (Tables 3 and 4)",
+            &searches_of("its pose experiments' searches (Tables 3 and 4)", model),
             &fp.mixture,
             fp.mixture_search
         )
@@ -279,7 +279,13 @@ fn markdown(
                 )
             })
             .collect();
-        let leaf = format!("{leaf}{}", own.join(";"));
+        let mut leaf = format!("{leaf}{}", own.join(";"));
+        if !fp.refine && !model.pose_refine.is_empty() {
+            leaf += &format!(
+                "; {}'s searches run once per 45° azimuth sector, the best answer by exact score after a local refinement kept (`model.json`'s `pose_refine`)",
+                model.pose_refine.join("'s and ")
+            );
+        }
         let n = pose.runs.values().next().map_or(0, |r| r.images);
         md += &format!(
             "First {n} validation images; every search is {leaf}, {} cells at most per model{}. \
@@ -306,7 +312,11 @@ fn markdown(
             .iter()
             .filter_map(|run| {
                 let key = run.key();
-                let r = pose.runs.get(&key).filter(|_| fp.mixture.len() > 1)?;
+                let on_mixture = model
+                    .mixture_kinds
+                    .as_ref()
+                    .is_none_or(|ks| run.kind().is_some_and(|k| ks.iter().any(|n| n == k.name())));
+                let r = pose.runs.get(&key).filter(|_| fp.mixture.len() > 1 && on_mixture)?;
                 // The counts stop at the last model that answered.
                 let counts: Vec<String> = (0..fp.mixture.len().max(r.models.len()))
                     .map(|m| r.models.get(m).copied().unwrap_or(0).to_string())
@@ -346,16 +356,27 @@ fn markdown(
             search_options(fp)
         );
         md += "| model | ours | paper | searches ended at their proven optimum |\n| --- | ---: | ---: | ---: |\n";
-        for &model in AZIMUTH8_RUNS {
-            let key = experiments::azimuth8_key(model);
-            let proved = a
-                .proved_optimal
-                .get(&key)
-                .map_or_else(|| "—".to_string(), |n| format!("{n} of {views}"));
+        for &run in AZIMUTH8_RUNS {
+            let key = experiments::azimuth8_key(run);
+            // A refined search answers a refined pose, never a proven
+            // optimum of the grid: its count says nothing.
+            let refined = fp.refine
+                || experiments::PoseRunSpec {
+                    model: run,
+                    prior: experiments::BoxPrior::Whole,
+                    leaf: None,
+                }
+                .kind()
+                .is_some_and(|k| model_refines(model, k));
+            let proved = match a.proved_optimal.get(&key) {
+                _ if refined => "— (refined by sectors)".to_string(),
+                Some(n) => format!("{n} of {views}"),
+                None => "—".to_string(),
+            };
             md += &format!(
                 "| {key} | {} | {:.2} | {proved} |\n",
                 or_dash(a.runs.get(&key).copied(), 1),
-                paper_table3(model)
+                paper_table3(run)
             );
         }
         md += "\nA search that ends on its budget answers the best leaf it reached, not the grid's optimum.\n\n";
@@ -818,6 +839,25 @@ fn plots(out: &Path, t: &Tables, images: &[ImageRecord], views: &[ViewRecord]) -
         )?;
     }
     Ok(p)
+}
+
+/// Whether the model's searches of `kind` refine by sectors
+/// (`pose_refine`).
+fn model_refines(model: &ModelSummary, kind: pipeline::ModelKind) -> bool {
+    model.pose_refine.iter().any(|n| n == kind.name())
+}
+
+/// `searches`, narrowed to the kinds the model's mixture is for
+/// (`mixture_kinds`) when it names them.
+fn searches_of(searches: &str, model: &ModelSummary) -> String {
+    match &model.mixture_kinds {
+        None => searches.to_string(),
+        Some(kinds) if kinds.is_empty() => format!("none of {searches}"),
+        Some(kinds) => format!(
+            "the {} runs among {searches}, the others searching the model's own wireframe,",
+            kinds.join(" and ")
+        ),
+    }
 }
 
 /// What a model's mixture means for `searches`, or nothing.

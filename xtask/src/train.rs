@@ -600,6 +600,9 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
     let mut pose_weights = BTreeMap::new();
     let mut pose_report = serde_json::Map::new();
     let mut pose_data: Option<Vec<(PoseExample, PoseLabel)>> = None;
+    // The true poses of the pose examples, for their labels without the
+    // mixture.
+    let mut true_poses = Vec::new();
     for kind in [ModelKind::Shape, ModelKind::Volume] {
         let name = format!("pose_{}.json", kind.name());
         if let Some((w, info)) = stages.weights_done(&name)? {
@@ -636,21 +639,42 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
                 };
                 let truth = example.truth(s.pose).map_err(|e| format!("{}: {e}", s.id))?;
                 v.push((example, truth));
+                true_poses.push((s.id.clone(), s.pose));
             }
             pose_data = Some(v);
         }
-        let pd = pose_data.as_deref().unwrap_or(&[]);
+        let pd = pose_data.as_deref_mut().unwrap_or(&mut []);
         if pd.is_empty() {
             return Err("train: no examples for the pose experiment".into());
         }
+        // A kind whose searches do not use FROM's mixture (its
+        // `mixture_kinds`) learns on the model's own wireframe, as it will
+        // search: the examples lend their mixture out for the stage.
+        let on_mixture = base.as_ref().is_none_or(|(_, b)| b.model.uses_mixture(Some(kind)));
+        let mut lent = Vec::new();
+        if models.has_mixture() && !on_mixture {
+            for ((x, y), (id, pose)) in pd.iter_mut().zip(&true_poses) {
+                let mixture = std::mem::take(&mut x.mixture);
+                let single = x.truth(*pose).map_err(|e| format!("{id}: {e}"))?;
+                lent.push((mixture, std::mem::replace(y, single)));
+            }
+        }
+        let pd = &*pd;
         // With a mixture: how many examples take each model as their truth.
-        let extra = if !models.has_mixture() {
+        let extra = if !models.has_mixture() || !on_mixture {
             serde_json::json!({})
         } else {
             serde_json::json!({ "truth_models": truth_counts(pd) })
         };
         let (w, info) =
             pose_weights_stage(&stages, args, &name, kind, pd, args.pose_passes, extra)?;
+        if !lent.is_empty() {
+            let pd = pose_data.as_deref_mut().unwrap_or(&mut []);
+            for ((x, y), (mixture, truth)) in pd.iter_mut().zip(lent) {
+                x.mixture = mixture;
+                *y = truth;
+            }
+        }
         pose_report.insert(kind.name().into(), info);
         pose_weights.insert(kind, w);
     }
@@ -694,6 +718,10 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
         pose_weights,
         repose: false,
         pose_leaf: pose_leaf_values(args),
+        // Freshly learnt: no search refines, a mixture (when one is added
+        // later) serves every search.
+        pose_refine: Default::default(),
+        mixture_kinds: None,
         mixture: Vec::new(),
         view: None,
     };

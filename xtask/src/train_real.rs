@@ -770,6 +770,10 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
             base.pose_leaf.clone()
         },
         // A mixture.json already in the folder stays and is read with it.
+        // Freshly learnt: no search refines, a mixture (when one is added
+        // later) serves every search.
+        pose_refine: Default::default(),
+        mixture_kinds: None,
         mixture: Vec::new(),
         view,
     };

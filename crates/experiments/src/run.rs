@@ -222,7 +222,6 @@ fn image_experiments(
     let frame = &x.frame;
     let model = est.model();
     let cm = est.car_model(frame.camera)?;
-    let mixture = est.mixture_models(frame.camera)?;
     let (w, h) = frame.image.dimensions();
     let mut rec = ImageRecord { index, id: s.id.clone(), frame_seconds, ..ImageRecord::default() };
     // Experiment 1: segmentation given the true pose.
@@ -272,13 +271,14 @@ fn image_experiments(
                 BoxPrior::Whole => None,
                 BoxPrior::Detector => rec.detection.as_ref().map(|d| d.bbox),
             };
+            let models = est.search_models(frame.camera, run.kind())?;
             let (k, pose, score, expanded, seconds) = match start {
-                Some(st) if is_start && mixture.len() == 1 => {
+                Some(st) if is_start && models.len() == 1 => {
                     (0, st.pose, st.score, st.expanded, st.seconds)
                 }
                 _ => {
                     let t = Instant::now();
-                    let m = search_mixture(est, frame, &mixture, &wt, seg, &pp, bbox)?;
+                    let m = search_mixture(est, frame, &models, &wt, seg, &pp, bbox)?;
                     (m.model, m.pose, m.score, m.expanded, t.elapsed().as_secs_f64())
                 }
             };
@@ -286,7 +286,7 @@ fn image_experiments(
                 run.key(),
                 PoseRecord {
                     azimuth_deg: pose.azimuth.to_degrees(),
-                    overlap: pose_overlap(&mixture[k], &pose, s.bbox, w, h),
+                    overlap: pose_overlap(&models[k], &pose, s.bbox, w, h),
                     azimuth_error_deg: azimuth_error_deg(pose.azimuth, s.pose.azimuth),
                     score,
                     expanded,
@@ -325,8 +325,8 @@ fn image_experiments(
     Ok(ImageResult { record: rec, volume_mask, hull })
 }
 
-/// The pose experiments' search over the estimator's mixture of models
-/// (`mixture`, from [`Estimator::mixture_models`]): one branch and bound
+/// The pose experiments' search over the models of a run (`mixture`,
+/// from [`Estimator::search_models`]): one branch and bound
 /// over (model, cell), each model inside its own box prior of `bbox` when
 /// given.
 ///
@@ -394,7 +394,6 @@ pub fn azimuth8_view_in(
             });
         }
         let frame = est.frame(image)?;
-        let mixture = est.mixture_models(frame.camera)?;
         let labels = frame.majority(mask)?;
         // Given the segmentation, its box is known: search inside its prior
         // (unless the whole space is asked for).
@@ -406,7 +405,8 @@ pub fn azimuth8_view_in(
             let seg = run.with_segmentation().then_some(&labels);
             let w = run.weights(est.model())?;
             let pp = &run.search(est.model(), pp);
-            let m = search_mixture(est, &frame, &mixture, &w, seg, pp, bbox)?;
+            let models = est.search_models(frame.camera, run.kind())?;
+            let m = search_mixture(est, &frame, &models, &w, seg, pp, bbox)?;
             found.insert(crate::spec::azimuth8_key(model), azimuth8(m.pose.azimuth));
             proved.insert(crate::spec::azimuth8_key(model), m.proved);
         }

@@ -113,18 +113,24 @@ impl PoseRunSpec {
     }
 
     /// The search settings of the run: `base` with the run's own leaf
-    /// value, or else the one its pose weights were learnt with
+    /// value, or else the model's settings for its kind: the leaf value
+    /// its pose weights were learnt with and whether it refines
     /// ([`Model::pose_search`]; No-Seg has no pose weights of its own).
     pub fn search(&self, model: &Model, base: &PoseParams) -> PoseParams {
-        let kind = match self.model {
-            PoseModel::NoSeg => None,
-            PoseModel::Shape => Some(ModelKind::Shape),
-            PoseModel::Volume => Some(ModelKind::Volume),
-        };
-        match (self.leaf, kind) {
+        match (self.leaf, self.kind()) {
             (Some(leaf_value), _) => PoseParams { leaf_value, ..base.clone() },
             (None, Some(k)) => model.pose_search(k, base),
             (None, None) => base.clone(),
+        }
+    }
+
+    /// The model kind whose pose weights and search settings the run uses
+    /// (`None` for No-Seg, which has neither).
+    pub fn kind(&self) -> Option<ModelKind> {
+        match self.model {
+            PoseModel::NoSeg => None,
+            PoseModel::Shape => Some(ModelKind::Shape),
+            PoseModel::Volume => Some(ModelKind::Volume),
         }
     }
 

@@ -2,7 +2,7 @@
 //! set of defaults ([`EstimatorParams`]) shared by `infer`, `eval`'s joint
 //! runs and the example.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
@@ -63,6 +63,19 @@ pub struct Model {
     /// learnt. A kind absent here searches with the estimator's
     /// [`crate::PoseParams::leaf_value`]. `model.json`'s `pose_leaf_values`.
     pub pose_leaf: BTreeMap<ModelKind, crate::LeafValue>,
+    /// The kinds whose pose searches (the same searches as
+    /// [`Model::pose_leaf`]'s) run once per 45° azimuth sector, each
+    /// answer refined on the exact score ([`crate::PoseParams::refine`],
+    /// with [`crate::RefineParams::default`]), whatever the estimator's
+    /// setting. `model.json`'s `pose_refine`; empty: the estimator decides.
+    pub pose_refine: BTreeSet<ModelKind>,
+    /// The kinds whose pose searches run over [`Model::mixture`]; `None`:
+    /// every pose search does, No-Seg's too. With `Some`, the kinds not
+    /// listed, and No-Seg, search [`Model::wireframe`] alone
+    /// (\[DESIGN\]: the mixture helps Volume and costs Shape its detections,
+    /// docs/experiments.md). `model.json`'s `mixture_kinds`; without a
+    /// mixture it does not matter.
+    pub mixture_kinds: Option<BTreeSet<ModelKind>>,
     /// A viewpoint classifier of car boxes: with a box, its sector
     /// log-probabilities join the pose score ([`crate::ViewPrior`],
     /// weighed by [`EstimatorParams::view_weight`]). Written as
@@ -95,12 +108,28 @@ impl Model {
 
     /// The search settings `params` with the leaf value the pose weights
     /// of `kind` were learnt with ([`Model::pose_leaf`]), when the model
-    /// records one.
+    /// records one, and refined by sectors when [`Model::pose_refine`]
+    /// names `kind` (and `params` do not refine already).
     pub fn pose_search(&self, kind: ModelKind, params: &PoseParams) -> PoseParams {
-        match self.pose_leaf.get(&kind) {
+        let mut p = match self.pose_leaf.get(&kind) {
             Some(&leaf_value) => PoseParams { leaf_value, ..params.clone() },
             None => params.clone(),
+        };
+        if p.refine.is_none() && self.pose_refine.contains(&kind) {
+            p.refine = Some(crate::RefineParams::default());
         }
+        p
+    }
+
+    /// Whether the pose searches of `kind` (`None`: No-Seg's) run over the
+    /// mixture ([`Model::mixture_kinds`]): never without one.
+    pub fn uses_mixture(&self, kind: Option<ModelKind>) -> bool {
+        !self.mixture.is_empty()
+            && match (&self.mixture_kinds, kind) {
+                (None, _) => true,
+                (Some(kinds), Some(k)) => kinds.contains(&k),
+                (Some(_), None) => false,
+            }
     }
 }
 
@@ -500,6 +529,25 @@ impl Estimator {
         self.models.mixture(camera)
     }
 
+    /// The 3-D car models the pose searches of `kind` (`None`: No-Seg's)
+    /// run over for a camera: the mixture's when the model says so
+    /// ([`Model::uses_mixture`]), else the one model of
+    /// [`Estimator::car_model`].
+    ///
+    /// # Errors
+    /// The models' errors.
+    pub fn search_models(
+        &self,
+        camera: Camera,
+        kind: Option<ModelKind>,
+    ) -> Result<Arc<Vec<Arc<CarModel3d>>>> {
+        if self.model.uses_mixture(kind) {
+            self.mixture_models(camera)
+        } else {
+            Ok(Arc::new(vec![self.car_model(camera)?]))
+        }
+    }
+
     /// Prepares an image (superpixels, unaries, HOG) with the model's
     /// default camera, or `camera`.
     ///
@@ -636,7 +684,7 @@ impl Estimator {
     ) -> Result<Found> {
         let wp = self.model.pose_weights(kind)?;
         let pp = &self.model.pose_search(kind, &self.params.joint.pose);
-        let models = self.mixture_models(frame.camera)?;
+        let models = self.search_models(frame.camera, Some(kind))?;
         let objs = models
             .iter()
             .map(|m| {
@@ -646,7 +694,7 @@ impl Estimator {
         let refs: Vec<&PoseObjective<'_>> = objs.iter().collect();
         let restricts = vec![restrict; refs.len()];
         let m = search_pose_models(&refs, &restricts, &self.params.space, pp)?;
-        let mixture = (!self.model.mixture.is_empty()).then_some(m.model);
+        let mixture = self.model.uses_mixture(Some(kind)).then_some(m.model);
         Ok(Found { pose: m.pose, score: m.score, expanded: m.expanded, mixture })
     }
 

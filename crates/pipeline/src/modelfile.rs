@@ -4,7 +4,7 @@
 //! `unary.json` and `detector.json`. Reading and writing the folder is the
 //! caller's (the crate does no file I/O).
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 
 use appearance::UnaryModel;
 use detector::Detector;
@@ -94,6 +94,10 @@ struct ModelJson {
     repose: bool,
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pose_leaf_values: BTreeMap<ModelKind, crate::LeafValue>,
+    #[serde(default, skip_serializing_if = "BTreeSet::is_empty")]
+    pose_refine: BTreeSet<ModelKind>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    mixture_kinds: Option<BTreeSet<ModelKind>>,
     command: String,
     training: serde_json::Value,
 }
@@ -153,6 +157,8 @@ impl Model {
             pose_weights: m.pose_weights,
             repose: m.repose,
             pose_leaf: m.pose_leaf_values,
+            pose_refine: m.pose_refine,
+            mixture_kinds: m.mixture_kinds,
             mixture: Vec::new(),
             view: None,
         };
@@ -174,6 +180,8 @@ impl Model {
             pose_weights: self.pose_weights.clone(),
             repose: self.repose,
             pose_leaf_values: self.pose_leaf.clone(),
+            pose_refine: self.pose_refine.clone(),
+            mixture_kinds: self.mixture_kinds.clone(),
             command: info.command.clone(),
             training: info.training.clone(),
         };

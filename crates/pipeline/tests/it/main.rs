@@ -969,8 +969,11 @@ fn repose_searches_the_pose_again_given_the_joint_segmentation() {
 fn the_last_pose_search_searches_the_mixture() {
     let mut model = default_model();
     model.repose = true;
-    // The paper's leaves (exact ones cost minutes in a debug build here).
+    // The paper's leaves (exact ones cost minutes in a debug build here),
+    // one search, and every search over the mixture.
     model.pose_leaf.clear();
+    model.pose_refine.clear();
+    model.mixture_kinds = None;
     model.pose_weights.insert(ModelKind::Volume, Weights::paper([0.0, 0.0, 0.0, 1.0, 1.0]));
     let scene =
         synth::render_scene(&SceneParams { width: 200, height: 150, ..SceneParams::default() }, 5)
@@ -1005,6 +1008,12 @@ fn the_last_pose_search_searches_the_mixture() {
     };
     let (a, b, c) = (run(&plain), run(&alone), run(&two));
     assert_eq!(a.model, None);
+    // A mixture for Shape's searches only leaves Volume's on the model's
+    // own wireframe: the plain answer, no model index.
+    let mut shape_only = two.model().clone();
+    shape_only.mixture_kinds = Some([ModelKind::Shape].into());
+    let d = run(&pipeline::Estimator::new(shape_only, params.clone()).unwrap());
+    assert_eq!((d.model, d.pose, &d.labels), (None, a.pose, &a.labels));
     assert_eq!((b.model, b.pose, &b.labels), (Some(0), a.pose, &a.labels));
     // The alternation is the model's own; only the last search differs.
     assert_eq!((&c.labels, c.energy), (&a.labels, a.energy));
@@ -1068,4 +1077,69 @@ fn pose_leaf_values_round_trip_and_set_the_pose_search() {
     let v = back.pose_search(ModelKind::Volume, &base);
     assert_eq!((v.leaf_value, v.max_expansions), (LeafValue::CentreScore, Some(123)));
     assert_eq!(back.pose_search(ModelKind::Shape, &base), base);
+}
+
+/// `Model::pose_refine` and `Model::mixture_kinds` survive the model's
+/// files (and are absent when empty / `None`); `pose_search` refines the
+/// kinds named only, keeping refinement settings already given; the
+/// mixture serves the kinds `mixture_kinds` names (every search, No-Seg's
+/// too, when it is `None`; none without a mixture).
+#[test]
+fn pose_refine_and_mixture_kinds_round_trip_and_choose_the_searches() {
+    let mut model = default_model();
+    model.pose_refine.clear();
+    model.mixture_kinds = None;
+    let info = pipeline::ModelInfo { command: "test".into(), training: serde_json::Value::Null };
+    let [mj, wj, uj, dj] = pipeline::MODEL_FILES;
+    let text = |files: &[(&str, String)], name: &str| {
+        files.iter().find(|(n, _)| *n == name).unwrap().1.clone()
+    };
+    let files = model.to_files(&info).unwrap();
+    assert!(!text(&files, mj).contains("pose_refine"));
+    assert!(!text(&files, mj).contains("mixture_kinds"));
+    let mut m = model.clone();
+    m.pose_refine.insert(ModelKind::Volume);
+    m.mixture_kinds = Some([ModelKind::Volume].into());
+    let files = m.to_files(&info).unwrap();
+    assert!(text(&files, mj).contains("\"pose_refine\""));
+    let mut back = pipeline::Model::from_files(
+        &text(&files, mj),
+        &text(&files, wj),
+        &text(&files, uj),
+        Some(&text(&files, dj)),
+    )
+    .unwrap()
+    .0;
+    assert_eq!((&back.pose_refine, &back.mixture_kinds), (&m.pose_refine, &m.mixture_kinds));
+    let base = PoseParams::default();
+    assert!(base.refine.is_none());
+    assert_eq!(
+        back.pose_search(ModelKind::Volume, &base).refine,
+        Some(pipeline::RefineParams::default())
+    );
+    assert_eq!(back.pose_search(ModelKind::Shape, &base).refine, None);
+    let own = pipeline::RefineParams { sectors: 4, rounds: 1 };
+    let given = PoseParams { refine: Some(own.clone()), ..base.clone() };
+    assert_eq!(back.pose_search(ModelKind::Shape, &given).refine, Some(own));
+    // Without a mixture no search uses one, whatever `mixture_kinds` says.
+    for k in [None, Some(ModelKind::Shape), Some(ModelKind::Volume)] {
+        assert!(!back.uses_mixture(k));
+    }
+    back.mixture = vec![
+        pipeline::NamedWireframe { name: "a".into(), wireframe: back.wireframe.clone() },
+        pipeline::NamedWireframe { name: "b".into(), wireframe: back.wireframe.clone() },
+    ];
+    assert!(back.uses_mixture(Some(ModelKind::Volume)));
+    assert!(!back.uses_mixture(Some(ModelKind::Shape)));
+    assert!(!back.uses_mixture(None));
+    let est = pipeline::Estimator::new(back.clone(), pipeline::EstimatorParams::default()).unwrap();
+    let cam = est.default_camera(200, 150).unwrap();
+    assert_eq!(est.search_models(cam, Some(ModelKind::Volume)).unwrap().len(), 2);
+    let single = est.search_models(cam, Some(ModelKind::Shape)).unwrap();
+    assert_eq!(single.len(), 1);
+    assert!(std::sync::Arc::ptr_eq(&single[0], &est.car_model(cam).unwrap()));
+    back.mixture_kinds = None;
+    for k in [None, Some(ModelKind::Shape), Some(ModelKind::Volume)] {
+        assert!(back.uses_mixture(k));
+    }
 }
