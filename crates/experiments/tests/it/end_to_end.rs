@@ -61,6 +61,8 @@ fn model(train: &synth::Scene, wireframe: Wireframe) -> Model {
         ]),
         repose: false,
         pose_leaf: Default::default(),
+        pose_refine: Default::default(),
+        mixture_kinds: None,
         pose_weights: BTreeMap::from([
             (ModelKind::Shape, w([0.0, 0.0, 1.0, 0.0, 0.0])),
             (ModelKind::Volume, w([0.0, 0.0, 1.0, 4.0, 4.0])),

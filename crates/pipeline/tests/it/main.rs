@@ -1119,7 +1119,7 @@ fn pose_refine_and_mixture_kinds_round_trip_and_choose_the_searches() {
     );
     assert_eq!(back.pose_search(ModelKind::Shape, &base).refine, None);
     let own = pipeline::RefineParams { sectors: 4, rounds: 1 };
-    let given = PoseParams { refine: Some(own.clone()), ..base.clone() };
+    let given = PoseParams { refine: Some(own), ..base.clone() };
     assert_eq!(back.pose_search(ModelKind::Shape, &given).refine, Some(own));
     // Without a mixture no search uses one, whatever `mixture_kinds` says.
     for k in [None, Some(ModelKind::Shape), Some(ModelKind::Volume)] {
