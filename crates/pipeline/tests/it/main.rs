@@ -1043,6 +1043,18 @@ fn the_last_pose_search_searches_the_mixture() {
     assert_eq!(plain.estimate(&scene.image, pipeline::Given::Mask(&mask)).unwrap().model, None);
 }
 
+/// A model's `model.json` text and the model read back from all the
+/// files it writes.
+fn through_files(m: &pipeline::Model) -> (String, pipeline::Model) {
+    let info = pipeline::ModelInfo { command: "test".into(), training: serde_json::Value::Null };
+    let files = m.to_files(&info).unwrap();
+    let text = |name: &str| files.iter().find(|(n, _)| *n == name).unwrap().1.clone();
+    let [mj, wj, uj, dj] = pipeline::MODEL_FILES;
+    let back =
+        pipeline::Model::from_files(&text(mj), &text(wj), &text(uj), Some(&text(dj))).unwrap().0;
+    (text(mj), back)
+}
+
 /// `Model::pose_leaf` survives the model's files (and is absent when
 /// empty), and sets the leaf value of the searches with the pose weights
 /// of its kinds only.
@@ -1052,25 +1064,11 @@ fn pose_leaf_values_round_trip_and_set_the_pose_search() {
     // The committed model's Volume weights were learnt with exact leaves.
     assert_eq!(model.pose_leaf.get(&ModelKind::Volume), Some(&LeafValue::CentreScore));
     model.pose_leaf.clear();
-    let info = pipeline::ModelInfo { command: "test".into(), training: serde_json::Value::Null };
-    let [mj, wj, uj, dj] = pipeline::MODEL_FILES;
-    let text = |files: &[(&str, String)], name: &str| {
-        files.iter().find(|(n, _)| *n == name).unwrap().1.clone()
-    };
-    let files = model.to_files(&info).unwrap();
-    assert!(!text(&files, mj).contains("pose_leaf_values"));
+    assert!(!through_files(&model).0.contains("pose_leaf_values"));
     let mut m = model.clone();
     m.pose_leaf.insert(ModelKind::Volume, LeafValue::CentreScore);
-    let files = m.to_files(&info).unwrap();
-    assert!(text(&files, mj).contains("\"pose_leaf_values\""));
-    let back = pipeline::Model::from_files(
-        &text(&files, mj),
-        &text(&files, wj),
-        &text(&files, uj),
-        Some(&text(&files, dj)),
-    )
-    .unwrap()
-    .0;
+    let (text, back) = through_files(&m);
+    assert!(text.contains("\"pose_leaf_values\""));
     assert_eq!(back.pose_leaf, m.pose_leaf);
     let base = PoseParams { max_expansions: Some(123), ..PoseParams::default() };
     assert_eq!(base.leaf_value, LeafValue::Bound);
@@ -1089,27 +1087,13 @@ fn pose_refine_and_mixture_kinds_round_trip_and_choose_the_searches() {
     let mut model = default_model();
     model.pose_refine.clear();
     model.mixture_kinds = None;
-    let info = pipeline::ModelInfo { command: "test".into(), training: serde_json::Value::Null };
-    let [mj, wj, uj, dj] = pipeline::MODEL_FILES;
-    let text = |files: &[(&str, String)], name: &str| {
-        files.iter().find(|(n, _)| *n == name).unwrap().1.clone()
-    };
-    let files = model.to_files(&info).unwrap();
-    assert!(!text(&files, mj).contains("pose_refine"));
-    assert!(!text(&files, mj).contains("mixture_kinds"));
+    let text = through_files(&model).0;
+    assert!(!text.contains("pose_refine") && !text.contains("mixture_kinds"), "{text}");
     let mut m = model.clone();
     m.pose_refine.insert(ModelKind::Volume);
     m.mixture_kinds = Some([ModelKind::Volume].into());
-    let files = m.to_files(&info).unwrap();
-    assert!(text(&files, mj).contains("\"pose_refine\""));
-    let mut back = pipeline::Model::from_files(
-        &text(&files, mj),
-        &text(&files, wj),
-        &text(&files, uj),
-        Some(&text(&files, dj)),
-    )
-    .unwrap()
-    .0;
+    let (text, mut back) = through_files(&m);
+    assert!(text.contains("\"pose_refine\"") && text.contains("\"mixture_kinds\""), "{text}");
     assert_eq!((&back.pose_refine, &back.mixture_kinds), (&m.pose_refine, &m.mixture_kinds));
     let base = PoseParams::default();
     assert!(base.refine.is_none());
