@@ -394,11 +394,19 @@ pub(crate) struct ModelSummary {
     pub(crate) pose_leaf_values: std::collections::BTreeMap<String, pipeline::LeafValue>,
     /// The kinds whose searches refine by sectors ([`pipeline::Model::pose_refine`]).
     #[serde(default)]
-    pub(crate) pose_refine: Vec<String>,
+    pub(crate) pose_refine: std::collections::BTreeSet<pipeline::ModelKind>,
     /// The kinds whose searches run over the mixture
     /// ([`pipeline::Model::mixture_kinds`]; `None`: every search).
     #[serde(default)]
-    pub(crate) mixture_kinds: Option<Vec<String>>,
+    pub(crate) mixture_kinds: Option<std::collections::BTreeSet<pipeline::ModelKind>>,
+}
+
+impl ModelSummary {
+    /// Whether the searches of `kind` (`None`: No-Seg's) run over the
+    /// mixture, when there is one (as [`pipeline::Model::uses_mixture`]).
+    pub(crate) fn mixture_for(&self, kind: Option<pipeline::ModelKind>) -> bool {
+        self.mixture_kinds.as_ref().is_none_or(|ks| kind.is_some_and(|k| ks.contains(&k)))
+    }
 }
 
 /// What the report needs beside the records.
@@ -533,11 +541,8 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         weights: model.weights.iter().map(|(k, w)| (k.name().to_string(), *w)).collect(),
         pose_weights: model.pose_weights.iter().map(|(k, w)| (k.name().to_string(), *w)).collect(),
         pose_leaf_values: model.pose_leaf.iter().map(|(k, l)| (k.name().to_string(), *l)).collect(),
-        pose_refine: model.pose_refine.iter().map(|k| k.name().to_string()).collect(),
-        mixture_kinds: model
-            .mixture_kinds
-            .as_ref()
-            .map(|ks| ks.iter().map(|k| k.name().to_string()).collect()),
+        pose_refine: model.pose_refine.clone(),
+        mixture_kinds: model.mixture_kinds.clone(),
     };
     let real_dir = args.real_model.clone().unwrap_or_else(|| {
         let d = crate::modelfile::real_model_dir();

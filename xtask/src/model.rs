@@ -155,12 +155,7 @@ pub(crate) fn run(args: &ModelArgs) -> Result<()> {
     if let Some(dir) = settings {
         // Only model.json is rewritten: the model's other files stay as
         // they are, digit for digit.
-        let files = dir.model.to_files(&dir.info).map_err(|e| e.to_string())?;
-        let (name, text) = files
-            .into_iter()
-            .find(|(n, _)| *n == pipeline::MODEL_FILES[0])
-            .ok_or("model.json missing from the model's files")?;
-        write_atomic(&args.out.join(name), text.as_bytes())?;
+        crate::train::save_pose_only(&dir, &args.out, &args.out)?;
     }
     let sizes: Vec<String> =
         models.iter().map(|m| format!("{} {}", m.name, m.wireframe.primitives.len())).collect();

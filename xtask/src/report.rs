@@ -283,7 +283,7 @@ fn markdown(
         if !fp.refine && !model.pose_refine.is_empty() {
             leaf += &format!(
                 "; {}'s searches run once per 45° azimuth sector, the best answer by exact score after a local refinement kept (`model.json`'s `pose_refine`)",
-                model.pose_refine.join("'s and ")
+                names(&model.pose_refine).join("'s and ")
             );
         }
         let n = pose.runs.values().next().map_or(0, |r| r.images);
@@ -312,11 +312,10 @@ fn markdown(
             .iter()
             .filter_map(|run| {
                 let key = run.key();
-                let on_mixture = model
-                    .mixture_kinds
-                    .as_ref()
-                    .is_none_or(|ks| run.kind().is_some_and(|k| ks.iter().any(|n| n == k.name())));
-                let r = pose.runs.get(&key).filter(|_| fp.mixture.len() > 1 && on_mixture)?;
+                let r = pose
+                    .runs
+                    .get(&key)
+                    .filter(|_| fp.mixture.len() > 1 && model.mixture_for(run.kind()))?;
                 // The counts stop at the last model that answered.
                 let counts: Vec<String> = (0..fp.mixture.len().max(r.models.len()))
                     .map(|m| r.models.get(m).copied().unwrap_or(0).to_string())
@@ -360,14 +359,7 @@ fn markdown(
             let key = experiments::azimuth8_key(run);
             // A refined search answers a refined pose, never a proven
             // optimum of the grid: its count says nothing.
-            let refined = fp.refine
-                || experiments::PoseRunSpec {
-                    model: run,
-                    prior: experiments::BoxPrior::Whole,
-                    leaf: None,
-                }
-                .kind()
-                .is_some_and(|k| model_refines(model, k));
+            let refined = fp.refine || run.kind().is_some_and(|k| model.pose_refine.contains(&k));
             let proved = match a.proved_optimal.get(&key) {
                 _ if refined => "— (refined by sectors)".to_string(),
                 Some(n) => format!("{n} of {views}"),
@@ -841,10 +833,9 @@ fn plots(out: &Path, t: &Tables, images: &[ImageRecord], views: &[ViewRecord]) -
     Ok(p)
 }
 
-/// Whether the model's searches of `kind` refine by sectors
-/// (`pose_refine`).
-fn model_refines(model: &ModelSummary, kind: pipeline::ModelKind) -> bool {
-    model.pose_refine.iter().any(|n| n == kind.name())
+/// The kinds' `model.json` names.
+fn names<'a>(kinds: impl IntoIterator<Item = &'a pipeline::ModelKind>) -> Vec<&'static str> {
+    kinds.into_iter().map(|k| k.name()).collect()
 }
 
 /// `searches`, narrowed to the kinds the model's mixture is for
@@ -855,7 +846,7 @@ fn searches_of(searches: &str, model: &ModelSummary) -> String {
         Some(kinds) if kinds.is_empty() => format!("none of {searches}"),
         Some(kinds) => format!(
             "the {} runs among {searches}, the others searching the model's own wireframe,",
-            kinds.join(" and ")
+            names(kinds).join(" and ")
         ),
     }
 }

@@ -600,9 +600,6 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
     let mut pose_weights = BTreeMap::new();
     let mut pose_report = serde_json::Map::new();
     let mut pose_data: Option<Vec<(PoseExample, PoseLabel)>> = None;
-    // The true poses of the pose examples, for their labels without the
-    // mixture.
-    let mut true_poses = Vec::new();
     for kind in [ModelKind::Shape, ModelKind::Volume] {
         let name = format!("pose_{}.json", kind.name());
         if let Some((w, info)) = stages.weights_done(&name)? {
@@ -639,7 +636,6 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
                 };
                 let truth = example.truth(s.pose).map_err(|e| format!("{}: {e}", s.id))?;
                 v.push((example, truth));
-                true_poses.push((s.id.clone(), s.pose));
             }
             pose_data = Some(v);
         }
@@ -649,14 +645,13 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
         }
         // A kind whose searches do not use FROM's mixture (its
         // `mixture_kinds`) learns on the model's own wireframe, as it will
-        // search: the examples lend their mixture out for the stage.
+        // search: the examples lend their mixture out for the stage, and
+        // their truths name the own model (the true pose stays).
         let on_mixture = base.as_ref().is_none_or(|(_, b)| b.model.uses_mixture(Some(kind)));
         let mut lent = Vec::new();
         if models.has_mixture() && !on_mixture {
-            for ((x, y), (id, pose)) in pd.iter_mut().zip(&true_poses) {
-                let mixture = std::mem::take(&mut x.mixture);
-                let single = x.truth(*pose).map_err(|e| format!("{id}: {e}"))?;
-                lent.push((mixture, std::mem::replace(y, single)));
+            for (x, y) in pd.iter_mut() {
+                lent.push((std::mem::take(&mut x.mixture), std::mem::take(&mut y.model)));
             }
         }
         let pd = &*pd;
@@ -670,9 +665,9 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
             pose_weights_stage(&stages, args, &name, kind, pd, args.pose_passes, extra)?;
         if !lent.is_empty() {
             let pd = pose_data.as_deref_mut().unwrap_or(&mut []);
-            for ((x, y), (mixture, truth)) in pd.iter_mut().zip(lent) {
+            for ((x, y), (mixture, model)) in pd.iter_mut().zip(lent) {
                 x.mixture = mixture;
-                *y = truth;
+                y.model = model;
             }
         }
         pose_report.insert(kind.name().into(), info);

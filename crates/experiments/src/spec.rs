@@ -47,6 +47,18 @@ pub enum PoseModel {
     Volume,
 }
 
+impl PoseModel {
+    /// The model kind whose pose weights and search settings these terms
+    /// use (`None` for No-Seg, which has neither).
+    pub fn kind(self) -> Option<ModelKind> {
+        match self {
+            PoseModel::NoSeg => None,
+            PoseModel::Shape => Some(ModelKind::Shape),
+            PoseModel::Volume => Some(ModelKind::Volume),
+        }
+    }
+}
+
 /// Where a pose search looks.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum BoxPrior {
@@ -125,13 +137,9 @@ impl PoseRunSpec {
     }
 
     /// The model kind whose pose weights and search settings the run uses
-    /// (`None` for No-Seg, which has neither).
+    /// ([`PoseModel::kind`]).
     pub fn kind(&self) -> Option<ModelKind> {
-        match self.model {
-            PoseModel::NoSeg => None,
-            PoseModel::Shape => Some(ModelKind::Shape),
-            PoseModel::Volume => Some(ModelKind::Volume),
-        }
+        self.model.kind()
     }
 
     /// The paper's oriented detection accuracy for the run (Table 4), where
