@@ -59,6 +59,30 @@ pub fn prctile(sorted: &[f64], p: f64) -> f64 {
     sorted[k - 1] + t * (sorted[k] - sorted[k - 1])
 }
 
+/// [`prctile`] of the square roots of `squares` (non-negative, in any
+/// order; reordered), by selecting the two order statistics it
+/// interpolates instead of sorting: O(n) on average.
+pub(crate) fn prctile_of_squares(squares: &mut [f64], p: f64) -> f64 {
+    let n = squares.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    let pos = p / 100.0 * n as f64 + 0.5;
+    if pos <= 1.0 {
+        return squares.iter().copied().min_by(f64::total_cmp).unwrap_or(f64::NAN).sqrt();
+    }
+    if pos >= n as f64 {
+        return squares.iter().copied().max_by(f64::total_cmp).unwrap_or(f64::NAN).sqrt();
+    }
+    let k = pos.floor() as usize; // 1 ≤ k ≤ n − 1
+    let t = pos - k as f64;
+    let (_, lo, rest) = squares.select_nth_unstable_by(k - 1, f64::total_cmp);
+    let lo = lo.sqrt();
+    // The next order statistic is the least of the part above.
+    let hi = rest.iter().copied().min_by(f64::total_cmp).map_or(lo, f64::sqrt);
+    lo + t * (hi - lo)
+}
+
 /// The Delaunay triangulation of the points, or `None` when it has no
 /// triangle (fewer than 3 distinct points, or all collinear).
 ///
@@ -117,12 +141,17 @@ pub fn alpha_shape(
         None => {
             // Each undirected edge once: hull edges, and the half-edge of a
             // pair with the smaller index.
-            let mut len: Vec<f64> = (0..tri.len())
-                .filter(|&e| half[e] == NO_EDGE || (e as u32) < half[e])
-                .map(|e| pos(e).distance(pos(next(e))))
-                .collect();
-            len.sort_by(f64::total_cmp);
-            prctile(&len, params.percentile)
+            // Squared lengths, and a selection rather than a sort: the
+            // percentile needs two order statistics, and the square root is
+            // monotone, so it is taken of those two alone (the same values
+            // to the bit as sorting the lengths, tested).
+            let mut len2: Vec<f64> = Vec::with_capacity(tri.len() / 2 + 3);
+            for e in 0..tri.len() {
+                if half[e] == NO_EDGE || (e as u32) < half[e] {
+                    len2.push(pos(e).distance_squared(pos(next(e))));
+                }
+            }
+            prctile_of_squares(&mut len2, params.percentile)
         }
     };
     // Keep the triangles of circumradius ≤ alpha.
@@ -266,6 +295,38 @@ mod tests {
         assert_eq!(prctile(&v, 95.0), 4.0);
         assert_eq!(prctile(&v, 5.0), 1.0);
         assert!((prctile(&v, 75.0) - 3.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn selected_percentile_of_squares_is_the_sorted_lengths_to_the_bit() {
+        let mut st = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = move || {
+            st ^= st << 13;
+            st ^= st >> 7;
+            st ^= st << 17;
+            (st >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for n in [1usize, 2, 3, 4, 7, 20, 101, 1000] {
+            for trial in 0..20 {
+                // Lengths with ties and zeros (duplicate points) among them.
+                let len: Vec<f64> = (0..n)
+                    .map(|i| match (i + trial) % 7 {
+                        0 => 0.0,
+                        1 => 2.5,
+                        _ => 40.0 * rnd(),
+                    })
+                    .collect();
+                let mut squares: Vec<f64> = len.iter().map(|l| l * l).collect();
+                let mut sorted: Vec<f64> = squares.iter().map(|s| s.sqrt()).collect();
+                sorted.sort_by(f64::total_cmp);
+                for p in [0.0, 3.0, 12.5, 50.0, 87.5, 95.0, 99.9, 100.0, 100.0 * rnd()] {
+                    let want = prctile(&sorted, p);
+                    let got = prctile_of_squares(&mut squares, p);
+                    assert_eq!(got.to_bits(), want.to_bits(), "n {n} p {p}: {got} vs {want}");
+                }
+            }
+        }
+        assert!(prctile_of_squares(&mut [], 50.0).is_nan());
     }
 
     #[test]

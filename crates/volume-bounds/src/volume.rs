@@ -248,7 +248,11 @@ fn clip_to_certain(
 /// chain). Fewer than 3 when the points are collinear.
 fn convex_hull_2d(pts: &[DVec2]) -> Vec<usize> {
     let mut idx: Vec<usize> = (0..pts.len()).collect();
-    idx.sort_by(|&a, &b| pts[a].x.total_cmp(&pts[b].x).then(pts[a].y.total_cmp(&pts[b].y)));
+    // Ties by index, so the first of equal points is kept, as a stable
+    // sort would.
+    idx.sort_unstable_by(|&a, &b| {
+        pts[a].x.total_cmp(&pts[b].x).then(pts[a].y.total_cmp(&pts[b].y)).then(a.cmp(&b))
+    });
     idx.dedup_by(|a, b| pts[*a] == pts[*b]);
     if idx.len() < 3 {
         return idx;
