@@ -290,7 +290,8 @@ fn markdown(
         md += &format!(
             "First {n} validation images; every search is {leaf}, {} cells at most per model{}. \
              `_box` rows search inside the box prior of the built-in detector's best box (our stand-in for the paper's DPM). \
-             Shape and Volume use the pose experiment's learnt weights.\n\n",
+             Shape and Volume use the pose experiment's learnt weights. \
+             \"median cells\" is the median over the images of the cells expanded, summed over a mixture's models and a refined search's sectors.\n\n",
             fp.max_expansions,
             search_options(fp)
         );

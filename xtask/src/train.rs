@@ -374,6 +374,30 @@ pub(crate) fn seg_weights_stage(
     Ok((w, info))
 }
 
+/// Runs `f` on the pose examples `pd`, with `lend`: as a kind that does
+/// not search the mixture sees them, every example's mixture lent out and
+/// its truth naming the model's own wireframe (model 0; the true pose
+/// stays, a label's pose does not depend on the model it names). The
+/// examples are given back as they were, whatever `f` returns.
+pub(crate) fn with_mixture_lent<T>(
+    pd: &mut [(PoseExample, PoseLabel)],
+    lend: bool,
+    f: impl FnOnce(&[(PoseExample, PoseLabel)]) -> Result<T>,
+) -> Result<T> {
+    let mut lent = Vec::new();
+    if lend {
+        for (x, y) in pd.iter_mut() {
+            lent.push((std::mem::take(&mut x.mixture), std::mem::take(&mut y.model)));
+        }
+    }
+    let out = f(pd);
+    for ((x, y), (mixture, model)) in pd.iter_mut().zip(lent) {
+        x.mixture = mixture;
+        y.model = model;
+    }
+    out
+}
+
 /// How many examples take each model of their mixture as their truth
 /// (the counts, in the mixture's order).
 pub(crate) fn truth_counts(data: &[(PoseExample, PoseLabel)]) -> serde_json::Value {
@@ -645,31 +669,18 @@ pub(crate) fn run(args: &TrainArgs) -> Result<()> {
         }
         // A kind whose searches do not use FROM's mixture (its
         // `mixture_kinds`) learns on the model's own wireframe, as it will
-        // search: the examples lend their mixture out for the stage, and
-        // their truths name the own model (the true pose stays).
+        // search.
         let on_mixture = base.as_ref().is_none_or(|(_, b)| b.model.uses_mixture(Some(kind)));
-        let mut lent = Vec::new();
-        if models.has_mixture() && !on_mixture {
-            for (x, y) in pd.iter_mut() {
-                lent.push((std::mem::take(&mut x.mixture), std::mem::take(&mut y.model)));
-            }
-        }
-        let pd = &*pd;
-        // With a mixture: how many examples take each model as their truth.
-        let extra = if !models.has_mixture() || !on_mixture {
-            serde_json::json!({})
-        } else {
-            serde_json::json!({ "truth_models": truth_counts(pd) })
-        };
-        let (w, info) =
-            pose_weights_stage(&stages, args, &name, kind, pd, args.pose_passes, extra)?;
-        if !lent.is_empty() {
-            let pd = pose_data.as_deref_mut().unwrap_or(&mut []);
-            for ((x, y), (mixture, model)) in pd.iter_mut().zip(lent) {
-                x.mixture = mixture;
-                y.model = model;
-            }
-        }
+        let lend = models.has_mixture() && !on_mixture;
+        let (w, info) = with_mixture_lent(pd, lend, |pd| {
+            // With a mixture: how many examples take each model as their truth.
+            let extra = if !models.has_mixture() || lend {
+                serde_json::json!({})
+            } else {
+                serde_json::json!({ "truth_models": truth_counts(pd) })
+            };
+            pose_weights_stage(&stages, args, &name, kind, pd, args.pose_passes, extra)
+        })?;
         pose_report.insert(kind.name().into(), info);
         pose_weights.insert(kind, w);
     }

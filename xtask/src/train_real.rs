@@ -720,6 +720,7 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
                 args,
                 dir,
                 (&final_unary, &fp, &models, &up),
+                |_| true,
                 &mut pose_weights,
             )?;
             true
@@ -790,12 +791,15 @@ pub(crate) fn run(args: &TrainArgs, ig02: &Path) -> Result<()> {
 /// The pose experiment's Shape and Volume weights from the KITTI cars of
 /// `--kitti-fold` ([`kitti_pose_examples`], made only for a stage not yet
 /// done; stages `kitti_pose_<kind>.json`), written into `pose_weights`.
-/// Gives the stages' reports by kind.
+/// A kind for which `on_mixture` is false learns on the model's own
+/// wireframe even when `models` has a mixture (as it will search, the
+/// model's `mixture_kinds`). Gives the stages' reports by kind.
 fn kitti_pose_stages(
     stages: &Stages,
     args: &TrainArgs,
     dir: &Path,
     (unary, fp, models, up): PoseSetting<'_>,
+    on_mixture: impl Fn(ModelKind) -> bool,
     pose_weights: &mut BTreeMap<ModelKind, Weights>,
 ) -> Result<serde_json::Value> {
     let mut data = None;
@@ -805,30 +809,27 @@ fn kitti_pose_stages(
         let (w, info) = match stages.weights_done(&name)? {
             Some(done) => done,
             None => {
-                let data = match &data {
-                    Some(d) => d,
-                    None => data.insert(kitti_pose_examples(
-                        dir,
-                        args.kitti_fold,
-                        unary,
-                        fp,
-                        models,
-                        up,
-                    )?),
-                };
-                let mut extra = serde_json::json!({ "kitti_poses": data.len(), "kitti_fold": args.kitti_fold, "azimuth_half_deg": KITTI_POSE_AZIMUTH_HALF.to_degrees() });
-                if models.has_mixture() {
-                    extra["truth_models"] = crate::train::truth_counts(data);
+                if data.is_none() {
+                    data = Some(kitti_pose_examples(dir, args.kitti_fold, unary, fp, models, up)?);
                 }
-                crate::train::pose_weights_stage(
-                    stages,
-                    args,
-                    &name,
-                    kind,
-                    data,
-                    KITTI_POSE_PASSES,
-                    extra,
-                )?
+                let data = data.as_deref_mut().unwrap_or(&mut []);
+                // A kind that does not search the mixture learns without it.
+                let lend = models.has_mixture() && !on_mixture(kind);
+                crate::train::with_mixture_lent(data, lend, |data| {
+                    let mut extra = serde_json::json!({ "kitti_poses": data.len(), "kitti_fold": args.kitti_fold, "azimuth_half_deg": KITTI_POSE_AZIMUTH_HALF.to_degrees() });
+                    if models.has_mixture() && !lend {
+                        extra["truth_models"] = crate::train::truth_counts(data);
+                    }
+                    crate::train::pose_weights_stage(
+                        stages,
+                        args,
+                        &name,
+                        kind,
+                        data,
+                        KITTI_POSE_PASSES,
+                        extra,
+                    )
+                })?
             }
         };
         pose_weights.insert(kind, w);
@@ -876,6 +877,7 @@ pub(crate) fn kitti_pose_only(
         args,
         dir,
         (&m.unary, &m.frame, &models, &up),
+        |k| m.uses_mixture(Some(k)),
         &mut pose_weights,
     )?;
     let command = std::env::args().collect::<Vec<_>>().join(" ");
@@ -1227,6 +1229,35 @@ mod tests {
             // The same wireframe: the same prior as without a mixture.
             assert_eq!(x.mixture[0].1, y.restrict);
         }
+        // A kind off the mixture sees these examples as the plain ones
+        // (no mixture, truth on the own wireframe, the same poses), and
+        // they come back as they were, after an error too.
+        let mut mx = mx;
+        let before: Vec<(usize, usize)> =
+            mx.iter().map(|(x, l)| (x.mixture.len(), l.model)).collect();
+        for fail in [false, true] {
+            let seen = crate::train::with_mixture_lent(&mut mx, true, |d| {
+                for ((x, label), (y, plain)) in d.iter().zip(&odd) {
+                    assert!(x.mixture.is_empty() && label.model == 0);
+                    assert_eq!((label.pose, x.restrict), (plain.pose, y.restrict));
+                }
+                if fail {
+                    Err("the stage failed".to_string())
+                } else {
+                    Ok(d.len())
+                }
+            });
+            assert_eq!(seen, if fail { Err("the stage failed".into()) } else { Ok(odd.len()) });
+            let after: Vec<(usize, usize)> =
+                mx.iter().map(|(x, l)| (x.mixture.len(), l.model)).collect();
+            assert_eq!(after, before);
+        }
+        // Not lent: the examples as they are.
+        crate::train::with_mixture_lent(&mut mx, false, |d| {
+            assert!(d.iter().all(|(x, _)| x.mixture.len() == 2));
+            Ok(())
+        })
+        .unwrap();
         let err = kitti_pose_examples(&root.join("nowhere"), all, &m.unary, &m.frame, &models, &up)
             .err()
             .unwrap();

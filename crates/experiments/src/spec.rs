@@ -124,15 +124,20 @@ impl PoseRunSpec {
         })
     }
 
-    /// The search settings of the run: `base` with the run's own leaf
-    /// value, or else the model's settings for its kind: the leaf value
-    /// its pose weights were learnt with and whether it refines
-    /// ([`Model::pose_search`]; No-Seg has no pose weights of its own).
+    /// The search settings of the run: the model's settings for its kind
+    /// (the leaf value its pose weights were learnt with and whether it
+    /// refines, [`Model::pose_search`]; No-Seg has no pose weights of its
+    /// own, so `base`), with the run's own leaf value in place of the
+    /// model's when it has one. Only the leaf changes, so such a run
+    /// compares leaf values under the model's refinement.
     pub fn search(&self, model: &Model, base: &PoseParams) -> PoseParams {
-        match (self.leaf, self.kind()) {
-            (Some(leaf_value), _) => PoseParams { leaf_value, ..base.clone() },
-            (None, Some(k)) => model.pose_search(k, base),
-            (None, None) => base.clone(),
+        let p = match self.kind() {
+            Some(k) => model.pose_search(k, base),
+            None => base.clone(),
+        };
+        match self.leaf {
+            Some(leaf_value) => PoseParams { leaf_value, ..p },
+            None => p,
         }
     }
 

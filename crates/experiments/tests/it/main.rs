@@ -162,6 +162,34 @@ fn run_keys_are_the_paper_tables_rows() {
     assert_eq!(POSE_RUNS[5].paper_oriented(), Some(28.31));
 }
 
+/// A run with a leaf value of its own changes the leaf alone: the model's
+/// refinement of that kind stays (so the run compares leaf values, not
+/// leaf values and refinement at once), and No-Seg keeps `base`.
+#[test]
+fn a_runs_own_leaf_keeps_the_models_refinement() {
+    use pipeline::{LeafValue, ModelKind, PoseParams, RefineParams};
+    let dir =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/models/default");
+    let read = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap();
+    let [m, w, u, d] = pipeline::MODEL_FILES;
+    let mut model =
+        pipeline::Model::from_files(&read(m), &read(w), &read(u), Some(&read(d))).unwrap().0;
+    model.pose_refine = [ModelKind::Volume].into();
+    let base = PoseParams { leaf_value: LeafValue::Bound, ..PoseParams::default() };
+    for (run, refined) in [(2, true), (5, true), (1, false), (0, false)] {
+        let own = experiments::PoseRunSpec { leaf: Some(LeafValue::PooledShape), ..POSE_RUNS[run] };
+        let p = own.search(&model, &base);
+        assert_eq!(p.leaf_value, LeafValue::PooledShape, "{}", own.key());
+        assert_eq!(p.refine, refined.then(RefineParams::default), "{}", own.key());
+        // Without a leaf of its own the run has the model's leaf, refined alike.
+        let plain = POSE_RUNS[run].search(&model, &base);
+        assert_eq!(plain.refine, p.refine, "{}", POSE_RUNS[run].key());
+    }
+    model.pose_refine.clear();
+    let own = experiments::PoseRunSpec { leaf: Some(LeafValue::CentreScore), ..POSE_RUNS[5] };
+    assert_eq!(own.search(&model, &base).refine, None);
+}
+
 mod end_to_end;
 
 #[test]
