@@ -146,8 +146,8 @@ pub fn alpha_shape(
             // monotone, so it is taken of those two alone (the same values
             // to the bit as sorting the lengths, tested).
             let mut len2: Vec<f64> = Vec::with_capacity(tri.len() / 2 + 3);
-            for e in 0..tri.len() {
-                if half[e] == NO_EDGE || (e as u32) < half[e] {
+            for (e, &twin) in half.iter().enumerate() {
+                if twin == NO_EDGE || (e as u32) < twin {
                     len2.push(pos(e).distance_squared(pos(next(e))));
                 }
             }
