@@ -299,12 +299,9 @@ mod tests {
 
     #[test]
     fn selected_percentile_of_squares_is_the_sorted_lengths_to_the_bit() {
-        let mut st = 0x9e37_79b9_7f4a_7c15u64;
-        let mut rnd = move || {
-            st ^= st << 13;
-            st ^= st >> 7;
-            st ^= st << 17;
-            (st >> 11) as f64 / (1u64 << 53) as f64
+        // Scattered values in [0, 1) from a multiplicative hash.
+        let scatter = |k: usize| {
+            ((k as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 11) as f64 / (1u64 << 53) as f64
         };
         for n in [1usize, 2, 3, 4, 7, 20, 101, 1000] {
             for trial in 0..20 {
@@ -313,13 +310,14 @@ mod tests {
                     .map(|i| match (i + trial) % 7 {
                         0 => 0.0,
                         1 => 2.5,
-                        _ => 40.0 * rnd(),
+                        _ => 40.0 * scatter(1 + i + 1000 * trial),
                     })
                     .collect();
                 let mut squares: Vec<f64> = len.iter().map(|l| l * l).collect();
                 let mut sorted: Vec<f64> = squares.iter().map(|s| s.sqrt()).collect();
                 sorted.sort_by(f64::total_cmp);
-                for p in [0.0, 3.0, 12.5, 50.0, 87.5, 95.0, 99.9, 100.0, 100.0 * rnd()] {
+                for p in [0.0, 3.0, 12.5, 50.0, 87.5, 95.0, 99.9, 100.0, 100.0 * scatter(n + trial)]
+                {
                     let want = prctile(&sorted, p);
                     let got = prctile_of_squares(&mut squares, p);
                     assert_eq!(got.to_bits(), want.to_bits(), "n {n} p {p}: {got} vs {want}");
