@@ -405,7 +405,7 @@ impl ModelSummary {
     /// Whether the searches of `kind` (`None`: No-Seg's) run over the
     /// mixture, when there is one (as [`pipeline::Model::uses_mixture`]).
     pub(crate) fn mixture_for(&self, kind: Option<pipeline::ModelKind>) -> bool {
-        self.mixture_kinds.as_ref().is_none_or(|ks| kind.is_some_and(|k| ks.contains(&k)))
+        pipeline::Model::mixture_serves(self.mixture_kinds.as_ref(), kind)
     }
 }
 

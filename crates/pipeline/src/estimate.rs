@@ -124,12 +124,21 @@ impl Model {
     /// Whether the pose searches of `kind` (`None`: No-Seg's) run over the
     /// mixture ([`Model::mixture_kinds`]): never without one.
     pub fn uses_mixture(&self, kind: Option<ModelKind>) -> bool {
-        !self.mixture.is_empty()
-            && match (&self.mixture_kinds, kind) {
-                (None, _) => true,
-                (Some(kinds), Some(k)) => kinds.contains(&k),
-                (Some(_), None) => false,
-            }
+        !self.mixture.is_empty() && Model::mixture_serves(self.mixture_kinds.as_ref(), kind)
+    }
+
+    /// The rule of [`Model::uses_mixture`] given a mixture: with
+    /// `mixture_kinds` of `None` every search (No-Seg's too) runs over it,
+    /// else the searches of the kinds named.
+    pub fn mixture_serves(
+        mixture_kinds: Option<&BTreeSet<ModelKind>>,
+        kind: Option<ModelKind>,
+    ) -> bool {
+        match (mixture_kinds, kind) {
+            (None, _) => true,
+            (Some(kinds), Some(k)) => kinds.contains(&k),
+            (Some(_), None) => false,
+        }
     }
 }
 
