@@ -194,6 +194,17 @@ pub(crate) struct EvalArgs {
     /// leaves orients more cars with more cells, docs/experiments.md).
     #[arg(long, default_value_t = 10_000)]
     pub(crate) max_expansions: u64,
+    /// First poses of every alternation: `T⁰` and the No-Seg pose of each
+    /// other of N equal azimuth sectors; the lowest energy wins (1: the
+    /// paper's single start).
+    #[arg(long, value_name = "N", default_value_t = EstimatorParams::default().joint.starts)]
+    pub(crate) starts: usize,
+    /// With a model that searches the pose again after the alternation
+    /// (`repose`): cut the azimuth range into N sectors by bisection (a
+    /// power of two ≥ 4) and search only the two nearest the alternation's
+    /// azimuth and the two nearest its half turn (0: the whole box prior).
+    #[arg(long, value_name = "N", default_value_t = crate::infer::default_repose_sectors())]
+    pub(crate) repose_sectors: u32,
     /// The weight of the viewpoint classifier's log-probabilities in the
     /// pose score, for a model that has one (`view.json`) and a known box
     /// (0: the paper's pose terms alone).
@@ -295,6 +306,14 @@ pub(crate) struct EvalArgs {
     pub(crate) merge: Vec<PathBuf>,
 }
 
+fn one() -> usize {
+    1
+}
+
+fn is_one(n: &usize) -> bool {
+    *n == 1
+}
+
 /// Version of `partial.json`.
 const PARTIAL_VERSION: u32 = 3;
 
@@ -317,6 +336,12 @@ pub(crate) struct Settings {
     pub(crate) table3_no_box: bool,
     pub(crate) max_expansions: u64,
     pub(crate) joint_iterations: usize,
+    /// `--starts` (1 before it existed).
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub(crate) starts: usize,
+    /// `--repose-sectors` (0: the whole box prior, as before it existed).
+    #[serde(default)]
+    pub(crate) repose_sectors: u32,
     pub(crate) overlays: usize,
     pub(crate) leaf_value: Option<LeafArg>,
     pub(crate) refine: bool,
@@ -497,9 +522,11 @@ fn estimator(args: &EvalArgs, mut model: Model) -> Result<Estimator> {
         joint: JointParams {
             pose,
             max_iterations: args.joint_iterations,
+            starts: args.starts,
             ..JointParams::default()
         },
         view_weight: args.view_weight,
+        repose_sectors: (args.repose_sectors > 0).then_some(args.repose_sectors),
         ..EstimatorParams::default()
     };
     Estimator::new(model, params).map_err(|e| e.to_string())
@@ -679,6 +706,8 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         table3_no_box: args.table3_no_box,
         max_expansions: args.max_expansions,
         joint_iterations: args.joint_iterations,
+        starts: args.starts,
+        repose_sectors: args.repose_sectors,
         overlays: args.overlays,
         leaf_value: args.leaf_value,
         refine: args.refine,

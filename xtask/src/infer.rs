@@ -77,6 +77,17 @@ pub(crate) struct InferArgs {
     /// (cells expanded; default: the estimator's, 3 000).
     #[arg(long)]
     pub(crate) max_expansions: Option<u64>,
+    /// First poses of the alternation: `T⁰` and the No-Seg pose of each
+    /// other of N equal azimuth sectors; the lowest energy wins (1: the
+    /// paper's single start).
+    #[arg(long, value_name = "N", default_value_t = EstimatorParams::default().joint.starts)]
+    pub(crate) starts: usize,
+    /// With a model that searches the pose again after the alternation
+    /// (`repose`): cut the azimuth range into N sectors by bisection (a
+    /// power of two ≥ 4) and search only the two nearest the alternation's
+    /// azimuth and the two nearest its half turn (0: the whole box prior).
+    #[arg(long, value_name = "N", default_value_t = default_repose_sectors())]
+    pub(crate) repose_sectors: u32,
     /// The weight of the viewpoint classifier's log-probabilities in the
     /// pose score, for a model that has one (`view.json`) and a car box
     /// (given or the detector's; 0: the paper's pose terms alone).
@@ -500,6 +511,11 @@ fn run_many(args: &InferArgs, model: pipeline::Model, out: &Path) -> Result<()> 
     Ok(())
 }
 
+/// `--repose-sectors`' default: the estimator's (0 for none).
+pub(crate) fn default_repose_sectors() -> u32 {
+    EstimatorParams::default().repose_sectors.unwrap_or(0)
+}
+
 /// The estimator settings of the arguments (the camera's pose space is
 /// set per photo).
 fn estimator_params(args: &InferArgs) -> EstimatorParams {
@@ -511,6 +527,8 @@ fn estimator_params(args: &InferArgs) -> EstimatorParams {
     if let Some(n) = args.max_expansions {
         params.joint.pose.max_expansions = Some(n);
     }
+    params.joint.starts = args.starts;
+    params.repose_sectors = (args.repose_sectors > 0).then_some(args.repose_sectors);
     params
 }
 

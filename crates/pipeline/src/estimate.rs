@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use appearance::UnaryModel;
 use detector::Detector;
-use geometry::{Camera, Pose, PoseCell, PoseSpace};
+use geometry::{Camera, Dim, Interval, Pose, PoseCell, PoseSpace};
 use hog3d::Wireframe;
 use image::RgbImage;
 use serde::{Deserialize, Serialize};
@@ -286,6 +286,18 @@ pub struct EstimatorParams {
     /// pose score, when the model has one and a box is known
     /// ([`Estimator::view_prior`]; 0: not used). \[DESIGN\].
     pub view_weight: f64,
+    /// The last pose search of [`Model::repose`] only near the
+    /// alternation's azimuth and its half turn: the azimuth range is cut by
+    /// bisection into this many sectors (a power of two, at least 4), and
+    /// one branch and bound searches the two sectors nearest the
+    /// alternation's azimuth and the two nearest its half turn (`None`:
+    /// the whole restriction; default 8, sectors of 45°). The sectors are cells of the search's own
+    /// bisection, so their leaves are the whole search's. \[DESIGN\]: the
+    /// alternation weighs how much of the segmentation a pose covers; the
+    /// repose's weights, learnt on KITTI without the inside term, do not,
+    /// and may turn a car whose mask misses a part (docs/experiments.md).
+    #[serde(default)]
+    pub repose_sectors: Option<u32>,
 }
 
 /// Joint inference inside a car box ([`Estimator::joint_in_box`]).
@@ -298,6 +310,83 @@ pub struct BoxJoint {
     pub mask: PixelMask,
     /// Whether the colour term was used.
     pub colour: bool,
+}
+
+/// The cells of `base` whose azimuth is one of its `n` sectors by
+/// bisection (`n` a power of two, at least 4): the two nearest azimuth `a`
+/// (the one holding it and its neighbour on the nearer side) and the two
+/// nearest `a + π` (modulo a turn), without repeats, in order of azimuth.
+/// A sector past either end of the range has no neighbour there. These
+/// are the cells of [`EstimatorParams::repose_sectors`]; every azimuth
+/// within half a sector of `a` or `a + π` is in one of them.
+///
+/// ```
+/// use geometry::{Dim, PoseSpace};
+/// let root = PoseSpace::default().root(); // azimuth [−180°, 180°]
+/// let cells = pipeline::repose_cells(root, 10f64.to_radians(), 8).unwrap();
+/// let deg: Vec<[f64; 2]> = cells
+///     .iter()
+///     .map(|c| c.get(Dim::Azimuth))
+///     .map(|i| [i.lo().to_degrees().round(), i.hi().to_degrees().round()])
+///     .collect();
+/// // 10° is in [0°, 45°], below its middle: [−45°, 0°] is the neighbour;
+/// // 190° is −170°, in [−180°, −135°], whose lower neighbour wraps round.
+/// assert_eq!(deg, [[-180.0, -135.0], [-45.0, 0.0], [0.0, 45.0], [135.0, 180.0]]);
+/// ```
+///
+/// # Errors
+/// [`crate::Error::InvalidParameter`] for `n` not a power of two ≥ 4.
+pub fn repose_cells(base: PoseCell, a: f64, n: u32) -> Result<Vec<PoseCell>> {
+    use std::f64::consts::{PI, TAU};
+    if n < 4 || !n.is_power_of_two() {
+        return Err(invalid("repose sectors", format!("{n} (need a power of two ≥ 4)")));
+    }
+    let mut sectors = vec![base.get(Dim::Azimuth)];
+    while sectors.len() < n as usize {
+        sectors = sectors
+            .iter()
+            .flat_map(|s| {
+                let (l, r) = s.bisect();
+                [l, r]
+            })
+            .collect();
+    }
+    let n = sectors.len();
+    let whole = sectors[0].lo() + TAU <= sectors[n - 1].hi() + 1e-9;
+    // How far angle `c` is from sector `s`, modulo a turn.
+    let away = |c: f64, s: &Interval| {
+        (-2..=2)
+            .map(|k| {
+                let c = c + f64::from(k) * TAU;
+                (s.lo() - c).max(c - s.hi()).max(0.0)
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let mut keep = vec![false; n];
+    for c in [a, a + PI] {
+        let d: Vec<f64> = sectors.iter().map(|s| away(c, s)).collect();
+        // The nearest sector (the first on a tie), then its nearer
+        // neighbour (by distance to the far side of `c`'s own sector when
+        // `c` lies inside it: the side of the sector's middle it is on).
+        let j = (0..n).fold(0, |b, k| if d[k] < d[b] { k } else { b });
+        keep[j] = true;
+        let left = if j > 0 { Some(j - 1) } else { whole.then_some(n - 1) };
+        let right = if j + 1 < n { Some(j + 1) } else { whole.then_some(0) };
+        let mid = sectors[j].mid();
+        let up = (-2..=2)
+            .map(|k| c + f64::from(k) * TAU - mid)
+            .fold(f64::INFINITY, |b: f64, x: f64| if x.abs() < b.abs() { x } else { b })
+            > 0.0;
+        if let Some(k) = if up { right.or(left) } else { left.or(right) } {
+            keep[k] = true;
+        }
+    }
+    Ok(sectors
+        .into_iter()
+        .zip(keep)
+        .filter(|(_, k)| *k)
+        .map(|(s, _)| base.with(Dim::Azimuth, s))
+        .collect())
 }
 
 /// A crop's mask placed in a `width × height` image (background outside
@@ -354,6 +443,7 @@ impl Default for EstimatorParams {
             use_detector: true,
             colour: ColourStageParams::default(),
             view_weight: 1.0,
+            repose_sectors: Some(8),
         }
     }
 }
@@ -670,7 +760,19 @@ impl Estimator {
             return Ok(r);
         }
         let t = Instant::now();
-        let found = self.pose_given(frame, kind, &r.labels, restrict)?;
+        let cells = match self.params.repose_sectors {
+            None => vec![restrict],
+            Some(n) => {
+                let base = match restrict {
+                    Some(c) => c
+                        .intersect(&self.params.space.root())
+                        .ok_or_else(|| invalid("restrict", "outside the pose space"))?,
+                    None => self.params.space.root(),
+                };
+                repose_cells(base, r.pose.azimuth, n)?.into_iter().map(Some).collect()
+            }
+        };
+        let found = self.pose_given_in(frame, kind, &r.labels, &cells)?;
         r.pose = found.pose;
         r.model = found.mixture;
         r.expanded += found.expanded;
@@ -691,6 +793,22 @@ impl Estimator {
         labels: &SuperpixelLabels,
         restrict: Option<PoseCell>,
     ) -> Result<Found> {
+        self.pose_given_in(frame, kind, labels, &[restrict])
+    }
+
+    /// [`Estimator::pose_given`] over the union of `cells` (each inside
+    /// the space; `None`: the whole space): one branch and bound over
+    /// (model, cell).
+    fn pose_given_in(
+        &self,
+        frame: &Frame,
+        kind: ModelKind,
+        labels: &SuperpixelLabels,
+        cells: &[Option<PoseCell>],
+    ) -> Result<Found> {
+        if cells.is_empty() {
+            return Err(invalid("pose cells", "none to search"));
+        }
         let wp = self.model.pose_weights(kind)?;
         let pp = &self.model.pose_search(kind, &self.params.joint.pose);
         let models = self.search_models(frame.camera, Some(kind))?;
@@ -700,10 +818,14 @@ impl Estimator {
                 PoseObjective::new(frame, m, &wp, Some(labels), pp).map(PoseObjective::sharing)
             })
             .collect::<Result<Vec<_>>>()?;
-        let refs: Vec<&PoseObjective<'_>> = objs.iter().collect();
-        let restricts = vec![restrict; refs.len()];
+        // Model-major: entry `k · cells + c` is model `k` in cell `c`.
+        let refs: Vec<&PoseObjective<'_>> =
+            objs.iter().flat_map(|o| std::iter::repeat_n(o, cells.len())).collect();
+        let restricts: Vec<Option<PoseCell>> =
+            (0..objs.len()).flat_map(|_| cells.iter().copied()).collect();
         let m = search_pose_models(&refs, &restricts, &self.params.space, pp)?;
-        let mixture = self.model.uses_mixture(Some(kind)).then_some(m.model);
+        let model = m.model / cells.len();
+        let mixture = self.model.uses_mixture(Some(kind)).then_some(model);
         Ok(Found { pose: m.pose, score: m.score, expanded: m.expanded, mixture })
     }
 
@@ -1072,5 +1194,74 @@ impl Estimator {
             view: frame.view.as_ref().map(|v| v.probabilities().to_vec()),
             model,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::{FRAC_PI_4, PI};
+
+    fn root() -> PoseCell {
+        PoseSpace::default().root()
+    }
+
+    /// Every cell bisection reaches from the root's azimuth range, down to
+    /// `n` sectors.
+    fn tree_sectors(n: usize) -> Vec<Interval> {
+        let mut s = vec![root().get(Dim::Azimuth)];
+        while s.len() < n {
+            s = s.iter().flat_map(|i| <[Interval; 2]>::from(i.bisect())).collect();
+        }
+        s
+    }
+
+    #[test]
+    fn the_repose_sectors_are_bisection_cells_near_the_azimuth_and_its_half_turn() {
+        for n in [8u32, 16, 32] {
+            let tree = tree_sectors(n as usize);
+            for k in 0..200 {
+                let a = -PI + 2.0 * PI * f64::from(k) / 199.0;
+                let cells = repose_cells(root(), a, n).unwrap();
+                assert_eq!(cells.len(), 4, "n {n}, a {a}");
+                for c in &cells {
+                    // Only the azimuth is cut, at the bisection's points.
+                    assert!(tree.contains(&c.get(Dim::Azimuth)));
+                    for d in [Dim::Elevation, Dim::Tilt, Dim::Depth, Dim::U, Dim::V] {
+                        assert_eq!(c.get(d), root().get(d));
+                    }
+                }
+                // Everything within half a sector of either angle is kept.
+                let w = 2.0 * PI / f64::from(n);
+                for t in [a, a + PI] {
+                    let held = |t: f64| {
+                        cells.iter().any(|c| {
+                            (-1..=1)
+                                .any(|j| c.get(Dim::Azimuth).contains(t + f64::from(j) * 2.0 * PI))
+                        })
+                    };
+                    for x in [t, t - 0.499 * w, t + 0.499 * w] {
+                        assert!(held(x), "n {n}, a {a}: {x} not kept");
+                    }
+                }
+            }
+        }
+        // Four sectors: the whole turn.
+        assert_eq!(repose_cells(root(), 0.3, 4).unwrap().len(), 4);
+        for bad in [0, 2, 3, 6, 12] {
+            assert!(repose_cells(root(), 0.3, bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn a_range_narrower_than_a_turn_keeps_the_nearest_sectors() {
+        let base = root().with(Dim::Azimuth, Interval::new(0.0, PI).unwrap());
+        // a = π/8 (in the first of 8 sectors of π/8): that one and the next;
+        // a + π = 9π/8 lies past the end: the last sector and its neighbour.
+        let cells = repose_cells(base, PI / 8.0 - 0.01, 8).unwrap();
+        let az: Vec<_> = cells.iter().map(|c| c.get(Dim::Azimuth)).collect();
+        assert_eq!(az.len(), 4);
+        assert!(az[0].contains(PI / 16.0) && az[1].contains(3.0 * PI / 16.0));
+        assert!(az[3].contains(PI - 0.01) && az[2].contains(PI - FRAC_PI_4 / 2.0 - 0.01));
     }
 }

@@ -7,7 +7,7 @@ use geometry::{Pose, PoseCell, PoseSpace};
 use serde::{Deserialize, Serialize};
 
 use crate::energy::{energy, segment_given_pose, ModelKind, PoseTerms, Weights};
-use crate::error::Result;
+use crate::error::{invalid, Result};
 use crate::frame::Frame;
 use crate::labels::SuperpixelLabels;
 use crate::pose::{best_pose, search_pose, PoseObjective, PoseParams};
@@ -27,6 +27,21 @@ pub struct JointParams {
     /// finds a pose whose score beats the current pose's by `τ·(1 + |S|)`
     /// (0: search to the optimal leaf).
     pub tau: f64,
+    /// First poses the alternation runs from (at least 1). With 1, the
+    /// paper's: the No-Seg pose `T⁰`. With `k > 1`, the azimuth range (of
+    /// the restriction, or of the space) is cut into `k` equal sectors, and
+    /// besides `T⁰` the No-Seg pose of every sector that does not hold
+    /// `T⁰` is a start too; the alternation that ends at the lowest energy
+    /// wins (the earliest start on a tie). Every start's energy is the same
+    /// function (same image, weights and colour model), so the winner's is
+    /// never above the single start's. \[DESIGN\]: alternation is a local
+    /// method, and a car's outline is nearly the same under a half turn.
+    #[serde(default = "one_start")]
+    pub starts: usize,
+}
+
+fn one_start() -> usize {
+    1
 }
 
 impl Default for JointParams {
@@ -36,6 +51,7 @@ impl Default for JointParams {
             max_iterations: 10,
             convergence_iou: 0.98,
             tau: 0.0,
+            starts: 1,
         }
     }
 }
@@ -248,53 +264,96 @@ pub fn joint_from(
             finish(x, t0, &terms, Vec::new(), 1, expanded, [seg_s, pose_s])
         }
         JointMethod::Alternating => {
-            let mut pose = t0(&mut expanded, &mut pose_s)?;
-            let mut labels = x0;
-            let mut terms = PoseTerms::new(frame, model, &pose)?;
-            let mut e = energy(frame, &labels, Some(&terms), w)?;
-            let mut steps = Vec::new();
-            let mut it = 0;
-            while it < params.max_iterations {
-                it += 1;
-                // Segmentation given the pose: exact, so E cannot rise.
-                let (x, t) = seg_for(&pose, &mut seg_s)?;
-                let overlap = iou(&x, &labels, &frame.graph.area);
-                let same = x == labels;
-                labels = x;
-                terms = t;
-                if same && it > 1 {
-                    // The segmentation the pose was searched for, again:
-                    // the same search would return the same pose.
-                    steps.push(Step { energy: e, iou_with_previous: overlap, expanded: 0 });
-                    break;
-                }
-                // Pose given the segmentation: keep the current pose unless
-                // the search finds a better one (refinement: E never rises).
-                let obj = objective(Some(&labels))?;
-                let current = obj.score(&pose)?;
-                let stop = (params.tau > 0.0).then(|| current + params.tau * (1.0 + current.abs()));
-                let before = expanded;
-                let (p, s) = pose_for(&obj, stop, &mut expanded, &mut pose_s)?;
-                if s > current {
-                    pose = p;
-                    terms = PoseTerms::new(frame, model, &pose)?;
-                }
-                let e_new = energy(frame, &labels, Some(&terms), w)?;
-                debug_assert!(
-                    e_new <= e + 1e-9 * (1.0 + e.abs()),
-                    "energy rose from {e} to {e_new}"
-                );
-                e = e_new;
-                steps.push(Step {
-                    energy: e,
-                    iou_with_previous: overlap,
-                    expanded: expanded - before,
-                });
-                if overlap > params.convergence_iou {
-                    break;
+            if params.starts == 0 {
+                return Err(invalid("alternation starts", "0 (at least 1)"));
+            }
+            let first = t0(&mut expanded, &mut pose_s)?;
+            let mut poses = vec![first];
+            if params.starts > 1 {
+                for cell in crate::pose::azimuth_sectors(space, restrict, params.starts)? {
+                    if cell.get(geometry::Dim::Azimuth).contains(first.azimuth) {
+                        continue;
+                    }
+                    let s = no_seg_start(frame, model, space, Some(cell), params)?;
+                    expanded += s.expanded;
+                    pose_s += s.seconds;
+                    poses.push(s.pose);
                 }
             }
-            finish(labels, pose, &terms, steps, it, expanded, [seg_s, pose_s])
+            // One alternation from a start: (labels, pose, terms, energy,
+            // steps, iterations).
+            let alternate = |mut pose: Pose,
+                             expanded: &mut u64,
+                             seg_s: &mut f64,
+                             pose_s: &mut f64|
+             -> Result<Alternation> {
+                let mut labels = x0.clone();
+                let mut terms = PoseTerms::new(frame, model, &pose)?;
+                let mut e = energy(frame, &labels, Some(&terms), w)?;
+                let mut steps = Vec::new();
+                let mut it = 0;
+                while it < params.max_iterations {
+                    it += 1;
+                    // Segmentation given the pose: exact, so E cannot rise.
+                    let (x, t) = seg_for(&pose, seg_s)?;
+                    let overlap = iou(&x, &labels, &frame.graph.area);
+                    let same = x == labels;
+                    labels = x;
+                    terms = t;
+                    if same && it > 1 {
+                        // The segmentation the pose was searched for, again:
+                        // the same search would return the same pose.
+                        steps.push(Step { energy: e, iou_with_previous: overlap, expanded: 0 });
+                        break;
+                    }
+                    // Pose given the segmentation: keep the current pose
+                    // unless the search finds a better one (refinement: E
+                    // never rises).
+                    let obj = objective(Some(&labels))?;
+                    let current = obj.score(&pose)?;
+                    let stop =
+                        (params.tau > 0.0).then(|| current + params.tau * (1.0 + current.abs()));
+                    let before = *expanded;
+                    let (p, s) = pose_for(&obj, stop, expanded, pose_s)?;
+                    if s > current {
+                        pose = p;
+                        terms = PoseTerms::new(frame, model, &pose)?;
+                    }
+                    let e_new = energy(frame, &labels, Some(&terms), w)?;
+                    debug_assert!(
+                        e_new <= e + 1e-9 * (1.0 + e.abs()),
+                        "energy rose from {e} to {e_new}"
+                    );
+                    e = e_new;
+                    steps.push(Step {
+                        energy: e,
+                        iou_with_previous: overlap,
+                        expanded: *expanded - before,
+                    });
+                    if overlap > params.convergence_iou {
+                        break;
+                    }
+                }
+                Ok(Alternation { labels, pose, terms, energy: e, steps, iterations: it })
+            };
+            let mut a = alternate(first, &mut expanded, &mut seg_s, &mut pose_s)?;
+            for p in poses.into_iter().skip(1) {
+                let b = alternate(p, &mut expanded, &mut seg_s, &mut pose_s)?;
+                if b.energy < a.energy {
+                    a = b;
+                }
+            }
+            finish(a.labels, a.pose, &a.terms, a.steps, a.iterations, expanded, [seg_s, pose_s])
         }
     }
+}
+
+/// What one alternation ends with.
+struct Alternation {
+    labels: SuperpixelLabels,
+    pose: Pose,
+    terms: PoseTerms,
+    energy: f64,
+    steps: Vec<Step>,
+    iterations: usize,
 }

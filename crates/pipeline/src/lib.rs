@@ -62,8 +62,8 @@ pub use colour::{fit_colour_from_unaries, fit_colour_in_box, BoxCrop, BoxUse, Co
 pub use energy::{segment_given_pose, ModelKind, PoseTerms, Weights};
 pub use error::{Error, Result};
 pub use estimate::{
-    BoxJoint, CarInBox, CarModels, Estimate, Estimator, EstimatorParams, Given, Model,
-    NamedWireframe, StageTimes,
+    repose_cells, BoxJoint, CarInBox, CarModels, Estimate, Estimator, EstimatorParams, Given,
+    Model, NamedWireframe, StageTimes,
 };
 pub use frame::{
     in_box, pairwise, superpixels, train_unaries, Frame, FrameColour, FrameParams, FrameTimings,

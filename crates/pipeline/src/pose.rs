@@ -652,13 +652,6 @@ pub fn best_pose_by_sectors(
     if refine.sectors == 0 {
         return Err(invalid("sectors", "0 (at least 1)"));
     }
-    let base = match restrict {
-        Some(r) => {
-            r.intersect(&space.root()).ok_or_else(|| invalid("restrict", "outside the space"))?
-        }
-        None => space.root(),
-    };
-    let az = base.get(geometry::Dim::Azimuth);
     let mut best: Option<(Pose, f64)> = None;
     let mut expanded = 0;
     // The budget is shared between the sectors.
@@ -667,10 +660,9 @@ pub fn best_pose_by_sectors(
         ..params.clone()
     };
     let params = &per;
-    for k in 0..refine.sectors {
-        let lo = az.lo() + az.width() * k as f64 / refine.sectors as f64;
-        let hi = az.lo() + az.width() * (k + 1) as f64 / refine.sectors as f64;
-        let cell = base.with(geometry::Dim::Azimuth, geometry::Interval::new(lo, hi)?);
+    let sectors = azimuth_sectors(space, restrict, refine.sectors)?;
+    let base = sectors_base(space, restrict)?;
+    for cell in sectors {
         let (p, _, info) = best_pose(objective, space, params, Some(cell), None)?;
         expanded += info.expanded;
         let (p, s) = refine_pose(objective, &p, space, Some(&base), refine)?;
@@ -680,6 +672,37 @@ pub fn best_pose_by_sectors(
     }
     let (p, s) = best.ok_or_else(|| invalid("sectors", "no candidate"))?;
     Ok((p, s, expanded))
+}
+
+/// The part of the space `restrict` leaves (the whole root without one).
+fn sectors_base(space: &PoseSpace, restrict: Option<PoseCell>) -> Result<PoseCell> {
+    match restrict {
+        Some(r) => {
+            r.intersect(&space.root()).ok_or_else(|| invalid("restrict", "outside the space"))
+        }
+        None => Ok(space.root()),
+    }
+}
+
+/// The `k` equal azimuth sectors of `restrict` (inside the space) or of
+/// the space's root, as cells, in order of azimuth.
+///
+/// # Errors
+/// [`crate::Error::InvalidParameter`] for a restriction outside the space.
+pub(crate) fn azimuth_sectors(
+    space: &PoseSpace,
+    restrict: Option<PoseCell>,
+    k: usize,
+) -> Result<Vec<PoseCell>> {
+    let base = sectors_base(space, restrict)?;
+    let az = base.get(geometry::Dim::Azimuth);
+    (0..k)
+        .map(|i| {
+            let lo = az.lo() + az.width() * i as f64 / k as f64;
+            let hi = az.lo() + az.width() * (i + 1) as f64 / k as f64;
+            Ok(base.with(geometry::Dim::Azimuth, geometry::Interval::new(lo, hi)?))
+        })
+        .collect()
 }
 
 /// The pose search the pipeline runs: [`best_pose_by_sectors`] when

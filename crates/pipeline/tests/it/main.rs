@@ -913,8 +913,11 @@ fn repose_searches_the_pose_again_given_the_joint_segmentation() {
     let scene =
         synth::render_scene(&SceneParams { width: 200, height: 150, ..SceneParams::default() }, 5)
             .unwrap();
+    // The last search over the whole restriction (the sectors have a test
+    // of their own).
     let params = pipeline::EstimatorParams {
         joint: pipeline::JointParams { max_iterations: 2, ..Default::default() },
+        repose_sectors: None,
         ..Default::default()
     };
     // Pose weights unlike the segmentation weights, so the answers differ.
@@ -960,6 +963,111 @@ fn repose_searches_the_pose_again_given_the_joint_segmentation() {
     assert!(!files.iter().find(|(n, _)| *n == mj).unwrap().1.contains("repose"));
 }
 
+/// With `repose_sectors`, the last pose search runs over the four azimuth
+/// sectors near the alternation's azimuth and its half turn
+/// (`pipeline::repose_cells`), as one search: its answer lies in one of
+/// them, and its leaf is worth the best of those cells' own searches; the labels and energy stay the alternation's. A sector count that
+/// is not a power of two ≥ 4 is an error, not a panic.
+#[test]
+fn the_repose_sectors_search_near_the_alternations_azimuth_and_its_half_turn() {
+    let mut model = default_model();
+    model.repose = true;
+    // The paper's leaves and one search (as the real model searches).
+    model.pose_leaf.clear();
+    model.pose_refine.clear();
+    model.pose_weights.insert(ModelKind::Volume, Weights::paper([0.0, 0.0, 0.0, 1.0, 1.0]));
+    let scene =
+        synth::render_scene(&SceneParams { width: 200, height: 150, ..SceneParams::default() }, 5)
+            .unwrap();
+    let params = pipeline::EstimatorParams {
+        joint: pipeline::JointParams { max_iterations: 2, ..Default::default() },
+        ..Default::default()
+    };
+    let plain = pipeline::Estimator::new(
+        pipeline::Model { repose: false, ..model.clone() },
+        params.clone(),
+    )
+    .unwrap();
+    let near = pipeline::Estimator::new(
+        model.clone(),
+        pipeline::EstimatorParams { repose_sectors: Some(8), ..params.clone() },
+    )
+    .unwrap();
+    let frame = plain.frame(scene.image.clone()).unwrap();
+    let bb = scene.bbox.unwrap().map(f64::from);
+    let restrict = plain.prior(&frame, bb).unwrap();
+    let run = |e: &pipeline::Estimator| {
+        e.joint_on(&frame, ModelKind::Volume, JointMethod::Alternating, Some(restrict), None)
+    };
+    let (a, b) = (run(&plain).unwrap(), run(&near).unwrap());
+    assert_eq!((&a.labels, a.energy), (&b.labels, b.energy));
+    let root = restrict.intersect(&near.params().space.root()).unwrap();
+    let cells = pipeline::repose_cells(root, a.pose.azimuth, 8).unwrap();
+    assert_eq!(cells.len(), 4);
+    let cm = near.car_model(frame.camera).unwrap();
+    let wp = model.pose_weights(ModelKind::Volume).unwrap();
+    let pp = &model.pose_search(ModelKind::Volume, &near.params().joint.pose);
+    let obj = PoseObjective::new(&frame, &cm, &wp, Some(&b.labels), pp).unwrap();
+    // A pose's leaf value: the bound of the leaf holding it, reached by
+    // bisection from the cell it was searched in (the paper's leaves).
+    let space = &near.params().space;
+    let leaf_value = |pose: &geometry::Pose, from: geometry::PoseCell| {
+        use bnb_pose::Objective;
+        let mut cell = from;
+        while let Some((_, l, r)) = space.bisect(&cell) {
+            cell = if l.contains(pose) { l } else { r };
+        }
+        obj.evaluate(&cell, true).unwrap().bound
+    };
+    let best = cells
+        .iter()
+        .map(|c| {
+            let (p, _, _) = pipeline::search_pose(&obj, space, pp, Some(*c)).unwrap();
+            leaf_value(&p, *c)
+        })
+        .fold(f64::NEG_INFINITY, f64::max);
+    let home = cells.iter().find(|c| c.contains(&b.pose)).expect("the answer is in a cell");
+    assert_eq!(leaf_value(&b.pose, *home), best);
+    for bad in [0, 3, 6] {
+        let e = pipeline::Estimator::new(
+            model.clone(),
+            pipeline::EstimatorParams { repose_sectors: Some(bad), ..params.clone() },
+        )
+        .unwrap();
+        assert!(run(&e).is_err(), "{bad} sectors");
+    }
+}
+
+/// Alternation from several starts (`JointParams::starts`) ends at an
+/// energy no higher than from `T⁰` alone, with as many searches more as it
+/// had starts; none is an error.
+#[test]
+fn more_alternation_starts_never_end_higher() {
+    let model = default_model();
+    let scene =
+        synth::render_scene(&SceneParams { width: 200, height: 150, ..SceneParams::default() }, 7)
+            .unwrap();
+    let space = PoseSpace::default();
+    let with = |starts: usize| pipeline::JointParams {
+        max_iterations: 2,
+        pose: pipeline::PoseParams { max_expansions: Some(300), ..Default::default() },
+        starts,
+        ..Default::default()
+    };
+    let e = pipeline::Estimator::new(model.clone(), pipeline::EstimatorParams::default()).unwrap();
+    let frame = e.frame(scene.image.clone()).unwrap();
+    let cm = e.car_model(frame.camera).unwrap();
+    let w = model.weights(ModelKind::Volume).unwrap();
+    let run = |p: &pipeline::JointParams| {
+        pipeline::joint(&frame, &cm, &w, JointMethod::Alternating, &space, None, p)
+    };
+    let one = run(&with(1)).unwrap();
+    let four = run(&with(4)).unwrap();
+    assert!(four.energy <= one.energy, "{} > {}", four.energy, one.energy);
+    assert!(four.expanded > one.expanded);
+    assert!(run(&with(0)).is_err());
+}
+
 /// With a mixture, the last pose search of joint inference (and the pose
 /// given a mask) is one branch and bound over (model, cell): its answer is
 /// `search_pose_models`' over the mixture's objectives, its model is
@@ -978,8 +1086,11 @@ fn the_last_pose_search_searches_the_mixture() {
     let scene =
         synth::render_scene(&SceneParams { width: 200, height: 150, ..SceneParams::default() }, 5)
             .unwrap();
+    // The last search over the whole restriction (the sectors have a test
+    // of their own).
     let params = pipeline::EstimatorParams {
         joint: pipeline::JointParams { max_iterations: 2, ..Default::default() },
+        repose_sectors: None,
         ..Default::default()
     };
     let own = pipeline::NamedWireframe { name: "own".into(), wireframe: model.wireframe.clone() };
