@@ -963,22 +963,31 @@ fn repose_searches_the_pose_again_given_the_joint_segmentation() {
     assert!(!files.iter().find(|(n, _)| *n == mj).unwrap().1.contains("repose"));
 }
 
-/// With `repose_sectors`, the last pose search runs over the four azimuth
-/// sectors near the alternation's azimuth and its half turn
-/// (`pipeline::repose_cells`), as one search: its answer lies in one of
-/// them, and its leaf is worth the best of those cells' own searches; the labels and energy stay the alternation's. A sector count that
-/// is not a power of two ≥ 4 is an error, not a panic.
-#[test]
-fn the_repose_sectors_search_near_the_alternations_azimuth_and_its_half_turn() {
+/// The default model searching the pose again after the alternation, with
+/// the paper's leaves and one search per model (exact leaves cost minutes
+/// in a debug build here) and Volume pose weights of the volume terms
+/// alone, and a small scene.
+fn reposing_model_and_scene() -> (pipeline::Model, synth::Scene) {
     let mut model = default_model();
     model.repose = true;
-    // The paper's leaves and one search (as the real model searches).
     model.pose_leaf.clear();
     model.pose_refine.clear();
     model.pose_weights.insert(ModelKind::Volume, Weights::paper([0.0, 0.0, 0.0, 1.0, 1.0]));
     let scene =
         synth::render_scene(&SceneParams { width: 200, height: 150, ..SceneParams::default() }, 5)
             .unwrap();
+    (model, scene)
+}
+
+/// With `repose_sectors`, the last pose search runs over the four azimuth
+/// sectors near the alternation's azimuth and its half turn
+/// (`pipeline::repose_cells`), as one search: its answer lies in one of
+/// them, and its leaf is worth the best of those cells' own searches; the
+/// labels and energy stay the alternation's. A sector count that is not a
+/// power of two ≥ 4 is an error, not a panic.
+#[test]
+fn the_repose_sectors_search_near_the_alternations_azimuth_and_its_half_turn() {
+    let (model, scene) = reposing_model_and_scene();
     let params = pipeline::EstimatorParams {
         joint: pipeline::JointParams { max_iterations: 2, ..Default::default() },
         ..Default::default()
@@ -1075,17 +1084,9 @@ fn more_alternation_starts_never_end_higher() {
 /// wireframe alone answers what no mixture does.
 #[test]
 fn the_last_pose_search_searches_the_mixture() {
-    let mut model = default_model();
-    model.repose = true;
-    // The paper's leaves (exact ones cost minutes in a debug build here),
-    // one search, and every search over the mixture.
-    model.pose_leaf.clear();
-    model.pose_refine.clear();
+    let (mut model, scene) = reposing_model_and_scene();
+    // Every search over the mixture.
     model.mixture_kinds = None;
-    model.pose_weights.insert(ModelKind::Volume, Weights::paper([0.0, 0.0, 0.0, 1.0, 1.0]));
-    let scene =
-        synth::render_scene(&SceneParams { width: 200, height: 150, ..SceneParams::default() }, 5)
-            .unwrap();
     // The last search over the whole restriction (the sectors have a test
     // of their own).
     let params = pipeline::EstimatorParams {
