@@ -16,7 +16,9 @@
 //! either quantised to 4 levels; then `shape` and `volume` again for a
 //! mixture of the four blueprint body types' mean cars (the best model and
 //! azimuth) and for the oracle that knows the view's body type, and
-//! `gmix-vol`, the mixture at the grid leaves' centres.
+//! `gmix-vol`, the mixture at the grid leaves' centres. Also, per map,
+//! how many views' true pose the exact `f_seg` and the Volume score put
+//! above the same pose turned by 180°.
 //!
 //! With `--search`, also Table 3's boxed searches (Shape and Volume given
 //! the true mask, inside the box prior of the mask's box, `--budget`
@@ -181,6 +183,9 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     // leaf's centre in b, d, u, v]
     let mut right = vec![[0usize; 9]; maps.len()];
     let mut flips = vec![[0usize; 9]; maps.len()];
+    // halves[map][shape, volume]: views whose true pose scores above the
+    // same pose turned by 180° (every other parameter true).
+    let mut halves = vec![[0usize; 2]; maps.len()];
     let searching = args.search;
     // found[map][shape bound, shape centre, volume bound, volume centre,
     // volume centre refined, volume by sectors refined]
@@ -210,6 +215,12 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             let pp = &est.params().joint.pose;
             let shape = PoseObjective::new(&frame, &cm, &shape_w, Some(&labels), pp)?;
             let volume = PoseObjective::new(&frame, &cm, &volume_w, Some(&labels), pp)?;
+            let turned = Pose {
+                azimuth: Pose::wrap_angle(scene.pose.azimuth + std::f64::consts::PI),
+                ..scene.pose
+            };
+            halves[k][0] += usize::from(shape.score(&scene.pose)? > shape.score(&turned)?);
+            halves[k][1] += usize::from(volume.score(&scene.pose)? > volume.score(&turned)?);
             let mut best = [(f64::NEG_INFINITY, 0.0f64); 4];
             for s in 0..72 {
                 let a = Pose::wrap_angle((s as f64 * 5.0).to_radians());
@@ -384,6 +395,10 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     for (((name, _, _), r), f) in maps.iter().zip(&right).zip(&flips) {
         let cells: Vec<String> = r.iter().zip(f).map(|(r, f)| format!("{r} ({f})")).collect();
         println!("{name:12} {}", cells.iter().map(|c| format!("{c:>9}")).collect::<String>());
+    }
+    println!("the true pose above its half turn, of {done} views (shape / volume):");
+    for ((name, _, _), h) in maps.iter().zip(&halves) {
+        println!("{name:12} {:>9} {:>9}", h[0], h[1]);
     }
     if searching {
         println!("Table 3 boxed searches, 8-way right of {done} (committed wireframe / mixture):");
