@@ -652,6 +652,49 @@ mod tests {
         }
     }
 
+    /// The same for boxes of every scale and thinness around every
+    /// direction (the diamond angles' seam and the bins' edges included),
+    /// and boxes that nearly reach the origin: sound, and no more than
+    /// the bins a narrow box's few degrees can reach.
+    #[test]
+    fn bins_of_thin_and_far_boxes_contain_every_tangents_bin() {
+        let mut u = xorshift(17);
+        for i in 0..40_000 {
+            let theta = if i % 4 == 0 {
+                // On a bin's edge or on the seam (multiples of 10°, 45°).
+                (10.0 * (u() * 36.0).floor()).to_radians()
+            } else {
+                u() * std::f64::consts::TAU
+            };
+            let r = 10f64.powf(-3.0 + 6.0 * u());
+            let (w, h) = (r * 10f64.powf(-12.0 + 11.0 * u()), r * 10f64.powf(-12.0 + 11.0 * u()));
+            let (cx, cy) = (r * theta.cos(), r * theta.sin());
+            // Every fifth box stretched to nearly reach the origin.
+            let (x0, y0) =
+                if i % 5 == 0 { (cx.min(cx * 1e-9), cy.min(cy * 1e-9)) } else { (cx, cy) };
+            let (x1, y1) =
+                if i % 5 == 0 { (cx.max(cx * 1e-9), cy.max(cy * 1e-9)) } else { (cx + w, cy + h) };
+            let t = [Interval::new(x0, x1).unwrap(), Interval::new(y0, y1).unwrap()];
+            let mask = bins_of(t);
+            for k in 0..=8 {
+                for j in 0..=8 {
+                    let v = DVec2::new(
+                        x0 + (x1 - x0) * k as f64 / 8.0,
+                        y0 + (y1 - y0) * j as f64 / 8.0,
+                    );
+                    if v == DVec2::ZERO {
+                        continue;
+                    }
+                    let b = bin_of_tangent(v);
+                    assert!(mask & (1 << b) != 0, "{t:?}: bin {b} of {v} not in {mask:09b}");
+                }
+            }
+            if i % 5 != 0 && w.max(h) < 1e-3 * r {
+                assert!(mask.count_ones() <= 2, "{t:?}: {mask:09b}");
+            }
+        }
+    }
+
     /// The shifted-sector test equals the direct one: is there a `k` with
     /// `[slo + 2k, shi + 2k]` meeting the arc?
     #[test]
