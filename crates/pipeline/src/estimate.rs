@@ -291,8 +291,9 @@ pub struct EstimatorParams {
     /// bisection into this many sectors (a power of two, at least 4), and
     /// one branch and bound searches the two sectors nearest the
     /// alternation's azimuth and the two nearest its half turn (`None`:
-    /// the whole restriction; default 8, sectors of 45°). The sectors are cells of the search's own
-    /// bisection, so their leaves are the whole search's. \[DESIGN\]: the
+    /// the whole restriction; default 8, sectors of 45°). The sectors are
+    /// cells of the search's own bisection, so their leaves are the whole
+    /// search's. \[DESIGN\]: the
     /// alternation weighs how much of the segmentation a pose covers; the
     /// repose's weights, learnt on KITTI without the inside term, do not,
     /// and may turn a car whose mask misses a part (docs/experiments.md).
@@ -313,7 +314,7 @@ pub struct BoxJoint {
 }
 
 /// The cells of `base` whose azimuth is one of its `n` sectors by
-/// bisection (`n` a power of two, at least 4): the two nearest azimuth `a`
+/// bisection (`n` a power of two from 4 to 1024): the two nearest azimuth `a`
 /// (the one holding it and its neighbour on the nearer side) and the two
 /// nearest `a + π` (modulo a turn), without repeats, in order of azimuth.
 /// A sector past either end of the range has no neighbour there. These
@@ -335,11 +336,15 @@ pub struct BoxJoint {
 /// ```
 ///
 /// # Errors
-/// [`crate::Error::InvalidParameter`] for `n` not a power of two ≥ 4.
+/// [`crate::Error::InvalidParameter`] for `n` not a power of two from 4
+/// to 1024, or a non-finite azimuth.
 pub fn repose_cells(base: PoseCell, a: f64, n: u32) -> Result<Vec<PoseCell>> {
     use std::f64::consts::{PI, TAU};
-    if n < 4 || !n.is_power_of_two() {
-        return Err(invalid("repose sectors", format!("{n} (need a power of two ≥ 4)")));
+    if !(4..=1024).contains(&n) || !n.is_power_of_two() {
+        return Err(invalid("repose sectors", format!("{n} (need a power of two from 4 to 1024)")));
+    }
+    if !a.is_finite() {
+        return Err(invalid("azimuth", format!("{a} (need a finite angle)")));
     }
     let mut sectors = vec![base.get(Dim::Azimuth)];
     while sectors.len() < n as usize {
@@ -365,9 +370,8 @@ pub fn repose_cells(base: PoseCell, a: f64, n: u32) -> Result<Vec<PoseCell>> {
     let mut keep = vec![false; n];
     for c in [a, a + PI] {
         let d: Vec<f64> = sectors.iter().map(|s| away(c, s)).collect();
-        // The nearest sector (the first on a tie), then its nearer
-        // neighbour (by distance to the far side of `c`'s own sector when
-        // `c` lies inside it: the side of the sector's middle it is on).
+        // The nearest sector (the first on a tie), then its neighbour on
+        // the side of that sector's middle that `c` lies on.
         let j = (0..n).fold(0, |b, k| if d[k] < d[b] { k } else { b });
         keep[j] = true;
         let left = if j > 0 { Some(j - 1) } else { whole.then_some(n - 1) };
@@ -1248,9 +1252,10 @@ mod tests {
         }
         // Four sectors: the whole turn.
         assert_eq!(repose_cells(root(), 0.3, 4).unwrap().len(), 4);
-        for bad in [0, 2, 3, 6, 12] {
+        for bad in [0, 2, 3, 6, 12, 2048, 1 << 31] {
             assert!(repose_cells(root(), 0.3, bad).is_err(), "{bad}");
         }
+        assert!(repose_cells(root(), f64::NAN, 8).is_err());
     }
 
     #[test]

@@ -27,7 +27,7 @@ pub struct JointParams {
     /// finds a pose whose score beats the current pose's by `τ·(1 + |S|)`
     /// (0: search to the optimal leaf).
     pub tau: f64,
-    /// First poses the alternation runs from (at least 1). With 1, the
+    /// First poses the alternation runs from (1 to [`MAX_STARTS`]). With 1, the
     /// paper's: the No-Seg pose `T⁰`. With `k > 1`, the azimuth range (of
     /// the restriction, or of the space) is cut into `k` equal sectors, and
     /// besides `T⁰` the No-Seg pose of every sector that does not hold
@@ -39,6 +39,9 @@ pub struct JointParams {
     #[serde(default = "one_start")]
     pub starts: usize,
 }
+
+/// The most starts [`JointParams::starts`] may ask for.
+pub const MAX_STARTS: usize = 64;
 
 fn one_start() -> usize {
     1
@@ -264,8 +267,9 @@ pub fn joint_from(
             finish(x, t0, &terms, Vec::new(), 1, expanded, [seg_s, pose_s])
         }
         JointMethod::Alternating => {
-            if params.starts == 0 {
-                return Err(invalid("alternation starts", "0 (at least 1)"));
+            if !(1..=MAX_STARTS).contains(&params.starts) {
+                let n = params.starts;
+                return Err(invalid("alternation starts", format!("{n} (need 1 to {MAX_STARTS})")));
             }
             let first = t0(&mut expanded, &mut pose_s)?;
             let mut poses = vec![first];

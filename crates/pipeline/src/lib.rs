@@ -71,6 +71,7 @@ pub use frame::{
 };
 pub use joint::{
     joint, joint_from, no_seg_start, JointMethod, JointParams, JointResult, JointStart, Step,
+    MAX_STARTS,
 };
 pub use labels::{PixelMask, SuperpixelLabels};
 pub use learn::{

@@ -1075,6 +1075,7 @@ fn more_alternation_starts_never_end_higher() {
     assert!(four.energy <= one.energy, "{} > {}", four.energy, one.energy);
     assert!(four.expanded > one.expanded);
     assert!(run(&with(0)).is_err());
+    assert!(run(&with(pipeline::MAX_STARTS + 1)).is_err());
 }
 
 /// With a mixture, the last pose search of joint inference (and the pose
