@@ -205,6 +205,11 @@ pub(crate) struct EvalArgs {
     /// azimuth and the two nearest its half turn (0: the whole box prior).
     #[arg(long, value_name = "N", default_value_t = crate::infer::default_repose_sectors())]
     pub(crate) repose_sectors: u32,
+    /// With the detector's box: superpixels mostly outside it grown by R
+    /// times its width and height on every side are background (default:
+    /// nothing is forbidden).
+    #[arg(long, value_name = "R")]
+    pub(crate) detector_reach: Option<f64>,
     /// The weight of the viewpoint classifier's log-probabilities in the
     /// pose score, for a model that has one (`view.json`) and a known box
     /// (0: the paper's pose terms alone).
@@ -342,6 +347,9 @@ pub(crate) struct Settings {
     /// `--repose-sectors` (0: the whole box prior, as before it existed).
     #[serde(default)]
     pub(crate) repose_sectors: u32,
+    /// `--detector-reach`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub(crate) detector_reach: Option<f64>,
     pub(crate) overlays: usize,
     pub(crate) leaf_value: Option<LeafArg>,
     pub(crate) refine: bool,
@@ -527,6 +535,10 @@ fn estimator(args: &EvalArgs, mut model: Model) -> Result<Estimator> {
         },
         view_weight: args.view_weight,
         repose_sectors: (args.repose_sectors > 0).then_some(args.repose_sectors),
+        colour: pipeline::ColourStageParams {
+            detector_reach: args.detector_reach,
+            ..Default::default()
+        },
         ..EstimatorParams::default()
     };
     Estimator::new(model, params).map_err(|e| e.to_string())
@@ -708,6 +720,7 @@ fn compute(args: &EvalArgs, shard: [usize; 2]) -> Result<(Partial, Context)> {
         joint_iterations: args.joint_iterations,
         starts: args.starts,
         repose_sectors: args.repose_sectors,
+        detector_reach: args.detector_reach,
         overlays: args.overlays,
         leaf_value: args.leaf_value,
         refine: args.refine,

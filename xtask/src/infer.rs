@@ -88,6 +88,11 @@ pub(crate) struct InferArgs {
     /// azimuth and the two nearest its half turn (0: the whole box prior).
     #[arg(long, value_name = "N", default_value_t = default_repose_sectors())]
     pub(crate) repose_sectors: u32,
+    /// With the detector's box: superpixels mostly outside it grown by R
+    /// times its width and height on every side are background (default:
+    /// nothing is forbidden).
+    #[arg(long, value_name = "R")]
+    pub(crate) detector_reach: Option<f64>,
     /// The weight of the viewpoint classifier's log-probabilities in the
     /// pose score, for a model that has one (`view.json`) and a car box
     /// (given or the detector's; 0: the paper's pose terms alone).
@@ -528,6 +533,7 @@ fn estimator_params(args: &InferArgs) -> EstimatorParams {
         params.joint.pose.max_expansions = Some(n);
     }
     params.joint.starts = args.starts;
+    params.colour.detector_reach = args.detector_reach;
     params.repose_sectors = (args.repose_sectors > 0).then_some(args.repose_sectors);
     params
 }

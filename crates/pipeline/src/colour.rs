@@ -8,6 +8,7 @@ use crate::boundary::BoundaryParams;
 use crate::energy::{segment_given_pose, ModelKind, Weights};
 use crate::error::Result;
 use crate::frame::Frame;
+use crate::labels::PixelMask;
 
 /// What a car box is to the colour term.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -41,6 +42,14 @@ pub struct ColourStageParams {
     /// IG02 validation, docs/experiments.md).
     #[serde(default = "colour_only")]
     pub detector_box: BoxUse,
+    /// With [`BoxUse::ColourOnly`], superpixels mostly outside the box
+    /// grown by this fraction of its width and height on every side are
+    /// background, and the colour model's car samples come from inside it
+    /// (`None`: nothing is forbidden, the whole image). \[DESIGN\]: a
+    /// detector's box may cut the car, but the car does not reach far
+    /// beyond it; on a street frame the unaries call road and hedges car.
+    #[serde(default)]
+    pub detector_reach: Option<f64>,
     /// With a box that is a constraint, prepare only the box and a margin
     /// around it ([`crate::Estimator::car_in_box`]; `None`: the whole image).
     #[serde(default = "default_crop")]
@@ -116,9 +125,29 @@ impl Default for ColourStageParams {
             boundary: Some(BoundaryParams::default()),
             given_box: BoxUse::Constraint,
             detector_box: BoxUse::ColourOnly,
+            detector_reach: None,
             crop: default_crop(),
         }
     }
+}
+
+/// `b` grown by `reach` times its width and height on every side and
+/// clamped to a `width × height` image (`None` for a box or reach that is
+/// not finite, an inverted box or a negative reach).
+pub fn grown_box(b: [f64; 4], reach: f64, width: u32, height: u32) -> Option<[f64; 4]> {
+    if b.iter().any(|v| !v.is_finite()) || b[2] < b[0] || b[3] < b[1] {
+        return None;
+    }
+    if !(reach.is_finite() && reach >= 0.0) {
+        return None;
+    }
+    let (dx, dy) = (reach * (b[2] - b[0] + 1.0), reach * (b[3] - b[1] + 1.0));
+    Some([
+        (b[0] - dx).max(0.0),
+        (b[1] - dy).max(0.0),
+        (b[2] + dx).min(f64::from(width) - 1.0),
+        (b[3] + dy).min(f64::from(height) - 1.0),
+    ])
 }
 
 /// Whether a box leaves pixels on both sides in a `width × height` image
@@ -171,21 +200,46 @@ pub fn fit_colour_from_unaries(
 ) -> Result<()> {
     let (iw, ih) = frame.image.dimensions();
     let whole = [0.0, 0.0, f64::from(iw) - 1.0, f64::from(ih) - 1.0];
+    fit_colour_from_unaries_in(frame, whole, w, params)
+}
+
+/// [`fit_colour_from_unaries`] inside a box `within` (`[x0, y0, x1, y1]`,
+/// pixels, inclusive): the car samples are the cut's car pixels inside it,
+/// and superpixels mostly outside it are background in the cuts that use
+/// the colour model. With the whole image, `fit_colour_from_unaries`.
+///
+/// # Errors
+/// As [`fit_colour_from_unaries`]; a box that is not finite or inverted.
+pub fn fit_colour_from_unaries_in(
+    frame: &mut Frame,
+    within: [f64; 4],
+    w: &Weights,
+    params: &ColourStageParams,
+) -> Result<()> {
     frame.colour = None;
+    // The car pixels of a cut inside the box, when it has some (and is
+    // not all car).
+    let samples = |frame: &Frame, x: &crate::SuperpixelLabels| -> Result<Option<PixelMask>> {
+        if x.iter().all(|&c| c) {
+            return Ok(None);
+        }
+        let m = frame.paint(x)?;
+        let wd = m.width() as usize;
+        let inside = m
+            .iter()
+            .enumerate()
+            .any(|(i, &c)| c && crate::frame::in_box(&within, (i % wd) as u32, (i / wd) as u32));
+        Ok(inside.then_some(m))
+    };
     let up = w.restricted(ModelKind::UnaryPairwise);
     let without = Weights { colour: 0.0, ..up };
     let (x, _) = segment_given_pose(frame, None, &without, None)?;
-    if !x.iter().any(|&c| c) || x.iter().all(|&c| c) {
-        return Ok(());
-    }
-    frame.fit_colour(whole, Some(&frame.paint(&x)?), &params.fit)?;
+    let Some(mask) = samples(frame, &x)? else { return Ok(()) };
+    frame.fit_colour(within, Some(&mask), &params.fit)?;
     for _ in 0..params.rounds {
         let (x, _) = segment_given_pose(frame, None, &up, None)?;
-        if !x.iter().any(|&c| c) || x.iter().all(|&c| c) {
-            break;
-        }
-        let mask = frame.paint(&x)?;
-        frame.fit_colour(whole, Some(&mask), &params.fit)?;
+        let Some(mask) = samples(frame, &x)? else { break };
+        frame.fit_colour(within, Some(&mask), &params.fit)?;
     }
     Ok(())
 }

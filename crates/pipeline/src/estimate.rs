@@ -16,7 +16,8 @@ use serde::{Deserialize, Serialize};
 use crate::boundary::{refine_boundary, refine_boundary_near, BoundaryParams, BoundaryStart};
 use crate::boxprior::{box_prior, BoxPriorParams};
 use crate::colour::{
-    box_splits_image, fit_colour_from_unaries, fit_colour_in_box, BoxUse, ColourStageParams,
+    box_splits_image, fit_colour_from_unaries_in, fit_colour_in_box, grown_box, BoxUse,
+    ColourStageParams,
 };
 use crate::energy::{energy, segment_given_pose, ModelKind, PoseTerms, Weights};
 use crate::error::{invalid, Result};
@@ -879,8 +880,19 @@ impl Estimator {
         let use_box = bbox.map_or(BoxUse::ColourOnly, |(_, u)| u);
         let b = match bbox {
             Some((b, BoxUse::Constraint)) => Some(b).filter(|b| box_splits_image(b, iw, ih)),
-            Some((_, BoxUse::ColourOnly)) => {
-                Some([0.0, 0.0, f64::from(iw) - 1.0, f64::from(ih) - 1.0])
+            Some((d, BoxUse::ColourOnly)) => {
+                let whole = [0.0, 0.0, f64::from(iw) - 1.0, f64::from(ih) - 1.0];
+                let reach = self.params.colour.detector_reach;
+                match reach.map(|r| grown_box(d, r, iw, ih)) {
+                    Some(None) => {
+                        return Err(invalid(
+                            "detector reach",
+                            format!("{reach:?} around {d:?} (need a finite reach ≥ 0, a box)"),
+                        ))
+                    }
+                    Some(Some(g)) if box_splits_image(&g, iw, ih) => Some(g),
+                    _ => Some(whole),
+                }
             }
             None => None,
         };
@@ -895,7 +907,7 @@ impl Estimator {
         let t = Instant::now();
         match use_box {
             BoxUse::Constraint => fit_colour_in_box(frame, b, &w, p)?,
-            BoxUse::ColourOnly => fit_colour_from_unaries(frame, &w, p)?,
+            BoxUse::ColourOnly => fit_colour_from_unaries_in(frame, b, &w, p)?,
         }
         let fit_s = t.elapsed().as_secs_f64();
         let mut joint = self.alternate_on(frame, kind, method, restrict, start)?;

@@ -58,7 +58,10 @@ mod turn;
 
 pub use boundary::{refine_boundary, refine_boundary_near, BoundaryParams, BoundaryStart};
 pub use boxprior::{box_prior, model_box, BoxPriorParams};
-pub use colour::{fit_colour_from_unaries, fit_colour_in_box, BoxCrop, BoxUse, ColourStageParams};
+pub use colour::{
+    fit_colour_from_unaries, fit_colour_from_unaries_in, fit_colour_in_box, grown_box, BoxCrop,
+    BoxUse, ColourStageParams,
+};
 pub use energy::{segment_given_pose, ModelKind, PoseTerms, Weights};
 pub use error::{Error, Result};
 pub use estimate::{

@@ -321,3 +321,48 @@ fn boundary_recall_and_the_band_by_hand() {
     let band = boundary_band(&truth, 1);
     assert!(band[3 * 10 + 4] && !band[0] && !band[7 * 10 + 9]);
 }
+
+/// The colour model fitted from the unaries' cut inside a box
+/// (`ColourStageParams::detector_reach`'s grown box): superpixels mostly
+/// outside it are never car, although the unaries want one there; over the
+/// whole image nothing is forbidden; a cut with no car inside the box
+/// leaves the frame without a colour model (no error). `grown_box` grows
+/// and clamps, and refuses what is not a box or a reach.
+#[test]
+fn the_colour_model_from_the_unaries_inside_a_box_forbids_what_lies_outside() {
+    let mut r = Rng(29);
+    let mut f = coloured_frame(&mut r);
+    f.colour = None;
+    // 12×12 blocks, 4 a row: the unaries want car in blocks 0, 5 and 6.
+    for (i, u) in f.unaries.iter_mut().enumerate() {
+        *u = if [0, 5, 6].contains(&i) { [500.0, 0.0] } else { [0.0, 500.0] };
+    }
+    let w = Weights { colour: 1.0, ..Weights::paper([1.0, 0.0, 0.0, 0.0, 0.0]) };
+    let p = pipeline::ColourStageParams::default();
+    let inner = [12.0, 12.0, 35.0, 23.0]; // blocks 5 and 6
+    pipeline::fit_colour_from_unaries_in(&mut f, inner, &w, &p).unwrap();
+    let allowed = f.colour.as_ref().unwrap().allowed.clone();
+    let want: Vec<bool> = (0..12).map(|i| i == 5 || i == 6).collect();
+    assert_eq!(allowed, want);
+    let (x, _) = segment_given_pose(&f, None, &w, None).unwrap();
+    assert!(!x[0], "block 0 lies outside the box");
+    assert!(x[5] && x[6]);
+    pipeline::fit_colour_from_unaries(&mut f, &w, &p).unwrap();
+    assert!(f.colour.as_ref().unwrap().allowed.iter().all(|&a| a));
+    let (x, _) = segment_given_pose(&f, None, &w, None).unwrap();
+    assert!(x[0], "over the whole image block 0 may be car");
+    // No car of the cut inside the box: no colour model, no error.
+    pipeline::fit_colour_from_unaries_in(&mut f, [36.0, 24.0, 47.0, 35.0], &w, &p).unwrap();
+    assert!(f.colour.is_none());
+    assert_eq!(
+        pipeline::grown_box([10.0, 10.0, 19.0, 19.0], 1.0, 100, 100),
+        Some([0.0, 0.0, 29.0, 29.0])
+    );
+    assert_eq!(
+        pipeline::grown_box([10.0, 10.0, 19.0, 19.0], 0.5, 24, 100),
+        Some([5.0, 5.0, 23.0, 24.0])
+    );
+    assert_eq!(pipeline::grown_box([10.0, 10.0, 19.0, 19.0], -0.1, 100, 100), None);
+    assert_eq!(pipeline::grown_box([10.0, 10.0, 19.0, 19.0], f64::NAN, 100, 100), None);
+    assert_eq!(pipeline::grown_box([20.0, 10.0, 19.0, 19.0], 1.0, 100, 100), None);
+}
