@@ -201,8 +201,9 @@ pub(crate) struct EvalArgs {
     pub(crate) starts: usize,
     /// With a model that searches the pose again after the alternation
     /// (`repose`): cut the azimuth range into N sectors by bisection (a
-    /// power of two ≥ 4) and search only the two nearest the alternation's
-    /// azimuth and the two nearest its half turn (0: the whole box prior).
+    /// power of two from 4 to 1024) and search only the two nearest the
+    /// alternation's azimuth and the two nearest its half turn (0: the
+    /// whole box prior).
     #[arg(long, value_name = "N", default_value_t = crate::infer::default_repose_sectors())]
     pub(crate) repose_sectors: u32,
     /// With the detector's box: superpixels mostly outside it grown by R

@@ -79,13 +79,14 @@ pub(crate) struct InferArgs {
     pub(crate) max_expansions: Option<u64>,
     /// First poses of the alternation: `T⁰` and the No-Seg pose of each
     /// other of N equal azimuth sectors; the lowest energy wins (1: the
-    /// paper's single start).
+    /// paper's single start; at most 64).
     #[arg(long, value_name = "N", default_value_t = EstimatorParams::default().joint.starts)]
     pub(crate) starts: usize,
     /// With a model that searches the pose again after the alternation
     /// (`repose`): cut the azimuth range into N sectors by bisection (a
-    /// power of two ≥ 4) and search only the two nearest the alternation's
-    /// azimuth and the two nearest its half turn (0: the whole box prior).
+    /// power of two from 4 to 1024) and search only the two nearest the
+    /// alternation's azimuth and the two nearest its half turn (0: the
+    /// whole box prior).
     #[arg(long, value_name = "N", default_value_t = default_repose_sectors())]
     pub(crate) repose_sectors: u32,
     /// With the detector's box: superpixels mostly outside it grown by R
