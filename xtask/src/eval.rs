@@ -535,7 +535,7 @@ fn estimator(args: &EvalArgs, mut model: Model) -> Result<Estimator> {
             ..JointParams::default()
         },
         view_weight: args.view_weight,
-        repose_sectors: (args.repose_sectors > 0).then_some(args.repose_sectors),
+        repose_sectors: crate::infer::repose_sectors_of(args.repose_sectors),
         colour: pipeline::ColourStageParams {
             detector_reach: args.detector_reach,
             ..Default::default()

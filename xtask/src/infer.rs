@@ -522,6 +522,12 @@ pub(crate) fn default_repose_sectors() -> u32 {
     EstimatorParams::default().repose_sectors.unwrap_or(0)
 }
 
+/// The estimator's `repose_sectors` of the `--repose-sectors` flag (0:
+/// none, the whole box prior).
+pub(crate) fn repose_sectors_of(flag: u32) -> Option<u32> {
+    (flag > 0).then_some(flag)
+}
+
 /// The estimator settings of the arguments (the camera's pose space is
 /// set per photo).
 fn estimator_params(args: &InferArgs) -> EstimatorParams {
@@ -535,7 +541,7 @@ fn estimator_params(args: &InferArgs) -> EstimatorParams {
     }
     params.joint.starts = args.starts;
     params.colour.detector_reach = args.detector_reach;
-    params.repose_sectors = (args.repose_sectors > 0).then_some(args.repose_sectors);
+    params.repose_sectors = repose_sectors_of(args.repose_sectors);
     params
 }
 

@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use appearance::UnaryModel;
 use detector::Detector;
-use geometry::{Camera, Dim, Interval, Pose, PoseCell, PoseSpace};
+use geometry::{Camera, Dim, Pose, PoseCell, PoseSpace};
 use hog3d::Wireframe;
 use image::RgbImage;
 use serde::{Deserialize, Serialize};
@@ -359,18 +359,19 @@ pub fn repose_cells(base: PoseCell, a: f64, n: u32) -> Result<Vec<PoseCell>> {
     }
     let n = sectors.len();
     let whole = sectors[0].lo() + TAU <= sectors[n - 1].hi() + 1e-9;
-    // How far angle `c` is from sector `s`, modulo a turn.
-    let away = |c: f64, s: &Interval| {
-        (-2..=2)
-            .map(|k| {
-                let c = c + f64::from(k) * TAU;
-                (s.lo() - c).max(c - s.hi()).max(0.0)
-            })
-            .fold(f64::INFINITY, f64::min)
-    };
+    // `c` moved by whole turns to lie within half a turn of `x`.
+    let near = |c: f64, x: f64| x + (c - x + PI).rem_euclid(TAU) - PI;
     let mut keep = vec![false; n];
     for c in [a, a + PI] {
-        let d: Vec<f64> = sectors.iter().map(|s| away(c, s)).collect();
+        // How far `c` is from each sector, modulo a turn (a sector is
+        // shorter than a turn, so its middle's nearest turn is the one).
+        let d: Vec<f64> = sectors
+            .iter()
+            .map(|s| {
+                let c = near(c, s.mid());
+                (s.lo() - c).max(c - s.hi()).max(0.0)
+            })
+            .collect();
         // The nearest sector (the first on a tie), then its neighbour on
         // the side of that sector's middle that `c` lies on.
         let j = (0..n).fold(0, |b, k| if d[k] < d[b] { k } else { b });
@@ -378,10 +379,7 @@ pub fn repose_cells(base: PoseCell, a: f64, n: u32) -> Result<Vec<PoseCell>> {
         let left = if j > 0 { Some(j - 1) } else { whole.then_some(n - 1) };
         let right = if j + 1 < n { Some(j + 1) } else { whole.then_some(0) };
         let mid = sectors[j].mid();
-        let up = (-2..=2)
-            .map(|k| c + f64::from(k) * TAU - mid)
-            .fold(f64::INFINITY, |b: f64, x: f64| if x.abs() < b.abs() { x } else { b })
-            > 0.0;
+        let up = near(c, mid) > mid;
         if let Some(k) = if up { right.or(left) } else { left.or(right) } {
             keep[k] = true;
         }
@@ -768,12 +766,7 @@ impl Estimator {
         let cells = match self.params.repose_sectors {
             None => vec![restrict],
             Some(n) => {
-                let base = match restrict {
-                    Some(c) => c
-                        .intersect(&self.params.space.root())
-                        .ok_or_else(|| invalid("restrict", "outside the pose space"))?,
-                    None => self.params.space.root(),
-                };
+                let base = crate::pose::sectors_base(&self.params.space, restrict)?;
                 repose_cells(base, r.pose.azimuth, n)?.into_iter().map(Some).collect()
             }
         };
@@ -1216,6 +1209,7 @@ impl Estimator {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use geometry::Interval;
     use std::f64::consts::{FRAC_PI_4, PI};
 
     fn root() -> PoseCell {

@@ -675,7 +675,7 @@ pub fn best_pose_by_sectors(
 }
 
 /// The part of the space `restrict` leaves (the whole root without one).
-fn sectors_base(space: &PoseSpace, restrict: Option<PoseCell>) -> Result<PoseCell> {
+pub(crate) fn sectors_base(space: &PoseSpace, restrict: Option<PoseCell>) -> Result<PoseCell> {
     match restrict {
         Some(r) => {
             r.intersect(&space.root()).ok_or_else(|| invalid("restrict", "outside the space"))
