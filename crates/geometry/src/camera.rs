@@ -774,17 +774,68 @@ impl IntervalProjector {
         mut wanted: impl FnMut(usize) -> bool,
         mut visit: impl FnMut(usize, Option<((Interval, Interval), [Interval; 2])>),
     ) {
+        self.visit_edges_as_wanted(
+            cell,
+            dirs,
+            |i| if wanted(i) { EdgeWant::RectAndTangent } else { EdgeWant::Skip },
+            |i, e| visit(i, e.map(|(n, t)| (n, t.expect("the tangent was asked for")))),
+        );
+    }
+
+    /// [`IntervalProjector::visit_edges_normalised`] with the work chosen
+    /// per point by `want(i)`: nothing, the normalised coordinates alone
+    /// (`Some((xn_yn, None))`), or those and the tangent box
+    /// (`Some((xn_yn, Some(tangent)))`) — the same numbers, to the bit, as
+    /// `visit_edges_normalised` gives. Points along one straight edge share
+    /// their tangent's direction at every pose, so a caller may ask for it
+    /// at a few of them only. `None` where the point may be on or behind
+    /// the camera plane.
+    ///
+    /// # Panics
+    /// If `dirs` is shorter than the point list.
+    ///
+    /// # Example
+    /// ```
+    /// use geometry::{Camera, EdgeWant, IntervalProjector, PolarXY, PoseSpace};
+    /// use glam::DVec3;
+    ///
+    /// let camera = Camera::new(640, 480)?;
+    /// let points = [DVec3::new(1.0, 0.5, 0.2), DVec3::new(1.5, 0.5, 0.2)];
+    /// let e = DVec3::X;
+    /// let dirs = [(e, PolarXY::new(e.x, e.y)); 2];
+    /// let projector = IntervalProjector::new(camera, &points);
+    /// let cell = PoseSpace::default().root().split(geometry::Dim::Depth).1;
+    /// let mut got = Vec::new();
+    /// let want = |i: usize| if i == 0 { EdgeWant::RectAndTangent } else { EdgeWant::Rect };
+    /// projector.visit_edges_as_wanted(&cell, &dirs, want, |i, e| {
+    ///     got.push((i, e.map(|(_, t)| t.is_some())));
+    /// });
+    /// assert_eq!(got, [(0, Some(true)), (1, Some(false))]);
+    /// # Ok::<(), geometry::Error>(())
+    /// ```
+    pub fn visit_edges_as_wanted(
+        &self,
+        cell: &PoseCell,
+        dirs: &[(DVec3, PolarXY)],
+        mut want: impl FnMut(usize) -> EdgeWant,
+        mut visit: impl FnMut(usize, Option<NormalisedEdge>),
+    ) {
         assert!(dirs.len() >= self.points.len(), "one direction per point");
         let c = CellConstants::new(cell);
         let mut last: Option<(DVec3, DirTerms)> = None;
         for (i, (&(p, r, phi), (e, epolar))) in self.points.iter().zip(dirs).enumerate() {
-            if !wanted(i) {
+            let w = want(i);
+            if w == EdgeWant::Skip {
                 continue;
             }
             let Some(ci) = c.camera_intervals(p, r, phi) else {
                 visit(i, None);
                 continue;
             };
+            if w == EdgeWant::Rect {
+                visit(i, Some((c.normalised(&ci), None)));
+                continue;
+            }
             let dt = match last {
                 Some((le, dt)) if le == *e => dt,
                 _ => {
@@ -793,10 +844,26 @@ impl IntervalProjector {
                     dt
                 }
             };
-            visit(i, Some((c.normalised(&ci), c.tangent(&ci, &dt))));
+            visit(i, Some((c.normalised(&ci), Some(c.tangent(&ci, &dt)))));
         }
     }
 }
+
+/// What [`IntervalProjector::visit_edges_as_wanted`] computes for a point.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EdgeWant {
+    /// Nothing: the point is not visited.
+    Skip,
+    /// Its normalised coordinates.
+    Rect,
+    /// Its normalised coordinates and its edge's tangent box.
+    RectAndTangent,
+}
+
+/// A point's normalised coordinates `(xn, yn)` over a cell and, where asked
+/// for, the box of its edge's image tangent (see
+/// [`IntervalProjector::visit_edges_as_wanted`]).
+pub type NormalisedEdge = ((Interval, Interval), Option<[Interval; 2]>);
 
 /// The per-cell constants of a batch projection.
 struct CellConstants {

@@ -57,8 +57,8 @@ pub mod shapes;
 
 pub use cache::OrientationCache;
 pub use camera::{
-    AzimuthTrig, Camera, CellShift, FacingNormals, IntervalProjector, PixelRect, PolarXY,
-    PoseProjection,
+    AzimuthTrig, Camera, CellShift, EdgeWant, FacingNormals, IntervalProjector, NormalisedEdge,
+    PixelRect, PolarXY, PoseProjection,
 };
 pub use error::{Error, Result};
 pub use interval::Interval;

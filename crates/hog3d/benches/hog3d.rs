@@ -1,6 +1,7 @@
 //! Criterion benchmarks on a synthetic 500×375 scene with a box wireframe
 //! of about 1000 primitives: `hog3d/hog/500x375`, `hog3d/f_det/1000`,
-//! `hog3d/bound/1000` (leaf-sized cells).
+//! `hog3d/bound/1000` (leaf-sized cells); `hog3d/bound_sedan/1485`: the
+//! mean-sedan wireframe on its committed scene.
 #![allow(missing_docs)]
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -42,6 +43,34 @@ fn benches(c: &mut Criterion) {
     g.bench_function("hog/500x375", |b| b.iter(|| hog(&img, &HogParams::default())));
     g.bench_function(format!("f_det/{m}"), |b| b.iter(|| model.f_det(&map, &pose)));
     g.bench_function(format!("bound/{m}"), |b| b.iter(|| model.bound_det(&map, &cell)));
+    // The mean-sedan wireframe (1 485 primitives in 522 straight runs, most
+    // of one to three) on its committed 320×240 scene, leaf-sized cells
+    // at its true pose.
+    let synth = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/synth");
+    let text = std::fs::read_to_string(synth.join("mean_sedan.obj")).expect("mean sedan");
+    let sedan = Wireframe::from_mesh(
+        &TriMesh::from_obj_str(&text).expect("mesh"),
+        &ExtractParams::default(),
+    )
+    .expect("wireframe");
+    let n = sedan.primitives.len();
+    let scene = image::open(synth.join("scene.png")).expect("scene").to_rgb8();
+    let at: Vec<f64> = std::fs::read_to_string(synth.join("scene_pose.txt"))
+        .expect("pose")
+        .split_whitespace()
+        .map(|s| s.parse().expect("number"))
+        .collect();
+    let at = Pose::from_array([at[0], at[1], at[2], at[3], at[4], at[5]]);
+    let sedan =
+        ShapeModel::new(sedan, Camera::new(scene.width(), scene.height()).expect("camera"), 8);
+    let scene_map = MatchMap::new(&hog(&scene, &HogParams::default()).expect("hog"), None);
+    let mut leaf = PoseCell::from_pose(&at);
+    for d in [Dim::Azimuth, Dim::Elevation, Dim::Depth, Dim::U, Dim::V] {
+        let w = res[d as usize];
+        leaf =
+            leaf.with(d, Interval::new(at.get(d) - w / 2.0, at.get(d) + w / 2.0).expect("ordered"));
+    }
+    g.bench_function(format!("bound_sedan/{n}"), |b| b.iter(|| sedan.bound_det(&scene_map, &leaf)));
     // Masking: from scratch, and in place after a small change (a disc
     // grown by 4 pixels, as between two alternating-minimisation steps).
     let disc = |r: f64| -> Vec<bool> {

@@ -3,7 +3,8 @@
 //! sound upper bound over a pose cell (specs/01 §8).
 
 use geometry::{
-    AzimuthTrig, Camera, CellShift, Dim, Interval, IntervalProjector, PolarXY, Pose, PoseCell,
+    AzimuthTrig, Camera, CellShift, Dim, EdgeWant, Interval, IntervalProjector, PolarXY, Pose,
+    PoseCell,
 };
 use glam::DVec2;
 
@@ -49,6 +50,73 @@ pub struct ShapeModel {
     /// different ones; a clone, or the model with another inset, keeps
     /// it: the cached parts do not depend on the inset).
     id: u64,
+    /// The straight runs of primitives: consecutive primitives on one
+    /// line, sharing one edge direction (see [`EdgeRuns`]).
+    runs: EdgeRuns,
+}
+
+/// Consecutive primitives along one straight line with one edge direction
+/// (the samples of one mesh edge, or of collinear neighbouring edges): at
+/// every pose in front of the camera their image tangents point the same
+/// way, so the orientation bins that one of them can reach in a cell hold
+/// the bin of every other — up to the run's `offset`, the largest distance
+/// of a member from the line through either end, which the bound covers by
+/// widening the ends' tangent boxes.
+#[derive(Clone, Debug, PartialEq)]
+struct EdgeRuns {
+    /// The run of every primitive (an index into `offset`).
+    run_of: Vec<u32>,
+    /// Per run, a bound of its members' distance from the line through
+    /// its first or its last point along its direction (metres; 0 for a
+    /// run of one).
+    offset: Vec<f64>,
+}
+
+impl EdgeRuns {
+    /// Members may lie this far (metres) off the line through an end.
+    const MAX_OFFSET: f64 = 1e-9;
+
+    /// At most this many primitives in a run (keeps the build linear).
+    const MAX_LEN: usize = 256;
+
+    fn new(prims: &[EdgePrimitive]) -> EdgeRuns {
+        // Distance of `p` from the line through `a` along `e`, rounded up
+        // (the cross product's rounding is below a few ulps of |p − a|·|e|).
+        let off = |p: glam::DVec3, a: glam::DVec3, e: glam::DVec3| {
+            let d = p - a;
+            d.cross(e).length() / e.length() + 8.0 * f64::EPSILON * d.length()
+        };
+        let (mut run_of, mut offset) = (Vec::with_capacity(prims.len()), Vec::new());
+        let mut start = 0;
+        while start < prims.len() {
+            let s = &prims[start];
+            let mut end = start + 1;
+            while end < prims.len()
+                && end - start < Self::MAX_LEN
+                && prims[end].e == s.e
+                && off(prims[end].p, s.p, s.e) <= Self::MAX_OFFSET
+            {
+                end += 1;
+            }
+            let last = &prims[end - 1];
+            let worst = if end - start == 1 {
+                0.0
+            } else {
+                prims[start..end]
+                    .iter()
+                    .map(|m| off(m.p, s.p, s.e).max(off(m.p, last.p, s.e)))
+                    .fold(0.0, f64::max)
+            };
+            run_of.extend(std::iter::repeat_n(offset.len() as u32, end - start));
+            offset.push(worst);
+            start = end;
+        }
+        EdgeRuns { run_of, offset }
+    }
+
+    fn len(&self) -> usize {
+        self.offset.len()
+    }
 }
 
 /// The next [`ShapeModel`]'s identity.
@@ -137,6 +205,7 @@ impl ShapeModel {
         let prims = &wireframe.primitives;
         let points: Vec<glam::DVec3> = prims.iter().map(|q| q.p).collect();
         let projector = IntervalProjector::new(camera, &points);
+        let runs = EdgeRuns::new(prims);
         let dirs = prims.iter().map(|q| (q.e, PolarXY::new(q.e.x, q.e.y))).collect();
         let normals = [
             geometry::FacingNormals::new(prims.iter().map(|q| (q.n1, q.p))),
@@ -156,6 +225,7 @@ impl ShapeModel {
             normals,
             inset: 0.0,
             id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
+            runs,
         }
     }
 
@@ -396,7 +466,10 @@ impl ShapeModel {
 
     /// The facing primitives of the cell, in order, each with its
     /// normalised rectangle and reachable bins ([`Parts::BEHIND`]: may be
-    /// behind the camera).
+    /// behind the camera). The bins of a straight run's facing members are
+    /// those that both its first and its last facing member can reach
+    /// (their tangent boxes widened by the run's offset): every member's
+    /// bin at every pose of the cell is among them.
     fn facing_parts(&self, cell: &PoseCell) -> Parts {
         let trig = AzimuthTrig::new(cell.get(Dim::Azimuth));
         // Visibility first (cheap), then the projection of the primitives
@@ -406,7 +479,87 @@ impl ShapeModel {
         trig.can_face_each(&self.normals[1], cell, &mut second);
         let facing = |i: usize| first[i] || second[i];
         let n = first.len();
+        // The first and last facing member of every run.
+        const NONE: u32 = u32::MAX;
+        let mut ends = vec![(NONE, NONE); self.runs.len()];
+        for i in (0..n).filter(|&i| facing(i)) {
+            let e = &mut ends[self.runs.run_of[i] as usize];
+            if e.0 == NONE {
+                e.0 = i as u32;
+            }
+            e.1 = i as u32;
+        }
+        // A tangent box widened by `w` on both axes (outward rounded).
+        let widen = |t: [Interval; 2], w: f64| {
+            if w > 0.0 {
+                let pad = Interval::hull_of(-w, w);
+                [t[0].add(pad), t[1].add(pad)]
+            } else {
+                t
+            }
+        };
+        // How far a member's tangent may stray from an end's: the tangent is
+        // linear in the point's camera coordinates, with a gain of at most
+        // 2ρ² per axis before the tilt (|Xe| ≤ 1, |Zeρ| ≤ ρ) and twice that
+        // after it; doubled again for safety.
+        let rho2 = {
+            let m = |i: Interval| i.lo().abs().max(i.hi().abs());
+            let (b, d) = (m(cell.get(Dim::Elevation)), m(cell.get(Dim::Depth)));
+            b * b + d * d
+        };
+        let mut run_bins = vec![0x1ffu16; self.runs.len()];
+        let mut behind = false;
         let mut parts = Parts { rects: Vec::with_capacity(n), bins: Vec::with_capacity(n) };
+        let mut runs_of_parts = Vec::with_capacity(n);
+        let want = |i: usize| {
+            if !facing(i) {
+                EdgeWant::Skip
+            } else {
+                let (a, b) = ends[self.runs.run_of[i] as usize];
+                if a == i as u32 || b == i as u32 {
+                    EdgeWant::RectAndTangent
+                } else {
+                    EdgeWant::Rect
+                }
+            }
+        };
+        self.projector.visit_edges_as_wanted(cell, &self.dirs, want, |i, edge| {
+            let r = self.runs.run_of[i] as usize;
+            match edge {
+                Some((xn_yn, t)) => {
+                    if let Some(t) = t {
+                        let w = 8.0 * rho2 * self.runs.offset[r];
+                        run_bins[r] &= bins_of(widen(t, w));
+                    }
+                    parts.rects.push(xn_yn);
+                    parts.bins.push(0);
+                }
+                None => {
+                    behind = true;
+                    parts.rects.push((Interval::point(0.0), Interval::point(0.0)));
+                    parts.bins.push(Parts::BEHIND);
+                }
+            }
+            runs_of_parts.push(r as u32);
+        });
+        if behind {
+            // A run with a member that may be behind the camera has no
+            // common tangent: every member on its own.
+            return self.facing_parts_each(cell, facing);
+        }
+        for (b, &r) in parts.bins.iter_mut().zip(&runs_of_parts) {
+            *b = run_bins[r as usize];
+        }
+        // Kept in the cache: give back the room of the hidden primitives.
+        parts.rects.shrink_to_fit();
+        parts.bins.shrink_to_fit();
+        parts
+    }
+
+    /// [`ShapeModel::facing_parts`] with every facing primitive's bins from
+    /// its own tangent box.
+    fn facing_parts_each(&self, cell: &PoseCell, facing: impl Fn(usize) -> bool) -> Parts {
+        let mut parts = Parts { rects: Vec::new(), bins: Vec::new() };
         self.projector.visit_edges_normalised(cell, &self.dirs, facing, |_, edge| {
             let (rect, bins) = match edge {
                 Some((xn_yn, t)) => (xn_yn, bins_of(t)),
@@ -415,7 +568,6 @@ impl ShapeModel {
             parts.rects.push(rect);
             parts.bins.push(bins);
         });
-        // Kept in the cache: give back the room of the hidden primitives.
         parts.rects.shrink_to_fit();
         parts.bins.shrink_to_fit();
         parts
@@ -724,5 +876,34 @@ mod tests {
             assert_eq!(bin_of_tangent(t), expect, "edge at {}°", k as f64 * 0.1 + 0.05);
             assert_eq!(bin_of_tangent(-3.0 * t), expect, "sign and scale do not matter");
         }
+    }
+
+    /// Runs: consecutive samples of one straight edge, split where the
+    /// direction changes, where a point leaves the line by more than
+    /// `MAX_OFFSET`, and at `MAX_LEN`; offsets bound every member's
+    /// distance from the line through either end.
+    #[test]
+    fn runs_group_the_samples_of_straight_edges() {
+        use glam::DVec3;
+        let q = |p: DVec3, e: DVec3| EdgePrimitive { p, e, n1: DVec3::Z, n2: DVec3::Z };
+        let mut prims: Vec<EdgePrimitive> =
+            (0..5).map(|k| q(DVec3::new(0.1 * k as f64, 0.0, 0.0), DVec3::X)).collect();
+        // A turn: a new run.
+        prims.extend((0..3).map(|k| q(DVec3::new(0.4, 0.1 * k as f64, 0.0), DVec3::Y)));
+        // Same direction, 1 µm off the line: a new run; then 1e-10 m off: joins.
+        prims.push(q(DVec3::new(0.4, 0.3, 1e-6), DVec3::Y));
+        prims.push(q(DVec3::new(0.4, 0.4, 1e-6 + 1e-10), DVec3::Y));
+        // A long straight edge: cut at MAX_LEN.
+        let long = EdgeRuns::MAX_LEN + 10;
+        prims.extend((0..long).map(|k| q(DVec3::new(1.0, 0.0, 0.001 * k as f64), DVec3::Z)));
+        let runs = EdgeRuns::new(&prims);
+        let mut expect = vec![0, 0, 0, 0, 0, 1, 1, 1, 2, 2];
+        expect.extend(std::iter::repeat_n(3, EdgeRuns::MAX_LEN));
+        expect.extend(std::iter::repeat_n(4, 10));
+        assert_eq!(runs.run_of, expect);
+        assert_eq!(runs.len(), 5);
+        assert!(runs.offset[2] >= 1e-10 && runs.offset[2] <= 2e-10, "{}", runs.offset[2]);
+        assert!(runs.offset.iter().all(|&o| o <= EdgeRuns::MAX_OFFSET));
+        assert!(runs.offset[0] > 0.0 && runs.offset[0] < 1e-14, "{}", runs.offset[0]);
     }
 }

@@ -348,6 +348,63 @@ fn detection_bound_is_never_below_the_score() {
     assert!(slack / n as f64 <= 155.0, "mean slack {:.1}", slack / n as f64);
 }
 
+/// Primitives sampled along one straight edge share the orientation bins
+/// their run's ends can reach. On gratings, whose `H` lives in one or two
+/// bins (so a wrong bin costs the bound its whole value), the bound of the
+/// box's edges in order (runs; each point nudged up to 1e-10 m off its
+/// line, which the runs' offsets cover) is never below a sampled score, and
+/// on the whole tighter than the bound of the same primitives in an order
+/// that leaves no two neighbours on one line (every primitive its own bins:
+/// a member's own box may still exclude a bin that both ends reach, so a
+/// few cells come out looser; measured 147 tighter, 10 looser of 480, mean
+/// 121.4 against 124.4).
+#[test]
+fn straight_runs_share_their_bins_soundly() {
+    use geometry::{Camera, PoseSpace};
+    use hog3d::{MatchMap, ShapeModel, Wireframe};
+    let mut wf = car_box();
+    for (k, q) in wf.primitives.iter_mut().enumerate() {
+        q.p += q.n1 * (1e-10 * (k % 3) as f64 - 1e-10);
+    }
+    let n = wf.primitives.len();
+    let stride = (37..).find(|s| n % s != 0).unwrap();
+    let shuffled = (0..n).map(|i| wf.primitives[i * stride % n]).collect();
+    let camera = Camera::new(320, 240).unwrap();
+    let runs = ShapeModel::new(wf, camera, 8);
+    let each = ShapeModel::new(Wireframe::new(shuffled).unwrap(), camera, 8);
+    let space = PoseSpace::default();
+    let mut r = Rng(7);
+    let (mut tighter, mut looser, mut cells) = (0, 0, 0);
+    let (mut sum, mut sum_each) = (0.0, 0.0);
+    for angle in [3.0, 50.0, 97.0, 143.0] {
+        let map = MatchMap::new(&hog(&ramp(320, 240, angle), &HogParams::default()).unwrap(), None);
+        for round in 0..120 {
+            let cell = random_cell(&space, &mut r);
+            let (b, b_each) = (runs.bound_det(&map, &cell), each.bound_det(&map, &cell));
+            looser += usize::from(b > b_each + 1e-6);
+            sum += b;
+            sum_each += b_each;
+            for k in 0..12 {
+                let t = std::array::from_fn(|_| if k == 0 { 0.5 } else { r.f64() });
+                let score = runs.f_det(&map, &cell.lerp(t));
+                assert!(score <= b + 1e-9, "{angle}° round {round}: score {score} above {b}");
+            }
+            tighter += usize::from(b < b_each - 1e-6);
+            cells += 1;
+        }
+    }
+    println!(
+        "the runs' bound is below the per-primitive one on {tighter} of {cells} cells, above on \
+         {looser}; mean {:.2} against {:.2}",
+        sum / cells as f64,
+        sum_each / cells as f64
+    );
+    assert!(
+        tighter > 4 * looser && sum < sum_each,
+        "the runs' shared bins do not tighten the bound"
+    );
+}
+
 /// The cached bound is the bound, to the bit, for cells that share their
 /// azimuth, elevation, tilt and depth and differ in `u`, `v` (the cache's
 /// hits), across matching maps, and with a cache too small to keep
