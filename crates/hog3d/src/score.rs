@@ -467,8 +467,9 @@ impl ShapeModel {
     /// The facing primitives of the cell, in order, each with its
     /// normalised rectangle and reachable bins ([`Parts::BEHIND`]: may be
     /// behind the camera). The bins of a straight run's facing members are
-    /// those that both its first and its last facing member can reach
-    /// (their tangent boxes widened by the run's offset): every member's
+    /// those of the intersection of its first and its last facing member's
+    /// tangent boxes (widened by the run's offset): at each pose the
+    /// members' tangents are one vector, in both boxes, so every member's
     /// bin at every pose of the cell is among them.
     fn facing_parts(&self, cell: &PoseCell) -> Parts {
         let trig = AzimuthTrig::new(cell.get(Dim::Azimuth));
@@ -507,7 +508,10 @@ impl ShapeModel {
             let (b, d) = (m(cell.get(Dim::Elevation)), m(cell.get(Dim::Depth)));
             b * b + d * d
         };
-        let mut run_bins = vec![0x1ffu16; self.runs.len()];
+        // Each run's tangent boxes, intersected: at every pose its
+        // members' tangents are one vector (the point's part cancels along
+        // the line), inside every member's box.
+        let mut run_box: Vec<Option<[Interval; 2]>> = vec![None; self.runs.len()];
         let mut behind = false;
         let mut parts = Parts { rects: Vec::with_capacity(n), bins: Vec::with_capacity(n) };
         let mut runs_of_parts = Vec::with_capacity(n);
@@ -528,8 +532,16 @@ impl ShapeModel {
             match edge {
                 Some((xn_yn, t)) => {
                     if let Some(t) = t {
-                        let w = 8.0 * rho2 * self.runs.offset[r];
-                        run_bins[r] &= bins_of(widen(t, w));
+                        let t = widen(t, 8.0 * rho2 * self.runs.offset[r]);
+                        run_box[r] = Some(match run_box[r] {
+                            // Both hold the true tangent; rounding alone
+                            // could part them, and then either will do.
+                            Some(b) => match (b[0].intersect(t[0]), b[1].intersect(t[1])) {
+                                (Some(x), Some(y)) => [x, y],
+                                _ => t,
+                            },
+                            None => t,
+                        });
                     }
                     parts.rects.push(xn_yn);
                     parts.bins.push(0);
@@ -547,6 +559,7 @@ impl ShapeModel {
             // common tangent: every member on its own.
             return self.facing_parts_each(cell, facing);
         }
+        let run_bins: Vec<u16> = run_box.iter().map(|b| b.map_or(0, bins_of)).collect();
         for (b, &r) in parts.bins.iter_mut().zip(&runs_of_parts) {
             *b = run_bins[r as usize];
         }
