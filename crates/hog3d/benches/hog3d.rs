@@ -1,7 +1,8 @@
 //! Criterion benchmarks on a synthetic 500×375 scene with a box wireframe
 //! of about 1000 primitives: `hog3d/hog/500x375`, `hog3d/f_det/1000`,
 //! `hog3d/bound/1000` (leaf-sized cells); `hog3d/bound_sedan/1485`: the
-//! mean-sedan wireframe on its committed scene.
+//! mean-sedan wireframe on its committed scene; `hog3d/bound_sedan_hit/1485`:
+//! the same through a filled `BoundCache`.
 #![allow(missing_docs)]
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -71,6 +72,13 @@ fn benches(c: &mut Criterion) {
             leaf.with(d, Interval::new(at.get(d) - w / 2.0, at.get(d) + w / 2.0).expect("ordered"));
     }
     g.bench_function(format!("bound_sedan/{n}"), |b| b.iter(|| sedan.bound_det(&scene_map, &leaf)));
+    // The same cell through a filled cache (a search's hit: what depends
+    // on u, v alone).
+    let cache = hog3d::BoundCache::default();
+    sedan.bound_det_cached(&scene_map, &leaf, &cache);
+    g.bench_function(format!("bound_sedan_hit/{n}"), |b| {
+        b.iter(|| sedan.bound_det_cached(&scene_map, &leaf, &cache))
+    });
     // Masking: from scratch, and in place after a small change (a disc
     // grown by 4 pixels, as between two alternating-minimisation steps).
     let disc = |r: f64| -> Vec<bool> {
