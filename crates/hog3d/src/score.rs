@@ -499,10 +499,12 @@ impl ShapeModel {
                 t
             }
         };
-        // How far a member's tangent may stray from an end's: the tangent is
-        // linear in the point's camera coordinates, with a gain of at most
-        // 2ρ² per axis before the tilt (|Xe| ≤ 1, |Zeρ| ≤ ρ) and twice that
-        // after it; doubled again for safety.
+        // How far a member's tangent may stray from an end's: the tangent
+        // depends on the point only through its offset from the line, with
+        // a gain of at most 2ρ² per axis before the tilt (|Xe|, |Yeρ|/ρ,
+        // |Zeρ|/ρ ≤ |e| and the point's terms move by ≤ ρ·|δ|) and 2√2·ρ²
+        // after it; two members' offsets differ by ≤ 2·offset, so 5.7·ρ²·
+        // offset per axis, and the boxes are widened by 8·ρ²·offset.
         let rho2 = {
             let m = |i: Interval| i.lo().abs().max(i.hi().abs());
             let (b, d) = (m(cell.get(Dim::Elevation)), m(cell.get(Dim::Depth)));
